@@ -1,0 +1,1 @@
+"""Interactive GUI pieces: camera and picking math (pure numpy) plus the app."""

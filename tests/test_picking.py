@@ -1,0 +1,111 @@
+import numpy as np
+import pytest
+
+from ikpose.app.picking import pick_capsule, pick_point, ray_capsule_entry, ray_segment_distance
+
+O = np.array([0.0, 0.0, 10.0])
+D = np.array([0.0, 0.0, -1.0])
+
+
+def test_ray_segment_hand_cases():
+    starts = np.array([[-1.0, 0.5, 0], [0, 0, 3], [2, 0, 0], [0, 3, 20], [0, 2, 0], [0, 0, 0]])
+    ends = np.array([[1.0, 0.5, 0], [0, 0, 3], [2, 0, -5], [0, 3, 25], [0, 2, 0], [0, 0, -4]])
+    dist, t = ray_segment_distance(O, D * 3, starts, ends)
+    # crossing segment 0.5 above the ray at z=0
+    assert dist[0] == pytest.approx(0.5) and t[0] == pytest.approx(10.0)
+    # zero-length segment (a point) on the ray
+    assert dist[1] == pytest.approx(0.0) and t[1] == pytest.approx(7.0)
+    # parallel segment 2 away: distance 2, front-most closest point (its near end)
+    assert dist[2] == pytest.approx(2.0) and t[2] == pytest.approx(10.0)
+    # segment behind the ray origin: closest to the origin (t = 0)
+    assert dist[3] == pytest.approx(np.hypot(3, 10)) and t[3] == 0.0
+    # zero-length segment off the ray
+    assert dist[4] == pytest.approx(2.0) and t[4] == pytest.approx(10.0)
+    # segment along the ray itself: distance 0 from its first point
+    assert dist[5] == pytest.approx(0.0) and t[5] == pytest.approx(10.0)
+
+
+def test_pick_capsule_body_miss_and_order():
+    # vertical bone from y=-2 to y=2 at z=0; the ray hits the middle of its body
+    starts = np.array([[0.0, -2, 0]])
+    ends = np.array([[0.0, 2, 0]])
+    assert pick_capsule(O, D, starts, ends, 0.1) == 0
+    assert ray_capsule_entry(O, D, starts, ends, 0.1)[0] == pytest.approx(9.9)
+    assert pick_capsule(O + [0.099, 0, 0], D, starts, ends, 0.1) == 0
+    assert pick_capsule(O + [0.101, 0, 0], D, starts, ends, 0.1) is None
+    assert pick_capsule(O + [0, 2.09, 0], D, starts, ends, 0.1) == 0  # end cap
+    assert pick_capsule(O + [0, 2.11, 0], D, starts, ends, 0.1) is None
+    # two bones on the ray: the nearer wins regardless of order or radius
+    s2 = np.array([[0.0, -2, -3], [0.0, -2, 2]])
+    e2 = np.array([[0.0, 2, -3], [0.0, 2, 2]])
+    assert pick_capsule(O, D, s2, e2, [1.0, 0.1]) == 1
+    assert pick_capsule(O, D, s2[::-1], e2[::-1], [0.1, 1.0]) == 0
+    # a fat far bone whose surface is closer than a thin bone's axis beyond it
+    s3 = np.array([[0.0, -2, 0.0], [0.0, -2, -0.5]])
+    e3 = np.array([[0.0, 2, 0.0], [0.0, 2, -0.5]])
+    assert pick_capsule(O, D, s3, e3, [0.1, 1.0]) == 1
+    assert pick_capsule(O, -D, starts, ends, 0.1) is None  # pointing away
+    assert pick_capsule(O, D, np.zeros((0, 3)), np.zeros((0, 3)), 0.1) is None
+
+
+def test_pick_capsule_zero_length_and_parallel():
+    # zero-length bone: a ball
+    p = np.array([[0.0, 0.0, 1.0]])
+    assert pick_capsule(O, D, p, p, 0.2) == 0
+    assert ray_capsule_entry(O, D, p, p, 0.2)[0] == pytest.approx(8.8)
+    assert pick_capsule(O + [0.25, 0, 0], D, p, p, 0.2) is None
+    # bone parallel to the ray: first hit is its near cap
+    s, e = np.array([[0.05, 0, -4.0]]), np.array([[0.05, 0, 4.0]])
+    assert ray_capsule_entry(O, D, s, e, 0.1)[0] == pytest.approx(6 - np.sqrt(0.1**2 - 0.05**2))
+    assert pick_capsule(O + [0.2, 0, 0], D, s, e, 0.1) is None
+    # origin inside a capsule -> t = 0
+    assert ray_capsule_entry(O, D, np.array([[0, 0, 9.0]]), np.array([[0, 0, 11.0]]), 0.5)[0] == 0.0
+
+
+def test_pick_point():
+    pts = np.array([[0.0, 0, -1], [0.0, 0, 3], [1.0, 0, 5]])
+    assert pick_point(O, D, pts, 0.1) == 1
+    assert pick_point(O + [1, 0, 0], D, pts, 0.1) == 2
+    assert pick_point(O + [0.5, 0, 0], D, pts, 0.1) is None
+    assert pick_point(O, D, pts, [0.1, 0.1, 2.0]) == 2
+
+
+def _point_segment_dist(p, s0, s1):
+    a = s1 - s0
+    aa = np.einsum("ij,ij->i", a, a)
+    s = np.clip(np.einsum("kij,ij->ki", p[:, None, :] - s0[None], a) / np.where(aa > 0, aa, 1), 0, 1)
+    q = s0[None] + s[..., None] * a[None]
+    return np.linalg.norm(p[:, None, :] - q, axis=2)  # (k, n)
+
+
+def test_randomized_against_brute_force():
+    rng = np.random.default_rng(7)
+    ts = np.linspace(0.0, 40.0, 80001)
+    for trial in range(30):
+        n = 8
+        o = rng.normal(size=3) * 3
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        starts = o + d * rng.uniform(2, 15, size=(n, 1)) + rng.normal(size=(n, 3))
+        ends = starts + rng.normal(size=(n, 3)) * rng.choice([0.0, 1.0, 3.0], size=(n, 1))
+        radii = rng.uniform(0.05, 0.8, size=n)
+        pts = o + ts[:, None] * d  # dense ray samples
+        dd = _point_segment_dist(pts, starts, ends)  # (k, n)
+        dist, t = ray_segment_distance(o, d, starts, ends)
+        k = dd.argmin(axis=0)
+        ref = dd.min(axis=0)
+        assert np.all(dist <= ref + 1e-9)
+        assert np.all(ref - dist < 1e-3)
+        np.testing.assert_allclose(t, ts[k], atol=2e-2)
+        # first entry into each capsule, and the picked index
+        inside = dd <= radii
+        first = np.where(inside.any(axis=0), ts[inside.argmax(axis=0)], np.inf)
+        entry = ray_capsule_entry(o, d, starts, ends, radii)
+        finite = np.isfinite(first)
+        np.testing.assert_allclose(entry[finite], first[finite], atol=1e-3)
+        assert np.all(np.isfinite(entry) == finite | (np.abs(dist - radii) < 1e-3))
+        got = pick_capsule(o, d, starts, ends, radii)
+        if finite.any():
+            assert got is not None and first[got] <= first.min() + 1e-3
+        else:
+            assert got is None or abs(dist[got] - radii[got]) < 1e-3
