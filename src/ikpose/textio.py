@@ -1,0 +1,94 @@
+"""Shared text-file plumbing for the parsers: typed errors, size cap, decoding, atomic writes."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tempfile
+from pathlib import Path
+
+#: Files larger than this are rejected before reading (a 10,000-bone ASF is ~2 MB; the
+#: longest CMU AMC trials are ~20 MB).
+MAX_FILE_BYTES = 256 * 1024 * 1024
+
+
+class ParseError(ValueError):
+    """A malformed input file. ``str()`` reads ``path:line: message``."""
+
+    def __init__(self, path: str | os.PathLike, line: int | None, message: str):
+        self.path = str(path)
+        self.line = line
+        self.message = message
+        where = f"{self.path}:{line}" if line is not None else self.path
+        super().__init__(f"{where}: {message}")
+
+
+def read_text(path: str | os.PathLike, error: type[ParseError]) -> str:
+    """Read a text file for a parser, raising ``error`` for missing, huge or binary files."""
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise error(p, None, f"file is {size} bytes; the limit is {MAX_FILE_BYTES} bytes")
+        data = p.read_bytes()
+    except OSError as exc:
+        raise error(p, None, f"cannot read file: {exc.strerror or exc}") from None
+    return decode_text(data, p, error)
+
+
+def decode_text(data: bytes, path: str | os.PathLike, error: type[ParseError]) -> str:
+    """Bytes -> str; UTF-8, else Latin-1. Rejects NUL and other control bytes (binary data)."""
+    if len(data) > MAX_FILE_BYTES:
+        raise error(path, None, f"input is {len(data)} bytes; the limit is {MAX_FILE_BYTES} bytes")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        text = data.decode("latin-1")
+    bad = _first_control_char(text)
+    if bad is not None:
+        line = text.count("\n", 0, bad) + 1
+        raise error(path, line, f"binary data (control byte 0x{ord(text[bad]):02x}); not a text file")
+    return text
+
+
+_CONTROL = re.compile(r"[\x00-\x08\x0e-\x1f\x7f]")
+
+
+def _first_control_char(text: str) -> int | None:
+    m = _CONTROL.search(text)
+    return m.start() if m else None
+
+
+def parse_float(token: str, path, line: int, error: type[ParseError], what: str, *, allow_inf: bool = False) -> float:
+    """A finite float (or +-inf when ``allow_inf``), else ``error`` naming ``what``."""
+    t = token.lower()
+    if allow_inf and t in ("inf", "+inf", "infinity", "+infinity"):
+        return math.inf
+    if allow_inf and t in ("-inf", "-infinity"):
+        return -math.inf
+    try:
+        value = float(token)
+    except ValueError:
+        raise error(path, line, f"{what}: {token!r} is not a number") from None
+    if not math.isfinite(value):
+        raise error(path, line, f"{what}: {token!r} is not a finite number")
+    return value
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` to a temporary file beside ``path``, fsync, then rename over ``path``."""
+    p = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, p)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
