@@ -21,6 +21,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from .errors import IkposeError
 from .asf import ROOT_NAME, AsfSkeleton, load_asf
 from .rotations import euler_to_matrix, matrix_to_euler
 
@@ -56,7 +57,7 @@ class DofKind(IntEnum):
         return int(self) % 3
 
 
-class SkeletonError(ValueError):
+class SkeletonError(IkposeError):
     """Bad use of a skeleton: unknown bone name, wrong array shapes."""
 
 

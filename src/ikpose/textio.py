@@ -8,12 +8,14 @@ import re
 import tempfile
 from pathlib import Path
 
+from .errors import IkposeError
+
 #: Files larger than this are rejected before reading (a 10,000-bone ASF is ~2 MB; the
 #: longest CMU AMC trials are ~20 MB).
 MAX_FILE_BYTES = 256 * 1024 * 1024
 
 
-class ParseError(ValueError):
+class ParseError(IkposeError):
     """A malformed input file. ``str()`` reads ``path:line: message``."""
 
     def __init__(self, path: str | os.PathLike, line: int | None, message: str):

@@ -1,0 +1,1 @@
+"""Sub-commands of the ``ikpose`` CLI, one module each (see ``ikpose.cli``)."""
