@@ -90,6 +90,8 @@ from typing import Callable
 
 import numpy as np
 
+from .errors import IkposeError
+
 __all__ = [
     "Format",
     "Recorder",
@@ -100,8 +102,11 @@ __all__ = [
 ]
 
 
-class RecordError(Exception):
-    """A recording could not be started, fed or finished.  The message names the path."""
+class RecordError(IkposeError):
+    """A recording could not be started, fed or finished.  The message names the path.
+
+    A subclass of :class:`ikpose.errors.IkposeError`, so the CLI reports it like other user errors.
+    """
 
 
 # --------------------------------------------------------------------------- time
@@ -736,7 +741,7 @@ _SINKS: dict[Format, Callable[..., _Sink]] = {
     Format.PNG_SEQUENCE: lambda target, fps, crf, preset: _PngSequenceSink(target),
 }
 
-DEFAULT_PRESET = "veryfast"
+DEFAULT_PRESET = "superfast"  # veryfast measured 52-68 fps at 1280x720 on 2 busy cores: below the 60 fps target
 DEFAULT_CRF = 23
 
 
