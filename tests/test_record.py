@@ -280,13 +280,19 @@ RECORD_SCRIPT = textwrap.dedent(
 def run_and_signal(tmp_path, name: str, sig: int) -> tuple[Path, subprocess.Popen]:
     out = tmp_path / name
     script = RECORD_SCRIPT.format(src=SRC, out=str(out))
+    # Own process group, signalled as a whole: what a terminal's Ctrl+C does to the
+    # foreground job (ffmpeg must not be in it).
     proc = subprocess.Popen(
-        [sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [sys.executable, "-c", script],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
     )
     try:
         assert proc.stdout.readline().strip() == "recording", proc.stderr.read()
         time.sleep(0.2)
-        proc.send_signal(sig)
+        os.killpg(proc.pid, sig)
         proc.wait(timeout=20)
     finally:
         if proc.poll() is None:
@@ -327,4 +333,36 @@ def test_sigint_leaves_valid_gif(tmp_path):
         im.seek(n - 1)
         im.convert("RGB")
     assert out.read_bytes().endswith(b";")  # trailer written by close()
+    assert no_partials(tmp_path)
+
+
+def test_sigkill_gif_leaves_decodable_partial(tmp_path):
+    # A hard kill cannot rename a GIF (no helper process): the temporary file stays
+    # next to the target, without its trailer, and decodes up to its last frame.
+    out, proc = run_and_signal(tmp_path, "kill.gif", signal.SIGKILL)
+    assert not out.exists()
+    (partial,) = [p for p in tmp_path.iterdir() if ".partial" in p.name]
+    assert partial.name.startswith("kill.partial-") and partial.suffix == ".gif"
+    with Image.open(partial) as im:
+        assert im.n_frames > 30
+
+
+def test_ffmpeg_dying_mid_recording(tmp_path):
+    out = tmp_path / "dies.mp4"
+    out.write_bytes(b"precious")
+    rec = open_recorder(out, fps=10, queue_frames=4)
+    for k in range(5):
+        rec.write(frame(k))
+    while rec.frames_written < 5:
+        time.sleep(0.01)
+    os.killpg(rec._sink.proc.pid, signal.SIGKILL)  # the process group we started
+    t0 = time.monotonic()
+    with pytest.raises(RecordError, match="dies.mp4"):
+        for k in range(10000):
+            rec.write(frame(k))
+            time.sleep(0.001)
+    assert time.monotonic() - t0 < 10
+    assert "ffmpeg" in rec.error
+    rec.close()
+    assert out.read_bytes() == b"precious"
     assert no_partials(tmp_path)

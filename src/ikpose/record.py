@@ -16,12 +16,16 @@ Formats (picked from the path by :meth:`Format.for_path`):
 
 ``.mp4``
     H.264 (libx264, ``yuv420p``, BT.709) through the bundled ffmpeg, fed raw
-    ``rgb24`` on stdin.  yuv420p needs even dimensions: an odd width or height
+    ``rgb24`` on stdin.  Default ``preset="superfast"``, ``crf=23``: on the
+    2-core reference machine ``veryfast`` managed only 52-68 fps at 1280x720,
+    ``superfast`` 90-105 fps (``scripts/bench_record.py``); pass
+    ``preset="veryfast"`` for smaller files when speed does not matter
+    (``ikpose render``).  yuv420p needs even dimensions: an odd width or height
     is **padded** by one pixel on the right / bottom, repeating the last
     column / row (nothing of the picture is lost; a 161x121 recording becomes
     162x122).  The file is a *fragmented* MP4 (``empty_moov``, a fragment at
-    every keyframe and at least every second), so it decodes even if it is cut
-    short.
+    every keyframe and at least every second, a keyframe every 2 s), so it
+    decodes even if it is cut short.
 ``.gif``
     Pillow, looping forever, one adaptive 256-colour palette per frame (fast
     octree, no dithering, so flat viewport colours stay flat).  Only the
@@ -301,7 +305,12 @@ class _Mp4Sink(_Sink):
                 detail = " | ".join(lines[-3:])
             except OSError:
                 pass
-        msg = f"{what} (ffmpeg exit code {rc})" if rc is not None else what
+        if rc is None:
+            msg = what
+        elif rc < 0:
+            msg = f"{what} (ffmpeg killed by signal {-rc})"
+        else:
+            msg = f"{what} (ffmpeg exit code {rc})"
         return RuntimeError(f"{msg}: {detail}" if detail else msg)
 
     def add(self, frame: np.ndarray) -> None:
@@ -743,6 +752,9 @@ _SINKS: dict[Format, Callable[..., _Sink]] = {
 
 DEFAULT_PRESET = "superfast"  # veryfast measured 52-68 fps at 1280x720 on 2 busy cores: below the 60 fps target
 DEFAULT_CRF = 23
+X264_PRESETS = (
+    "ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow", "placebo",
+)
 
 
 def open_recorder(
@@ -770,6 +782,11 @@ def open_recorder(
         size = (int(size[0]), int(size[1]))
     if not (isinstance(crf, (int, np.integer)) and 0 <= crf <= 51):
         raise RecordError(f"cannot record to {os.fspath(path)!r}: crf must be an integer 0..51, got {crf!r}")
+    if fmt is Format.MP4 and preset not in X264_PRESETS:
+        raise RecordError(
+            f"cannot record to {os.fspath(path)!r}: unknown libx264 preset {preset!r} "
+            f"(one of {', '.join(X264_PRESETS)})"
+        )
     target = Path(os.fspath(path)).absolute()
     sink = _SINKS[fmt](target, float(fps), int(crf), str(preset))
     return Recorder(target, fmt, fps, sink, size=size, queue_frames=queue_frames)
