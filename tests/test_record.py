@@ -121,10 +121,19 @@ def test_mp4_size_option_resizes(tmp_path):
     assert meta["size"] == (82, 62) and len(frames) == 3
 
 
-def test_mp4_failure_keeps_existing_file(tmp_path):
+def test_mp4_failure_keeps_existing_file(tmp_path, monkeypatch):
+    import ikpose.record as record
+
     out = tmp_path / "keep.mp4"
     out.write_bytes(b"precious")
-    rec = open_recorder(out, fps=10, preset="no-such-preset")  # ffmpeg refuses to start encoding
+    with pytest.raises(RecordError, match="preset"):
+        open_recorder(out, fps=10, preset="no-such-preset")
+    real = record._Mp4Sink.command
+    # An encoder option ffmpeg rejects: it exits as soon as it sees the first frame.
+    monkeypatch.setattr(
+        record._Mp4Sink, "command", lambda self, w, h: real(self, w, h)[:-3] + ["-x264opts", "bogus=1", "-f", "mp4", str(self.tmp)]
+    )
+    rec = open_recorder(out, fps=10)
     t0 = time.monotonic()
     with pytest.raises(RecordError, match="keep.mp4"):
         for k in range(200):
