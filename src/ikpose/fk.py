@@ -8,134 +8,252 @@ Per bone ``i`` with parent ``p``::
 
 ``M_i`` is the product of the bone's dof rotations in dof order, first listed applied
 first (``dof rx ry rz`` -> ``M = Rz Ry Rx``). The root's start and end are the root
-translation. Any leading batch dimensions of the pose are carried through.
+translation.
+
+How it is computed: the skeleton is unrolled into a tree of elementary *links*, each a
+4x4 rigid transform: per bone an optional translation-dof link, one rotation link per
+rotation dof (``C R_k(t) C^-1`` is a rotation about the rest-frame axis ``C e_k``, last
+dof first so the first dof ends up rightmost), and a link for the bone's offset. The world
+transform of every link is the product of the links above it: for one pose by pointer
+jumping (``ceil(log2(depth))`` batched products), for many poses level by level. The
+frame just above a rotation link gives that dof's world axis and pivot, so the Jacobian
+costs one more product.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
+from .rotations import skew
 from .skeleton import DofKind, Pose, Skeleton
 
 _EYE = np.eye(3)
+#: batches at least this big use the level-by-level product (less work per pose)
+_LEVEL_BATCH = 16
 
 
 class FKResult(NamedTuple):
     """World-space result of FK.
 
-    ``R_world (..., n_bones, 3, 3)``, ``starts``/``ends (..., n_bones, 3)`` and
-    ``slots (..., n_bones, 3, 3, 3)``: each bone's three rest-frame slot rotations
-    ``S_0, S_1, S_2`` with ``C M C^-1 = S_2 S_1 S_0`` (identity where unused).
+    ``R_world (..., n_bones, 3, 3)`` world rotation ``A_i`` of each bone,
+    ``starts``/``ends (..., n_bones, 3)``, and ``links (..., n_links + 1, 4, 4)`` the world
+    transforms of the internal links (used by :func:`dof_axes`).
     """
 
     R_world: np.ndarray
     starts: np.ndarray
     ends: np.ndarray
-    slots: np.ndarray
+    links: np.ndarray
 
 
-def _slot_generators(skel: Skeleton) -> tuple[np.ndarray, np.ndarray]:
-    """``K = skew(u)`` and ``K @ K`` for each bone's slot axes: ``(n_bones, 3, 3, 3)`` each."""
-    cached = skel._cache.get("slot_generators")
-    if cached is None:
-        from .rotations import skew
+@dataclass(frozen=True, eq=False)
+class _Links:
+    n: int  # number of links; index n is the identity sentinel
+    parent: np.ndarray  # (n,) parent link, n for none
+    levels: tuple[tuple[int, int], ...]  # contiguous ranges of equal depth (links sorted by depth)
+    jumps: tuple[np.ndarray, ...]  # pointer-jumping parents, one (n+1,) array per step
+    template: np.ndarray  # (n+1, 4, 4) constant part of every link
+    rot_link: np.ndarray  # (m,) link of each rotation dof
+    rot_dof: np.ndarray  # (m,) its dof index
+    rot_K: np.ndarray  # (m, 3, 3) skew(u)
+    rot_K2: np.ndarray  # (m, 3, 3) skew(u)^2
+    root_link: int  # link carrying the root translation
+    bone_frame: np.ndarray  # (n_bones,) link whose transform is (A_i, end_i)
+    bone_start: np.ndarray  # (n_bones,) link whose translation is start_i
+    tdof_link: np.ndarray  # (n_bones,) translation-dof link or -1
+    offset_link: np.ndarray  # (n_bones,) offset link or -1 (root)
+    dof_frame: np.ndarray  # (n_dofs,) link whose frame gives the dof's axis and pivot
+    dof_axis_local: np.ndarray  # (n_dofs, 3) axis in that frame
+    has_tdofs: bool
+    has_ldofs: bool
 
-        k = skew(skel.layout.rot_slot_axis)
-        cached = skel._cache["slot_generators"] = (k, k @ k)
-    return cached
+
+def _links(skel: Skeleton) -> _Links:
+    cached = skel._cache.get("fk_links")
+    if cached is not None:
+        return cached
+    lay = skel.layout
+    parent: list[int] = []
+    kind: list[tuple] = []  # ("rot", dof, axis) | ("off", bone) | ("tdof", bone) | ("root",)
+    bone_frame = np.zeros(skel.n_bones, dtype=np.int64)
+    bone_start = np.zeros(skel.n_bones, dtype=np.int64)
+    tdof_link = -np.ones(skel.n_bones, dtype=np.int64)
+    offset_link = -np.ones(skel.n_bones, dtype=np.int64)
+    dof_frame = np.zeros(skel.n_dofs, dtype=np.int64)
+    dof_axis_local = np.zeros((skel.n_dofs, 3))
+
+    def add(p: int, k: tuple) -> int:
+        parent.append(p)
+        kind.append(k)
+        return len(parent) - 1
+
+    for b in range(skel.n_bones):
+        p = -1 if b == 0 else int(bone_frame[skel.parents[b]])
+        if b == 0:
+            p = add(-1, ("root",))
+        sl = skel.dof_slice(b)
+        kinds = lay.kind[sl]
+        dof_ids = np.arange(sl.start, sl.stop)
+        if b > 0 and np.any((kinds >= DofKind.TX) & (kinds <= DofKind.TZ)):
+            frame_above = p
+            p = tdof_link[b] = add(p, ("tdof", b))
+            for d, k in zip(dof_ids, kinds):
+                if DofKind.TX <= k <= DofKind.TZ:
+                    dof_frame[d] = frame_above
+                    dof_axis_local[d] = skel.C[b][:, k - DofKind.TX]
+        start = p
+        rot = [(d, k) for d, k in zip(dof_ids, kinds) if k <= DofKind.RZ]
+        for d, k in reversed(rot):  # last dof outermost
+            dof_frame[d] = p
+            dof_axis_local[d] = skel.C[b][:, k]
+            p = add(p, ("rot", int(d), skel.C[b][:, k]))
+        if b > 0:
+            p = offset_link[b] = add(p, ("off", b))
+            for d, k in zip(dof_ids, kinds):
+                if k == DofKind.L:
+                    dof_frame[d] = parent[p]
+                    dof_axis_local[d] = skel.directions[b]
+        bone_frame[b] = p
+        bone_start[b] = start
+    n = len(parent)
+    depth = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        depth[i] = 0 if parent[i] < 0 else depth[parent[i]] + 1
+    order = np.argsort(depth, kind="stable")
+    new = np.empty(n, dtype=np.int64)
+    new[order] = np.arange(n)
+    par = np.array([n if parent[i] < 0 else new[parent[i]] for i in order], dtype=np.int64)
+    d_sorted = depth[order]
+    levels = []
+    lo = 0
+    for i in range(1, n + 1):
+        if i == n or d_sorted[i] != d_sorted[lo]:
+            levels.append((lo, i))
+            lo = i
+    template = np.zeros((n + 1, 4, 4))
+    template[:] = np.eye(4)
+    rot_link, rot_dof, rot_axis = [], [], []
+    for old in range(n):
+        k = kind[old]
+        i = new[old]
+        if k[0] == "rot":
+            rot_link.append(i)
+            rot_dof.append(k[1])
+            rot_axis.append(k[2])
+        elif k[0] == "off":
+            template[i, :3, 3] = skel.lengths[k[1]] * skel.directions[k[1]]
+    # pointer jumping parents: step s composes with the ancestor 2^s links up
+    jumps = []
+    j = np.append(par, n)
+    reach = 1
+    while reach <= int(d_sorted.max(initial=0)):
+        jumps.append(j)
+        j = j[j]
+        reach *= 2
+    rot_axis_a = np.asarray(rot_axis, dtype=float).reshape(-1, 3)
+    K = skew(rot_axis_a)
+    remap = lambda a: np.where(a >= 0, new[np.maximum(a, 0)], -1)  # noqa: E731
+    out = _Links(
+        n=n,
+        parent=par,
+        levels=tuple(levels),
+        jumps=tuple(jumps),
+        template=template,
+        rot_link=np.asarray(rot_link, dtype=np.int64),
+        rot_dof=np.asarray(rot_dof, dtype=np.int64),
+        rot_K=K,
+        rot_K2=K @ K,
+        root_link=int(new[0]),
+        bone_frame=new[bone_frame],
+        bone_start=new[bone_start],
+        tdof_link=remap(tdof_link),
+        offset_link=remap(offset_link),
+        dof_frame=new[dof_frame],
+        dof_axis_local=dof_axis_local,
+        has_tdofs=bool(np.any(tdof_link >= 0)),
+        has_ldofs=bool(np.any(lay.length_dof >= 0)),
+    )
+    skel._cache["fk_links"] = out
+    return out
 
 
-def slot_rotations(skel: Skeleton, dofs: np.ndarray) -> np.ndarray:
-    """Rotation of every bone's dof slots: ``(..., n_dofs) -> (..., n_bones, 3, 3, 3)``."""
-    k, k2 = _slot_generators(skel)
-    padded = np.concatenate([dofs, np.zeros(dofs.shape[:-1] + (1,))], axis=-1)
-    theta = padded[..., skel.layout.rot_slot_dof]  # index -1 -> the appended zero
-    s = np.sin(theta)[..., None, None]
-    c = np.cos(theta)[..., None, None]
-    return _EYE + s * k + (1.0 - c) * k2
+def _check(skel: Skeleton, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    dofs = np.asarray(pose.dofs, dtype=float)
+    root = np.asarray(pose.root_translation, dtype=float)
+    if dofs.shape[-1:] != (skel.n_dofs,) or root.shape != dofs.shape[:-1] + (3,):
+        raise ValueError(f"pose shapes {root.shape}, {dofs.shape} do not fit a skeleton with {skel.n_dofs} dofs")
+    return root, dofs
 
 
 def forward_kinematics(skel: Skeleton, pose: Pose) -> FKResult:
     """World rotations, bone starts and ends for a pose (any leading batch shape)."""
-    dofs = np.asarray(pose.dofs, dtype=float)
-    root = np.asarray(pose.root_translation, dtype=float)
-    if dofs.shape[-1] != skel.n_dofs or root.shape[-1] != 3 or root.shape[:-1] != dofs.shape[:-1]:
-        raise ValueError(
-            f"pose shapes {root.shape}, {dofs.shape} do not fit a skeleton with {skel.n_dofs} dofs"
-        )
+    root, dofs = _check(skel, pose)
+    lk = _links(skel)
     batch = dofs.shape[:-1]
-    n = skel.n_bones
-    slots = slot_rotations(skel, dofs)
-    local = slots[..., 2, :, :] @ slots[..., 1, :, :] @ slots[..., 0, :, :]
-    lengths = skel.lengths
+    q = lk.template.copy() if not batch else np.array(np.broadcast_to(lk.template, batch + lk.template.shape))
+    theta = dofs[..., lk.rot_dof]
+    s = np.sin(theta)[..., None, None]
+    c = np.cos(theta)[..., None, None]
+    q[..., lk.rot_link, :3, :3] = _EYE + s * lk.rot_K + (1.0 - c) * lk.rot_K2
+    q[..., lk.root_link, :3, 3] = root
+    if lk.has_tdofs or lk.has_ldofs:
+        _variable_translations(skel, lk, q, dofs)
+    size = int(np.prod(batch)) if batch else 1
+    if size < _LEVEL_BATCH:
+        for j in lk.jumps:
+            q = q[..., j, :, :] @ q
+    else:
+        par = lk.parent
+        for lo, hi in lk.levels[1:]:
+            q[..., lo:hi, :, :] = q[..., par[lo:hi], :, :] @ q[..., lo:hi, :, :]
+    frames = q[..., lk.bone_frame, :, :]
+    R = frames[..., :3, :3]
+    ends = frames[..., :3, 3]
+    starts = q[..., :3, 3][..., lk.bone_start, :]
+    return FKResult(R, starts, ends, q)
+
+
+def _variable_translations(skel: Skeleton, lk: _Links, q: np.ndarray, dofs: np.ndarray) -> None:
     lay = skel.layout
-    if np.any(lay.length_dof >= 0):
-        padded = np.concatenate([dofs, np.zeros(batch + (1,))], axis=-1)
-        lengths = lengths + np.where(lay.length_dof >= 0, padded[..., lay.length_dof], 0.0)
-    offsets = lengths[..., None] * skel.directions  # (..., n, 3)
-    shifts = None
-    if len(lay.trans_dof):
-        shifts = np.zeros(batch + (n, 3))
-        contrib = dofs[..., lay.trans_dof, None] * lay.trans_axis
-        for j, b in enumerate(lay.bone[lay.trans_dof]):
-            shifts[..., b, :] += contrib[..., j, :]
-    R = np.empty(batch + (n, 3, 3))
-    starts = np.empty(batch + (n, 3))
-    ends = np.empty(batch + (n, 3))
-    R[..., 0, :, :] = local[..., 0, :, :]
-    starts[..., 0, :] = root
-    ends[..., 0, :] = root
-    parents = skel.parents
-    for lo, hi in skel.levels[1:]:
-        p = parents[lo:hi]
-        Rp = R[..., p, :, :]
-        R[..., lo:hi, :, :] = Rp @ local[..., lo:hi, :, :]
-        st = ends[..., p, :]
-        if shifts is not None:
-            st = st + (Rp @ shifts[..., lo:hi, :, None])[..., 0]
-        starts[..., lo:hi, :] = st
-        ends[..., lo:hi, :] = st + (R[..., lo:hi, :, :] @ offsets[..., lo:hi, :, None])[..., 0]
-    return FKResult(R, starts, ends, slots)
+    for b in range(1, skel.n_bones):
+        sl = skel.dof_slice(b)
+        kinds = lay.kind[sl]
+        if lk.tdof_link[b] >= 0:
+            t = np.zeros(dofs.shape[:-1] + (3,))
+            for d, k in zip(range(sl.start, sl.stop), kinds):
+                if DofKind.TX <= k <= DofKind.TZ:
+                    t = t + dofs[..., d, None] * skel.C[b][:, k - DofKind.TX]
+            q[..., int(lk.tdof_link[b]), :3, 3] = t
+        ld = lay.length_dof[b]
+        if ld >= 0:
+            q[..., int(lk.offset_link[b]), :3, 3] = (skel.lengths[b] + dofs[..., ld, None]) * skel.directions[b]
 
 
 def dof_axes(skel: Skeleton, fk: FKResult) -> tuple[np.ndarray, np.ndarray]:
     """World axis and pivot of every dof: ``(..., n_dofs, 3)`` each.
 
-    Rotation dof in slot ``s`` of bone ``b``: axis ``A_p S_2 .. S_{s+1} u_s``, pivot the
-    bone's start. Translation dof: axis ``A_p u``. ``l`` dof: the bone's world direction.
+    Rotation dof: its rotation axis and the bone's start. Translation dof: the direction it
+    moves the bone. ``l`` dof: the bone's world direction. (Pivots matter for rotations only.)
     """
-    lay = skel.layout
-    batch = fk.starts.shape[:-2]
-    n = skel.n_bones
-    Rp = np.empty(batch + (n, 3, 3))
-    Rp[..., 0, :, :] = _EYE
-    Rp[..., 1:, :, :] = fk.R_world[..., skel.parents[1:], :, :]
-    g2 = Rp
-    g1 = g2 @ fk.slots[..., 2, :, :]
-    g0 = g1 @ fk.slots[..., 1, :, :]
-    u = lay.rot_slot_axis  # (n, 3, 3)
-    slot_axes = np.stack(
-        [(g0 @ u[:, 0, :, None])[..., 0], (g1 @ u[:, 1, :, None])[..., 0], (g2 @ u[:, 2, :, None])[..., 0]], axis=-2
-    )  # (..., n, 3 slots, 3)
-    axes = np.zeros(batch + (skel.n_dofs, 3))
-    used = lay.rot_slot_dof >= 0
-    b_idx, s_idx = np.nonzero(used)
-    axes[..., lay.rot_slot_dof[b_idx, s_idx], :] = slot_axes[..., b_idx, s_idx, :]
-    if len(lay.trans_dof):
-        tb = lay.bone[lay.trans_dof]
-        axes[..., lay.trans_dof, :] = (Rp[..., tb, :, :] @ lay.trans_axis[:, :, None])[..., 0]
-    lb = np.flatnonzero(lay.length_dof >= 0)
-    if len(lb):
-        axes[..., lay.length_dof[lb], :] = (fk.R_world[..., lb, :, :] @ skel.directions[lb, :, None])[..., 0]
-    pivots = fk.starts[..., lay.bone, :]
-    return axes, pivots
+    lk = _links(skel)
+    frames = fk.links[..., lk.dof_frame, :, :]
+    axes = (frames[..., :3, :3] @ lk.dof_axis_local[:, :, None])[..., 0]
+    return axes, frames[..., :3, 3]
 
 
 def rotation_dof_mask(skel: Skeleton) -> np.ndarray:
     """``(n_dofs,)`` bool: which dofs are rotations."""
     return skel.layout.kind <= int(DofKind.RZ)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product along the last axis, broadcasting (faster than ``np.cross`` on small arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def position_jacobian(
@@ -151,18 +269,22 @@ def position_jacobian(
 
     Column for a rotation dof: ``a_i x (e - r_i)``; for a translation or ``l`` dof: its
     axis. Dofs that do not move ``bone`` give zero columns. Returns ``(..., 3, k)`` for
-    ``k = len(dofs)`` (all dofs when None). Root translation is not a dof here: its
+    ``k = len(dofs)`` (all dofs when None). The root translation is not a dof: its
     columns are the identity.
     """
     if dofs is None:
         dofs = np.arange(skel.n_dofs)
+    dofs = np.asarray(dofs, dtype=np.int64)
     axes, pivots = axes_pivots if axes_pivots is not None else dof_axes(skel, fk)
     e = fk.ends[..., bone, :] if point is None else np.asarray(point, dtype=float)
     a = axes[..., dofs, :]
     rot = rotation_dof_mask(skel)[dofs]
-    cols = np.where(rot[:, None], np.cross(a, e[..., None, :] - pivots[..., dofs, :]), a)
+    cols = cross(a, e[..., None, :] - pivots[..., dofs, :])
+    if not np.all(rot):
+        cols = np.where(rot[:, None], cols, a)
     moves = np.isin(skel.layout.bone[dofs], skel.chain(bone))
-    cols = cols * moves[:, None]
+    if not np.all(moves):
+        cols = cols * moves[:, None]
     return np.swapaxes(cols, -1, -2)
 
 
