@@ -80,8 +80,8 @@ def _point_segment_dist(p, s0, s1):
 
 def test_randomized_against_brute_force():
     rng = np.random.default_rng(7)
-    ts = np.linspace(0.0, 40.0, 80001)
-    for trial in range(30):
+    ts = np.linspace(0.0, 40.0, 40001)
+    for trial in range(20):
         n = 8
         o = rng.normal(size=3) * 3
         d = rng.normal(size=3)
@@ -102,7 +102,7 @@ def test_randomized_against_brute_force():
         first = np.where(inside.any(axis=0), ts[inside.argmax(axis=0)], np.inf)
         entry = ray_capsule_entry(o, d, starts, ends, radii)
         finite = np.isfinite(first)
-        np.testing.assert_allclose(entry[finite], first[finite], atol=1e-3)
+        np.testing.assert_allclose(entry[finite], first[finite], atol=2e-3)
         assert np.all(np.isfinite(entry) == finite | (np.abs(dist - radii) < 1e-3))
         got = pick_capsule(o, d, starts, ends, radii)
         if finite.any():

@@ -183,7 +183,7 @@ def test_two_viewports_side_by_side(renderer, ctx):
 def test_zero_length_and_degenerate_bones(renderer, target):
     s, e = figure(65.0)
     e[2] = s[2]  # zero-length neck->head
-    e[0] = s[0] + np.array([0, -1e-3, 0]) * 0  # another zero-length
+    e[0] = s[0]  # zero-length root bone
     s = np.r_[s, [[0, 0, 0]]]
     e = np.r_[e, [[0, -5.0, 0]]]  # straight down (-y, the singular direction)
     cam = framed_camera(s, e, W / H, "right")
@@ -221,5 +221,37 @@ def test_render_speed(renderer, ctx):
         ms = (time.perf_counter() - t0) / n * 1e3
         print(f"render 1280x720, 31 bones + 10 markers: {ms:.1f} ms/frame")
         assert ms < 100  # generous: the machine is shared
+    finally:
+        t.release()
+
+
+def test_screenshot_three_quarter(renderer, ctx):
+    """Writes artifacts/render_three_quarter.png (1280x720) for a human look."""
+    t = OffscreenTarget(ctx, 1280, 720)
+    try:
+        s, e = figure(1.8)
+        cam = framed_camera(s, e, 1280 / 720, "front")
+        cam.orbit(0.6, 0.3)
+        colors = np.tile((0.80, 0.62, 0.38, 1.0), (len(s), 1))
+        colors[12:14] = (0.35, 0.75, 0.95, 1.0)  # a "selected" chain
+        goals = (np.array([[0.75, 1.45, 0.3]]), [(1.0, 0.8, 0.15, 1.0)], 0.03)
+        img = render(renderer, t, cam, s, e, colors, markers=goals)
+        assert img.std() > 5
+        from PIL import Image
+
+        ARTIFACTS.mkdir(exist_ok=True)
+        Image.fromarray(img).save(ARTIFACTS / "render_three_quarter.png")
+    finally:
+        t.release()
+
+
+def test_target_resize_and_no_msaa(renderer, ctx):
+    t = OffscreenTarget(ctx, 64, 48, samples=0)
+    try:
+        assert t.samples == 0 and t.read().shape == (48, 64, 3)
+        t.resize(80, 30)
+        s, e = figure()
+        img = render(renderer, t, framed_camera(s, e, 80 / 30), s, e)
+        assert img.shape == (30, 80, 3) and is_colour(img, BONE).any()
     finally:
         t.release()

@@ -311,7 +311,7 @@ class SkeletonRenderer:
             (or root start) uses row i.
         markers: (positions (m, 3), colors (m, 4), radius float or (m,)) or None; drawn
             lit, plus a faint see-through pass where hidden behind bones.
-        grid_y: ground height (None: no grid); grid_extent (half size, default 3x the
+        grid_y: ground height (None: no grid); grid_extent (half size, default 2.5x the
             skeleton's size) and grid_spacing (default a "nice" 1/2/5 x 10^k step of
             about 1/10 of the size); grid_centre (x, z), default the skeleton's centre
             snapped to the spacing.
@@ -415,7 +415,7 @@ class SkeletonRenderer:
         # ---- ground grid (blended over background, occluded by bones)
         if grid_y is not None:
             spacing = grid_spacing if grid_spacing else _nice_step(size / 10.0)
-            extent = grid_extent if grid_extent else max(3.0 * size, 10 * spacing)
+            extent = grid_extent if grid_extent else max(2.5 * size, 10 * spacing)
             if grid_centre is None:
                 mid = (lo + hi) / 2.0
                 grid_centre = np.round(mid[[0, 2]] / (5 * spacing)) * 5 * spacing
@@ -453,8 +453,8 @@ class SkeletonRenderer:
         ctx.disable(moderngl.BLEND | moderngl.CULL_FACE | moderngl.DEPTH_TEST)
         ctx.viewport = viewport
 
-    GRID_MINOR = (0.40, 0.42, 0.45, 0.30)
-    GRID_MAJOR = (0.50, 0.52, 0.56, 0.60)
+    GRID_MINOR = (0.40, 0.42, 0.45, 0.20)
+    GRID_MAJOR = (0.50, 0.52, 0.56, 0.45)
     GRID_X_AXIS = (0.80, 0.32, 0.32, 0.85)  # the line z = 0, along world x
     GRID_Z_AXIS = (0.32, 0.48, 0.85, 0.85)  # the line x = 0, along world z
 
@@ -486,7 +486,7 @@ class SkeletonRenderer:
     def _draw_axes(self, rot: np.ndarray, viewport, light) -> None:
         ctx = self.ctx
         x, y, w, h = viewport
-        side = int(np.clip(0.13 * min(w, h), 48, 110))
+        side = int(np.clip(0.16 * min(w, h), 56, 120))
         if side >= min(w, h):
             return
         pad = max(4, side // 8)
