@@ -375,3 +375,26 @@ def test_ffmpeg_dying_mid_recording(tmp_path):
     rec.close()
     assert out.read_bytes() == b"precious"
     assert no_partials(tmp_path)
+
+
+@pytest.mark.parametrize("name", ["exit.mp4", "exit.gif"])
+def test_atexit_closes_forgotten_recorder(tmp_path, name):
+    out = tmp_path / name
+    script = textwrap.dedent(
+        f"""
+        import sys, numpy as np
+        sys.path.insert(0, {SRC!r})
+        from ikpose.record import open_recorder
+        rec = open_recorder({str(out)!r}, fps=10)
+        for k in range(12):
+            rec.write(np.full((120, 160, 3), 20 * k, np.uint8))
+        # no close(): the atexit hook finishes the file
+        """
+    )
+    subprocess.run([sys.executable, "-c", script], check=True, timeout=30)
+    if name.endswith(".mp4"):
+        assert mp4_frame_count(out) == 12
+    else:
+        with Image.open(out) as im:
+            assert im.n_frames == 12
+    assert no_partials(tmp_path)
