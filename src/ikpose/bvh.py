@@ -41,14 +41,12 @@ Conventions
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import re
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator, Sequence
 
 import numpy as np
 
@@ -581,11 +579,10 @@ def read_bvh(path: str | os.PathLike) -> Bvh:
         raise BvhError(path, data.count(b"\n", 0, data.index(b"\x00")) + 1, "NUL byte: this is a binary file, not BVH text")
     try:
         text = data.decode("utf-8")
-    except UnicodeDecodeError as e:
+    except UnicodeDecodeError:
         # Not UTF-8: joint names are the only place non-ASCII can matter, so
         # fall back to Latin-1 (every byte decodes) and let the grammar judge.
         text = data.decode("latin-1")
-        del e
     return parse_bvh(text, path=path)
 
 
