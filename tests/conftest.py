@@ -1,0 +1,58 @@
+"""Shared fixtures: where the real mocap files are, and the bundled skeleton.
+
+Tests over ``../shared/mocap`` skip with a clear reason when that folder is absent (a
+user's fresh clone); CI and the developers' machines have it beside the checkout.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src"
+MOCAP = Path(os.environ.get("IKPOSE_MOCAP", ROOT.parent / "shared" / "mocap"))
+ARTIFACTS = ROOT / "artifacts"
+
+ASF_FILES = sorted(MOCAP.glob("*/*.asf")) if MOCAP.is_dir() else []
+AMC_PAIRS = [
+    ("cmu/01.asf", "cmu/01_09.amc"),
+    ("cmu/02.asf", "cmu/02_01.amc"),
+    ("cmu/03.asf", "cmu/03_01.amc"),
+    ("cmu/07.asf", "cmu/07_12.amc"),
+    ("cmu/09.asf", "cmu/09_06.amc"),
+    ("cmu/16.asf", "cmu/16_15.amc"),
+    ("other/blade_trial1.asf", "other/blade_trial1.amc"),
+    ("other/endorphin_character01.asf", "other/endorphin_walking.amc"),
+    ("other/pyasfamc_test.asf", "other/pyasfamc_test.amc"),
+    ("other/vicon_fullbody5_B0035.asf", "other/vicon_fullbody5_B0035_S02_T01.amc"),
+]
+
+
+def need_mocap() -> Path:
+    """The shared mocap folder, or skip the calling test with the reason."""
+    if not MOCAP.is_dir():
+        pytest.skip(f"shared mocap data not found at {MOCAP} (set IKPOSE_MOCAP or place ../shared/mocap beside the checkout)")
+    return MOCAP
+
+
+def mocap_params(items):
+    """Parametrize over shared files; one skipped placeholder when the folder is absent."""
+    if not MOCAP.is_dir():
+        return [pytest.param(None, marks=pytest.mark.skip(reason=f"shared mocap data not found at {MOCAP}"))]
+    return items
+
+
+@pytest.fixture(scope="session")
+def default_asf() -> Path:
+    from ikpose.resources import default_skeleton_path
+
+    return default_skeleton_path()
+
+
+@pytest.fixture
+def artifacts() -> Path:
+    ARTIFACTS.mkdir(exist_ok=True)
+    return ARTIFACTS
