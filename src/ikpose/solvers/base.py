@@ -1,0 +1,131 @@
+"""The one small interface every IK method implements, and the stopping logic they share."""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from typing import ClassVar
+
+import numpy as np
+
+from ..skeleton import Pose
+from .problem import IKProblem
+from .result import SolveResult, SolveState, StopReason
+
+
+class Solver(ABC):
+    """An IK method. Subclasses implement :meth:`iterate` (one iteration) and optionally
+    :meth:`start`; the loop, the stopping rules and the result live here, once.
+
+    Stopping (checked after every iteration, in this order):
+
+    - ``CONVERGED``: every goal's distance <= ``problem.tolerance``;
+    - ``MAX_ITERATIONS``: ``settings.max_iterations`` iterations in total;
+    - ``STALLED``: the error has not dropped by more than ``settings.stall_rtol`` (relative)
+      over the last ``settings.stall_window`` iterations.
+
+    Any stop other than ``CONVERGED`` is reported as ``UNREACHABLE`` instead when a target is
+    farther from its chain's root joint than the chain is long
+    (:meth:`IKProblem.out_of_reach`), or, for a stall, when the pose is a stationary point of
+    the weighted squared error (:meth:`IKProblem.stationary`: fully stretched toward a far
+    target, blocked by pins or joint limits).
+    """
+
+    name: ClassVar[str] = ""
+
+    def start(self, problem: IKProblem, q: np.ndarray) -> dict:
+        """Method state for a new solve (e.g. the DLS damping)."""
+        return {}
+
+    @abstractmethod
+    def iterate(self, problem: IKProblem, q: np.ndarray, state: dict) -> tuple[np.ndarray, np.ndarray]:
+        """One iteration from state vector ``q (n_dofs + 3,)``: returns the new ``q`` (within
+        the limits of the unknowns) and its effector positions ``(n_goals, 3)``."""
+
+    # -- public ---------------------------------------------------------------------------
+    def solve(self, problem: IKProblem, pose: Pose, *, state: SolveState | None = None) -> SolveResult:
+        """Iterate until a stop rule fires (never raises for non-convergence)."""
+        return self._run(problem, pose, problem.settings.max_iterations, state)
+
+    def step(self, problem: IKProblem, pose: Pose, *, iterations: int = 1, state: SolveState | None = None) -> SolveResult:
+        """At most ``iterations`` iterations (the GUI's incremental mode). Pass the previous
+        result's ``state`` to continue that solve exactly (damping, history, iteration count):
+        repeated ``step`` calls then give the same poses as one ``solve``. ``reason`` is
+        ``RUNNING`` while no stop rule has fired."""
+        if iterations < 1:
+            from .problem import IKInputError
+
+            raise IKInputError(f"step: iterations must be >= 1, not {iterations}")
+        return self._run(problem, pose, iterations, state)
+
+    # -- shared loop ----------------------------------------------------------------------
+    def _run(self, problem: IKProblem, pose: Pose, budget: int, state: SolveState | None) -> SolveResult:
+        t0 = time.perf_counter()
+        settings = problem.settings
+        tol = problem.tolerance
+        q = problem.state(pose)
+        if state is not None and state.problem is problem and state.solver == self.name:
+            history = list(state.history)
+            total = state.total_iterations
+            mstate = state.method
+            d = problem.distances(q)
+            if state.reason is not StopReason.RUNNING:
+                budget = 0
+        else:
+            E = problem.model.positions(q)
+            d = problem.distances(q, E)
+            history = [float(d.max())]
+            total = 0
+            mstate = self.start(problem, q)
+        reason = StopReason.CONVERGED if d.max() <= tol else StopReason.RUNNING
+        if state is not None and state.problem is problem and state.reason is not StopReason.RUNNING:
+            reason = state.reason
+        n = 0
+        window = settings.stall_window
+        while reason is StopReason.RUNNING and n < budget:
+            q_new, E = self.iterate(problem, q, mstate)
+            n += 1
+            total += 1
+            d_new = problem.distances(q_new, E)
+            if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(d_new))):
+                reason = StopReason.STALLED  # numerical failure: keep the last good pose
+                history.append(history[-1])
+                continue
+            q, d = q_new, d_new
+            err = float(d.max())
+            history.append(err)
+            if err <= tol:
+                reason = StopReason.CONVERGED
+            elif total >= settings.max_iterations:
+                reason = StopReason.MAX_ITERATIONS
+            elif len(history) > window and history[-1] > history[-1 - window] * (1.0 - settings.stall_rtol):
+                reason = StopReason.STALLED
+        if reason in (StopReason.STALLED, StopReason.MAX_ITERATIONS) and (state is None or state.reason is StopReason.RUNNING):
+            far = problem.out_of_reach(q) & (d > tol)
+            if np.any(far) or (reason is StopReason.STALLED and problem.stationary(q)):
+                reason = StopReason.UNREACHABLE
+        new_state = SolveState(problem, self.name, q, history, total, mstate, reason)
+        return SolveResult(
+            pose=problem.pose(q),
+            converged=bool(d.max() <= tol),
+            iterations=n,
+            errors=np.array(d),
+            error=float(d.max()),
+            history=tuple(history),
+            reason=reason,
+            time_ms=(time.perf_counter() - t0) * 1e3,
+            solver=self.name,
+            state=new_state,
+        )
+
+
+# -- helpers shared by the Jacobian methods ------------------------------------------------
+def clamp_residual(r: np.ndarray, max_delta: float) -> np.ndarray:
+    """Buss & Kim: shorten each goal's error vector ``(..., g, 3)`` to at most ``max_delta``."""
+    n = np.sqrt(np.sum(r * r, axis=-1, keepdims=True))
+    return r * np.minimum(1.0, max_delta / np.maximum(n, 1e-300))
+
+
+def weighted_sse(problem: IKProblem, E: np.ndarray) -> float:
+    d = problem.targets - E
+    return float(np.sum(problem.weights * np.sum(d * d, axis=-1)))

@@ -1,0 +1,356 @@
+"""Goals, settings and the compiled :class:`IKProblem`.
+
+A problem is compiled once per (skeleton, goals, settings); moving the targets during a drag
+is :meth:`IKProblem.with_targets`, which reuses everything compiled.
+
+Units: lengths are the skeleton file's raw units, angles radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from ..errors import IkposeError
+from ..fk import forward_kinematics
+from ..skeleton import Pose, Skeleton
+from .kinematics import make_model
+
+
+class IKInputError(IkposeError):
+    """Bad input to a solve: unknown bone, NaN/inf target or weight, empty chain, bad settings."""
+
+
+class JacobianKind(str, Enum):
+    """How the ``jacobian`` solver builds its Jacobian."""
+
+    ANALYTIC = "analytic"  # columns a_i x (e - r_i)
+    NUMERIC = "numeric"  # forward differences, one batched FK over k+1 perturbed poses
+
+
+@dataclass(frozen=True, eq=False)
+class Goal:
+    """Bring the effector point of ``bone`` (its end; the root's: the root position) to
+    ``target (3,)`` (raw units, world frame), with least-squares ``weight``. ``pinned``
+    marks a goal that holds a bone where it is (see :func:`pin`)."""
+
+    bone: str | int
+    target: tuple[float, float, float]
+    weight: float = 1.0
+    pinned: bool = False
+
+
+def effector_positions(skel: Skeleton, pose: Pose, bones) -> np.ndarray:
+    """World effector points ``(len(bones), 3)`` of ``bones`` in ``pose``."""
+    ends = forward_kinematics(skel, pose).ends
+    return ends[[skel.index(b) if isinstance(b, str) else int(b) for b in bones]]
+
+
+def pin(skel: Skeleton, pose: Pose, bone: str | int, *, weight: float = 1.0) -> Goal:
+    """A goal that holds ``bone``'s effector point where it is in ``pose``."""
+    p = effector_positions(skel, pose, [bone])[0]
+    return Goal(bone, (float(p[0]), float(p[1]), float(p[2])), weight, True)
+
+
+@dataclass(frozen=True)
+class IKSettings:
+    """Settings of a solve. Each solver reads the options that concern it.
+
+    Problem (all methods):
+      ``max_iterations`` cap for :meth:`Solver.solve`; ``tolerance`` on the max goal
+      distance (None: ``1e-4 *`` the skeleton's height, its rest-pose extent); ``chain_length``
+      bones with dofs per goal, counted from the goal bone (None: to the root);
+      ``root_translation`` adds the root position as 3 unknowns; ``locked`` dofs that never
+      move (dof indices, ``"bone.rx"`` names or bone names); ``limits`` keeps every dof in
+      its ASF range; ``stall_window``/``stall_rtol``: stop as stalled when the error has not
+      dropped by more than ``stall_rtol`` (relative) over that many iterations.
+    Jacobian methods:
+      ``step`` (alpha) scales each update; ``max_delta`` clamps the task-space error
+      ``delta_e`` of each goal to this length (Buss & Kim; None: ``0.25 *`` height);
+      ``max_dtheta`` caps the largest joint change of one update (radians, None: off).
+    ``jacobian``: ``jacobian`` (analytic | numeric), ``fd_delta`` forward-difference step
+      (radians / units), ``svd_rcond`` singular values below ``svd_rcond * sigma_max`` are
+      dropped from the pseudoinverse.
+    ``dls``: ``damping`` fixed lambda in units of the skeleton height (None: adaptive,
+      Levenberg-Marquardt style between ``damping_min`` and ``1e3`` times height).
+    ``ccd``: ``max_angle`` per hinge update (radians, None: off).
+    """
+
+    max_iterations: int = 100
+    tolerance: float | None = None
+    chain_length: int | None = None
+    root_translation: bool = False
+    locked: tuple = ()
+    limits: bool = True
+    stall_window: int = 8
+    stall_rtol: float = 1e-3
+    step: float = 1.0
+    max_delta: float | None = None
+    max_dtheta: float | None = 0.5
+    jacobian: JacobianKind | str = JacobianKind.ANALYTIC
+    fd_delta: float = 1e-6
+    svd_rcond: float = 1e-3
+    damping: float | None = None
+    damping_min: float = 1e-3
+    max_angle: float | None = None
+
+    def validated(self) -> "IKSettings":
+        """Check every value; IKInputError naming the bad one."""
+
+        def bad(msg):
+            raise IKInputError(f"solver settings: {msg}")
+
+        if not isinstance(self.max_iterations, (int, np.integer)) or self.max_iterations < 1:
+            bad(f"max_iterations must be an integer >= 1, not {self.max_iterations!r}")
+        for name in ("tolerance", "max_delta", "max_dtheta", "damping", "max_angle"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                bad(f"{name} must be a positive finite number or None, not {v!r}")
+        for name in ("fd_delta", "svd_rcond", "damping_min", "stall_rtol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                bad(f"{name} must be a positive finite number, not {v!r}")
+        if not (math.isfinite(self.step) and 0 < self.step <= 1):
+            bad(f"step must be in (0, 1], not {self.step!r}")
+        if self.chain_length is not None and (not isinstance(self.chain_length, (int, np.integer)) or self.chain_length < 1):
+            bad(f"chain_length must be an integer >= 1 or None, not {self.chain_length!r}")
+        if not isinstance(self.stall_window, (int, np.integer)) or self.stall_window < 2:
+            bad(f"stall_window must be an integer >= 2, not {self.stall_window!r}")
+        try:
+            kind = JacobianKind(self.jacobian)
+        except ValueError:
+            bad(f"jacobian must be one of {[k.value for k in JacobianKind]}, not {self.jacobian!r}")
+        if kind is not self.jacobian:
+            object.__setattr__(self, "jacobian", kind)
+        return self
+
+
+def skeleton_height(skel: Skeleton) -> float:
+    """Largest extent of the rest pose (bone starts and ends), raw units; >= a tiny floor."""
+    cached = skel._cache.get("ik_height")
+    if cached is None:
+        fk = forward_kinematics(skel, skel.rest_pose())
+        pts = np.concatenate([fk.starts, fk.ends])
+        h = float(np.max(np.ptp(pts, axis=0)))
+        if not h > 0:
+            h = float(np.sum(skel.lengths)) or 1.0
+        cached = skel._cache["ik_height"] = h
+    return cached
+
+
+def _resolve_locked(skel: Skeleton, locked) -> np.ndarray:
+    names = skel._cache.get("ik_dof_names")
+    if names is None:
+        names = skel._cache["ik_dof_names"] = {n: i for i, n in enumerate(skel.dof_names())}
+    out: list[int] = []
+    for item in locked:
+        if isinstance(item, (int, np.integer)):
+            if not 0 <= int(item) < skel.n_dofs:
+                raise IKInputError(f"locked dof index {item} out of range 0..{skel.n_dofs - 1}")
+            out.append(int(item))
+        elif isinstance(item, str) and item in names:
+            out.append(names[item])
+        elif isinstance(item, str):
+            try:
+                b = skel.index(item)
+            except IkposeError:
+                raise IKInputError(f"locked: {item!r} is neither a dof name (bone.rx) nor a bone of the skeleton") from None
+            sl = skel.dof_slice(b)
+            out.extend(range(sl.start, sl.stop))
+        else:
+            raise IKInputError(f"locked: cannot read {item!r} as a dof")
+    return np.asarray(sorted(set(out)), dtype=np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class IKProblem:
+    """A compiled problem. Build with :meth:`IKProblem.build` (or :func:`make_problem`).
+
+    ``bones (g,)`` goal bone indices, ``targets (g, 3)``, ``weights (g,)``, ``pinned (g,)``,
+    ``active (k,)`` dof indices that move, ``unknowns (n,)`` indices into the state vector
+    ``q = [dofs, root_translation]`` (``n = k`` or ``k + 3``), ``lower/upper (n,)`` limits of
+    the unknowns (``+-inf`` when limits are off), ``tolerance``, ``height``, ``reach (g,)``
+    (length of each goal's movable chain; inf with root translation) and ``model`` (the
+    kinematics, see :mod:`ikpose.solvers.kinematics`).
+    """
+
+    skeleton: Skeleton
+    goals: tuple[Goal, ...]
+    settings: IKSettings
+    bones: np.ndarray
+    targets: np.ndarray
+    weights: np.ndarray
+    pinned: np.ndarray
+    active: np.ndarray
+    unknowns: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    tolerance: float
+    height: float
+    reach: np.ndarray
+    top_bone: np.ndarray  # (g,) topmost bone whose dofs move goal j (its start is the pivot), -1 none
+    model: object
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def build(cls, skel: Skeleton, goals, settings: IKSettings | None = None) -> "IKProblem":
+        settings = (settings or IKSettings()).validated()
+        goals = tuple(goals)
+        if not goals:
+            raise IKInputError("an IK problem needs at least one goal")
+        bones, targets, weights, pinned = [], [], [], []
+        for n, g in enumerate(goals):
+            if not isinstance(g, Goal):
+                raise IKInputError(f"goal {n}: expected a Goal, not {type(g).__name__}")
+            if isinstance(g.bone, str):
+                try:
+                    b = skel.index(g.bone)
+                except IkposeError as exc:
+                    raise IKInputError(f"goal {n}: {exc}") from None
+            elif isinstance(g.bone, (int, np.integer)) and 0 <= int(g.bone) < skel.n_bones:
+                b = int(g.bone)
+            else:
+                raise IKInputError(f"goal {n}: bad bone {g.bone!r}")
+            t = np.asarray(g.target, dtype=float)
+            if t.shape != (3,):
+                raise IKInputError(f"goal {n} ({skel.names[b]}): target must be 3 numbers, got shape {t.shape}")
+            if not np.all(np.isfinite(t)):
+                raise IKInputError(f"goal {n} ({skel.names[b]}): target {t.tolist()} is not finite")
+            w = float(g.weight)
+            if not (math.isfinite(w) and w > 0):
+                raise IKInputError(f"goal {n} ({skel.names[b]}): weight must be positive and finite, not {g.weight!r}")
+            bones.append(b)
+            targets.append(t)
+            weights.append(w)
+            pinned.append(bool(g.pinned))
+        chosen: set[int] = set()
+        for b in bones:
+            chosen.update(int(d) for d in skel.chain_dofs(b, length=settings.chain_length))
+        locked = _resolve_locked(skel, settings.locked)
+        active = np.asarray(sorted(chosen - set(locked.tolist())), dtype=np.int64)
+        rt = bool(settings.root_translation)
+        if len(active) == 0 and not rt:
+            raise IKInputError(
+                f"nothing can move: the chains of {[skel.names[b] for b in bones]} have no unlocked dofs"
+            )
+        dof_bone = skel.layout.bone
+        reach, top = [], []
+        for n, b in enumerate(bones):
+            chain = skel.chain(b)
+            moving = [int(x) for x in chain if np.any(dof_bone[active] == x)]
+            if not moving and not rt and not pinned[n]:
+                raise IKInputError(f"goal {n} ({skel.names[b]}): no unlocked dof moves this bone (empty chain)")
+            t_b = max(moving, key=lambda x: list(chain).index(x)) if moving else -1
+            top.append(t_b)
+            if rt:
+                reach.append(math.inf)
+            elif t_b < 0:
+                reach.append(0.0)
+            else:
+                upto = list(chain)[: list(chain).index(t_b) + 1]
+                reach.append(float(np.sum(skel.lengths[upto])))
+        model = make_model(skel, bones, active, root_translation=rt)
+        unknowns = model.unknowns
+        lim = np.concatenate([skel.limits, np.full((3, 2), [-math.inf, math.inf])])[unknowns]
+        if not settings.limits:
+            lim = np.full_like(lim, math.inf) * np.array([-1.0, 1.0])
+        height = skeleton_height(skel)
+        tol = settings.tolerance if settings.tolerance is not None else 1e-4 * height
+        for a in (lim,):
+            a.setflags(write=False)
+        return cls(
+            skeleton=skel, goals=goals, settings=settings,
+            bones=np.asarray(bones, dtype=np.int64), targets=np.asarray(targets, dtype=float),
+            weights=np.asarray(weights, dtype=float), pinned=np.asarray(pinned, dtype=bool),
+            active=active, unknowns=unknowns, lower=np.ascontiguousarray(lim[:, 0]), upper=np.ascontiguousarray(lim[:, 1]),
+            tolerance=float(tol), height=height, reach=np.asarray(reach, dtype=float),
+            top_bone=np.asarray(top, dtype=np.int64), model=model,
+        )
+
+    # -- derived ---------------------------------------------------------------------------
+    @property
+    def n_goals(self) -> int:
+        return len(self.bones)
+
+    @property
+    def n_unknowns(self) -> int:
+        return len(self.unknowns)
+
+    def with_targets(self, targets) -> "IKProblem":
+        """The same compiled problem with new targets ``(g, 3)`` (e.g. every frame of a drag)."""
+        t = np.array(targets, dtype=float).reshape(self.n_goals, 3)
+        if not np.all(np.isfinite(t)):
+            raise IKInputError(f"targets {t.tolist()} are not finite")
+        goals = tuple(Goal(g.bone, tuple(float(v) for v in tt), g.weight, g.pinned) for g, tt in zip(self.goals, t))
+        return IKProblem(
+            self.skeleton, goals, self.settings, self.bones, t, self.weights, self.pinned, self.active,
+            self.unknowns, self.lower, self.upper, self.tolerance, self.height, self.reach, self.top_bone,
+            self.model, self._cache,
+        )
+
+    def state(self, pose: Pose) -> np.ndarray:
+        """State vector ``q (n_dofs + 3,)`` (or batched) of a pose; unknowns clamped into limits."""
+        dofs = np.asarray(pose.dofs, dtype=float)
+        root = np.asarray(pose.root_translation, dtype=float)
+        skel = self.skeleton
+        if dofs.shape[-1:] != (skel.n_dofs,) or root.shape != dofs.shape[:-1] + (3,):
+            raise IKInputError(f"pose shapes {root.shape}, {dofs.shape} do not fit a skeleton with {skel.n_dofs} dofs")
+        q = np.concatenate([dofs, root], axis=-1)
+        if not np.all(np.isfinite(q)):
+            raise IKInputError("the start pose has NaN or infinite values")
+        q[..., self.unknowns] = np.clip(q[..., self.unknowns], self.lower, self.upper)
+        return q
+
+    def pose(self, q: np.ndarray) -> Pose:
+        nd = self.skeleton.n_dofs
+        return Pose(np.array(q[..., nd:]), np.array(q[..., :nd]))
+
+    def distances(self, q: np.ndarray, E: np.ndarray | None = None) -> np.ndarray:
+        """Distance of each effector to its target ``(..., g)``."""
+        if E is None:
+            E = self.model.positions(q)
+        d = self.targets - E
+        return np.sqrt(np.sum(d * d, axis=-1))
+
+    def pivots(self, q: np.ndarray) -> np.ndarray:
+        """Start of each goal's topmost moving bone ``(g, 3)`` (the chain's root joint)."""
+        fk = forward_kinematics(self.skeleton, self.pose(q))
+        tb = np.where(self.top_bone >= 0, self.top_bone, 0)
+        return fk.starts[tb]
+
+    def out_of_reach(self, q: np.ndarray) -> np.ndarray:
+        """``(g,)`` bool: target farther from the chain's root joint than the chain is long."""
+        if self.settings.root_translation:
+            return np.zeros(self.n_goals, dtype=bool)
+        d = np.linalg.norm(self.targets - self.pivots(q), axis=-1)
+        return d > self.reach + self.tolerance
+
+    def stationary(self, q: np.ndarray, *, rtol: float = 1e-2) -> bool:
+        """True when no small move of the free unknowns reduces the weighted squared error:
+        the projected gradient ``J^T W r`` (dofs at a limit that push outwards removed) is
+        below ``rtol * |J|_F * |W^(1/2) r|``. A local minimum: the targets cannot be reached
+        from here."""
+        E, J = self.model.jacobian(q)
+        sw = np.repeat(np.sqrt(self.weights), 3)
+        r = (self.targets - E).reshape(-1) * sw
+        Jw = J * sw[:, None]
+        grad = Jw.T @ r
+        x = q[self.unknowns]
+        span = self.upper - self.lower
+        eps = 1e-9 * np.where(np.isfinite(span), span, 1.0)
+        grad = np.where((x <= self.lower + eps) & (grad < 0), 0.0, grad)
+        grad = np.where((x >= self.upper - eps) & (grad > 0), 0.0, grad)
+        scale = np.linalg.norm(Jw) * np.linalg.norm(r)
+        return bool(np.linalg.norm(grad) <= rtol * scale)
+
+
+def make_problem(skel: Skeleton, goals, settings: IKSettings | None = None, **overrides) -> IKProblem:
+    """``IKProblem.build(skel, goals, IKSettings(**overrides))`` (or ``settings`` with overrides)."""
+    if overrides:
+        from dataclasses import replace
+
+        settings = replace(settings or IKSettings(), **overrides)
+    return IKProblem.build(skel, goals, settings)

@@ -1,0 +1,67 @@
+"""What a solve returns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from ..skeleton import Pose
+
+
+class StopReason(str, Enum):
+    """Why a solve (or a :meth:`~ikpose.solvers.base.Solver.step` call) stopped."""
+
+    CONVERGED = "converged"  # every goal within the tolerance
+    MAX_ITERATIONS = "max_iterations"  # the iteration cap was hit first
+    STALLED = "stalled"  # the error stopped dropping, and the targets look reachable
+    UNREACHABLE = "unreachable"  # a target is out of the chain's reach, or no move reduces the error
+    RUNNING = "running"  # step(): the step budget ran out before any of the above
+
+    #: alias: "tolerance" reached
+    TOLERANCE = "converged"
+
+
+@dataclass
+class SolveState:
+    """Opaque carry-over between :meth:`Solver.step` calls (pass ``result.state`` back)."""
+
+    problem: object
+    solver: str
+    q: np.ndarray
+    history: list
+    total_iterations: int
+    method: dict = field(default_factory=dict)
+    reason: StopReason = StopReason.RUNNING
+
+
+@dataclass(frozen=True, eq=False)
+class SolveResult:
+    """The outcome of a solve. Never raised, always returned.
+
+    ``pose``: the final pose (every dof within its limits when limits are on);
+    ``converged``: every goal within the tolerance; ``iterations``: iterations done by this
+    call; ``errors (n_goals,)``: final distance effector-target of each goal (raw units);
+    ``error``: the max of ``errors`` (the quantity compared with the tolerance);
+    ``history``: ``error`` at the start and after every iteration (for plots; with
+    ``step(..., state=...)`` it continues the earlier calls'); ``reason``: a
+    :class:`StopReason`; ``time_ms``: wall time of this call; ``solver``: registry name;
+    ``state``: pass back to ``step`` to continue exactly where this call stopped.
+    """
+
+    pose: Pose
+    converged: bool
+    iterations: int
+    errors: np.ndarray
+    error: float
+    history: tuple
+    reason: StopReason
+    time_ms: float
+    solver: str = ""
+    state: SolveState | None = field(default=None, repr=False)
+
+    @property
+    def done(self) -> bool:
+        """True when the solve stopped for good (anything but ``RUNNING``)."""
+        return self.reason is not StopReason.RUNNING
