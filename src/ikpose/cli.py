@@ -67,6 +67,11 @@ def main(argv: list[str] | None = None) -> int:
     except IkposeError as exc:
         print(f"ikpose {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into e.g. `head`
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:
         print(f"ikpose {args.command}: interrupted", file=sys.stderr)
         return 130

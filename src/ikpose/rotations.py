@@ -83,6 +83,15 @@ def euler_to_matrix(angles: np.ndarray, order: str | tuple[int, ...]) -> np.ndar
     return r
 
 
+def axis_values_matrix(xyz_angles, order: str) -> np.ndarray:
+    """An ASF ``axis``/``orientation`` matrix: the values are the x, y, z angles (radians)
+    and ``order`` the order they are applied in: ``axis 10 20 30 ZYX`` is
+    ``Rx(10) Ry(20) Rz(30)`` (Z applied first). ``(..., 3) -> (..., 3, 3)``."""
+    xyz = np.asarray(xyz_angles, dtype=float)
+    axes = parse_axis_order(order)
+    return euler_to_matrix(xyz[..., list(axes)], axes)
+
+
 def matrix_to_euler(r: np.ndarray, order: str | tuple[int, ...]) -> np.ndarray:
     """Inverse of :func:`euler_to_matrix` for a 3-letter order of distinct axes.
 

@@ -22,8 +22,8 @@ from enum import IntEnum
 import numpy as np
 
 from .errors import IkposeError
-from .asf import ROOT_NAME, AsfSkeleton, load_asf
-from .rotations import euler_to_matrix, matrix_to_euler
+from .asf import ROOT_NAME, AsfError, AsfSkeleton, load_asf
+from .rotations import axis_values_matrix, matrix_to_euler
 
 INCH_IN_METRES = 0.0254
 
@@ -284,7 +284,7 @@ def compile_skeleton(asf: AsfSkeleton) -> Skeleton:
         b = by_name[names[i]]
         directions[i] = b.direction
         lengths[i] = b.length
-        C[i] = euler_to_matrix([to_rad(a) for a in b.axis], b.axis_order)
+        C[i] = axis_values_matrix([to_rad(a) for a in b.axis], b.axis_order)
         dof_tokens.append(b.dofs)
         for tok, (lo_, hi_) in zip(b.dofs, b.limits):
             if tok.startswith("r"):
@@ -296,9 +296,11 @@ def compile_skeleton(asf: AsfSkeleton) -> Skeleton:
     rest_dofs = np.zeros(len(layout.bone))
     orientation = np.array([to_rad(a) for a in asf.root.orientation])
     if np.any(orientation != 0.0):
-        r0 = euler_to_matrix(orientation, asf.root.axis)
+        r0 = axis_values_matrix(orientation, asf.root.axis)
         if len(root_rot_tokens) == 3:
             rest_dofs[:3] = matrix_to_euler(r0, "".join(t[1] for t in root_rot_tokens))
+        else:
+            raise AsfError(asf.path, None, "root orientation needs three root rotation dofs in 'order'")
     rest = Pose(np.array(asf.root.position, dtype=float), rest_dofs)
     index = {nm: i for i, nm in enumerate(names)}
     file_order = (0,) + tuple(index[b.name] for b in asf.bones if b.name in index)
