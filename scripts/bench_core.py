@@ -1,0 +1,118 @@
+#!/usr/bin/env python
+"""Benchmark the core: parse times of every shared ASF/AMC, FK for one pose and for a motion.
+
+Figures are medians over many repetitions; each FK figure is also given as a ratio against
+a plain per-bone loop (``naive_fk`` below) measured in the same run.
+
+    python scripts/bench_core.py [--json] [--mocap ../shared/mocap]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from ikpose.amc import load_amc  # noqa: E402
+from ikpose.asf import load_asf  # noqa: E402
+from ikpose.fk import forward_kinematics  # noqa: E402
+from ikpose.resources import default_skeleton_path  # noqa: E402
+from ikpose.skeleton import Pose, compile_skeleton, load_skeleton  # noqa: E402
+
+
+def timed(fn, *, repeat: int, number: int = 1) -> list[float]:
+    out = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for _ in range(number):
+            fn()
+        out.append((time.perf_counter() - t) / number)
+    return out
+
+
+def naive_fk(skel, pose):
+    """Baseline: one bone at a time, A_i = A_p C M C^T with per-dof rotation matrices."""
+    from ikpose.rotations import rotation_about
+
+    n = skel.n_bones
+    A = np.zeros((n, 3, 3))
+    ends = np.zeros((n, 3))
+    for b in range(n):
+        sl = skel.dof_slice(b)
+        M = np.eye(3)
+        for d in range(sl.start, sl.stop):
+            k = int(skel.layout.kind[d])
+            if k <= 2:
+                M = rotation_about(k, pose.dofs[d]) @ M
+        local = skel.C[b] @ M @ skel.C_inv[b]
+        if b == 0:
+            A[0] = M
+            ends[0] = pose.root_translation
+            continue
+        p = skel.parents[b]
+        A[b] = A[p] @ local
+        ends[b] = ends[p] + skel.lengths[b] * (A[b] @ skel.directions[b])
+    return ends
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--mocap", type=Path, default=ROOT.parent / "shared" / "mocap")
+    args = ap.parse_args()
+    report: dict = {"parse_ms": {}}
+    if args.mocap.is_dir():
+        for asf in sorted(args.mocap.glob("*/*.asf")):
+            report["parse_ms"][str(asf.relative_to(args.mocap))] = 1e3 * statistics.median(timed(lambda: compile_skeleton(load_asf(asf)), repeat=7))
+        pairs = {"cmu/16_15.amc": "cmu/16.asf", "cmu/02_01.amc": "cmu/02.asf", "other/endorphin_walking.amc": "other/endorphin_character01.asf",
+                 "other/blade_trial1.amc": "other/blade_trial1.asf", "other/vicon_fullbody5_B0035_S02_T01.amc": "other/vicon_fullbody5_B0035.asf"}
+        for amc, asf in pairs.items():
+            skel = load_skeleton(args.mocap / asf)
+            report["parse_ms"][amc] = 1e3 * statistics.median(timed(lambda: load_amc(args.mocap / amc, skel), repeat=3))
+    skel = load_skeleton(default_skeleton_path())
+    rng = np.random.default_rng(0)
+    lo, hi = np.nan_to_num(skel.limits[:, 0], neginf=-np.pi), np.nan_to_num(skel.limits[:, 1], posinf=np.pi)
+    poses = [Pose(rng.normal(size=3), rng.uniform(lo, hi)) for _ in range(200)]
+    for p in poses[:5]:
+        assert np.allclose(naive_fk(skel, p), forward_kinematics(skel, p).ends)
+    it = iter(poses * 100)
+    fk_single = timed(lambda: forward_kinematics(skel, next(it)), repeat=2000)
+    it2 = iter(poses * 10)
+    naive_single = timed(lambda: naive_fk(skel, next(it2)), repeat=400)
+    frames = 10_000
+    batch = Pose(rng.normal(size=(frames, 3)), rng.uniform(lo, hi, size=(frames, skel.n_dofs)))
+    fk_batch = timed(lambda: forward_kinematics(skel, batch), repeat=7)
+    report.update({
+        "skeleton": str(default_skeleton_path().name),
+        "n_bones": skel.n_bones,
+        "n_dofs": skel.n_dofs,
+        "fk_single_us_median": 1e6 * statistics.median(fk_single),
+        "fk_single_us_p95": 1e6 * float(np.percentile(fk_single, 95)),
+        "naive_single_us_median": 1e6 * statistics.median(naive_single),
+        "fk_motion_frames_per_s": frames / statistics.median(fk_batch),
+        "naive_frames_per_s": 1 / statistics.median(naive_single),
+    })
+    report["speedup_single_vs_naive"] = report["naive_single_us_median"] / report["fk_single_us_median"]
+    report["speedup_motion_vs_naive"] = report["fk_motion_frames_per_s"] / report["naive_frames_per_s"]
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    for k, v in report["parse_ms"].items():
+        print(f"parse {k:<45} {v:8.2f} ms")
+    print(f"FK one pose ({skel.n_bones} bones): median {report['fk_single_us_median']:.1f} us, p95 {report['fk_single_us_p95']:.1f} us"
+          f"  (naive loop {report['naive_single_us_median']:.1f} us, x{report['speedup_single_vs_naive']:.1f})")
+    print(f"FK motion, {frames} frames at once: {report['fk_motion_frames_per_s']:,.0f} frames/s"
+          f"  (x{report['speedup_motion_vs_naive']:.0f} the naive loop)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
