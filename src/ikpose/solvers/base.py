@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from abc import ABC, abstractmethod
 from typing import ClassVar
@@ -64,47 +65,61 @@ class Solver(ABC):
         settings = problem.settings
         tol = problem.tolerance
         q = problem.state(pose)
-        if state is not None and state.problem is problem and state.solver == self.name:
+        cont = state is not None and state.problem is problem and state.solver == self.name
+        if cont:
             history = list(state.history)
             total = state.total_iterations
             mstate = state.method
+            restarts, since, best = state.restarts, state.since, state.best
             d = problem.distances(q)
-            if state.reason is not StopReason.RUNNING:
-                budget = 0
+            reason = state.reason
         else:
-            E = problem.model.positions(q)
-            d = problem.distances(q, E)
+            d = problem.distances(q)
             history = [float(d.max())]
             total = 0
             mstate = self.start(problem, q)
-        reason = StopReason.CONVERGED if d.max() <= tol else StopReason.RUNNING
-        if state is not None and state.problem is problem and state.reason is not StopReason.RUNNING:
-            reason = state.reason
+            restarts, since, best = 0, 0, None
+            reason = StopReason.CONVERGED if d.max() <= tol else StopReason.RUNNING
         n = 0
         window = settings.stall_window
+        final = reason is not StopReason.RUNNING
         while reason is StopReason.RUNNING and n < budget:
             q_new, E = self.iterate(problem, q, mstate)
             n += 1
             total += 1
-            d_new = problem.distances(q_new, E)
-            if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(d_new))):
+            diff = problem.targets - E
+            d_new = np.sqrt(np.sum(diff * diff, axis=-1))
+            err = float(d_new.max())
+            if not math.isfinite(err):
                 reason = StopReason.STALLED  # numerical failure: keep the last good pose
                 history.append(history[-1])
                 continue
             q, d = q_new, d_new
-            err = float(d.max())
             history.append(err)
             if err <= tol:
                 reason = StopReason.CONVERGED
             elif total >= settings.max_iterations:
                 reason = StopReason.MAX_ITERATIONS
-            elif len(history) > window and history[-1] > history[-1 - window] * (1.0 - settings.stall_rtol):
+            elif len(history) - since > window and history[-1] > history[-1 - window] * (1.0 - settings.stall_rtol):
+                if restarts < settings.restarts and not np.any(problem.out_of_reach(q) & (d > tol)):
+                    if best is None or err < float(best[1].max()):
+                        best = (q, d)
+                    restarts += 1
+                    q = problem.perturbed(q, restarts)
+                    mstate = self.start(problem, q)
+                    d = problem.distances(q)
+                    since = len(history)
+                    history.append(float(d.max()))
+                    continue
                 reason = StopReason.STALLED
-        if reason in (StopReason.STALLED, StopReason.MAX_ITERATIONS) and (state is None or state.reason is StopReason.RUNNING):
+        if reason is not StopReason.RUNNING and best is not None and float(best[1].max()) < float(d.max()):
+            q, d = best
+            history.append(float(d.max()))
+        if not final and reason in (StopReason.STALLED, StopReason.MAX_ITERATIONS):
             far = problem.out_of_reach(q) & (d > tol)
             if np.any(far) or (reason is StopReason.STALLED and problem.stationary(q)):
                 reason = StopReason.UNREACHABLE
-        new_state = SolveState(problem, self.name, q, history, total, mstate, reason)
+        new_state = SolveState(problem, self.name, q, history, total, mstate, reason, restarts, since, best)
         return SolveResult(
             pose=problem.pose(q),
             converged=bool(d.max() <= tol),

@@ -12,14 +12,18 @@
   more than ``max_dtheta``; if the weighted squared error grew, the step is halved (up to 5
   times) so one bad linearisation near a singularity cannot throw the chain around.
 - Limits: see :mod:`.limits`.
+
+Per iteration the Jacobian at the new pose is evaluated together with its effector
+positions (one kinematics call), and kept for the next iteration.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .base import Solver, clamp_residual, weighted_sse
-from .limits import limited_step
+from .base import Solver
 from .problem import IKProblem, JacobianKind
 
 
@@ -42,55 +46,114 @@ def pinv_apply(J: np.ndarray, r: np.ndarray, rcond: float) -> np.ndarray:
     return J.T @ (U @ (inv * (U.T @ r)))
 
 
+def solve_spd(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``A^-1 b`` for a small symmetric positive definite ``A``; 3x3 in plain floats."""
+    if A.shape[0] != 3:
+        return np.linalg.solve(A, b)
+    (a, b1, c), (_, d, e), (_, _, f) = A.tolist()
+    x, y, z = b.tolist()
+    # cofactors of the symmetric matrix [[a b1 c] [b1 d e] [c e f]]
+    c00 = d * f - e * e
+    c01 = c * e - b1 * f
+    c02 = b1 * e - c * d
+    det = a * c00 + b1 * c01 + c * c02
+    if not det > 1e-300 * (abs(a) + abs(d) + abs(f)) ** 3:
+        return np.linalg.lstsq(A, b, rcond=None)[0]
+    c11 = a * f - c * c
+    c12 = b1 * c - a * e
+    c22 = a * d - b1 * b1
+    inv = 1.0 / det
+    return np.array([(c00 * x + c01 * y + c02 * z) * inv, (c01 * x + c11 * y + c12 * z) * inv,
+                     (c02 * x + c12 * y + c22 * z) * inv])
+
+
 class JacobianSolver(Solver):
+    """Truncated-SVD pseudoinverse with backtracking (see the module docstring)."""
+
     name = "jacobian"
 
     def start(self, problem, q):
         s = problem.settings
+        g = problem.n_goals
+        sw = np.repeat(np.sqrt(problem.weights), 3)
         return {
             "max_delta": s.max_delta if s.max_delta is not None else 0.25 * problem.height,
             "kind": JacobianKind(s.jacobian),
+            "sw": None if np.all(problem.weights == 1.0) else sw,
+            "ev": None,  # (q, E, J) at the current pose
+            "diag": np.arange(3 * g) * (3 * g + 1),
         }
 
-    def _jacobian(self, problem, q, st):
+    def _evaluate(self, problem, q, st):
         if st["kind"] is JacobianKind.NUMERIC:
             return numeric_jacobian(problem, q, problem.settings.fd_delta)
         return problem.model.jacobian(q)
 
-    def _direction(self, problem, st):
-        rcond = problem.settings.svd_rcond
-        return lambda J, r: pinv_apply(J, r, rcond)
+    # hooks --------------------------------------------------------------------------------
+    def _direction(self, problem, J, r, st):
+        return pinv_apply(J, r, problem.settings.svd_rcond)
 
+    def _rejected(self, problem, st, tries) -> bool:
+        """A step raised the error: adjust and return True to try again (else keep q)."""
+        st["scale"] = st.get("scale", 1.0) * 0.5
+        return tries < 6
+
+    def _accepted(self, problem, st) -> None:
+        st["scale"] = 1.0
+
+    # one iteration ----------------------------------------------------------------------
     def iterate(self, problem, q, st):
         s = problem.settings
-        E, J = self._jacobian(problem, q, st)
-        r = clamp_residual(problem.targets - E, st["max_delta"])
-        sw = problem._cache.get("sw")
-        if sw is None:
-            sw = problem._cache["sw"] = np.repeat(np.sqrt(problem.weights), 3)
-        Jw = J * sw[:, None]
-        rw = r.reshape(-1) * sw
+        ev = st["ev"]
+        if ev is None or ev[0] is not q:
+            E, J = self._evaluate(problem, q, st)
+        else:
+            _, E, J = ev
+        T = problem.targets
+        W = problem.weights
+        diff = T - E
+        d2 = np.sum(diff * diff, axis=-1)
+        f0 = float(W @ d2)
+        md = st["max_delta"]
+        big = d2 > md * md
+        r = diff * np.where(big, md / np.sqrt(np.where(big, d2, 1.0)), 1.0)[:, None] if big.any() else diff
+        r = r.reshape(-1)
+        sw = st["sw"]
+        if sw is not None:
+            J = J * sw[:, None]
+            r = r * sw
         unk = problem.unknowns
         x = q[unk]
-        dx = limited_step(self._direction(problem, st), Jw, rw, x, problem.lower, problem.upper, enabled=s.limits)
-        return self._apply(problem, q, E, x, dx, st)
-
-    def _apply(self, problem, q, E, x, dx, st):
-        s = problem.settings
-        dx = dx * s.step
-        if s.max_dtheta is not None:
-            m = float(np.max(np.abs(dx))) if len(dx) else 0.0
-            if m > s.max_dtheta:
-                dx = dx * (s.max_dtheta / m)
-        f0 = weighted_sse(problem, E)
-        unk = problem.unknowns
-        for _ in range(6):
+        lo, hi = problem.lower, problem.upper
+        frozen = None
+        if s.limits:
+            edge = (x <= lo) | (x >= hi)
+            if edge.any():
+                frozen = edge
+        tries = 0
+        st["scale"] = 1.0
+        while True:
+            tries += 1
+            dx = self._direction(problem, J, r, st)
+            if frozen is not None:
+                push = frozen & (((x <= lo) & (dx < 0)) | ((x >= hi) & (dx > 0)))
+                if push.any():
+                    dx = self._direction(problem, J * ~push, r, st)
+                    dx[push] = 0.0
+            dx = dx * (s.step * st.get("scale", 1.0))
+            if s.max_dtheta is not None and len(dx):
+                m = float(np.max(np.abs(dx)))
+                if m > s.max_dtheta:
+                    dx = dx * (s.max_dtheta / m)
             qn = q.copy()
-            qn[unk] = np.clip(x + dx, problem.lower, problem.upper)
-            En = problem.model.positions(qn)
-            if weighted_sse(problem, En) <= f0:
+            qn[unk] = np.minimum(np.maximum(x + dx, lo), hi)
+            En, Jn = self._evaluate(problem, qn, st)
+            dn = T - En
+            f1 = float(W @ np.sum(dn * dn, axis=-1))
+            if f1 <= f0 and math.isfinite(f1):
+                self._accepted(problem, st)
+                st["ev"] = (qn, En, Jn)
                 return qn, En
-            dx = dx * 0.5
-        return q, E
-
-
+            if not self._rejected(problem, st, tries):
+                st["ev"] = (q, E, J if sw is None else J / sw[:, None])
+                return q, E

@@ -66,7 +66,11 @@ class IKSettings:
       ``root_translation`` adds the root position as 3 unknowns; ``locked`` dofs that never
       move (dof indices, ``"bone.rx"`` names or bone names); ``limits`` keeps every dof in
       its ASF range; ``stall_window``/``stall_rtol``: stop as stalled when the error has not
-      dropped by more than ``stall_rtol`` (relative) over that many iterations.
+      dropped by more than ``stall_rtol`` (relative) over that many iterations;
+      ``restarts``: when a solve stalls short of a target that is within reach (a local
+      minimum, usually joints pressed against limits), restart up to this many times from a
+      deterministic perturbation of the pose (seeded by the restart number) within the same
+      iteration cap; the best pose seen is returned (the history then shows the jump).
     Jacobian methods:
       ``step`` (alpha) scales each update; ``max_delta`` clamps the task-space error
       ``delta_e`` of each goal to this length (Buss & Kim; None: ``0.25 *`` height);
@@ -90,6 +94,7 @@ class IKSettings:
     step: float = 1.0
     max_delta: float | None = None
     max_dtheta: float | None = 0.5
+    restarts: int = 2
     jacobian: JacobianKind | str = JacobianKind.ANALYTIC
     fd_delta: float = 1e-6
     svd_rcond: float = 1e-3
@@ -117,6 +122,8 @@ class IKSettings:
             bad(f"step must be in (0, 1], not {self.step!r}")
         if self.chain_length is not None and (not isinstance(self.chain_length, (int, np.integer)) or self.chain_length < 1):
             bad(f"chain_length must be an integer >= 1 or None, not {self.chain_length!r}")
+        if not isinstance(self.restarts, (int, np.integer)) or self.restarts < 0:
+            bad(f"restarts must be an integer >= 0, not {self.restarts!r}")
         if not isinstance(self.stall_window, (int, np.integer)) or self.stall_window < 2:
             bad(f"stall_window must be an integer >= 2, not {self.stall_window!r}")
         try:
@@ -303,6 +310,21 @@ class IKProblem:
             raise IKInputError("the start pose has NaN or infinite values")
         q[..., self.unknowns] = np.clip(q[..., self.unknowns], self.lower, self.upper)
         return q
+
+    def perturbed(self, q: np.ndarray, seed: int) -> np.ndarray:
+        """A deterministic restart point: each unknown moved halfway toward a random value in
+        its range (+-0.5 rad / 0.05 height where unlimited)."""
+        rng = np.random.default_rng(seed)
+        x = q[self.unknowns]
+        fin = np.isfinite(self.lower) & np.isfinite(self.upper)
+        u = rng.uniform(0.0, 1.0, len(x))
+        lo = np.where(fin, self.lower, 0.0)
+        hi = np.where(fin, self.upper, 0.0)
+        free = np.where(self.unknowns >= self.skeleton.n_dofs, 0.05 * self.height, 0.5) * (2 * u - 1)
+        xn = np.where(fin, x + 0.5 * (lo + u * (hi - lo) - x), x + free)
+        qn = q.copy()
+        qn[self.unknowns] = np.clip(xn, self.lower, self.upper)
+        return qn
 
     def pose(self, q: np.ndarray) -> Pose:
         nd = self.skeleton.n_dofs

@@ -34,6 +34,9 @@ class SolveState:
     total_iterations: int
     method: dict = field(default_factory=dict)
     reason: StopReason = StopReason.RUNNING
+    restarts: int = 0
+    since: int = 0  # history index of the last (re)start
+    best: tuple | None = None  # (q, distances) of the best pose before a restart
 
 
 @dataclass(frozen=True, eq=False)
