@@ -125,21 +125,27 @@ class JacobianSolver(Solver):
         unk = problem.unknowns
         x = q[unk]
         lo, hi = problem.lower, problem.upper
-        frozen = None
-        if s.limits:
-            edge = (x <= lo) | (x >= hi)
-            if edge.any():
-                frozen = edge
         tries = 0
         st["scale"] = 1.0
         while True:
             tries += 1
             dx = self._direction(problem, J, r, st)
-            if frozen is not None:
-                push = frozen & (((x <= lo) & (dx < 0)) | ((x >= hi) & (dx > 0)))
-                if push.any():
-                    dx = self._direction(problem, J * ~push, r, st)
-                    dx[push] = 0.0
+            if s.limits:
+                # clamping loop: dofs the step would push past a limit are set to that limit,
+                # taken out of the Jacobian, and the rest of the step is solved again for the
+                # error that remains (at most 4 rounds)
+                fixed = None
+                for _ in range(4):
+                    xn = x + dx
+                    viol = (xn < lo) | (xn > hi)
+                    if fixed is not None:
+                        viol &= ~fixed
+                    if not viol.any():
+                        break
+                    fixed = viol if fixed is None else fixed | viol
+                    dfix = np.where(fixed, np.minimum(np.maximum(xn, lo), hi) - x, 0.0)
+                    dx = self._direction(problem, J * ~fixed, r - J @ dfix, st)
+                    dx = np.where(fixed, dfix, dx)
             dx = dx * (s.step * st.get("scale", 1.0))
             if s.max_dtheta is not None and len(dx):
                 m = float(np.max(np.abs(dx)))

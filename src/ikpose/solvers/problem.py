@@ -259,6 +259,22 @@ class IKProblem:
             else:
                 upto = list(chain)[: list(chain).index(t_b) + 1]
                 reach.append(float(np.sum(skel.lengths[upto])))
+        # pairs (goal n, pinned goal m on n's chain, reach of the bones between them)
+        pin_reach = []
+        for n, b in enumerate(bones):
+            chain = list(skel.chain(b))
+            for m, bm in enumerate(bones):
+                if m != n and pinned[m] and bm in chain[1:]:
+                    pin_reach.append((n, m, float(np.sum(skel.lengths[chain[: chain.index(bm)]]))))
+        # inner radius of each goal's chain: 2 * longest bone - total (a folded chain)
+        inner = []
+        for n, b in enumerate(bones):
+            if rt or top[n] < 0:
+                inner.append(0.0)
+                continue
+            chain = list(skel.chain(b))
+            lens = skel.lengths[chain[: chain.index(top[n]) + 1]]
+            inner.append(max(0.0, 2.0 * float(lens.max(initial=0.0)) - float(lens.sum())))
         model = make_model(skel, bones, active, root_translation=rt)
         unknowns = model.unknowns
         lim = np.concatenate([skel.limits, np.full((3, 2), [-math.inf, math.inf])])[unknowns]
@@ -275,6 +291,7 @@ class IKProblem:
             active=active, unknowns=unknowns, lower=np.ascontiguousarray(lim[:, 0]), upper=np.ascontiguousarray(lim[:, 1]),
             tolerance=float(tol), height=height, reach=np.asarray(reach, dtype=float),
             top_bone=np.asarray(top, dtype=np.int64), model=model,
+            _cache={"pin_reach": tuple(pin_reach), "inner": np.asarray(inner)},
         )
 
     # -- derived ---------------------------------------------------------------------------
@@ -344,11 +361,20 @@ class IKProblem:
         return fk.starts[tb]
 
     def out_of_reach(self, q: np.ndarray) -> np.ndarray:
-        """``(g,)`` bool: target farther from the chain's root joint than the chain is long."""
+        """``(g,)`` bool: goals that cannot be met whatever the joints do: the target is
+        farther from the chain's root joint than the chain is long, nearer to it than the
+        folded chain allows, or farther from a pinned bone up its chain than the bones
+        between them reach (the pin's target is used: the goals cannot all hold)."""
+        out = np.zeros(self.n_goals, dtype=bool)
         if self.settings.root_translation:
-            return np.zeros(self.n_goals, dtype=bool)
+            return out
         d = np.linalg.norm(self.targets - self.pivots(q), axis=-1)
-        return d > self.reach + self.tolerance
+        tol = self.tolerance
+        out |= (d > self.reach + tol) | (d < self._cache["inner"] - tol)
+        for n, m, r in self._cache["pin_reach"]:
+            if np.linalg.norm(self.targets[n] - self.targets[m]) > r + tol:
+                out[n] = True
+        return out
 
     def stationary(self, q: np.ndarray, *, rtol: float = 1e-2) -> bool:
         """True when no small move of the free unknowns reduces the weighted squared error:

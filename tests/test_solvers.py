@@ -1,0 +1,268 @@
+"""IK solvers: reachability, unreachable targets, limits, determinism, several goals,
+step() vs solve(), typed errors, the batched API."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ikpose.fk import forward_kinematics
+from ikpose.skeleton import Pose, load_skeleton
+from ikpose.solvers import (
+    Goal, IKInputError, IKProblem, IKSettings, StopReason, get_solver, pin, solve_batch, solver_names,
+)
+
+MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
+BUNDLED = Path(__file__).resolve().parents[1] / "assets" / "asf" / "ikpose_humanoid.asf"
+CMU16 = MOCAP / "cmu" / "16.asf"
+VICON = MOCAP / "other" / "vicon_fullbody5_B0035.asf"
+
+needs_mocap = pytest.mark.skipif(not MOCAP.is_dir(), reason=f"{MOCAP} is missing (real mocap skeletons)")
+
+
+def _skel(path):
+    if not path.exists():
+        pytest.skip(f"{path} is missing")
+    return load_skeleton(path)
+
+
+def random_dofs(skel, n, rng):
+    lim = np.where(np.isfinite(skel.limits), skel.limits, np.array([-np.pi, np.pi]))
+    return rng.uniform(lim[:, 0], lim[:, 1], size=(n, skel.n_dofs))
+
+
+def reachable_targets(skel, bone, n, seed):
+    """End of ``bone`` for random in-limit poses (root at the origin)."""
+    d = random_dofs(skel, n, np.random.default_rng(seed))
+    return forward_kinematics(skel, Pose(np.zeros((n, 3)), d)).ends[:, skel.index(bone)]
+
+
+def hand(skel):
+    return "lhand" if "lhand" in skel.names else skel.names[max(range(skel.n_bones), key=lambda b: len(skel.chain(b)))]
+
+
+# -- reachability ----------------------------------------------------------------------------
+# DLS and the analytic pseudoinverse must reach >= 99%. CCD converges linearly and crawls
+# along limits, so within its cap of 100 sweeps it reaches less: asserted >= 80% (measured
+# 84% on cmu/16, 95% bundled, 99% vicon). The numeric pseudoinverse uses the same iteration as the analytic one: >= 97%.
+CASES = [
+    ("dls", "analytic", 200, 0.99),
+    ("jacobian", "analytic", 200, 0.99),
+    ("jacobian", "numeric", 100, 0.97),
+    ("ccd", "analytic", 100, 0.80),
+]
+
+
+@pytest.mark.parametrize("path", [BUNDLED, CMU16, VICON], ids=["bundled", "cmu16", "vicon"])
+@pytest.mark.parametrize("method,jac,n,rate", CASES, ids=[f"{m}-{j}" for m, j, _, _ in CASES])
+def test_reachable_targets_are_reached(path, method, jac, n, rate):
+    skel = _skel(path)
+    eff = hand(skel)
+    targets = reachable_targets(skel, eff, n, seed=42)
+    prob = IKProblem.build(skel, [Goal(eff, tuple(targets[0]))], IKSettings(jacobian=jac))
+    solver = get_solver(method)
+    ok = 0
+    for t in targets:
+        r = solver.solve(prob.with_targets([t]), skel.zero_pose())
+        ok += r.converged
+        assert np.all(skel.clamp(r.pose.dofs) == r.pose.dofs)
+    share = ok / n
+    print(f"\nreachability {path.name} {method}/{jac}: {ok}/{n} = {share:.1%}")
+    assert share >= rate, f"{path.name} {method}/{jac}: reached {share:.1%} of {n} targets (< {rate:.0%})"
+
+
+# -- unreachable -------------------------------------------------------------------------------
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+def test_far_target_points_the_chain_at_it(method):
+    skel = _skel(BUNDLED)
+    pose = skel.rest_pose()
+    prob = IKProblem.build(skel, [Goal("lhand", (300.0, 250.0, -400.0))], IKSettings(restarts=0))
+    r = get_solver(method).solve(prob, pose)
+    assert np.all(np.isfinite(r.pose.dofs)) and np.all(np.isfinite(r.history))
+    assert r.reason is StopReason.UNREACHABLE and not r.converged
+    fk = forward_kinematics(skel, r.pose)
+    base = prob.pivots(prob.state(r.pose))[0]
+    a = fk.ends[skel.index("lhand")] - base
+    b = prob.targets[0] - base
+    cos = a @ b / np.linalg.norm(a) / np.linalg.norm(b)
+    # the truncated pseudoinverse drops the near-singular directions, so it stops a little
+    # short of fully stretched; DLS and CCD straighten the chain
+    assert cos > (0.97 if method == "jacobian" else 0.99), cos
+    if method == "dls":
+        h = np.array(r.history)
+        assert np.all(np.diff(h) <= 1e-12 * h[:-1]), "DLS error grew"
+
+
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+def test_target_at_the_joint_itself(method):
+    skel = _skel(BUNDLED)
+    pose = skel.rest_pose()
+    # chain lhand + lwrist: the target is the wrist joint, where the hand cannot go
+    prob = IKProblem.build(skel, [Goal("lhand", (0, 0, 0))], IKSettings(chain_length=2))
+    joint = prob.pivots(prob.state(pose))[0]
+    prob = prob.with_targets([joint])
+    r = get_solver(method).solve(prob, pose)
+    assert np.all(np.isfinite(r.pose.dofs)) and not r.converged
+    assert r.reason is StopReason.UNREACHABLE, r.reason
+    if method == "dls":  # restarts (default 2) may jump; without them the error never grows
+        h = get_solver(method).solve(IKProblem.build(skel, prob.goals, IKSettings(chain_length=2, restarts=0)), pose).history
+        assert np.all(np.diff(h) <= 1e-12 * h[0])
+
+
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+def test_target_behind_a_pinned_bone(method):
+    skel = _skel(BUNDLED)
+    pose = skel.rest_pose()
+    fk = forward_kinematics(skel, pose)
+    elbow = fk.ends[skel.index("lhumerus")]
+    shoulder = fk.starts[skel.index("lhumerus")]
+    # target beyond the pinned elbow, farther from it than forearm + hand can reach, behind it
+    target = elbow + 3.0 * (shoulder - elbow) + np.array([0.0, 0.0, -5.0])
+    goals = [Goal("lhand", tuple(target)), pin(skel, pose, "lhumerus", weight=100.0)]
+    prob = IKProblem.build(skel, goals, IKSettings(restarts=0))
+    r = get_solver(method).solve(prob, pose)
+    assert np.all(np.isfinite(r.pose.dofs)) and not r.converged
+    assert r.reason is StopReason.UNREACHABLE, r.reason
+    # the weighted squared error (what the methods minimise; the history holds the max
+    # distance, which may trade the pin against the hand) ends below where it started
+    def wsse(p):
+        e = forward_kinematics(skel, p).ends[prob.bones]
+        return float(prob.weights @ np.sum((prob.targets - e) ** 2, axis=-1))
+    assert wsse(r.pose) < wsse(pose)
+
+
+# -- limits and determinism ----------------------------------------------------------------------
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+def test_joint_limits_never_violated(method):
+    skel = _skel(CMU16 if CMU16.exists() else BUNDLED)
+    rng = np.random.default_rng(5)
+    targets = reachable_targets(skel, "rhand", 30, seed=9) * rng.uniform(0.5, 2.0, (30, 1))
+    prob = IKProblem.build(skel, [Goal("rhand", (0, 0, 0))], IKSettings(max_iterations=40))
+    starts = random_dofs(skel, 30, rng)
+    solver = get_solver(method)
+    for t, d in zip(targets, starts):
+        r = solver.solve(prob.with_targets([t]), Pose(np.zeros(3), d))
+        assert np.all(r.pose.dofs >= skel.limits[:, 0]) and np.all(r.pose.dofs <= skel.limits[:, 1])
+        assert np.all(np.isfinite(r.pose.dofs))
+
+
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+def test_deterministic(method):
+    skel = _skel(BUNDLED)
+    t = reachable_targets(skel, "rhand", 1, seed=3)[0]
+    prob = IKProblem.build(skel, [Goal("rhand", tuple(t)), pin(skel, skel.rest_pose(), "lfoot")])
+    a = get_solver(method).solve(prob, skel.rest_pose())
+    b = get_solver(method).solve(IKProblem.build(skel, prob.goals), skel.rest_pose())
+    assert np.array_equal(a.pose.dofs, b.pose.dofs) and a.history == b.history and a.reason == b.reason
+
+
+# -- several goals ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+def test_hand_goal_with_feet_and_head_pinned(method):
+    skel = _skel(BUNDLED)
+    pose = skel.rest_pose()
+    fk = forward_kinematics(skel, pose)
+    hand_pos = fk.ends[skel.index("lhand")]
+    goals = [Goal("lhand", tuple(hand_pos + np.array([-8.0, -10.0, 6.0])))] + [
+        pin(skel, pose, b) for b in ("lfoot", "rfoot", "head")
+    ]
+    prob = IKProblem.build(skel, goals, IKSettings(max_iterations=300 if method == "ccd" else 100))
+    r = get_solver(method).solve(prob, pose)
+    if method == "ccd":
+        # CCD trades the pins against the hand one hinge at a time: it gets close, slowly
+        assert np.all(r.errors <= 5e-3 * prob.height), (r.reason, r.errors)
+    else:
+        assert r.converged, (method, r.reason, r.errors)
+        assert np.all(r.errors[1:] <= prob.tolerance)
+    moved = forward_kinematics(skel, r.pose).ends[skel.index("lhand")]
+    assert np.linalg.norm(moved - hand_pos) > 5.0
+
+
+# -- incremental mode -------------------------------------------------------------------------------
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+def test_repeated_step_equals_solve(method):
+    skel = _skel(BUNDLED)
+    t = reachable_targets(skel, "lhand", 1, seed=8)[0]
+    prob = IKProblem.build(skel, [Goal("lhand", tuple(t))])
+    solver = get_solver(method)
+    full = solver.solve(prob, skel.zero_pose())
+    r = solver.step(prob, skel.zero_pose())
+    n = r.iterations
+    while not r.done:
+        assert r.reason is StopReason.RUNNING
+        r = solver.step(prob, r.pose, state=r.state)
+        n += r.iterations
+    assert np.array_equal(r.pose.dofs, full.pose.dofs)
+    assert r.reason == full.reason and n == full.iterations and r.history == full.history
+    # without the state each call starts afresh, but it still gets there
+    p = skel.zero_pose()
+    for _ in range(200):
+        r = solver.step(prob, p, iterations=3)
+        p = r.pose
+        if r.converged:
+            break
+    assert r.converged == full.converged
+
+
+# -- bad input ----------------------------------------------------------------------------------------
+def test_typed_errors():
+    skel = _skel(BUNDLED)
+    with pytest.raises(IKInputError, match="lhandd"):
+        IKProblem.build(skel, [Goal("lhandd", (0, 0, 0))])
+    with pytest.raises(IKInputError, match="not finite"):
+        IKProblem.build(skel, [Goal("lhand", (0, float("nan"), 0))])
+    with pytest.raises(IKInputError, match="not finite"):
+        IKProblem.build(skel, [Goal("lhand", (0, float("inf"), 0))])
+    with pytest.raises(IKInputError, match="weight"):
+        IKProblem.build(skel, [Goal("lhand", (0, 0, 0), weight=float("nan"))])
+    with pytest.raises(IKInputError, match="no unlocked dofs|empty chain"):
+        IKProblem.build(skel, [Goal("lhand", (0, 0, 0))], IKSettings(chain_length=1, locked=("lhand",)))
+    with pytest.raises(IKInputError, match="max_iterations"):
+        IKProblem.build(skel, [Goal("lhand", (0, 0, 0))], IKSettings(max_iterations=0))
+    with pytest.raises(IKInputError, match="jacobian"):
+        IKProblem.build(skel, [Goal("lhand", (0, 0, 0))], IKSettings(jacobian="symbolic"))
+    with pytest.raises(IKInputError, match="tolerance"):
+        IKProblem.build(skel, [Goal("lhand", (0, 0, 0))], IKSettings(tolerance=-1.0))
+    with pytest.raises(IKInputError, match="locked"):
+        IKProblem.build(skel, [Goal("lhand", (0, 0, 0))], IKSettings(locked=("nosuchbone",)))
+    with pytest.raises(IKInputError, match="solver"):
+        get_solver("newton")
+    prob = IKProblem.build(skel, [Goal("lhand", (0, 0, 0))])
+    with pytest.raises(IKInputError, match="not finite"):
+        prob.with_targets([[np.nan, 0, 0]])
+    assert set(solver_names()) >= {"ccd", "jacobian", "dls"}
+
+
+def test_locked_dofs_and_chain_length_do_not_move():
+    skel = _skel(BUNDLED)
+    t = reachable_targets(skel, "lhand", 1, seed=2)[0]
+    prob = IKProblem.build(skel, [Goal("lhand", tuple(t))], IKSettings(chain_length=4, locked=("lhumerus.rx",)))
+    r = get_solver("dls").solve(prob, skel.rest_pose())
+    moved = np.flatnonzero(r.pose.dofs != skel.rest_pose().dofs)
+    assert set(moved) <= set(prob.active.tolist())
+    assert skel.dof_names().index("lhumerus.rx") not in prob.active
+
+
+def test_root_translation_reaches_anything():
+    skel = _skel(BUNDLED)
+    prob = IKProblem.build(skel, [Goal("root", (10.0, -3.0, 4.0))], IKSettings(root_translation=True))
+    for m in ("dls", "jacobian", "ccd"):
+        r = get_solver(m).solve(prob, skel.rest_pose())
+        assert r.converged and np.allclose(r.pose.root_translation, (10, -3, 4), atol=prob.tolerance)
+
+
+# -- batched ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("method", ["dls", "jacobian"])
+def test_batched_solve(method):
+    skel = _skel(BUNDLED)
+    targets = reachable_targets(skel, "lhand", 100, seed=4)
+    prob = IKProblem.build(skel, [Goal("lhand", tuple(targets[0]))])
+    br = solve_batch(prob, targets, skel.zero_pose(), method=method)
+    assert br.poses.dofs.shape == (100, skel.n_dofs) and br.converged.mean() >= 0.95
+    ends = forward_kinematics(skel, br.poses).ends[:, skel.index("lhand")]
+    err = np.linalg.norm(ends - targets, axis=-1)
+    assert np.all(err[br.converged] <= prob.tolerance * (1 + 1e-9))
+    np.testing.assert_allclose(err, br.error, atol=1e-9)
+    assert np.all(skel.clamp(br.poses.dofs) == br.poses.dofs)
