@@ -1,0 +1,94 @@
+"""``ikpose solve`` end to end, as a subprocess."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BUNDLED = ROOT / "assets" / "asf" / "ikpose_humanoid.asf"
+MOCAP = ROOT.parent / "shared" / "mocap"
+KEYS = {"solver", "converged", "reason", "iterations", "error", "effector", "history", "time_ms", "pose"}
+
+
+def run(*args):
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    return subprocess.run([sys.executable, "-m", "ikpose", "solve", *map(str, args)], capture_output=True, text=True,
+                          env=env, timeout=120)
+
+
+@pytest.fixture(scope="module")
+def skel_path():
+    if not BUNDLED.exists():
+        pytest.skip("bundled skeleton missing")
+    return BUNDLED
+
+
+@pytest.mark.parametrize("solver,jac", [("dls", "analytic"), ("jacobian", "numeric"), ("ccd", "analytic")])
+def test_json_contract(skel_path, solver, jac, tmp_path):
+    from ikpose.amc import load_amc
+    from ikpose.fk import forward_kinematics
+    from ikpose.skeleton import load_skeleton
+
+    skel = load_skeleton(skel_path)
+    rest = forward_kinematics(skel, skel.rest_pose()).ends[skel.index("lhand")]
+    target = rest + np.array([-5.0, -8.0, 4.0])
+    out = tmp_path / "pose.amc"
+    p = run(skel_path, "--effector", "lhand", "--target", *target, "--solver", solver, "--jacobian", jac,
+            "--pin", "lfoot", "rfoot", "--max-iterations", 300, "--json", "--out", out)
+    assert p.returncode == 0, p.stderr
+    obj = json.loads(p.stdout)
+    assert KEYS <= set(obj)
+    assert obj["solver"] == solver and isinstance(obj["converged"], bool) and isinstance(obj["iterations"], int)
+    assert obj["reason"] in {"converged", "max_iterations", "stalled", "unreachable"}
+    assert len(obj["effector"]) == 3 and len(obj["history"]) >= 1 and obj["time_ms"] >= 0
+    assert set(obj["pose"]) == {"root", "bones"} and len(obj["pose"]["root"]) == 6
+    assert obj["errors"][0] == pytest.approx(np.linalg.norm(np.array(obj["effector"]) - target), abs=1e-9)
+    assert obj["error"] == pytest.approx(max(obj["errors"]))
+    if solver != "ccd":
+        assert obj["converged"] and obj["error"] <= obj["tolerance"]
+    motion = load_amc(out, skel)
+    assert len(motion) == 1
+    end = forward_kinematics(skel, motion.poses[0]).ends[skel.index("lhand")]
+    np.testing.assert_allclose(end, obj["effector"], atol=1e-6)
+
+
+def test_human_readable_and_chain(skel_path):
+    p = run(skel_path, "--effector", "lhand", "--target", 100, 100, 100, "--chain", 3)
+    assert p.returncode == 0, p.stderr
+    assert "unreachable" in p.stdout and "error" in p.stdout
+
+
+def test_amc_start_frame():
+    asf, amc = MOCAP / "cmu" / "16.asf", MOCAP / "cmu" / "16_15.amc"
+    if not amc.exists():
+        pytest.skip(f"{MOCAP} is missing")
+    p = run(asf, "--effector", "rfoot", "--target", 0, 5, 0, "--amc", amc, "--frame", 10, "--json", "--no-limits")
+    assert p.returncode == 0, p.stderr
+    assert KEYS <= set(json.loads(p.stdout))
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--effector", "nosuchbone", "--target", 0, 0, 0], "nosuchbone"),
+    (["--effector", "lhand", "--target", "nan", 0, 0], "finite"),
+    (["--effector", "lhand", "--target", 0, 0, 0, "--pin", "nosuchpin"], "nosuchpin"),
+    (["--effector", "lhand", "--target", 0, 0, 0, "--max-iterations", 0], "max_iterations"),
+])
+def test_bad_input_exit_2(skel_path, args, needle):
+    p = run(skel_path, *args)
+    assert p.returncode == 2 and needle in p.stderr and "Traceback" not in p.stderr
+
+
+def test_bad_file_exit_2(tmp_path):
+    bad = tmp_path / "bad.asf"
+    bad.write_text(":bonedata\n  begin\n  nonsense\n")
+    p = run(bad, "--effector", "lhand", "--target", 0, 0, 0)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    p = run(tmp_path / "missing.asf", "--effector", "lhand", "--target", 0, 0, 0)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
