@@ -1,0 +1,193 @@
+"""Mouse and keys -> commands (pure: takes a plain :class:`InputFrame`, no GL or imgui).
+
+The main loop fills an :class:`InputFrame` from imgui's IO each frame (imgui sees events
+first: when it wants the mouse or the keyboard, the flags say so and the viewport ignores
+them) and calls :func:`handle`.
+
+Bindings (also shown by the Help panel, :data:`BINDINGS`):
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ikpose.app import commands as C
+from ikpose.app.state import AppState
+
+BINDINGS = (
+    ("Left click a bone", "select it as the end effector and drag its target (camera-facing plane)"),
+    ("Ctrl + drag (or wheel while dragging)", "move the target in depth (toward / away from the camera)"),
+    ("Hover + P", "pin / unpin the bone under the cursor (or the selected one)"),
+    ("Alt + LMB / Alt + MMB / Alt + RMB", "orbit / pan / dolly (Maya)"),
+    ("MMB / Shift + MMB / wheel", "orbit / pan / zoom (Blender)"),
+    ("RMB drag", "orbit (trackpad friendly)"),
+    ("F", "frame the whole skeleton"),
+    ("1 / 3 / 7 (keypad or top row)", "front / side (left) / top view; Ctrl: back / right / bottom"),
+    ("[ / ]", "shorter / longer chain; \\ chain to the root"),
+    ("Tab / Shift + Tab", "next / previous solver"),
+    ("M", "converge every frame / incremental (one step per frame)"),
+    ("C", "compare mode on / off"),
+    ("Ctrl+Z, Ctrl+Shift+Z or Ctrl+Y", "undo, redo"),
+    ("Ctrl+S", "save the pose as AMC"),
+    ("R / Shift+R", "reset to rest / to the loaded AMC frame"),
+    ("Esc", "deselect; cancel a drag"),
+    ("F1", "this help"),
+)
+
+
+@dataclass
+class InputFrame:
+    """One frame of input, window pixels (origin top-left)."""
+
+    pos: tuple[float, float] | None = None  # cursor, None if outside the window
+    delta: tuple[float, float] = (0.0, 0.0)
+    down: tuple[bool, bool, bool] = (False, False, False)  # left, right, middle
+    clicked: tuple[bool, bool, bool] = (False, False, False)
+    released: tuple[bool, bool, bool] = (False, False, False)
+    wheel: float = 0.0
+    ctrl: bool = False
+    shift: bool = False
+    alt: bool = False
+    keys: frozenset = field(default_factory=frozenset)  # names pressed this frame: "z", "f", "1", "kp1", ...
+    ui_mouse: bool = False  # imgui wants the mouse
+    ui_keyboard: bool = False  # imgui wants the keyboard (a text field is active)
+
+
+@dataclass
+class InputState:
+    """What persists between frames: the camera gesture in progress."""
+
+    camera_drag: str | None = None  # orbit | pan | dolly
+    actions: list = field(default_factory=list)  # UI requests for the main loop: "save", "help", ...
+
+
+LEFT, RIGHT, MIDDLE = 0, 1, 2
+ORBIT_SPEED = 0.008  # radians per pixel
+
+
+def _in_view(state: AppState, pos) -> bool:
+    return pos is not None and C.rect_at(state, *pos) is not None
+
+
+def handle(state: AppState, inp: InputFrame, ist: InputState) -> None:
+    """Turn one frame of input into commands on ``state``."""
+    _mouse(state, inp, ist)
+    if not inp.ui_keyboard:
+        _keys(state, inp, ist)
+
+
+def _mouse(state: AppState, inp: InputFrame, ist: InputState) -> None:
+    cam = state.camera
+    pos = inp.pos
+    # --- an active target drag owns the mouse until release
+    if state.drag is not None:
+        if inp.released[LEFT] or not inp.down[LEFT]:
+            C.end_drag(state)
+        else:
+            if pos is not None and (inp.delta[0] or inp.delta[1]):
+                C.move_drag(state, pos[0], pos[1], depth=inp.ctrl)
+            if inp.wheel:
+                C.drag_depth(state, -inp.wheel * 25.0)
+        return
+    # --- an active camera gesture owns it until its buttons are up
+    if ist.camera_drag is not None:
+        if not any(inp.down):
+            ist.camera_drag = None
+        else:
+            _camera_motion(state, inp, ist.camera_drag)
+            return
+    if inp.ui_mouse or not _in_view(state, pos):
+        if state.hover is not None:
+            state.hover = None
+        return
+    C.hover(state, *pos)
+    # --- start a gesture
+    if inp.alt and inp.clicked[LEFT]:
+        ist.camera_drag = "orbit"
+    elif inp.alt and inp.clicked[MIDDLE]:
+        ist.camera_drag = "pan"
+    elif inp.alt and inp.clicked[RIGHT]:
+        ist.camera_drag = "dolly"
+    elif inp.clicked[MIDDLE]:
+        ist.camera_drag = "pan" if inp.shift else "orbit"
+    elif inp.clicked[RIGHT]:
+        ist.camera_drag = "orbit"
+    elif inp.clicked[LEFT]:
+        C.click(state, *pos)
+    if inp.wheel and state.drag is None:
+        cam.zoom(math.pow(0.88, inp.wheel))
+        state.touch()
+
+
+def _camera_motion(state: AppState, inp: InputFrame, kind: str) -> None:
+    dx, dy = inp.delta
+    if not (dx or dy):
+        return
+    cam = state.camera
+    h = state.viewport[3]
+    if kind == "orbit":
+        cam.orbit(-dx * ORBIT_SPEED, dy * ORBIT_SPEED)
+    elif kind == "pan":
+        cam.pan(dx, dy, h)
+    elif kind == "dolly":
+        cam.zoom(math.exp((dy - dx) * 0.006))
+    state.touch()
+
+
+def _keys(state: AppState, inp: InputFrame, ist: InputState) -> None:
+    k = inp.keys
+    if not k:
+        return
+    ctrl, shift = inp.ctrl, inp.shift
+    if ctrl and "z" in k:
+        C.redo(state) if shift else C.undo(state)
+        return
+    if ctrl and "y" in k:
+        C.redo(state)
+        return
+    if ctrl and "s" in k:
+        ist.actions.append("save")
+        return
+    if ctrl and "o" in k:
+        ist.actions.append("open")
+        return
+    views = {"1": ("front", "back"), "3": ("left", "right"), "7": ("top", "bottom")}
+    for key, (a, b) in views.items():
+        if key in k or f"kp{key}" in k:
+            C.set_view(state, b if ctrl else a)
+    if ctrl:
+        return
+    if "f" in k:
+        C.frame_all(state)
+    if "p" in k:
+        C.toggle_pin(state)
+    if "escape" in k:
+        if state.drag is not None:
+            C.end_drag(state)
+            C.undo(state)
+        else:
+            C.select(state, None)
+    if "tab" in k:
+        C.cycle_method(state, -1 if shift else 1)
+    if "m" in k:
+        from ikpose.app.state import Mode
+
+        C.set_mode(state, Mode.INCREMENTAL if state.mode is Mode.CONVERGE else Mode.CONVERGE)
+    if "c" in k:
+        from ikpose.app import solving
+
+        solving.compare_stop(state) if state.compare.enabled else solving.compare_start(state)
+    if "r" in k:
+        C.reset_frame(state) if shift else C.reset_rest(state)
+    if "[" in k or "]" in k or "\\" in k:
+        cur = state.settings.chain_length
+        if "\\" in k:
+            C.set_chain_length(state, None)
+        elif "[" in k:
+            n = len(state.chain_bones()) if cur is None else cur
+            C.set_chain_length(state, max(1, n - 1))
+        elif cur is not None:
+            C.set_chain_length(state, cur + 1)
+    if "f1" in k:
+        ist.actions.append("help")

@@ -1,0 +1,208 @@
+"""Running the registered IK solvers on the :class:`AppState` once per frame (pure: no GL).
+
+The GUI does no IK math of its own: it builds an :class:`ikpose.solvers.IKProblem` from
+the app's goals (cached; a drag only swaps targets with ``with_targets``) and calls the
+chosen solver's ``solve`` (converge mode: up to ``max_iterations`` per frame) or ``step``
+(incremental mode: ``iterations_per_frame`` iterations, continuing the previous state).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from ikpose import solvers as _solvers
+from ikpose.app.state import BUILTIN_METHODS, AppState, CompareRun, Method, Mode, SolveStats
+from ikpose.errors import IkposeError
+from ikpose.solvers import Goal, IKProblem, IKSettings, get_solver
+
+_SOLVER_CACHE: dict = {}
+
+
+def methods() -> list[Method]:
+    """Every choice the UI offers: the built-ins whose solver is registered, then one per
+    other registered solver (methods added later show up by themselves)."""
+    names = list(getattr(_solvers, "SOLVERS", {}) or {})
+    out = [m for m in BUILTIN_METHODS if m.solver in names]
+    known = {m.solver for m in out}
+    for n in names:
+        if n not in known:
+            out.append(Method(n, n.replace("_", " ").upper() if len(n) <= 4 else n.replace("_", " ").title(), n))
+    return out
+
+
+def method_by_key(key: str) -> Method:
+    for m in methods():
+        if m.key == key:
+            return m
+    raise IkposeError(f"unknown solver method {key!r}; choose from {', '.join(m.key for m in methods())}")
+
+
+def solver_for(method: Method):
+    s = _SOLVER_CACHE.get(method.solver)
+    if s is None:
+        s = _SOLVER_CACHE[method.solver] = get_solver(method.solver)
+    return s
+
+
+def settings_for(state: AppState, method: Method) -> IKSettings:
+    base = state.settings if state.settings is not None else IKSettings()
+    return replace(base, **dict(method.overrides)) if method.overrides else base
+
+
+_PROBLEMS: dict = {}
+
+
+def problem_for(state: AppState, method: Method) -> IKProblem | None:
+    """The compiled problem for the app's goals (None without goals). Compiled once per
+    (skeleton, goal bones, settings); new targets reuse it through ``with_targets``."""
+    if not state.goals:
+        return None
+    settings = settings_for(state, method)
+    key = (id(state.skeleton), tuple((g.bone, g.pinned, g.weight) for g in state.goals), settings)
+    targets = np.array([g.target for g in state.goals], dtype=float)
+    hit = _PROBLEMS.get(key)
+    if hit is not None:
+        if np.array_equal(hit.targets, targets):
+            return hit
+        p = hit.with_targets(targets)
+    else:
+        goals = [Goal(g.bone, g.target, g.weight, g.pinned) for g in state.goals]
+        p = IKProblem.build(state.skeleton, goals, settings)
+        if len(_PROBLEMS) > 32:
+            _PROBLEMS.clear()
+    _PROBLEMS[key] = p
+    return p
+
+
+def _stats(res, prev_total: int = 0) -> SolveStats:
+    st = getattr(res, "state", None)
+    total = int(getattr(st, "total_iterations", prev_total + res.iterations))
+    reason = getattr(res.reason, "value", str(res.reason))
+    return SolveStats(res.solver, int(res.iterations), total, float(res.error), reason, float(res.time_ms),
+                      bool(res.converged), tuple(float(h) for h in res.history))
+
+
+def _run_one(state: AppState, method: Method, pose, prev_state):
+    """One frame of solving for ``method`` from ``pose``; returns the result."""
+    problem = problem_for(state, method)
+    solver = solver_for(method)
+    if state.mode is Mode.INCREMENTAL:
+        cont = prev_state if (prev_state is not None and getattr(prev_state, "problem", None) is problem) else None
+        return solver.step(problem, pose, iterations=max(1, int(state.iterations_per_frame)), state=cont)
+    return solver.solve(problem, pose)
+
+
+def advance(state: AppState, now: float = 0.0) -> bool:
+    """Run the solver(s) for this frame if a goal changed. Returns True if a pose changed."""
+    if state.compare.enabled:
+        return _advance_compare(state, now)
+    if not state.solve_pending or not state.goals:
+        state.solve_pending = False
+        return False
+    try:
+        method = method_by_key(state.method)
+        res = _run_one(state, method, state.pose, state.solver_state)
+    except IkposeError as exc:
+        state.solve_pending = False
+        state.error(f"solver: {exc}", now)
+        return False
+    state.pose = res.pose
+    state.solver_state = res.state
+    state.stats = _stats(res, state.stats.total_iterations)
+    if res.done and state.drag is None:
+        state.solve_pending = False
+    elif res.done:
+        state.solve_pending = False  # a new cursor position sets it again
+    state.touch()
+    return True
+
+
+# -- compare mode ----------------------------------------------------------------------------
+def compare_start(state: AppState, keys: list[str] | None = None) -> None:
+    """Enter compare mode: one run per method (default: the current one plus every other
+    built-in), all starting from the current pose."""
+    ms = [m.key for m in methods()]
+    if keys is None:
+        keys = [state.method] + [k for k in ms if k != state.method]
+        keys = keys[:4]
+    c = state.compare
+    c.enabled = True
+    c.start_pose = state.pose.copy()
+    c.runs = [CompareRun(k, state.pose.copy()) for k in keys if k in ms]
+    state.solve_pending = bool(state.goals)
+    state.touch()
+
+
+def compare_stop(state: AppState, adopt: int = 0) -> None:
+    """Leave compare mode, keeping run ``adopt``'s pose as the app's pose."""
+    c = state.compare
+    if c.runs and 0 <= adopt < len(c.runs):
+        state.pose = c.runs[adopt].pose.copy()
+        state.method = c.runs[adopt].method
+    c.enabled = False
+    c.runs = []
+    state.solve_pending = False
+    state.touch()
+
+
+def compare_restart(state: AppState, pose=None) -> None:
+    """Put every run back at the common start (or ``pose``) and chase the target again."""
+    c = state.compare
+    if pose is not None:
+        c.start_pose = pose.copy()
+    if c.start_pose is None:
+        c.start_pose = state.pose.copy()
+    for r in c.runs:
+        r.pose = c.start_pose.copy()
+        r.state = None
+        r.done = False
+        r.stats = SolveStats()
+    state.solve_pending = bool(state.goals)
+    state.touch()
+
+
+def _advance_compare(state: AppState, now: float) -> bool:
+    c = state.compare
+    if not c.runs or not state.goals:
+        state.solve_pending = False
+        return False
+    if not state.solve_pending and all(r.done for r in c.runs):
+        return False
+    changed = False
+    for r in c.runs:
+        if r.done and not state.solve_pending:
+            continue
+        try:
+            m = method_by_key(r.method)
+            if state.mode is Mode.INCREMENTAL:
+                res = _run_one(state, m, r.pose, r.state)
+            else:  # every method solves from the same start to the current target
+                res = _run_one(state, m, c.start_pose if c.start_pose is not None else r.pose, None)
+        except IkposeError as exc:
+            state.error(f"compare ({r.method}): {exc}", now)
+            r.done = True
+            continue
+        r.pose, r.state = res.pose, res.state
+        r.stats = _stats(res, r.stats.total_iterations)
+        r.done = bool(res.done)
+        changed = True
+    state.pose = c.runs[0].pose.copy()
+    state.stats = c.runs[0].stats
+    state.solve_pending = False if state.mode is Mode.CONVERGE else not all(r.done for r in c.runs)
+    if changed:
+        state.touch()
+    return changed
+
+
+def timed(fn, *a, **k):
+    t0 = time.perf_counter()
+    out = fn(*a, **k)
+    return out, (time.perf_counter() - t0) * 1e3
+
+
+def finite_or_none(x: float):
+    return None if x is None or not math.isfinite(x) else float(x)

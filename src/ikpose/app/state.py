@@ -1,0 +1,209 @@
+"""The one ``AppState`` of the GUI (pure: numpy and the core only, no GL / glfw / imgui).
+
+Widgets own no data: panels read and write this object through
+:mod:`ikpose.app.commands`; the main loop runs the solver on it
+(:mod:`ikpose.app.solving`) and draws it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from ikpose.app.camera import OrbitCamera
+from ikpose.app.undo import Snapshot, UndoStack
+from ikpose.fk import FKResult, forward_kinematics
+from ikpose.skeleton import Pose, Skeleton
+
+
+class Mode(str, Enum):
+    """How the solver runs each frame."""
+
+    CONVERGE = "converge"  # solve (up to max_iterations) every frame
+    INCREMENTAL = "incremental"  # one step per frame: the movement toward the target is visible
+
+
+@dataclass(frozen=True)
+class Method:
+    """A solver choice in the UI: registry ``solver`` name plus setting overrides."""
+
+    key: str
+    label: str
+    solver: str
+    overrides: tuple = ()  # ((field, value), ...)
+
+
+#: the built-in choices; solvers registered later appear after these (see solving.methods())
+BUILTIN_METHODS = (
+    Method("ccd", "CCD", "ccd"),
+    Method("jacobian-analytic", "Jacobian pseudoinverse (analytic)", "jacobian", (("jacobian", "analytic"),)),
+    Method("jacobian-numeric", "Jacobian pseudoinverse (numeric)", "jacobian", (("jacobian", "numeric"),)),
+    Method("dls", "Damped least squares (DLS)", "dls"),
+)
+
+
+@dataclass(frozen=True)
+class AppGoal:
+    """A goal as the app keeps it: the bone's end should reach ``target``.
+    ``pinned`` goals hold a bone where it was when pinned."""
+
+    bone: str
+    target: tuple[float, float, float]
+    pinned: bool = False
+    weight: float = 1.0
+
+    def moved(self, target) -> "AppGoal":
+        t = np.asarray(target, dtype=float).reshape(3)
+        return AppGoal(self.bone, (float(t[0]), float(t[1]), float(t[2])), self.pinned, self.weight)
+
+
+@dataclass
+class Drag:
+    """An active drag of the effector's target."""
+
+    bone: str
+    viewport: tuple[int, int, int, int]  # window rect (x, y-from-top, w, h) the drag started in
+    offset: np.ndarray  # target - point under the cursor on the drag plane
+    last: tuple[float, float]  # last cursor position (window pixels)
+    moved: bool = False
+
+
+@dataclass
+class SolveStats:
+    """Figures of the last solver call (shown in the Stats panel and the state file)."""
+
+    solver: str = ""
+    iterations: int = 0
+    total_iterations: int = 0
+    error: float = math.nan
+    reason: str = ""
+    time_ms: float = 0.0
+    converged: bool = False
+    history: tuple = ()
+
+
+@dataclass
+class CompareRun:
+    """One copy of the character in compare mode."""
+
+    method: str  # Method.key
+    pose: Pose
+    stats: SolveStats = field(default_factory=SolveStats)
+    state: object = None  # SolveState for incremental continuation
+    done: bool = False
+
+
+@dataclass
+class CompareState:
+    enabled: bool = False
+    overlay: bool = False  # ghost overlay in one viewport instead of side by side
+    runs: list = field(default_factory=list)  # [CompareRun]
+    start_pose: Pose | None = None  # common start of the current chase
+    problem_key: object = None
+
+
+@dataclass
+class Message:
+    """An error or notice for the banner / popup."""
+
+    text: str
+    kind: str = "error"  # error | info
+    time: float = 0.0
+
+
+@dataclass
+class AppState:
+    skeleton: Skeleton
+    skeleton_path: str
+    pose: Pose
+    start_pose: Pose  # the loaded AMC frame or the rest pose ("reset to frame")
+    motion: object = None
+    motion_path: str | None = None
+    frame: int | None = None
+    goals: list = field(default_factory=list)  # [AppGoal]; at most one unpinned (the effector's)
+    effector: str | None = None
+    hover: str | None = None
+    method: str = "dls"
+    settings: object = None  # ikpose.solvers.IKSettings
+    mode: Mode = Mode.CONVERGE
+    iterations_per_frame: int = 1  # incremental mode: steps per frame
+    camera: OrbitCamera = field(default_factory=OrbitCamera)
+    history: UndoStack = field(default_factory=UndoStack)
+    drag: Drag | None = None
+    stats: SolveStats = field(default_factory=SolveStats)
+    solve_pending: bool = False  # goals changed since the last finished solve
+    solver_state: object = None  # SolveState carried between incremental steps
+    compare: CompareState = field(default_factory=CompareState)
+    messages: list = field(default_factory=list)  # [Message] newest last
+    window: tuple[int, int] = (1280, 720)
+    viewport: tuple[int, int, int, int] = (0, 0, 1280, 720)  # window rect (x, y-top, w, h) of the 3D view
+    fps: float = 0.0
+    version: int = 0  # bumped on every change the state file reports
+    units: str = "raw"  # raw | metres (display only)
+    status: str = ""
+    _fk: tuple = field(default=(None, None), repr=False)
+
+    # -- derived ---------------------------------------------------------------------------
+    def fk(self) -> FKResult:
+        """FK of the current pose (cached on the pose arrays' contents)."""
+        key = (id(self.skeleton), self.pose.root_translation.tobytes(), self.pose.dofs.tobytes())
+        if self._fk[0] != key:
+            self._fk = (key, forward_kinematics(self.skeleton, self.pose))
+        return self._fk[1]
+
+    def goal_for(self, bone: str) -> AppGoal | None:
+        return next((g for g in self.goals if g.bone == bone), None)
+
+    @property
+    def pinned(self) -> list[str]:
+        return [g.bone for g in self.goals if g.pinned]
+
+    @property
+    def effector_goal(self) -> AppGoal | None:
+        if self.effector is None:
+            return None
+        g = self.goal_for(self.effector)
+        return g
+
+    def chain_bones(self, bone: str | None = None) -> list[int]:
+        """Bones (indices) whose dofs the solver moves for ``bone`` (default the effector),
+        the bone itself included, honouring the chain length."""
+        bone = self.effector if bone is None else bone
+        if bone is None:
+            return []
+        skel = self.skeleton
+        length = getattr(self.settings, "chain_length", None)
+        dofs = skel.chain_dofs(bone, length=length)
+        return sorted(set(int(b) for b in skel.layout.bone[dofs]))
+
+    def snapshot(self, label: str = "") -> Snapshot:
+        return Snapshot(self.skeleton, self.skeleton_path, self.motion, self.motion_path, self.frame,
+                        self.start_pose.copy(), self.pose.copy(), tuple(self.goals), self.effector, label)
+
+    def restore(self, snap: Snapshot) -> None:
+        self.skeleton, self.skeleton_path = snap.skeleton, snap.skeleton_path
+        self.motion, self.motion_path, self.frame = snap.motion, snap.motion_path, snap.frame
+        self.start_pose = snap.start_pose.copy()
+        self.pose = snap.pose.copy()
+        self.goals = list(snap.goals)
+        self.effector = snap.effector
+        self.drag = None
+        self.solve_pending = False
+        self.solver_state = None
+        self.hover = None
+        self.touch()
+
+    def touch(self) -> None:
+        self.version += 1
+
+    def error(self, text: str, now: float = 0.0) -> None:
+        self.messages.append(Message(text, "error", now))
+        del self.messages[:-20]
+        self.touch()
+
+    def info(self, text: str, now: float = 0.0) -> None:
+        self.messages.append(Message(text, "info", now))
+        del self.messages[:-20]

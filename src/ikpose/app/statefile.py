@@ -1,0 +1,123 @@
+"""The ``--state-out`` JSON file (pure: no GL). Its shape is a contract (end-to-end tests
+read it)::
+
+    {"window": [width, height],                 # window size in screen pixels
+     "effector": bone name or null,
+     "solver": registry name ("ccd" | "jacobian" | "dls" | ...),
+     "method": UI method key ("jacobian-numeric", ...),
+     "mode": "converge" | "incremental",
+     "settings": {IKSettings fields; enums as strings, None as null},
+     "goals": [{"bone": name, "target": [x, y, z], "pinned": bool, "weight": w}],
+     "pose": {"root": [...], "bones": {name: [degrees in ASF dof order]}},   # as `ikpose solve`
+     "bones": {name: {"end": [x, y, z], "pixel": [px, py]}},  # window pixels, origin top-left
+     "viewport": [x, y, w, h],                  # window rect of the (first) 3D view, top-left origin
+     "hover": name or null, "dragging": bool,
+     "stats": {"iterations", "total_iterations", "error", "reason", "time_ms", "converged"},
+     "compare": {"enabled": bool, "runs": [{"method", "iterations", "error", "time_ms"}]},
+     "undo": {"undo": n, "redo": n}, "skeleton": path, "motion": path or null, "frame": n or null,
+     "messages": [last few error / info texts], "fps": f, "frame_count": n, "version": n}
+
+It is written atomically: a temporary file in the same directory, then ``os.replace``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from enum import Enum
+
+import numpy as np
+
+from ikpose.app.state import AppState
+from ikpose.commands.common import pose_json
+
+
+def _plain(v):
+    if isinstance(v, Enum):
+        return v.value
+    if isinstance(v, (np.floating, float)):
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (tuple, list)):
+        return [_plain(x) for x in v]
+    return v
+
+
+def settings_json(settings) -> dict:
+    if settings is None:
+        return {}
+    return {f.name: _plain(getattr(settings, f.name)) for f in dataclasses.fields(settings)}
+
+
+def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
+    from ikpose.app import commands
+    from ikpose.app.solving import method_by_key
+
+    skel = state.skeleton
+    try:
+        solver = method_by_key(state.method).solver
+    except Exception:
+        solver = state.method
+    fk = state.fk()
+    px, depth = commands.bone_pixels(state, 0)
+    bones = {}
+    for i, name in enumerate(skel.names):
+        p = px[i] if depth[i] > 0 else (math.nan, math.nan)
+        bones[name] = {"end": [float(v) for v in fk.ends[i]],
+                       "pixel": [_plain(float(p[0])), _plain(float(p[1]))]}
+    s = state.stats
+    return {
+        "window": [int(state.window[0]), int(state.window[1])],
+        "effector": state.effector,
+        "solver": solver,
+        "method": state.method,
+        "mode": state.mode.value,
+        "settings": settings_json(state.settings),
+        "goals": [{"bone": g.bone, "target": [float(v) for v in g.target], "pinned": bool(g.pinned),
+                   "weight": float(g.weight)} for g in state.goals],
+        "pose": pose_json(skel, state.pose),
+        "bones": bones,
+        "viewport": [int(v) for v in commands.view_rects(state)[0]],
+        "hover": state.hover,
+        "dragging": state.drag is not None,
+        "stats": {"iterations": s.iterations, "total_iterations": s.total_iterations, "error": _plain(s.error),
+                  "reason": s.reason, "time_ms": _plain(s.time_ms), "converged": s.converged},
+        "compare": {"enabled": state.compare.enabled, "overlay": state.compare.overlay,
+                    "runs": [{"method": r.method, "iterations": r.stats.total_iterations,
+                              "error": _plain(r.stats.error), "time_ms": _plain(r.stats.time_ms)}
+                             for r in state.compare.runs]},
+        "undo": {"undo": len(state.history), "redo": len(state.history._redo)},
+        "skeleton": state.skeleton_path,
+        "motion": state.motion_path,
+        "frame": state.frame,
+        "messages": [m.text for m in state.messages[-5:]],
+        "fps": _plain(state.fps),
+        "frame_count": int(frame_count),
+        "version": int(state.version),
+    }
+
+
+def write_atomic(path, data: dict) -> None:
+    """Write ``data`` as JSON to ``path``: temporary file in the same folder, fsync-free
+    flush, then ``os.replace`` (readers never see a partial file)."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".state-", suffix=".json.tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            json.dump(data, f, separators=(",", ":"))
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def write_state(path, state: AppState, *, frame_count: int = 0) -> None:
+    write_atomic(path, state_dict(state, frame_count=frame_count))
