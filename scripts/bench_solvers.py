@@ -70,7 +70,7 @@ def ikpy_chain(skel, bone):
             links.append(URDFLink(
                 name=f"{skel.names[b]}.{s}", origin_translation=pending.copy(), origin_orientation=np.zeros(3),
                 rotation=lay.rot_slot_axis[b, s].copy(),
-                bounds=(lo if math.isfinite(lo) else None, hi if math.isfinite(hi) else None)))
+                bounds=(float(lo) if math.isfinite(lo) else -1e9, float(hi) if math.isfinite(hi) else 1e9)))
             pending = np.zeros(3)
         pending = pending + skel.lengths[b] * skel.directions[b]
     links.append(URDFLink(name="tip", origin_translation=pending, origin_orientation=np.zeros(3), rotation=None,
@@ -146,7 +146,9 @@ def bench_skeleton(path, n_targets, n_ikpy, log):
     init = np.zeros(len(chain.links))
     for i, link in enumerate(chain.links):
         lo, hi = getattr(link, "bounds", (None, None))
-        init[i] = min(max(0.0, -np.inf if lo is None else lo), np.inf if hi is None else hi)
+        lo = -np.inf if lo is None else lo
+        hi = np.inf if hi is None else hi
+        init[i] = min(max(0.0, lo + 1e-6), hi - 1e-6) if hi > lo else lo  # strictly inside
     times, errs = [], []
     for t in targets[:n_ikpy]:
         t0 = time.perf_counter()
