@@ -278,8 +278,11 @@ class FrameRenderer:
     every frame of a clip. ``samples``: MSAA samples (0 = off; 4 is smoother and costs
     about 25 ms more per 1280x720 frame on llvmpipe)."""
 
-    def __init__(self, width: int, height: int, *, samples: int = 4, ctx=None):
+    def __init__(self, width: int, height: int, *, samples: int = 4, ctx=None, style=None):
         from .render import OffscreenTarget, SkeletonRenderer, create_offscreen_context
+        from .render.scene import DEFAULT_STYLE
+
+        self.style = style if style is not None else DEFAULT_STYLE
 
         if width < 16 or height < 16 or width > 8192 or height > 8192:
             raise IkposeError(f"image size must be between 16x16 and 8192x8192, not {width}x{height}")
@@ -321,7 +324,7 @@ class FrameRenderer:
         for p, vp in zip(panels, vps):
             draw_skeleton(r, camera, p.skel, p.positions(), vp, effector=p.effector, chain=p.chain,
                           pinned=p.pinned, targets=p.targets, grid_y=grid_y, framebuffer=fbo,
-                          show_axes=(p is panels[0]))
+                          show_axes=(p is panels[0]), style=self.style)
         img = self.target.read()
         if labels:
             self.draw_labels(img, panels, vps)
@@ -562,11 +565,13 @@ def _record_frames(out, fps, size, n_frames, frame_at: Callable[[int], np.ndarra
 
 
 def render_solve(plan: SolvePlan, out, *, size=(1280, 720), samples: int = 4, preset: str = "superfast",
-                 crf: int = 23, progress: bool = True, renderer: FrameRenderer | None = None) -> RenderStats:
-    """Render a :class:`SolvePlan` to ``out`` (.mp4, .gif or a directory of PNGs)."""
+                 crf: int = 23, progress: bool = True, renderer: FrameRenderer | None = None,
+                 style=None) -> RenderStats:
+    """Render a :class:`SolvePlan` to ``out`` (.mp4, .gif or a directory of PNGs).
+    ``style``: a :class:`~ikpose.render.scene.SceneStyle` (default the GUI's)."""
     w, h = size
     t0 = time.perf_counter()
-    fr = renderer or FrameRenderer(w, h, samples=samples)
+    fr = renderer or FrameRenderer(w, h, samples=samples, style=style)
     try:
         cam, pts = _camera_for_plan(plan, w, h)
         fr.set_grid(plan.skeleton, pts)
