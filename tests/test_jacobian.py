@@ -12,7 +12,7 @@ from ikpose.asf import parse_asf
 from ikpose.fk import dof_axes, forward_kinematics, position_jacobian
 from ikpose.skeleton import Pose, compile_skeleton, load_skeleton
 from ikpose.solvers import IKProblem, Goal, numeric_jacobian
-from ikpose.solvers.kinematics import ChainModel, GenericModel
+from ikpose.solvers.kinematics import PathModel
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
 BUNDLED = Path(__file__).resolve().parents[1] / "assets" / "asf" / "ikpose_humanoid.asf"
@@ -119,7 +119,7 @@ def test_analytic_jacobian_matches_central_differences(path):
         fk = forward_kinematics(skel, pose)
         ap = dof_axes(skel, fk)
         Jfd = fd_jacobian_all_bones(skel, pose)
-        model = ChainModel(skel, bones, np.arange(skel.n_dofs))
+        model = PathModel(skel, bones, np.arange(skel.n_dofs))
         q = np.concatenate([pose.dofs, pose.root_translation])
         E, Jm = model.jacobian(q)
         np.testing.assert_allclose(E, fk.ends[bones], atol=1e-9 * (1 + np.abs(fk.ends).max()))
@@ -138,32 +138,36 @@ def test_translation_and_length_dofs():
         pose = poses[i]
         fk = forward_kinematics(skel, pose)
         Jfd = fd_jacobian_all_bones(skel, pose)
-        model = GenericModel(skel, bones, np.arange(skel.n_dofs))
+        model = PathModel(skel, bones, np.arange(skel.n_dofs))
         q = np.concatenate([pose.dofs, pose.root_translation])
         E, Jm = model.jacobian(q)
         np.testing.assert_allclose(E, fk.ends[bones], atol=1e-12)
         for n, b in enumerate(bones):
             assert rel_err(position_jacobian(skel, fk, b), Jfd[b]) < 1e-6
             assert rel_err(Jm[3 * n:3 * n + 3], Jfd[b]) < 1e-6
-    # the problem picks the generic model for this skeleton, and solving works
+    # a problem on this skeleton solves through the same model
     prob = IKProblem.build(skel, [Goal("c", tuple(fk.ends[3] + 0.1))])
-    assert isinstance(prob.model, GenericModel)
+    assert isinstance(prob.model, PathModel)
 
 
 @pytest.mark.skipif(not FILES, reason="no skeletons")
-def test_chain_model_batched_and_numeric_jacobian():
+def test_path_model_batched_and_numeric_jacobian():
     skel = load_skeleton(FILES[0])
     rng = np.random.default_rng(11)
     poses = random_poses(skel, 6, rng)
     goals = [b for b in range(skel.n_bones) if len(skel.children(b)) == 0]
     active = np.unique(np.concatenate([skel.chain_dofs(b) for b in goals]))
-    fast = ChainModel(skel, goals, active, root_translation=True)
-    slow = GenericModel(skel, goals, active, root_translation=True)
+    model = PathModel(skel, goals, active, root_translation=True)
     q = np.concatenate([poses.dofs, poses.root_translation], axis=-1).reshape(2, 3, -1)
-    Ef, Jf = fast.jacobian(q)
-    Es, Js = slow.jacobian(q)
-    np.testing.assert_allclose(Ef, Es, atol=1e-10)
-    np.testing.assert_allclose(Jf, Js, atol=1e-10)
+    Eb, Jb = model.jacobian(q)  # batched (2, 3) problems
+    for i in range(2):
+        for j in range(3):
+            E1, J1 = model.jacobian(q[i, j])
+            np.testing.assert_allclose(Eb[i, j], E1, atol=1e-10)
+            np.testing.assert_allclose(Jb[i, j], J1, atol=1e-10)
+    fk = forward_kinematics(skel, poses[3])
+    np.testing.assert_allclose(Eb[1, 0], fk.ends[goals], atol=1e-10)
+    assert np.all(Jb[..., -3:].reshape(2, 3, -1, 3)[:, :, :3] == np.eye(3))  # root translation columns
     prob = IKProblem.build(skel, [Goal(int(b), (0.0, 0.0, 0.0)) for b in goals])
     q0 = prob.state(poses[0])
     E0, Jn = numeric_jacobian(prob, q0, 1e-7)

@@ -40,7 +40,8 @@ class FKResult(NamedTuple):
 
     ``R_world (..., n_bones, 3, 3)`` world rotation ``A_i`` of each bone,
     ``starts``/``ends (..., n_bones, 3)``, and ``links (..., n_links + 1, 4, 4)`` the world
-    transforms of the internal links (used by :func:`dof_axes`).
+    transforms of the internal links of :meth:`LinkTree.of(skel) <LinkTree.of>` (used by
+    :func:`dof_axes`).
     """
 
     R_world: np.ndarray
@@ -50,7 +51,16 @@ class FKResult(NamedTuple):
 
 
 @dataclass(frozen=True, eq=False)
-class _Links:
+class LinkTree:
+    """The links of some bones and all their ancestors (all bones for plain FK).
+
+    Build with :meth:`of` (cached per skeleton and bone set). Per pose, :meth:`compose`
+    gives the world transform of every link ``(..., n + 1, 4, 4)`` (index ``n`` is an
+    identity sentinel); :meth:`ends`, :meth:`starts`, :meth:`rotations` and
+    :meth:`axes_pivots` read bones and dofs off it. The IK solvers use a tree of just the
+    goal bones' chains, so an iteration composes only the links that matter.
+    """
+
     n: int  # number of links; index n is the identity sentinel
     parent: np.ndarray  # (n,) parent link, n for none
     levels: tuple[tuple[int, int], ...]  # contiguous ranges of equal depth (links sorted by depth)
@@ -61,39 +71,87 @@ class _Links:
     rot_K: np.ndarray  # (m, 3, 3) skew(u)
     rot_K2: np.ndarray  # (m, 3, 3) skew(u)^2
     root_link: int  # link carrying the root translation
-    bone_frame: np.ndarray  # (n_bones,) link whose transform is (A_i, end_i)
-    bone_start: np.ndarray  # (n_bones,) link whose translation is start_i
+    bone_frame: np.ndarray  # (n_bones,) link whose transform is (A_i, end_i); -1 off the tree
+    bone_start: np.ndarray  # (n_bones,) link whose translation is start_i; -1 off the tree
     tdof_link: np.ndarray  # (n_bones,) translation-dof link or -1
-    offset_link: np.ndarray  # (n_bones,) offset link or -1 (root)
-    dof_frame: np.ndarray  # (n_dofs,) link whose frame gives the dof's axis and pivot
+    offset_link: np.ndarray  # (n_bones,) offset link or -1 (root, or off the tree)
+    dof_frame: np.ndarray  # (n_dofs,) link whose frame gives the dof's axis and pivot; -1 off the tree
     dof_axis_local: np.ndarray  # (n_dofs, 3) axis in that frame
-    has_tdofs: bool
-    has_ldofs: bool
+    variable: tuple[int, ...]  # bones on the tree with translation or ``l`` dofs
+
+    @classmethod
+    def of(cls, skel: Skeleton, bones=None) -> "LinkTree":
+        """Links of ``bones`` (indices) and their ancestors; None: every bone."""
+        if bones is None:
+            path = tuple(range(skel.n_bones))
+        else:
+            path = tuple(sorted({int(a) for b in bones for a in skel.chain(int(b))}))
+        key = ("link_tree", path)
+        tree = skel._cache.get(key)
+        if tree is None:
+            tree = skel._cache[key] = _build_links(skel, path)
+        return tree
+
+    def compose(self, dofs: np.ndarray, root: np.ndarray, skel: Skeleton) -> np.ndarray:
+        """World transforms of all links for ``dofs (..., n_dofs)`` and ``root (..., 3)``."""
+        batch = dofs.shape[:-1]
+        q = self.template.copy() if not batch else np.array(np.broadcast_to(self.template, batch + self.template.shape))
+        theta = dofs[..., self.rot_dof]
+        s = np.sin(theta)[..., None, None]
+        c = np.cos(theta)[..., None, None]
+        q[..., self.rot_link, :3, :3] = _EYE + s * self.rot_K + (1.0 - c) * self.rot_K2
+        q[..., self.root_link, :3, 3] = root
+        if self.variable:
+            _variable_translations(skel, self, q, dofs)
+        size = int(np.prod(batch)) if batch else 1
+        if size < _LEVEL_BATCH:
+            for j in self.jumps:
+                q = q[..., j, :, :] @ q
+        else:
+            par = self.parent
+            for lo, hi in self.levels[1:]:
+                q[..., lo:hi, :, :] = q[..., par[lo:hi], :, :] @ q[..., lo:hi, :, :]
+        return q
+
+    def ends(self, links: np.ndarray, bones) -> np.ndarray:
+        """End points ``(..., len(bones), 3)`` of bones on the tree."""
+        return links[..., :3, 3][..., self.bone_frame[bones], :]
+
+    def starts(self, links: np.ndarray, bones) -> np.ndarray:
+        return links[..., :3, 3][..., self.bone_start[bones], :]
+
+    def rotations(self, links: np.ndarray, bones) -> np.ndarray:
+        return links[..., self.bone_frame[bones], :3, :3]
+
+    def axes_pivots(self, links: np.ndarray, dofs) -> tuple[np.ndarray, np.ndarray]:
+        """World axis and pivot ``(..., len(dofs), 3)`` of dofs on the tree (see :func:`dof_axes`)."""
+        frames = links[..., self.dof_frame[dofs], :, :]
+        axes = (frames[..., :3, :3] @ self.dof_axis_local[dofs, :, None])[..., 0]
+        return axes, frames[..., :3, 3]
 
 
-def _links(skel: Skeleton) -> _Links:
-    cached = skel._cache.get("fk_links")
-    if cached is not None:
-        return cached
+def _build_links(skel: Skeleton, path: tuple[int, ...]) -> LinkTree:
     lay = skel.layout
     parent: list[int] = []
     kind: list[tuple] = []  # ("rot", dof, axis) | ("off", bone) | ("tdof", bone) | ("root",)
-    bone_frame = np.zeros(skel.n_bones, dtype=np.int64)
-    bone_start = np.zeros(skel.n_bones, dtype=np.int64)
+    bone_frame = -np.ones(skel.n_bones, dtype=np.int64)
+    bone_start = -np.ones(skel.n_bones, dtype=np.int64)
     tdof_link = -np.ones(skel.n_bones, dtype=np.int64)
     offset_link = -np.ones(skel.n_bones, dtype=np.int64)
-    dof_frame = np.zeros(skel.n_dofs, dtype=np.int64)
+    dof_frame = -np.ones(skel.n_dofs, dtype=np.int64)
     dof_axis_local = np.zeros((skel.n_dofs, 3))
+    variable = []
 
     def add(p: int, k: tuple) -> int:
         parent.append(p)
         kind.append(k)
         return len(parent) - 1
 
-    for b in range(skel.n_bones):
-        p = -1 if b == 0 else int(bone_frame[skel.parents[b]])
+    for b in path:  # ascending indices: parents come first (breadth-first bone order)
         if b == 0:
             p = add(-1, ("root",))
+        else:
+            p = int(bone_frame[skel.parents[b]])
         sl = skel.dof_slice(b)
         kinds = lay.kind[sl]
         dof_ids = np.arange(sl.start, sl.stop)
@@ -114,8 +172,10 @@ def _links(skel: Skeleton) -> _Links:
             p = offset_link[b] = add(p, ("off", b))
             for d, k in zip(dof_ids, kinds):
                 if k == DofKind.L:
-                    dof_frame[d] = parent[p]
+                    dof_frame[d] = parent[p]  # the bone's own frame, just above its offset
                     dof_axis_local[d] = skel.directions[b]
+        if b > 0 and (tdof_link[b] >= 0 or lay.length_dof[b] >= 0):
+            variable.append(b)
         bone_frame[b] = p
         bone_start[b] = start
     n = len(parent)
@@ -123,8 +183,9 @@ def _links(skel: Skeleton) -> _Links:
     for i in range(n):
         depth[i] = 0 if parent[i] < 0 else depth[parent[i]] + 1
     order = np.argsort(depth, kind="stable")
-    new = np.empty(n, dtype=np.int64)
+    new = np.empty(n + 1, dtype=np.int64)
     new[order] = np.arange(n)
+    new[n] = -1
     par = np.array([n if parent[i] < 0 else new[parent[i]] for i in order], dtype=np.int64)
     d_sorted = depth[order]
     levels = []
@@ -145,18 +206,16 @@ def _links(skel: Skeleton) -> _Links:
             rot_axis.append(k[2])
         elif k[0] == "off":
             template[i, :3, 3] = skel.lengths[k[1]] * skel.directions[k[1]]
-    # pointer jumping parents: step s composes with the ancestor 2^s links up
-    jumps = []
+    jumps = []  # step s composes each link with its ancestor 2^s links up
     j = np.append(par, n)
     reach = 1
     while reach <= int(d_sorted.max(initial=0)):
         jumps.append(j)
         j = j[j]
         reach *= 2
-    rot_axis_a = np.asarray(rot_axis, dtype=float).reshape(-1, 3)
-    K = skew(rot_axis_a)
-    remap = lambda a: np.where(a >= 0, new[np.maximum(a, 0)], -1)  # noqa: E731
-    out = _Links(
+    K = skew(np.asarray(rot_axis, dtype=float).reshape(-1, 3))
+    remap = lambda a: new[a]  # noqa: E731  (-1 maps to new[-1] == -1)
+    return LinkTree(
         n=n,
         parent=par,
         levels=tuple(levels),
@@ -167,17 +226,14 @@ def _links(skel: Skeleton) -> _Links:
         rot_K=K,
         rot_K2=K @ K,
         root_link=int(new[0]),
-        bone_frame=new[bone_frame],
-        bone_start=new[bone_start],
+        bone_frame=remap(bone_frame),
+        bone_start=remap(bone_start),
         tdof_link=remap(tdof_link),
         offset_link=remap(offset_link),
-        dof_frame=new[dof_frame],
+        dof_frame=remap(dof_frame),
         dof_axis_local=dof_axis_local,
-        has_tdofs=bool(np.any(tdof_link >= 0)),
-        has_ldofs=bool(np.any(lay.length_dof >= 0)),
+        variable=tuple(variable),
     )
-    skel._cache["fk_links"] = out
-    return out
 
 
 def _check(skel: Skeleton, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
@@ -191,45 +247,26 @@ def _check(skel: Skeleton, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
 def forward_kinematics(skel: Skeleton, pose: Pose) -> FKResult:
     """World rotations, bone starts and ends for a pose (any leading batch shape)."""
     root, dofs = _check(skel, pose)
-    lk = _links(skel)
-    batch = dofs.shape[:-1]
-    q = lk.template.copy() if not batch else np.array(np.broadcast_to(lk.template, batch + lk.template.shape))
-    theta = dofs[..., lk.rot_dof]
-    s = np.sin(theta)[..., None, None]
-    c = np.cos(theta)[..., None, None]
-    q[..., lk.rot_link, :3, :3] = _EYE + s * lk.rot_K + (1.0 - c) * lk.rot_K2
-    q[..., lk.root_link, :3, 3] = root
-    if lk.has_tdofs or lk.has_ldofs:
-        _variable_translations(skel, lk, q, dofs)
-    size = int(np.prod(batch)) if batch else 1
-    if size < _LEVEL_BATCH:
-        for j in lk.jumps:
-            q = q[..., j, :, :] @ q
-    else:
-        par = lk.parent
-        for lo, hi in lk.levels[1:]:
-            q[..., lo:hi, :, :] = q[..., par[lo:hi], :, :] @ q[..., lo:hi, :, :]
-    frames = q[..., lk.bone_frame, :, :]
-    R = frames[..., :3, :3]
-    ends = frames[..., :3, 3]
-    starts = q[..., :3, 3][..., lk.bone_start, :]
-    return FKResult(R, starts, ends, q)
+    tree = LinkTree.of(skel)
+    q = tree.compose(dofs, root, skel)
+    frames = q[..., tree.bone_frame, :, :]
+    starts = q[..., :3, 3][..., tree.bone_start, :]
+    return FKResult(frames[..., :3, :3], starts, frames[..., :3, 3], q)
 
 
-def _variable_translations(skel: Skeleton, lk: _Links, q: np.ndarray, dofs: np.ndarray) -> None:
+def _variable_translations(skel: Skeleton, tree: LinkTree, q: np.ndarray, dofs: np.ndarray) -> None:
     lay = skel.layout
-    for b in range(1, skel.n_bones):
+    for b in tree.variable:
         sl = skel.dof_slice(b)
-        kinds = lay.kind[sl]
-        if lk.tdof_link[b] >= 0:
+        if tree.tdof_link[b] >= 0:
             t = np.zeros(dofs.shape[:-1] + (3,))
-            for d, k in zip(range(sl.start, sl.stop), kinds):
+            for d, k in zip(range(sl.start, sl.stop), lay.kind[sl]):
                 if DofKind.TX <= k <= DofKind.TZ:
                     t = t + dofs[..., d, None] * skel.C[b][:, k - DofKind.TX]
-            q[..., int(lk.tdof_link[b]), :3, 3] = t
+            q[..., int(tree.tdof_link[b]), :3, 3] = t
         ld = lay.length_dof[b]
         if ld >= 0:
-            q[..., int(lk.offset_link[b]), :3, 3] = (skel.lengths[b] + dofs[..., ld, None]) * skel.directions[b]
+            q[..., int(tree.offset_link[b]), :3, 3] = (skel.lengths[b] + dofs[..., ld, None]) * skel.directions[b]
 
 
 def dof_axes(skel: Skeleton, fk: FKResult) -> tuple[np.ndarray, np.ndarray]:
@@ -238,10 +275,7 @@ def dof_axes(skel: Skeleton, fk: FKResult) -> tuple[np.ndarray, np.ndarray]:
     Rotation dof: its rotation axis and the bone's start. Translation dof: the direction it
     moves the bone. ``l`` dof: the bone's world direction. (Pivots matter for rotations only.)
     """
-    lk = _links(skel)
-    frames = fk.links[..., lk.dof_frame, :, :]
-    axes = (frames[..., :3, :3] @ lk.dof_axis_local[:, :, None])[..., 0]
-    return axes, frames[..., :3, 3]
+    return LinkTree.of(skel).axes_pivots(fk.links, np.arange(skel.n_dofs))
 
 
 def rotation_dof_mask(skel: Skeleton) -> np.ndarray:

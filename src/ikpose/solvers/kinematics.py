@@ -6,14 +6,9 @@ The *state* of a solve is one vector ``q (..., n_dofs + 3)``: the skeleton's dof
 followed by the root translation. The *unknowns* are ``q[..., unknowns]``: the active dofs
 and, optionally, the three root translation entries.
 
-:class:`ChainModel` evaluates only the "path" bones (the goal bones and their ancestors),
-using the same equations as :func:`ikpose.fk.forward_kinematics` (the tests check that
-they agree): per bone ``A_i = A_p S_2 S_1 S_0`` with ``S_k`` the rotation of dof slot ``k``
-about its rest-frame axis, and ``end_i = end_p + A_i (length_i direction_i)``. World
-rotations are composed by pointer jumping (``ceil(log2(depth))`` batched matmuls) and ends
-by one matmul with the 0/1 ancestor matrix. Skeletons whose path bones have translation or
-``l`` dofs use :class:`GenericModel` (full :func:`forward_kinematics` + :func:`dof_axes`).
-
+:class:`PathModel` composes only the links of the goal bones and their ancestors
+(:class:`ikpose.fk.LinkTree`), so it computes exactly what
+:func:`ikpose.fk.forward_kinematics` and :func:`ikpose.fk.dof_axes` would for those bones.
 Everything accepts leading batch dimensions on ``q``.
 """
 
@@ -21,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..fk import dof_axes, forward_kinematics
-from ..skeleton import DofKind, Pose, Skeleton
+from ..fk import LinkTree
+from ..skeleton import DofKind, Skeleton
 
 _EYE = np.eye(3)
 _I1 = np.array([1, 2, 0])
@@ -76,143 +71,44 @@ class _Base:
         return J
 
 
-class ChainModel(_Base):
-    """Rotation-only kinematics of the path bones (see the module docstring)."""
+class PathModel(_Base):
+    """Kinematics of the goal bones and their ancestors only, on
+    :class:`ikpose.fk.LinkTree` (the same links :func:`~ikpose.fk.forward_kinematics`
+    composes, so the equations live in one place); any dof kind."""
 
     def __init__(self, skel: Skeleton, goal_bones, active, *, root_translation: bool = False):
         self._init_common(skel, goal_bones, active, root_translation)
-        lay = skel.layout
-        path = sorted({int(b) for g in self.goal_bones for b in skel.chain(int(g))})
-        local = {b: i for i, b in enumerate(path)}
-        nb = len(path)
-        self.path = np.asarray(path, dtype=np.int64)
-        sent = nb  # identity sentinel "bone"
-        parent = np.array([local[int(skel.parents[b])] if b != 0 else sent for b in path] + [sent])
-        self._parent = parent
-        # slot tables: (nb + 1) * 3 slots, unused ones have zero generators (identity rotation)
-        slot_q = np.zeros((nb + 1) * 3, dtype=np.int64)
-        u = np.zeros((nb + 1, 3, 3))
-        for i, b in enumerate(path):
-            for s in range(3):
-                d = int(lay.rot_slot_dof[b, s])
-                if d >= 0:
-                    slot_q[3 * i + s] = d
-                    u[i, s] = lay.rot_slot_axis[b, s]
-        from ..rotations import skew
-
-        K = skew(u.reshape(-1, 3))
-        self._slot_q = slot_q
-        self._K = K  # ((nb+1)*3, 3, 3)
-        self._K2 = K @ K
-        self._nb1 = nb + 1
-        # pointer jumping
-        depth = np.zeros(nb + 1, dtype=np.int64)
-        for i in range(nb):
-            depth[i] = 0 if parent[i] == sent else depth[parent[i]] + 1
-        jumps = []
-        anc = parent.copy()
-        span = 1
-        while span <= int(depth.max()):
-            jumps.append(anc.copy())
-            anc = anc[anc]
-            span *= 2
-        self._jumps = tuple(jumps)
-        off = np.zeros((nb + 1, 3, 1))
-        for i, b in enumerate(path):
-            if b != 0:
-                off[i, :, 0] = skel.lengths[b] * skel.directions[b]
-        self._off = off
-        anc_m = np.zeros((nb + 1, nb + 1))
-        for i in range(nb):
-            j = i
-            while j != sent:
-                anc_m[i, j] = 1.0
-                j = parent[j]
-        self._anc = anc_m
-        self._goal_local = np.array([local[int(b)] for b in self.goal_bones], dtype=np.int64)
-        # active dofs: which bone/slot, pivot = start of the bone = end of its parent (root: root)
-        dof_local = np.array([local[int(lay.bone[d])] for d in self.active], dtype=np.int64)
-        slot_of = np.zeros(len(self.active), dtype=np.int64)
-        for n, d in enumerate(self.active):
-            slot_of[n] = int(np.flatnonzero(lay.rot_slot_dof[lay.bone[d]] == d)[0])
-        self._dof_local = dof_local
-        self._dof_slot = slot_of
-        self._pivot_idx = np.where(parent[dof_local] == sent, dof_local, parent[dof_local])
-        self._u_active = u[dof_local, slot_of][:, :, None]  # (k, 3, 1)
-        # frame giving each slot's world axis: slot 0 -> A_i, slot 1 -> A_p S_2, slot 2 -> A_p
-        self._axis_frame_sel = slot_of
-        self._nd = skel.n_dofs
-
-    # -- evaluation -----------------------------------------------------------------------
-    def _frames(self, q: np.ndarray):
-        theta = q[..., self._slot_q]
-        s = np.sin(theta)[..., None, None]
-        c = np.cos(theta)[..., None, None]
-        S = _EYE + s * self._K + (1.0 - c) * self._K2
-        S = S.reshape(S.shape[:-3] + (self._nb1, 3, 3, 3))
-        S2 = S[..., 2, :, :]
-        R = S2 @ S[..., 1, :, :] @ S[..., 0, :, :]
-        for j in self._jumps:
-            R = R[..., j, :, :] @ R
-        V = (R @ self._off)[..., 0]  # (..., nb+1, 3)
-        ends = self._anc @ V + q[..., None, self._nd:]
-        return R, S2, ends
-
-    def positions(self, q: np.ndarray) -> np.ndarray:
-        """Effector positions ``(..., g, 3)``."""
-        _, _, ends = self._frames(q)
-        return ends[..., self._goal_local, :]
-
-    def axes_pivots(self, q: np.ndarray):
-        """``(E (..., g, 3), axes (..., k, 3), pivots (..., k, 3))`` for the active dofs."""
-        R, S2, ends = self._frames(q)
-        dl = self._dof_local
-        Rp = R[..., self._parent[dl], :, :]  # (..., k, 3, 3)
-        Ri = R[..., dl, :, :]
-        G1 = Rp @ S2[..., dl, :, :]
-        frames = np.stack([Ri, G1, Rp], axis=-3)  # (..., k, 3, 3, 3)
-        F = frames[..., np.arange(len(dl)), self._axis_frame_sel, :, :]
-        axes = (F @ self._u_active)[..., 0]
-        pivots = ends[..., self._pivot_idx, :]
-        return ends[..., self._goal_local, :], axes, pivots
-
-    def jacobian(self, q: np.ndarray):
-        """``(E (..., g, 3), J (..., 3g, n_unknowns))``."""
-        E, axes, pivots = self.axes_pivots(q)
-        return E, self._assemble(E, axes, pivots)
-
-
-class GenericModel(_Base):
-    """Any skeleton (translation and ``l`` dofs too), through the full FK."""
-
-    def __init__(self, skel: Skeleton, goal_bones, active, *, root_translation: bool = False):
-        self._init_common(skel, goal_bones, active, root_translation)
+        self.tree = LinkTree.of(skel, self.goal_bones)
         kinds = skel.layout.kind[self.active]
         rot = kinds <= int(DofKind.RZ)
         self._trans_cols = None if np.all(rot) else ~rot
         self._nd = skel.n_dofs
+        self._goal_links = self.tree.bone_frame[self.goal_bones]
+        frames = self.tree.dof_frame[self.active]
+        self._dof_frames = frames
+        self._dof_axes = self.tree.dof_axis_local[self.active][:, :, None]  # (k, 3, 1)
 
-    def _fk(self, q):
-        return forward_kinematics(self.skel, Pose(q[..., self._nd:], q[..., : self._nd]))
+    def _links(self, q: np.ndarray) -> np.ndarray:
+        return self.tree.compose(q[..., : self._nd], q[..., self._nd:], self.skel)
 
-    def positions(self, q):
-        return self._fk(q).ends[..., self.goal_bones, :]
+    def positions(self, q: np.ndarray) -> np.ndarray:
+        """Effector positions ``(..., g, 3)``."""
+        return self._links(q)[..., :3, 3][..., self._goal_links, :]
 
-    def axes_pivots(self, q):
-        fk = self._fk(q)
-        axes, pivots = dof_axes(self.skel, fk)
-        return fk.ends[..., self.goal_bones, :], axes[..., self.active, :], pivots[..., self.active, :]
+    def axes_pivots(self, q: np.ndarray):
+        """``(E (..., g, 3), axes (..., k, 3), pivots (..., k, 3))`` for the active dofs."""
+        L = self._links(q)
+        E = L[..., :3, 3][..., self._goal_links, :]
+        F = L[..., self._dof_frames, :, :]
+        axes = (F[..., :3, :3] @ self._dof_axes)[..., 0]
+        return E, axes, F[..., :3, 3]
 
-    def jacobian(self, q):
+    def jacobian(self, q: np.ndarray):
+        """``(E (..., g, 3), J (..., 3g, n_unknowns))``."""
         E, axes, pivots = self.axes_pivots(q)
         return E, self._assemble(E, axes, pivots, self._trans_cols)
 
 
-def make_model(skel: Skeleton, goal_bones, active, *, root_translation: bool = False):
-    """The fast :class:`ChainModel` when the path bones have rotation dofs only, else generic."""
-    lay = skel.layout
-    path = {int(b) for g in goal_bones for b in skel.chain(int(g))}
-    kinds = lay.kind[np.isin(lay.bone, list(path))]
-    if np.all(kinds <= int(DofKind.RZ)):
-        return ChainModel(skel, goal_bones, active, root_translation=root_translation)
-    return GenericModel(skel, goal_bones, active, root_translation=root_translation)
+def make_model(skel: Skeleton, goal_bones, active, *, root_translation: bool = False) -> PathModel:
+    """The kinematics model of a problem (see :class:`PathModel`)."""
+    return PathModel(skel, goal_bones, active, root_translation=root_translation)
