@@ -20,7 +20,7 @@ from ikpose.app.picking import pick_point, ray_capsule_entry
 from ikpose.app.state import AppGoal, AppState, Drag, Mode
 from ikpose.errors import IkposeError
 from ikpose.fk import forward_kinematics
-from ikpose.render.scene import fit_camera, pick_radii, split_viewports
+from ikpose.app.viewgeom import pick_radii, skeleton_size, split_viewports
 from ikpose.skeleton import Pose, load_skeleton
 from ikpose.solvers import IKSettings
 
@@ -49,7 +49,17 @@ def view_rects(state: AppState) -> list[tuple[int, int, int, int]]:
     x, y, w, h = state.viewport
     c = state.compare
     n = len(c.runs) if (c.enabled and not c.overlay and c.runs) else 1
-    return [(x + vx, y, vw, vh) for vx, _, vw, vh in split_viewports(w, h, n, gap=2)]
+    if n <= 2 or w < 2 * 200:
+        return [(x + vx, y, vw, vh) for vx, _, vw, vh in split_viewports(w, h, n, gap=2)]
+    cols = int(math.ceil(math.sqrt(n)))  # 3-4 runs: a 2 x 2 grid, 5-6: 3 x 2 ...
+    rows = int(math.ceil(n / cols))
+    out = []
+    for k in range(n):
+        r, col = divmod(k, cols)
+        cx = split_viewports(w, 1, cols, gap=2)[col]
+        cy = split_viewports(h, 1, rows, gap=2)[r]
+        out.append((x + cx[0], y + cy[0], cx[2], cy[2]))
+    return out
 
 
 def rect_at(state: AppState, px: float, py: float) -> int | None:
@@ -227,6 +237,10 @@ def end_drag(state: AppState) -> None:
     if d is None:
         return
     state.drag = None
+    if state.compare.enabled and d.moved:
+        from ikpose.app.solving import compare_restart
+
+        compare_restart(state)  # the race: every solver from the pose the drag started at
     if not d.moved:
         # a click without motion: keep the selection, drop the no-op undo entry
         state.history.drop_last()
@@ -457,7 +471,9 @@ def redo(state: AppState) -> bool:
 def frame_all(state: AppState) -> None:
     fk = state.fk()
     x, y, w, h = view_rects(state)[0]
-    fit_camera(state.camera, state.skeleton, np.r_[fk.starts, fk.ends], max(w, 1) / max(h, 1))
+    cam = state.camera
+    cam.frame(np.r_[fk.starts, fk.ends], max(w, 1) / max(h, 1))  # as render.scene.fit_camera
+    cam.scene_radius = max(float(cam.scene_radius), 0.5 * skeleton_size(state.skeleton))
     state.touch()
 
 

@@ -46,7 +46,7 @@ class AppOptions:
     state_out: str | None = None
     frames: int | None = None  # quit after this many frames
     headless: bool = False  # glfw null platform + EGL: no X server needed
-    msaa: int = 4
+    msaa: int | None = None  # None: 4x on a GPU, off on software GL (llvmpipe halves the frame rate)
     vsync: bool = False
     title: str = "ikpose"
     script: object = None  # callable(app, frame_index) run each frame before input (bench/tests)
@@ -100,7 +100,7 @@ class App:
         glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)
         glfw.window_hint(glfw.OPENGL_PROFILE, glfw.OPENGL_CORE_PROFILE)
         glfw.window_hint(glfw.OPENGL_FORWARD_COMPAT, True)
-        glfw.window_hint(glfw.SAMPLES, max(0, int(opt.msaa)))
+        glfw.window_hint(glfw.SAMPLES, 0)  # MSAA goes through an offscreen target (see _target)
         glfw.window_hint(glfw.SCALE_TO_MONITOR, True)
         if opt.headless:
             glfw.window_hint(glfw.CONTEXT_CREATION_API, glfw.EGL_CONTEXT_API)
@@ -114,6 +114,10 @@ class App:
         glfw.swap_interval(1 if opt.vsync else 0)
         self.ctx = moderngl.create_context()
         self.renderer = SkeletonRenderer(self.ctx)
+        renderer_name = str(self.ctx.info.get("GL_RENDERER", "")).lower()
+        self.software_gl = any(k in renderer_name for k in ("llvmpipe", "softpipe", "swrast", "software"))
+        self.msaa = (0 if self.software_gl else 4) if opt.msaa is None else max(0, int(opt.msaa))
+        self.target = None  # OffscreenTarget with MSAA textures for the 3D views, when msaa > 0
         imgui.create_context()
         implot.create_context()
         io = imgui.get_io()
@@ -229,7 +233,7 @@ class App:
         st.viewport = self.panels.layout(w, h)
         if self.opt.script is not None:
             self.opt.script(self, self.frame_count)
-        if not self.panels.modal_open():
+        if self.opt.script is None and not self.panels.modal_open():
             I.handle(st, self._input_frame(), self.istate)
         for a in self.istate.actions:
             self.panels.action(a)
@@ -241,7 +245,12 @@ class App:
         self.ctx.screen.use()
         self.ctx.viewport = (0, 0, fw, fh)
         self.ctx.clear(0.09, 0.095, 0.105, 1.0)
-        self._draw_views()
+        fbo = self._target(fw, fh)
+        self._draw_views(fbo)
+        if fbo is not None:  # resolve the multisampled views straight into the window
+            self.ctx.copy_framebuffer(self.ctx.screen, fbo)
+            self.ctx.screen.use()
+            self.ctx.viewport = (0, 0, fw, fh)
         # ---- UI
         self.panels.draw()
         if self.font is not None:
@@ -273,7 +282,23 @@ class App:
 
         Image.fromarray(self.read_frame()).save(path)
 
-    def _draw_views(self) -> None:
+    def _target(self, fw: int, fh: int):
+        if self.msaa <= 0:
+            return None
+        from ikpose.render import OffscreenTarget
+
+        if self.target is None:
+            self.target = OffscreenTarget(self.ctx, fw, fh, samples=self.msaa)
+            if self.target.samples == 0:
+                self.msaa = 0
+                self.target.release()
+                self.target = None
+                return None
+        self.target.resize(fw, fh)
+        self.target.fbo.clear(0.09, 0.095, 0.105, 1.0)
+        return self.target.fbo
+
+    def _draw_views(self, fbo=None) -> None:
         st = self.state
         skel = st.skeleton
         rects = C.view_rects(st)
@@ -291,16 +316,18 @@ class App:
                     fk = solving_fk(skel, run.pose)
                     scene.draw_skeleton(self.renderer, st.camera, skel, fk, vp, effector=st.effector,
                                         pinned=pinned, targets=targets if i == 0 else (), clear=(i == 0),
-                                        ghost=i > 0, bone_color=run_color(i), grid=(i == 0), show_axes=(i == 0))
+                                        ghost=i > 0, bone_color=run_color(i), grid=(i == 0), show_axes=(i == 0),
+                                        framebuffer=fbo)
             else:
                 for i, (run, r) in enumerate(zip(c.runs, rects)):
                     fk = solving_fk(skel, run.pose)
                     scene.draw_skeleton(self.renderer, st.camera, skel, fk, self.gl_rect(r), effector=st.effector,
                                         chain=chain, pinned=pinned, hover=st.hover, targets=targets,
-                                        bone_color=None if i == 0 and False else _tint(run_color(i)))
+                                        bone_color=_tint(run_color(i)), framebuffer=fbo)
         else:
             scene.draw_skeleton(self.renderer, st.camera, skel, st.fk(), self.gl_rect(rects[0]),
-                                effector=st.effector, chain=chain, pinned=pinned, hover=st.hover, targets=targets)
+                                effector=st.effector, chain=chain, pinned=pinned, hover=st.hover, targets=targets,
+                                framebuffer=fbo)
 
     def _signature(self):
         st = self.state
@@ -312,8 +339,11 @@ class App:
         if not self.opt.state_out:
             return
         sig = self._signature()
-        if not force and (sig == self._written_sig or now - self._last_write < 1 / 30):
-            return
+        if not force:
+            if now - self._last_write < 1 / 30:
+                return
+            if sig == self._written_sig and now - self._last_write < 0.5:  # heartbeat twice a second
+                return
         write_state(self.opt.state_out, self.state, frame_count=self.frame_count)
         self._written_sig = sig
         self._last_write = now

@@ -195,6 +195,10 @@ class Panels:
         imgui.text_disabled(txt)
         imgui.end_main_menu_bar()
 
+    def _short_label(self, key: str) -> str:
+        lab = self._method_label(key)
+        return lab.replace("Jacobian pseudoinverse", "Jacobian").replace("Damped least squares (DLS)", "DLS")
+
     def _method_label(self, key: str) -> str:
         for m in solving.methods():
             if m.key == key:
@@ -545,11 +549,12 @@ class Panels:
 
             c.runs.append(CompareRun(nxt, (c.start_pose or st.pose).copy()))
             solving.compare_restart(st)
+            C.frame_all(st)
         if len(c.runs) > 2:
             imgui.same_line()
             if imgui.button("- remove last"):
                 c.runs.pop()
-                st.touch()
+                C.frame_all(st)
         if implot.begin_plot("error vs iteration##cmp", imgui.ImVec2(-1, 190)):
             implot.setup_axes("iteration", "error", implot.AxisFlags_.auto_fit, implot.AxisFlags_.auto_fit)
             implot.setup_axis_scale(implot.ImAxis_.y1, implot.Scale_.log10)
@@ -571,7 +576,7 @@ class Panels:
             for i, r in labels:
                 x, y, w, h = rects[i] if not c.overlay else rects[0]
                 yy = y + 10 + (22 * i if c.overlay else 0)
-                head = self._method_label(r.method)
+                head = self._short_label(r.method)
                 s = r.stats
                 line = f"{s.total_iterations} it   {s.time_ms:.2f} ms   err {_fmt_err(s.error)}   {s.reason}"
                 tw = max(imgui.calc_text_size(head).x, imgui.calc_text_size(line).x)

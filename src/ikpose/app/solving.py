@@ -86,14 +86,36 @@ def _stats(res, prev_total: int = 0) -> SolveStats:
                       bool(res.converged), tuple(float(h) for h in res.history))
 
 
-def _run_one(state: AppState, method: Method, pose, prev_state):
-    """One frame of solving for ``method`` from ``pose``; returns the result."""
+CHUNK = 1  # iterations per step() call inside the converge-mode time budget
+
+
+def _run_one(state: AppState, method: Method, pose, prev_state, *, budget_ms: float | None = None):
+    """One frame of solving for ``method`` from ``pose``; returns the result.
+
+    Incremental mode: ``iterations_per_frame`` steps, continuing ``prev_state``. Converge
+    mode: steps of :data:`CHUNK` iterations until the solve stops or ``budget_ms`` (default
+    ``state.budget_ms``) is spent; an unfinished solve continues next frame from its state
+    (``max_iterations`` still caps the whole solve). The history and iteration counts are
+    those of the whole solve."""
     problem = problem_for(state, method)
     solver = solver_for(method)
+    cont = prev_state if (prev_state is not None and getattr(prev_state, "problem", None) is problem) else None
     if state.mode is Mode.INCREMENTAL:
-        cont = prev_state if (prev_state is not None and getattr(prev_state, "problem", None) is problem) else None
         return solver.step(problem, pose, iterations=max(1, int(state.iterations_per_frame)), state=cont)
-    return solver.solve(problem, pose)
+    budget = state.budget_ms if budget_ms is None else budget_ms
+    t0 = time.perf_counter()
+    res = solver.step(problem, pose, iterations=CHUNK, state=cont)
+    n = res.iterations
+    while not res.done and (time.perf_counter() - t0) * 1e3 < budget:
+        res = solver.step(problem, res.pose, iterations=CHUNK, state=res.state)
+        n += res.iterations
+    return replace_result(res, iterations=n, time_ms=(time.perf_counter() - t0) * 1e3)
+
+
+def replace_result(res, **kw):
+    from dataclasses import replace as _r
+
+    return _r(res, **kw)
 
 
 def advance(state: AppState, now: float = 0.0) -> bool:
@@ -113,10 +135,8 @@ def advance(state: AppState, now: float = 0.0) -> bool:
     state.pose = res.pose
     state.solver_state = res.state
     state.stats = _stats(res, state.stats.total_iterations)
-    if res.done and state.drag is None:
-        state.solve_pending = False
-    elif res.done:
-        state.solve_pending = False  # a new cursor position sets it again
+    if res.done:
+        state.solve_pending = False  # a new target (cursor position) sets it again
     state.touch()
     return True
 
@@ -126,15 +146,21 @@ def compare_start(state: AppState, keys: list[str] | None = None) -> None:
     """Enter compare mode: one run per method (default: the current one plus every other
     built-in), all starting from the current pose."""
     ms = [m.key for m in methods()]
-    if keys is None:
-        keys = [state.method] + [k for k in ms if k != state.method]
-        keys = keys[:4]
+    if keys is None:  # the current method and the most different other one
+        other = "ccd" if state.method != "ccd" else "dls"
+        keys = [state.method] + ([other] if other in ms else [k for k in ms if k != state.method][:1])
     c = state.compare
     c.enabled = True
     c.start_pose = state.pose.copy()
     c.runs = [CompareRun(k, state.pose.copy()) for k in keys if k in ms]
     state.solve_pending = bool(state.goals)
-    state.touch()
+    _reframe(state)
+
+
+def _reframe(state: AppState) -> None:
+    from ikpose.app.commands import frame_all
+
+    frame_all(state)
 
 
 def compare_stop(state: AppState, adopt: int = 0) -> None:
@@ -146,7 +172,7 @@ def compare_stop(state: AppState, adopt: int = 0) -> None:
     c.enabled = False
     c.runs = []
     state.solve_pending = False
-    state.touch()
+    _reframe(state)
 
 
 def compare_restart(state: AppState, pose=None) -> None:
@@ -173,15 +199,15 @@ def _advance_compare(state: AppState, now: float) -> bool:
     if not state.solve_pending and all(r.done for r in c.runs):
         return False
     changed = False
+    # every run chases the target from its own pose (continuing its solve while the target
+    # stays put); a race from the common start is compare_restart (called when a drag ends)
+    budget = max(state.budget_ms, 8.0) / len(c.runs)
     for r in c.runs:
         if r.done and not state.solve_pending:
             continue
         try:
             m = method_by_key(r.method)
-            if state.mode is Mode.INCREMENTAL:
-                res = _run_one(state, m, r.pose, r.state)
-            else:  # every method solves from the same start to the current target
-                res = _run_one(state, m, c.start_pose if c.start_pose is not None else r.pose, None)
+            res = _run_one(state, m, r.pose, r.state, budget_ms=budget)
         except IkposeError as exc:
             state.error(f"compare ({r.method}): {exc}", now)
             r.done = True
@@ -192,7 +218,7 @@ def _advance_compare(state: AppState, now: float) -> bool:
         changed = True
     state.pose = c.runs[0].pose.copy()
     state.stats = c.runs[0].stats
-    state.solve_pending = False if state.mode is Mode.CONVERGE else not all(r.done for r in c.runs)
+    state.solve_pending = not all(r.done for r in c.runs)
     if changed:
         state.touch()
     return changed

@@ -130,6 +130,7 @@ class AppState:
     settings: object = None  # ikpose.solvers.IKSettings
     mode: Mode = Mode.CONVERGE
     iterations_per_frame: int = 1  # incremental mode: steps per frame
+    budget_ms: float = 2.0  # converge mode: solver time per frame; an unfinished solve continues next frame
     camera: OrbitCamera = field(default_factory=OrbitCamera)
     history: UndoStack = field(default_factory=UndoStack)
     drag: Drag | None = None

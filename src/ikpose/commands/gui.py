@@ -26,7 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frames", type=int, default=None, metavar="N", help="quit after N frames (tests, benchmarks)")
     parser.add_argument("--headless", action="store_true",
                         help="no X server: glfw null platform + EGL (for benchmarks and tests)")
-    parser.add_argument("--msaa", type=int, default=4, metavar="N", help="multisample anti-aliasing samples (0: off)")
+    parser.add_argument("--msaa", type=int, default=None, metavar="N",
+                        help="multisample anti-aliasing samples for the 3D view (0: off; default 4 on a GPU, "
+                        "off on software OpenGL such as llvmpipe, where it halves the frame rate)")
     parser.add_argument("--vsync", action="store_true", help="wait for vertical sync (default off)")
     parser.add_argument("--solver", default="dls", help="start with this solver method (ccd, jacobian-analytic, "
                         "jacobian-numeric, dls, ...)")

@@ -1,0 +1,126 @@
+#!/usr/bin/env python
+"""Benchmark the real posing app: >= 600 frames at 1280x720 with the panels open while a
+scripted drag moves the left hand's target in a circle (through the same commands the mouse
+uses), on the glfw null platform + EGL (``--headless``, default) or a real X display.
+
+Prints frame-time median / p95, solver ms per frame (median / p95 / max) and time to the
+first frame (from process start, imports included). ``--json`` prints one JSON object.
+
+    PYTHONPATH=src python scripts/bench_gui.py [--frames 600] [--msaa 4] [--solver dls]
+        [--compare] [--incremental] [--x11] [--screenshot out.png] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+T_PROCESS = time.perf_counter()
+
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+import numpy as np  # noqa: E402
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--frames", type=int, default=600)
+    ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--msaa", type=int, default=None, help="default: the app's (4 on a GPU, 0 on llvmpipe)")
+    ap.add_argument("--solver", default="dls")
+    ap.add_argument("--compare", action="store_true", help="compare mode (every solver side by side)")
+    ap.add_argument("--runs", type=int, default=2, help="compare mode: number of solvers (2-4)")
+    ap.add_argument("--overlay", action="store_true", help="compare mode as a ghost overlay")
+    ap.add_argument("--incremental", action="store_true", help="one solver step per frame")
+    ap.add_argument("--x11", action="store_true", help="use the real display ($DISPLAY) instead of the null platform")
+    ap.add_argument("--screenshot", default=None, help="save the last frame as PNG")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+
+    from ikpose.app import commands as C
+    from ikpose.app import solving
+    from ikpose.app.main import App, AppOptions
+    from ikpose.app.state import Mode
+    from ikpose.fk import forward_kinematics
+    from ikpose.resources import default_skeleton_path
+    from ikpose.skeleton import load_skeleton
+
+    w, h = (int(v) for v in args.size.split("x"))
+    skel = load_skeleton(default_skeleton_path())
+    state = C.new_state(skel, window=(w, h), method=args.solver)
+    if args.incremental:
+        state.mode = Mode.INCREMENTAL
+    drag = {}
+
+    def script(app, i):
+        st = app.state
+        if i == 1:
+            C.frame_all(st)
+            C.toggle_pin(st, "rfoot")
+            C.toggle_pin(st, "lfoot")
+            px, _ = C.bone_pixels(st)
+            x, y = px[skel.index("lhand")]
+            drag["c"] = (x, y)
+            C.begin_drag(st, "lhand", x, y)
+        elif i > 1 and st.drag is not None:
+            cx, cy = drag["c"]
+            a = 2 * math.pi * (i - 1) / 240.0
+            r = 90.0
+            C.move_drag(st, cx - r + r * math.cos(a), cy - r * math.sin(a))
+            if i == args.frames - 2:
+                C.end_drag(st)
+
+    opts = AppOptions(size=(w, h), frames=args.frames, headless=not args.x11, msaa=args.msaa, script=script,
+                      screenshot=args.screenshot)
+    app = App(state, opts)
+    if args.compare or args.overlay:
+        keys = [m.key for m in solving.methods()]
+        keys = [args.solver] + [k for k in ("ccd", "jacobian-analytic", "jacobian-numeric", "dls") if k != args.solver]
+        solving.compare_start(state, keys[:max(2, args.runs)])
+        state.compare.overlay = args.overlay
+    C.frame_all(state)
+    t_init = time.perf_counter() - T_PROCESS
+    app.run()
+    ft = np.array(app.frame_times[5:])  # skip warm-up frames (shader compile, font atlas)
+    sm = np.array(app.solver_ms[5:])
+    first = (app.t_start - T_PROCESS) + (app.first_frame_s or 0.0)
+    fk = forward_kinematics(skel, state.pose)
+    out = {
+        "frames": len(app.frame_times),
+        "size": [w, h],
+        "msaa": app.msaa,
+        "solver": args.solver,
+        "mode": state.mode.value,
+        "compare": bool(args.compare or args.overlay),
+        "platform": "x11" if args.x11 else "null+egl",
+        "frame_ms_median": float(np.median(ft)),
+        "frame_ms_p95": float(np.percentile(ft, 95)),
+        "fps_median": float(1000.0 / np.median(ft)),
+        "solver_ms_median": float(np.median(sm)),
+        "solver_ms_p95": float(np.percentile(sm, 95)),
+        "solver_ms_max": float(sm.max()),
+        "time_to_first_frame_s": float(first),
+        "startup_s": float(t_init),
+        "final_error": state.stats.error,
+        "hand_end": [float(v) for v in fk.ends[skel.index("lhand")]],
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{out['frames']} frames {w}x{h} msaa={out['msaa']} solver={args.solver} mode={out['mode']}"
+              f"{' compare' if out['compare'] else ''} on {out['platform']}")
+        print(f"  frame time  median {out['frame_ms_median']:.2f} ms ({out['fps_median']:.0f} fps), "
+              f"p95 {out['frame_ms_p95']:.2f} ms")
+        print(f"  solver/frame median {out['solver_ms_median']:.3f} ms, p95 {out['solver_ms_p95']:.3f} ms, "
+              f"max {out['solver_ms_max']:.3f} ms")
+        print(f"  first frame {out['time_to_first_frame_s']:.2f} s after process start")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,165 @@
+"""End to end: the real app under Xvfb, driven by real X input events (xdotool).
+
+Starts ``python -m ikpose gui --state-out S.json``, clicks the left hand at the pixel the
+state file reports, drags it, switches the solver with a real click on the Solver combo,
+undoes with Ctrl+Z, and keeps a screenshot in ``artifacts/``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+ARTIFACTS = ROOT / "artifacts"
+
+missing = [t for t in ("Xvfb", "xdotool") if shutil.which(t) is None]
+pytestmark = pytest.mark.skipif(bool(missing), reason=f"end-to-end GUI test needs {' and '.join(missing)} (apt install xvfb xdotool)")
+
+
+@pytest.fixture(scope="module")
+def display():
+    r, w = os.pipe()
+    proc = subprocess.Popen(["Xvfb", "-displayfd", str(w), "-screen", "0", "1280x720x24", "-nolisten", "tcp"],
+                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(w)
+    num = b""
+    deadline = time.time() + 15
+    while not num.endswith(b"\n") and time.time() < deadline:
+        chunk = os.read(r, 16)
+        if not chunk:
+            break
+        num += chunk
+    os.close(r)
+    if not num.strip():
+        proc.kill()
+        pytest.skip("Xvfb did not start")
+    yield f":{num.decode().strip()}"
+    proc.terminate()
+    try:
+        proc.wait(5)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def xdo(env, *args):
+    subprocess.run(["xdotool", *map(str, args)], env=env, check=True, timeout=10)
+
+
+def read_state(path: Path, *, cond=lambda s: True, timeout=15.0):
+    deadline = time.time() + timeout
+    last = None
+    while time.time() < deadline:
+        try:
+            last = json.loads(path.read_text())
+            if cond(last):
+                return last
+        except (OSError, ValueError):
+            pass
+        time.sleep(0.05)
+    raise AssertionError(f"state file condition not met within {timeout}s; last state: "
+                         f"{ {k: last.get(k) for k in ('effector', 'solver', 'goals', 'frame_count')} if last else None}")
+
+
+def settle(path: Path, frames: int = 6, timeout=10.0):
+    """Wait until the app has drawn ``frames`` more frames (so input has been handled)."""
+    s0 = read_state(path)
+    n0 = s0["frame_count"]
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        time.sleep(0.05)
+        # the file is rewritten when something changes; poke a no-op by reading fps-driven frame counts
+        s = read_state(path)
+        if s["frame_count"] >= n0 + frames or time.time() - t0 > 1.0:
+            return s
+    return read_state(path)
+
+
+def test_drag_switch_undo_screenshot(display, tmp_path):
+    env = dict(os.environ, DISPLAY=display, PYTHONPATH=str(ROOT / "src"))
+    state_file = tmp_path / "S.json"
+    log = open(tmp_path / "app.log", "w")
+    app = subprocess.Popen([sys.executable, "-m", "ikpose", "gui", "--state-out", str(state_file), "--msaa", "0"],
+                           env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        s = read_state(state_file, cond=lambda s: s["frame_count"] >= 0, timeout=30)
+        assert s["window"] == [1280, 720]
+        assert s["effector"] is None
+        rest_pose = s["pose"]
+        px, py = s["bones"]["lhand"]["pixel"]
+        end0 = np.array(s["bones"]["lhand"]["end"])
+        vx, vy, vw, vh = s["viewport"]
+        assert vx <= px < vx + vw and vy <= py < vy + vh
+
+        # --- click the hand and drag it up and to the side, in steps
+        xdo(env, "mousemove", int(px), int(py))
+        time.sleep(0.3)
+        xdo(env, "mousedown", 1)
+        time.sleep(0.2)
+        dx, dy = -60, -90
+        for k in range(1, 11):
+            xdo(env, "mousemove", int(px + dx * k / 10), int(py + dy * k / 10))
+            time.sleep(0.05)
+        time.sleep(0.3)
+        xdo(env, "mouseup", 1)
+        s = read_state(state_file, cond=lambda s: s["effector"] is not None and not s["dragging"])
+        picked = s["effector"]
+        assert picked in ("lhand", "lfingers", "lthumb", "lwrist"), picked
+        end1 = np.array(s["bones"][picked]["end"])
+        pix1 = np.array(s["bones"][picked]["pixel"])
+        # on screen, the bone's end followed the mouse (up = smaller y, left = smaller x)
+        moved = pix1 - np.array([px, py])
+        assert moved[1] < -45 and moved[0] < -25, (picked, moved.tolist())
+        assert np.linalg.norm(end1 - end0) > 1.0
+        assert any(g["bone"] == picked and not g["pinned"] for g in s["goals"])
+        assert s["pose"] != rest_pose
+
+        # --- switch the solver with real clicks on the Solver panel's combo
+        assert s["solver"] == "dls"
+        # the combo is the first widget under the "Solver" header of the right panel
+        xdo(env, "mousemove", 1100, 70)
+        time.sleep(0.2)
+        xdo(env, "click", 1)
+        time.sleep(0.4)
+        # the popup lists the methods; CCD is the first entry, just below the combo
+        xdo(env, "mousemove", 1000, 95)
+        time.sleep(0.2)
+        xdo(env, "click", 1)
+        s = read_state(state_file, cond=lambda s: s["solver"] == "ccd")
+        assert s["method"] == "ccd"
+
+        # --- screenshot of the posed character (kept as an artefact)
+        ARTIFACTS.mkdir(exist_ok=True)
+        shot = ARTIFACTS / "gui_e2e.png"
+        xdo(env, "mousemove", 700, 600)
+        time.sleep(0.4)
+        subprocess.run(["import", "-window", "root", str(shot)], env=env, check=True, timeout=20)
+        assert shot.stat().st_size > 10_000
+
+        # --- Ctrl+Z restores the pose from before the drag
+        xdo(env, "key", "ctrl+z")
+        s = read_state(state_file, cond=lambda s: s["pose"] == rest_pose)
+        assert np.allclose(s["bones"]["lhand"]["end"], end0)
+        # Ctrl+Shift+Z redoes it
+        xdo(env, "key", "ctrl+shift+z")
+        s = read_state(state_file, cond=lambda s: s["pose"] != rest_pose)
+        assert np.allclose(s["bones"][picked]["end"], end1, atol=1e-6)
+    finally:
+        app.terminate()
+        try:
+            rc = app.wait(15)
+        except subprocess.TimeoutExpired:
+            app.kill()
+            rc = None
+        log.close()
+    assert rc == 0, (tmp_path / "app.log").read_text()[-3000:]
+    # the state file is written on exit too
+    assert json.loads(state_file.read_text())["window"] == [1280, 720]
