@@ -71,6 +71,7 @@ class Panels:
         self._edit_active = False
         self._bone_order = None
         self._dismissed = 0
+        self._last_hist = np.zeros(0)
 
     # ------------------------------------------------------------------ layout
     def layout(self, w: int, h: int):
@@ -239,7 +240,9 @@ class Panels:
         if imgui.button("...##amc"):
             self._browse("amc")
         u = st.skeleton.asf.units
-        imgui.text_disabled(f"units: length x{u.length:g} ({st.skeleton.metres_per_unit:.4f} m/unit), angles {u.angle}")
+        imgui.push_text_wrap_pos(LEFT_W - 10)
+        imgui.text_disabled(f"units: length x{u.length:g} ({st.skeleton.metres_per_unit:.4f} m per unit), angles in {u.angle}")
+        imgui.pop_text_wrap_pos()
         imgui.separator()
         self._heading("Bones")
         imgui.same_line()
@@ -446,7 +449,13 @@ class Panels:
         imgui.same_line()
         imgui.text(f"  {s.iterations} it this frame, {s.total_iterations} in solve, error {_fmt_err(s.error)}")
         hist = np.asarray(s.history, dtype=float)
-        if implot.begin_plot("##err", imgui.ImVec2(-1, 150)):
+        if len(hist) < 2:
+            hist = self._last_hist
+        else:
+            self._last_hist = hist
+        if len(hist) < 2:
+            imgui.text_disabled("Drag a bone: the error of each iteration is plotted here.")
+        elif implot.begin_plot("##err", imgui.ImVec2(-1, 150)):
             implot.setup_axes("iteration", "error", implot.AxisFlags_.auto_fit, implot.AxisFlags_.auto_fit)
             implot.setup_axis_scale(implot.ImAxis_.y1, implot.Scale_.log10)
             if len(hist):
