@@ -471,7 +471,9 @@ class Progress:
     """A one-line text progress bar on ``stream`` (stderr), redrawn at most 10 times a
     second on a terminal; on a pipe / file, a line at every 25%."""
 
-    def __init__(self, total: int, label: str = "render", stream=None, width: int = 30, enabled: bool = True):
+    def __init__(self, total: int, label: str = "render", stream=None, width: int = 30, enabled: bool = True,
+                 unit: str = "frames"):
+        self.unit = unit
         self.total = max(int(total), 1)
         self.label = label
         self.stream = stream if stream is not None else sys.stderr
@@ -495,13 +497,13 @@ class Progress:
             bar = "#" * fill + "-" * (self.width - fill)
             el = now - self.t0
             rate = done / el if el > 0 else 0.0
-            self.stream.write(f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {done}/{self.total} frames  {rate:5.1f} fps")
+            self.stream.write(f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {done}/{self.total} {self.unit}  {rate:5.1f}/s")
             self.stream.flush()
         else:
             q = int(frac * 4)
             if q > self._quarter:
                 self._quarter = q
-                self.stream.write(f"{self.label}: {done}/{self.total} frames ({100 * frac:.0f}%)\n")
+                self.stream.write(f"{self.label}: {done}/{self.total} {self.unit} ({100 * frac:.0f}%)\n")
                 self.stream.flush()
 
     def finish(self, message: str = "") -> None:
