@@ -448,7 +448,7 @@ def _fig_curves(res, path):
         for i, k in enumerate(keys):
             hist = res["effectors"][e]["methods"][k]["history"]
             L = cap + 1
-            H = np.array([hh + [hh[-1]] * (L - len(hh)) for hh in hist])[:, :L] / h
+            H = np.array([hh[:L] + [hh[-1]] * (L - len(hh)) for hh in hist]) / h
             H = np.maximum(H, 1e-9)
             x = np.arange(L)
             med = np.median(H, axis=0)
