@@ -510,14 +510,15 @@ def _fig_singular(res, path):
     effs = list(res["effectors"])
     keys = res["config"]["methods"]
     h = res["height"]
-    fig, axes = plt.subplots(2, len(effs), figsize=(3.6 * len(effs), 4.8), squeeze=False, sharex=True)
+    fig, axes = plt.subplots(2, len(effs), figsize=(3.6 * len(effs), 4.8), squeeze=False)
     for col, e in enumerate(effs):
         for row, case in enumerate(("inside", "beyond")):
             ax = axes[row][col]
             for i, k in enumerate(keys):
                 hh = np.maximum(np.asarray(res["effectors"][e]["methods"][k]["singular"][case]["history"]) / h, 1e-9)
                 ax.plot(np.arange(len(hh)), hh, color=_rgb(k, i), lw=1.5, ls=_ls(k), label=res["config"]["labels"][k])
-            ax.set_yscale("log")
+            if case == "inside":
+                ax.set_yscale("log")
             ax.set_title(f"{e}: target {'just inside' if case == 'inside' else 'just beyond'} reach", fontsize=9)
             if row == 1:
                 ax.set_xlabel("iteration")
@@ -627,7 +628,7 @@ def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pi
     if pictures:
         figs.update(_pictures(skel, res, outdir, config))
     with open(outdir / "results.json", "w") as fh:
-        json.dump(res, fh, indent=1)
+        json.dump(res, fh, separators=(",", ":"))
     c = res["config"]
     doc = _Doc()
     doc.h(1, f"IK solver comparison: {res['skeleton']['name'] or Path(res['skeleton']['path']).name}")
