@@ -140,10 +140,10 @@ def test_bad_output_paths_exit_2(tmp_path, default_asf, capsys):
 def test_sigint_mid_render_leaves_a_file_that_decodes(tmp_path, default_asf):
     out = tmp_path / "cut.mp4"
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
-    # a long clip: a CCD chase of an unreachable target, then 100 s of hold
+    # a long clip: a CCD chase of an unreachable target, then an hour of hold (never finishes in time)
     proc = subprocess.Popen(
         [sys.executable, "-m", "ikpose", "render", str(default_asf), "--effector", "lhand", "--target", "40", "40", "40",
-         "--solver", "ccd", "--max-iterations", "400", "--hold", "100", "--size", "160x120", "--out", str(out)],
+         "--solver", "ccd", "--max-iterations", "400", "--hold", "3600", "--size", "160x120", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         deadline = time.monotonic() + 60
@@ -159,5 +159,5 @@ def test_sigint_mid_render_leaves_a_file_that_decodes(tmp_path, default_asf):
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     frames = decode(out)
-    assert 5 <= len(frames) < 1 + 400 + 3000 and frames[0].shape == (120, 160, 3)
+    assert 5 <= len(frames) < 1 + 400 + 3600 * 30 and frames[0].shape == (120, 160, 3)
     assert not list(tmp_path.glob("*.partial-*"))

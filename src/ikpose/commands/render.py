@@ -21,6 +21,10 @@ from ..offline import method_keys, method_spec, plan_solve, render_motion, rende
 from .common import UsageError, add_motion_arguments, add_skeleton_argument, load_inputs
 
 
+#: videos up to this many pixels get 4x MSAA by default (--samples overrides)
+AUTO_MSAA_PIXELS = 640 * 480 + 1
+
+
 def parse_size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
@@ -56,7 +60,8 @@ def add_target_arguments(parser: argparse.ArgumentParser, *, compare: bool) -> N
     add_motion_arguments(parser)
     parser.add_argument("--size", default="1280x720", metavar="WxH", help="image size (default 1280x720)")
     parser.add_argument("--samples", type=int, default=None, metavar="N",
-                        help="MSAA samples (0 = off; default 4)")
+                        help="MSAA samples (0 = off; default 4 for pictures and videos up to 640x480, "
+                             "else 0 for speed)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -130,7 +135,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--iterations-per-frame must be >= 1, not {args.iterations_per_frame}")
     if not (math.isfinite(args.hold) and args.hold >= 0):
         raise UsageError(f"--hold must be >= 0 seconds, not {args.hold}")
-    samples = 4 if args.samples is None else args.samples
+    # MSAA costs ~25 ms a frame at 1280x720 on llvmpipe (render + resolve): a 300-frame 720p video
+    # takes ~7 s without it and ~15 s with it on 2 cores, so by default it is on only for small videos
+    samples = (4 if size[0] * size[1] <= AUTO_MSAA_PIXELS else 0) if args.samples is None else args.samples
     if not 0 <= samples <= 16:
         raise UsageError(f"--samples must be 0..16, not {samples}")
     solving = check_target_args(args)
