@@ -49,9 +49,21 @@ class InputFrame:
     ctrl: bool = False
     shift: bool = False
     alt: bool = False
-    keys: frozenset = field(default_factory=frozenset)  # names pressed this frame: "z", "f", "1", "kp1", ...
+    keys: tuple = ()  # KeyPress events this frame, in order
+
     ui_mouse: bool = False  # imgui wants the mouse
     ui_keyboard: bool = False  # imgui wants the keyboard (a text field is active)
+
+
+@dataclass(frozen=True)
+class KeyPress:
+    """One key press with the modifiers held at that moment (from the window system's
+    event, not from the per-frame key state, so a fast Ctrl+Z is never split)."""
+
+    name: str  # "z", "f", "1", "kp1", "tab", "escape", "f1", "[", ...
+    ctrl: bool = False
+    shift: bool = False
+    alt: bool = False
 
 
 @dataclass
@@ -136,58 +148,57 @@ def _camera_motion(state: AppState, inp: InputFrame, kind: str) -> None:
 
 
 def _keys(state: AppState, inp: InputFrame, ist: InputState) -> None:
-    k = inp.keys
-    if not k:
-        return
-    ctrl, shift = inp.ctrl, inp.shift
-    if ctrl and "z" in k:
-        C.redo(state) if shift else C.undo(state)
-        return
-    if ctrl and "y" in k:
-        C.redo(state)
-        return
-    if ctrl and "s" in k:
-        ist.actions.append("save")
-        return
-    if ctrl and "o" in k:
-        ist.actions.append("open")
-        return
+    for press in inp.keys:
+        _key(state, press, ist)
+
+
+def _key(state: AppState, press: KeyPress, ist: InputState) -> None:
+    k, ctrl, shift = press.name, press.ctrl, press.shift
+    if ctrl:
+        if k == "z":
+            C.redo(state) if shift else C.undo(state)
+        elif k == "y":
+            C.redo(state)
+        elif k == "s":
+            ist.actions.append("save")
+        elif k == "o":
+            ist.actions.append("open")
     views = {"1": ("front", "back"), "3": ("left", "right"), "7": ("top", "bottom")}
     for key, (a, b) in views.items():
-        if key in k or f"kp{key}" in k:
+        if k in (key, f"kp{key}"):
             C.set_view(state, b if ctrl else a)
     if ctrl:
         return
-    if "f" in k:
+    if k == "f":
         C.frame_all(state)
-    if "p" in k:
+    elif k == "p":
         C.toggle_pin(state)
-    if "escape" in k:
+    elif k == "escape":
         if state.drag is not None:
             C.end_drag(state)
             C.undo(state)
         else:
             C.select(state, None)
-    if "tab" in k:
+    elif k == "tab":
         C.cycle_method(state, -1 if shift else 1)
-    if "m" in k:
+    elif k == "m":
         from ikpose.app.state import Mode
 
         C.set_mode(state, Mode.INCREMENTAL if state.mode is Mode.CONVERGE else Mode.CONVERGE)
-    if "c" in k:
+    elif k == "c":
         from ikpose.app import solving
 
         solving.compare_stop(state) if state.compare.enabled else solving.compare_start(state)
-    if "r" in k:
+    elif k == "r":
         C.reset_frame(state) if shift else C.reset_rest(state)
-    if "[" in k or "]" in k or "\\" in k:
+    elif k in ("[", "]", "\\"):
         cur = state.settings.chain_length
-        if "\\" in k:
+        if k == "\\":
             C.set_chain_length(state, None)
-        elif "[" in k:
+        elif k == "[":
             n = len(state.chain_bones()) if cur is None else cur
             C.set_chain_length(state, max(1, n - 1))
         elif cur is not None:
             C.set_chain_length(state, cur + 1)
-    if "f1" in k:
+    elif k == "f1":
         ist.actions.append("help")

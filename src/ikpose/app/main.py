@@ -53,21 +53,13 @@ class AppOptions:
     screenshot: str | None = None  # save the last frame (before swap) as PNG
 
 
-_KEYS = None
-
-
-def _key_table():
-    global _KEYS
-    if _KEYS is None:
-        K = imgui.Key
-        table = {
-            "z": K.z, "y": K.y, "s": K.s, "o": K.o, "f": K.f, "p": K.p, "m": K.m, "c": K.c, "r": K.r,
-            "1": K._1, "3": K._3, "7": K._7, "kp1": K.keypad1, "kp3": K.keypad3, "kp7": K.keypad7,
-            "tab": K.tab, "escape": K.escape, "f1": K.f1, "[": K.left_bracket, "]": K.right_bracket,
-            "\\": K.backslash,
-        }
-        _KEYS = table
-    return _KEYS
+def _glfw_key_names() -> dict[int, str]:
+    """glfw key code -> the names :mod:`ikpose.app.input` understands."""
+    names = {getattr(glfw, f"KEY_{c.upper()}"): c for c in "zysofpmcr"}
+    names.update({glfw.KEY_1: "1", glfw.KEY_3: "3", glfw.KEY_7: "7", glfw.KEY_KP_1: "kp1", glfw.KEY_KP_3: "kp3",
+                  glfw.KEY_KP_7: "kp7", glfw.KEY_TAB: "tab", glfw.KEY_ESCAPE: "escape", glfw.KEY_F1: "f1",
+                  glfw.KEY_LEFT_BRACKET: "[", glfw.KEY_RIGHT_BRACKET: "]", glfw.KEY_BACKSLASH: "\\"})
+    return names
 
 
 class App:
@@ -127,6 +119,20 @@ class App:
         self._style()
         addr = ctypes.cast(win, ctypes.c_void_p).value
         imgui.backends.glfw_init_for_opengl(addr, True)
+        # our key callback (forwarding to imgui's) records each press with the modifiers of
+        # that event: imgui's per-frame key state can split a fast Ctrl+Z across frames
+        self._key_names = _glfw_key_names()
+        self._presses: list[I.KeyPress] = []
+
+        def on_key(window, key, scancode, action, mods):
+            imgui.backends.glfw_key_callback(addr, key, scancode, action, mods)
+            name = self._key_names.get(key)
+            if name is not None and action in (glfw.PRESS, glfw.REPEAT):
+                self._presses.append(I.KeyPress(name, bool(mods & glfw.MOD_CONTROL), bool(mods & glfw.MOD_SHIFT),
+                                                bool(mods & glfw.MOD_ALT)))
+
+        self._on_key = on_key  # keep a reference: pyGLFW holds only the C trampoline
+        glfw.set_key_callback(win, on_key)
         imgui.backends.opengl3_init("#version 330")
         glfw.set_window_close_callback(win, lambda *_: None)
 
@@ -204,7 +210,7 @@ class App:
         pos = (float(mp.x), float(mp.y)) if (math.isfinite(mp.x) and -1e6 < mp.x < 1e6 and 0 <= mp.x < w and 0 <= mp.y < h) else None
         md = io.mouse_delta
         delta = (float(md.x), float(md.y)) if math.isfinite(md.x) and abs(md.x) < 1e6 else (0.0, 0.0)
-        keys = frozenset(n for n, k in _key_table().items() if imgui.is_key_pressed(k, False))
+        keys, self._presses = tuple(self._presses), []
         return I.InputFrame(
             pos=pos, delta=delta,
             down=tuple(imgui.is_mouse_down(b) for b in (0, 1, 2)),
