@@ -78,7 +78,7 @@ def test_amc_start_frame():
     (["--effector", "nosuchbone", "--target", 0, 0, 0], "nosuchbone"),
     (["--effector", "lhand", "--target", "nan", 0, 0], "finite"),
     (["--effector", "lhand", "--target", 0, 0, 0, "--pin", "nosuchpin"], "nosuchpin"),
-    (["--effector", "lhand", "--target", 0, 0, 0, "--max-iterations", 0], "max_iterations"),
+    (["--effector", "lhand", "--target", 0, 0, 0, "--max-iterations", 0], "--max-iterations must be >= 1"),
 ])
 def test_bad_input_exit_2(skel_path, args, needle):
     p = run(skel_path, *args)
@@ -92,3 +92,12 @@ def test_bad_file_exit_2(tmp_path):
     assert p.returncode == 2 and "Traceback" not in p.stderr
     p = run(tmp_path / "missing.asf", "--effector", "lhand", "--target", 0, 0, 0)
     assert p.returncode == 2 and "Traceback" not in p.stderr
+
+
+def test_move_root_lets_the_character_step_to_a_far_target(skel_path):
+    far = ["--effector", "lhand", "--target", 60, 10, 40, "--json"]
+    fixed = json.loads(run(skel_path, *far).stdout)
+    assert fixed["reason"] == "unreachable" and fixed["pose"]["root"][:3] == [0.0, 0.0, 0.0]
+    assert fixed["pose"]["root"][3:] == [0.0, 0.0, 0.0]  # the root's rotation is locked by default
+    moved = json.loads(run(skel_path, *far, "--move-root").stdout)
+    assert moved["converged"] and moved["pose"]["root"][:3] != [0.0, 0.0, 0.0]

@@ -29,8 +29,12 @@ def _skel(path):
 
 
 def random_dofs(skel, n, rng):
+    """Random in-limit poses of the dofs a default solve moves: the root's own rotation stays
+    zero (it is locked unless ``root_rotation=True``)."""
     lim = np.where(np.isfinite(skel.limits), skel.limits, np.array([-np.pi, np.pi]))
-    return rng.uniform(lim[:, 0], lim[:, 1], size=(n, skel.n_dofs))
+    d = rng.uniform(lim[:, 0], lim[:, 1], size=(n, skel.n_dofs))
+    d[:, skel.dof_slice(0)] = 0.0
+    return d
 
 
 def reachable_targets(skel, bone, n, seed):
@@ -78,7 +82,8 @@ def test_reachable_targets_are_reached(path, method, jac, n, rate):
 def test_far_target_points_the_chain_at_it(method):
     skel = _skel(BUNDLED)
     pose = skel.rest_pose()
-    prob = IKProblem.build(skel, [Goal("lhand", (300.0, 250.0, -400.0))], IKSettings(restarts=0))
+    # root rotation free, so no joint limit keeps the chain from pointing anywhere
+    prob = IKProblem.build(skel, [Goal("lhand", (300.0, 250.0, -400.0))], IKSettings(restarts=0, root_rotation=True))
     r = get_solver(method).solve(prob, pose)
     assert np.all(np.isfinite(r.pose.dofs)) and np.all(np.isfinite(r.history))
     assert r.reason is StopReason.UNREACHABLE and not r.converged
@@ -260,9 +265,26 @@ def test_batched_solve(method):
     targets = reachable_targets(skel, "lhand", 100, seed=4)
     prob = IKProblem.build(skel, [Goal("lhand", tuple(targets[0]))])
     br = solve_batch(prob, targets, skel.zero_pose(), method=method)
-    assert br.poses.dofs.shape == (100, skel.n_dofs) and br.converged.mean() >= 0.95
+    # no restarts in the batched solver: a few targets end in limit-induced local minima
+    print(f"\nbatched {method}: {br.converged.mean():.0%} of 100 converged")
+    assert br.poses.dofs.shape == (100, skel.n_dofs) and br.converged.mean() >= 0.9
     ends = forward_kinematics(skel, br.poses).ends[:, skel.index("lhand")]
     err = np.linalg.norm(ends - targets, axis=-1)
     assert np.all(err[br.converged] <= prob.tolerance * (1 + 1e-9))
     np.testing.assert_allclose(err, br.error, atol=1e-9)
     assert np.all(skel.clamp(br.poses.dofs) == br.poses.dofs)
+
+
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+def test_root_translation_carries_the_body_to_a_far_hand_target(method):
+    """With root translation on, a hand target 50 units away is reached quickly: the root
+    translation is scaled like the joints' lever arms, so the least-norm step moves the
+    body instead of twisting joints against their limits."""
+    skel = _skel(BUNDLED)
+    for rr in (False, True):
+        prob = IKProblem.build(skel, [Goal("lhand", (60.0, 10.0, 40.0))],
+                               IKSettings(root_translation=True, root_rotation=rr))
+        r = get_solver(method).solve(prob, skel.rest_pose())
+        assert r.converged and r.iterations <= 20, (method, rr, r.reason, r.iterations, r.error)
+        if not rr:
+            assert np.all(r.pose.dofs[skel.dof_slice(0)] == 0)  # root rotation stays locked

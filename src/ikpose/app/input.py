@@ -30,6 +30,7 @@ BINDINGS = (
     ("C", "compare mode on / off"),
     ("Ctrl+Z, Ctrl+Shift+Z or Ctrl+Y", "undo, redo"),
     ("Ctrl+S", "save the pose as AMC"),
+    ("Ctrl+R", "start / stop recording the view to a video (Record panel: path, fps, size, panels)"),
     ("R / Shift+R", "reset to rest / to the loaded AMC frame"),
     ("Esc", "deselect; cancel a drag"),
     ("F1", "this help"),
@@ -163,6 +164,8 @@ def _key(state: AppState, press: KeyPress, ist: InputState) -> None:
             ist.actions.append("save")
         elif k == "o":
             ist.actions.append("open")
+        elif k == "r":
+            ist.actions.append("record")
     views = {"1": ("front", "back"), "3": ("left", "right"), "7": ("top", "bottom")}
     for key, (a, b) in views.items():
         if k in (key, f"kp{key}"):

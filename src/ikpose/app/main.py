@@ -76,6 +76,10 @@ class App:
         self._written_sig = None
         self._last_write = 0.0
         self.istate = I.InputState()
+        from ikpose.app.recording import RecordingController
+
+        self.rec = RecordingController()
+        self._rec_reported = None
         self._init_window()
         from ikpose.app.panels import Panels
 
@@ -245,7 +249,11 @@ class App:
             self.panels.action(a)
         self.istate.actions.clear()
         ts = time.perf_counter()
-        solving.advance(st, now=time.time())
+        shown = self.rec.begin_frame()  # "solve and record": the poses of this video frame
+        if shown is not None:
+            solving.show_frames(st, shown)
+        else:  # while recording, each frame's solving is set by iterations, not by machine speed
+            solving.advance(st, now=time.time(), budget_ms=math.inf if self.rec.active else None)
         self.solver_ms.append((time.perf_counter() - ts) * 1e3)
         # ---- 3D
         self.ctx.screen.use()
@@ -263,6 +271,14 @@ class App:
             imgui.pop_font()
         imgui.render()
         imgui.backends.opengl3_render_draw_data(imgui.get_draw_data())
+        if self.rec.active:
+            self.rec.on_frame(self._record_frame)
+            if not self.rec.active and self.rec.last_saved and shown is not None:
+                st.info(f"saved {self.rec.last_saved} ({self.rec.last_frames} frames)", time.time())
+                self.panels._next_record_path(self.rec.last_saved)
+        if self.rec.error and self.rec.error != self._rec_reported:
+            st.error(f"recording: {self.rec.error}", time.time())
+        self._rec_reported = self.rec.error
         for hook in self.frame_hooks:
             hook(self)
         last = self._quit or (self.opt.frames is not None and self.frame_count + 1 >= self.opt.frames)
@@ -276,6 +292,17 @@ class App:
         if self.first_frame_s is None:
             self.first_frame_s = time.perf_counter() - self.t_start
         st.fps = 0.9 * st.fps + 0.1 * (1.0 / max(dt, 1e-6)) if st.fps else 1.0 / max(dt, 1e-6)
+
+    def _record_frame(self) -> np.ndarray:
+        """What a recording takes this frame: the whole window with its panels, or the 3D
+        view(s) with their labels (the window rect between the panels)."""
+        frame = self.read_frame()
+        if self.rec.include_panels:
+            return frame
+        w, h, fw, fh = self.sizes()
+        x, y, vw, vh = self.state.viewport
+        sx, sy = fw / max(w, 1), fh / max(h, 1)
+        return frame[int(round(y * sy)):int(round((y + vh) * sy)), int(round(x * sx)):int(round((x + vw) * sx))]
 
     def read_frame(self) -> np.ndarray:
         """The frame drawn so far (height, width, 3) uint8, row 0 at the top (call before swap)."""
@@ -366,6 +393,7 @@ class App:
             pass
         finally:
             signal.signal(signal.SIGTERM, old)
+            self.rec.close()  # a recording stopped by closing the window or Ctrl+C is still a valid file
             try:
                 self._maybe_write(time.perf_counter(), force=True)
             finally:

@@ -72,6 +72,15 @@ class Panels:
         self._bone_order = None
         self._dismissed = 0
         self._last_hist = np.zeros(0)
+        # Record panel fields (text buffers, like save_path)
+        from ikpose.app.recording import default_record_path
+
+        self.rec_path = default_record_path()
+        self.rec_fps = 30
+        self.rec_size = ""
+        self.rec_panels = False
+        self.rec_ipf = 1
+        self.rec_hold = 1.0
 
     # ------------------------------------------------------------------ layout
     def layout(self, w: int, h: int):
@@ -97,6 +106,8 @@ class Panels:
             self.show_help = not self.show_help
         elif name == "open":
             self._browse("asf")
+        elif name == "record":
+            self.toggle_record()
 
     # ------------------------------------------------------------------ draw
     def draw(self) -> None:
@@ -136,6 +147,12 @@ class Panels:
                 self._browse("amc")
             if imgui.menu_item("Save pose as AMC...", "Ctrl+S", False)[0]:
                 self.open_save = True
+            imgui.separator()
+            rec = self.app.rec
+            if imgui.menu_item("Stop recording" if rec.active else "Record view to video", "Ctrl+R", rec.active)[0]:
+                self.toggle_record()
+            if imgui.menu_item("Solve and record", "", False, self._can_solve_record())[0]:
+                self.solve_and_record()
             imgui.separator()
             if imgui.menu_item("Quit", "", False)[0]:
                 self.app.request_quit()
@@ -189,10 +206,17 @@ class Panels:
             if imgui.menu_item("Mouse and keys", "F1", self.show_help)[0]:
                 self.show_help = not self.show_help
             imgui.end_menu()
-        # right side of the bar: solver and fps
+        # right side of the bar: recording indicator, solver and fps
         txt = f"{self._method_label(st.method)}   |   {st.fps:5.0f} fps"
-        tw = imgui.calc_text_size(txt).x
+        rec = self.app.rec.status if self.app.rec.active else ""
+        tw = imgui.calc_text_size(txt).x + (imgui.calc_text_size(rec).x + 40 if rec else 0)
         imgui.set_cursor_pos_x(max(imgui.get_cursor_pos_x() + 20, st.window[0] - tw - 16))
+        if rec:
+            blink = (self.app.rec.frames // 15) % 2 == 0
+            imgui.text_colored(_v4((1.0, 0.25, 0.25, 1.0) if blink else (0.6, 0.15, 0.15, 1.0)), "\u25cf")
+            imgui.same_line()
+            imgui.text_colored(_v4((1.0, 0.55, 0.55, 1.0)), rec)
+            imgui.same_line()
         imgui.text_disabled(txt)
         imgui.end_main_menu_bar()
 
@@ -306,6 +330,115 @@ class Panels:
             self._fk_panel()
         if imgui.collapsing_header("Pose"):
             self._pose_panel()
+        if imgui.collapsing_header("Record", imgui.TreeNodeFlags_.default_open if self.app.rec.active else 0):
+            self._record_panel()
+
+    # ------------------------------------------------------------------ recording
+    def _record_size(self):
+        text = self.rec_size.strip().lower()
+        if not text:
+            return None
+        try:
+            w, h = (int(v) for v in text.split("x"))
+            if w < 2 or h < 2:
+                raise ValueError
+        except ValueError:
+            raise ValueError(f"size must look like 1280x720, not {self.rec_size!r}") from None
+        return (w, h)
+
+    def _next_record_path(self, saved: str | None) -> None:
+        """After a recording, offer a fresh file name so the next one does not overwrite it."""
+        from ikpose.app.recording import default_record_path
+
+        if saved and os.path.abspath(saved) == os.path.abspath(self.rec_path):
+            d, name = os.path.split(saved.rstrip("/"))
+            suffix = os.path.splitext(name)[1] or "/"
+            self.rec_path = default_record_path(d or None, suffix if suffix != "/" else "")
+
+    def toggle_record(self) -> None:
+        """The Record button, menu item and Ctrl+R: start recording the view, or stop."""
+        st, rec = self.app.state, self.app.rec
+        if rec.active:
+            saved = rec.stop()
+            if saved:
+                st.info(f"saved {saved} ({rec.last_frames} frames)", time.time())
+            self._next_record_path(saved)
+            return
+        try:
+            size = self._record_size()
+        except ValueError as exc:
+            st.error(f"recording: {exc}", time.time())
+            return
+        if rec.start(self.rec_path, float(self.rec_fps), size, self.rec_panels):
+            st.info(f"recording to {self.rec_path}", time.time())
+
+    def _can_solve_record(self) -> bool:
+        st = self.app.state
+        g = st.goal_for(st.effector) if st.effector else None
+        return g is not None and not g.pinned and not self.app.rec.active
+
+    def solve_and_record(self) -> None:
+        """Record the solve from the current pose to the current target, one solver step
+        (``rec_ipf`` iterations) per video frame; in compare mode every method side by side."""
+        from ikpose.app.recording import SolveDriver
+        from ikpose.solvers import Goal
+
+        st, rec = self.app.state, self.app.rec
+        if not self._can_solve_record():
+            st.error("solve and record: select a bone and drag its target first", time.time())
+            return
+        eff = st.goal_for(st.effector)
+        goals = [Goal(eff.bone, eff.target, eff.weight)]
+        goals += [Goal(g.bone, g.target, g.weight, True) for g in st.goals if g.pinned]
+        c = st.compare
+        methods = [r.method for r in c.runs] if c.enabled and c.runs else [st.method]
+        start = c.start_pose if c.enabled and c.start_pose is not None else st.pose
+        try:
+            size = self._record_size()
+            driver = SolveDriver(st.skeleton, start.copy(), methods, goals=goals, settings=st.settings,
+                                 iterations_per_frame=int(self.rec_ipf),
+                                 hold_frames=int(round(float(self.rec_hold) * self.rec_fps)))
+        except Exception as exc:  # bad settings or size: report, keep running
+            st.error(f"solve and record: {exc}", time.time())
+            return
+        C.begin_edit(st, "solve and record")
+        if rec.start_solve(self.rec_path, driver, float(self.rec_fps), size, self.rec_panels):
+            st.info(f"recording the solve to {self.rec_path}", time.time())
+
+    def _record_panel(self) -> None:
+        rec = self.app.rec
+        imgui.set_next_item_width(-1)
+        _, self.rec_path = imgui.input_text("##recpath", self.rec_path)
+        imgui.text_disabled(".mp4 (H.264), .gif, or a folder/ for PNG frames")
+        imgui.set_next_item_width(110)
+        _, self.rec_fps = imgui.slider_int("fps", int(self.rec_fps), 5, 60)
+        imgui.same_line()
+        imgui.set_next_item_width(100)
+        _, self.rec_size = imgui.input_text_with_hint("size", "as shown", self.rec_size)
+        _, self.rec_panels = imgui.checkbox("include the panels", self.rec_panels)
+        if rec.active:
+            imgui.push_style_color(imgui.Col_.button, _v4((0.75, 0.16, 0.16, 1.0)))
+            if imgui.button("\u25a0 Stop  (Ctrl+R)"):
+                self.toggle_record()
+            imgui.pop_style_color()
+        else:
+            if imgui.button("\u25cf Record  (Ctrl+R)"):
+                self.toggle_record()
+            imgui.same_line()
+            imgui.begin_disabled(not self._can_solve_record())
+            if imgui.button("Solve and record"):
+                self.solve_and_record()
+            imgui.end_disabled()
+        imgui.set_next_item_width(110)
+        _, self.rec_ipf = imgui.slider_int("iterations / frame", int(self.rec_ipf), 1, 20)
+        imgui.set_next_item_width(110)
+        _, self.rec_hold = imgui.slider_float("hold at end (s)", float(self.rec_hold), 0.0, 5.0, "%.1f")
+        status = rec.status
+        if status:
+            col = (1.0, 0.45, 0.45, 1.0) if rec.active or rec.error else (0.6, 0.85, 0.6, 1.0)
+            imgui.push_text_wrap_pos(0.0)
+            imgui.text_colored(_v4(col), status)
+            imgui.pop_text_wrap_pos()
 
     def _solver_panel(self) -> None:
         st = self.app.state
@@ -349,9 +482,12 @@ class Panels:
         if ch:
             self._set(limits=v)
         imgui.same_line()
-        ch, v = imgui.checkbox("move root", s.root_translation)
+        ch, v = imgui.checkbox("move root", s.root_translation or s.root_rotation)
+        if imgui.is_item_hovered():
+            imgui.set_tooltip("let the solver turn and move the root (the hips) too;\n"
+                              "off: the character stays where it stands")
         if ch:
-            self._set(root_translation=v)
+            self._set(root_translation=v, root_rotation=v)
         solver = self._solver_name()
         if solver in ("jacobian", "dls"):
             ch, v = imgui.slider_float("step (alpha)", s.step, 0.05, 1.0, "%.2f")

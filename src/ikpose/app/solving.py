@@ -118,16 +118,19 @@ def replace_result(res, **kw):
     return _r(res, **kw)
 
 
-def advance(state: AppState, now: float = 0.0) -> bool:
-    """Run the solver(s) for this frame if a goal changed. Returns True if a pose changed."""
+def advance(state: AppState, now: float = 0.0, *, budget_ms: float | None = None) -> bool:
+    """Run the solver(s) for this frame if a goal changed. Returns True if a pose changed.
+
+    ``budget_ms`` overrides ``state.budget_ms`` for converge mode; while recording the app
+    passes ``inf`` so each frame's work is set by iterations, not by machine speed."""
     if state.compare.enabled:
-        return _advance_compare(state, now)
+        return _advance_compare(state, now, budget_ms=budget_ms)
     if not state.solve_pending or not state.goals:
         state.solve_pending = False
         return False
     try:
         method = method_by_key(state.method)
-        res = _run_one(state, method, state.pose, state.solver_state)
+        res = _run_one(state, method, state.pose, state.solver_state, budget_ms=budget_ms)
     except IkposeError as exc:
         state.solve_pending = False
         state.error(f"solver: {exc}", now)
@@ -191,7 +194,7 @@ def compare_restart(state: AppState, pose=None) -> None:
     state.touch()
 
 
-def _advance_compare(state: AppState, now: float) -> bool:
+def _advance_compare(state: AppState, now: float, *, budget_ms: float | None = None) -> bool:
     c = state.compare
     if not c.runs or not state.goals:
         state.solve_pending = False
@@ -201,7 +204,7 @@ def _advance_compare(state: AppState, now: float) -> bool:
     changed = False
     # every run chases the target from its own pose (continuing its solve while the target
     # stays put); a race from the common start is compare_restart (called when a drag ends)
-    budget = max(state.budget_ms, 8.0) / len(c.runs)
+    budget = max(state.budget_ms, 8.0) / len(c.runs) if budget_ms is None else budget_ms
     for r in c.runs:
         if r.done and not state.solve_pending:
             continue
@@ -222,6 +225,23 @@ def _advance_compare(state: AppState, now: float) -> bool:
     if changed:
         state.touch()
     return changed
+
+
+def show_frames(state: AppState, shown) -> None:
+    """Put the poses of a "solve and record" frame (one per method, see
+    :class:`ikpose.app.recording.SolveFrame`) into the view(s) instead of solving."""
+    c = state.compare
+    runs = c.runs if c.enabled and len(c.runs) == len(shown) else None
+    for i, f in enumerate(shown):
+        stats = SolveStats(f.key, int(f.iterations), int(f.iterations), float(f.error), f.reason, 0.0,
+                           f.reason == "converged", tuple(f.history))
+        if runs is not None:
+            runs[i].pose, runs[i].stats, runs[i].state, runs[i].done = f.pose.copy(), stats, None, f.done
+        if i == 0:
+            state.pose, state.stats = f.pose.copy(), stats
+    state.solve_pending = False
+    state.solver_state = None
+    state.touch()
 
 
 def timed(fn, *a, **k):

@@ -32,6 +32,42 @@ def add_motion_arguments(parser: argparse.ArgumentParser) -> None:
                         help="frame number as written in the .amc file (default: its first frame)")
 
 
+def add_solve_arguments(parser: argparse.ArgumentParser) -> None:
+    """The solve options shared by ``solve``, ``render`` and ``screenshot``."""
+    parser.add_argument("--chain", type=int, default=None, metavar="N",
+                        help="bones with dofs that move, from the effector up (default: to the root)")
+    parser.add_argument("--pin", action="append", default=[], metavar="BONE", nargs="+",
+                        help="bones held where they are in the start pose")
+    parser.add_argument("--move-root", action="store_true",
+                        help="let the root (hips) turn and move too (default: the character stays in place)")
+    parser.add_argument("--max-iterations", type=int, default=100, metavar="K",
+                        help="iteration cap of the solve (default 100)")
+    parser.add_argument("--tolerance", type=float, default=None, metavar="T",
+                        help="max distance to the target (default: 1e-4 x skeleton height)")
+    parser.add_argument("--no-limits", action="store_true", help="ignore the ASF joint limits")
+
+
+def pinned_bones(args: argparse.Namespace) -> list[str]:
+    return [b for group in args.pin for b in group]
+
+
+def solve_settings(args: argparse.Namespace, **extra):
+    """:class:`~ikpose.solvers.IKSettings` from :func:`add_solve_arguments` options."""
+    import math
+
+    from ..solvers import IKSettings
+
+    if args.max_iterations < 1:
+        raise UsageError(f"--max-iterations must be >= 1, not {args.max_iterations}")
+    if args.chain is not None and args.chain < 1:
+        raise UsageError(f"--chain must be >= 1, not {args.chain}")
+    if args.tolerance is not None and not (math.isfinite(args.tolerance) and args.tolerance > 0):
+        raise UsageError(f"--tolerance must be a positive number, not {args.tolerance}")
+    return IKSettings(max_iterations=args.max_iterations, tolerance=args.tolerance, chain_length=args.chain,
+                      limits=not args.no_limits, root_rotation=args.move_root, root_translation=args.move_root,
+                      **extra)
+
+
 @dataclass
 class Loaded:
     skeleton: Skeleton

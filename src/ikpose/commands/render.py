@@ -18,7 +18,8 @@ import math
 import sys
 
 from ..offline import method_keys, method_spec, plan_solve, render_motion, render_solve
-from .common import UsageError, add_motion_arguments, add_skeleton_argument, load_inputs
+from .common import (UsageError, add_motion_arguments, add_skeleton_argument, add_solve_arguments, load_inputs,
+                     pinned_bones, solve_settings)
 
 
 #: videos up to this many pixels get 4x MSAA by default (--samples overrides)
@@ -48,15 +49,7 @@ def add_target_arguments(parser: argparse.ArgumentParser, *, compare: bool) -> N
                             help=f"render several methods side by side (from: {names}; 'all' for every one)")
     parser.add_argument("--jacobian", choices=("analytic", "numeric"), default=None,
                         help="Jacobian of a plain 'jacobian' solver (default analytic)")
-    parser.add_argument("--chain", type=int, default=None, metavar="N",
-                        help="bones with dofs that move, from the effector up (default: to the root)")
-    parser.add_argument("--pin", action="append", default=[], metavar="BONE", nargs="+",
-                        help="bones held where they are in the start pose")
-    parser.add_argument("--max-iterations", type=int, default=100, metavar="N",
-                        help="iteration cap of each solve (default 100)")
-    parser.add_argument("--tolerance", type=float, default=None, metavar="T",
-                        help="max distance to the target (default: 1e-4 x skeleton height)")
-    parser.add_argument("--no-limits", action="store_true", help="ignore the ASF joint limits")
+    add_solve_arguments(parser)
     add_motion_arguments(parser)
     parser.add_argument("--size", default="1280x720", metavar="WxH", help="image size (default 1280x720)")
     parser.add_argument("--samples", type=int, default=None, metavar="N",
@@ -78,19 +71,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--crf", type=int, default=23, help="H.264 quality, 0-51, lower is better (default 23)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--out", required=True, metavar="FILE.mp4|FILE.gif|DIR/", help="output video")
-
-
-def solve_settings(args):
-    from ..solvers import IKSettings
-
-    if args.max_iterations is not None and args.max_iterations < 1:
-        raise UsageError(f"--max-iterations must be >= 1, not {args.max_iterations}")
-    if args.chain is not None and args.chain < 1:
-        raise UsageError(f"--chain must be >= 1, not {args.chain}")
-    if args.tolerance is not None and not (math.isfinite(args.tolerance) and args.tolerance > 0):
-        raise UsageError(f"--tolerance must be a positive number, not {args.tolerance}")
-    return IKSettings(max_iterations=args.max_iterations, tolerance=args.tolerance, chain_length=args.chain,
-                      limits=not args.no_limits)
 
 
 def methods_from_args(args, *, compare: bool = True):
@@ -151,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     quiet = args.quiet
     if solving:
         specs = methods_from_args(args)
-        pins = [b for group in args.pin for b in group]
+        pins = pinned_bones(args)
         plan = plan_solve(skel, loaded.pose, args.effector, args.target, specs, settings=solve_settings(args),
                           iterations_per_frame=args.iterations_per_frame, hold=args.hold, fps=args.fps, pins=pins)
         stats = render_solve(plan, args.out, size=size, samples=samples, preset=args.preset, crf=args.crf,

@@ -11,7 +11,8 @@ from pathlib import Path
 
 from ..offline import FrameRenderer, plan_solve, render_pose_image
 from .common import UsageError, add_skeleton_argument, load_inputs
-from .render import add_target_arguments, check_target_args, methods_from_args, parse_size, solve_settings
+from .common import pinned_bones, solve_settings
+from .render import add_target_arguments, check_target_args, methods_from_args, parse_size
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     title, lines, target, chain, effector = "", [], None, (), None
     if solving:
         spec = methods_from_args(args, compare=False)[0]
-        pins = [b for group in args.pin for b in group]
+        pins = pinned_bones(args)
         plan = plan_solve(skel, pose, args.effector, args.target, [spec], settings=solve_settings(args),
                           iterations_per_frame=max(1, args.max_iterations), hold=0, pins=pins)
         t = plan.tracks[0]

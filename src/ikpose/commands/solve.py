@@ -14,8 +14,9 @@ import numpy as np
 
 from ..amc import save_amc
 from ..fk import forward_kinematics
-from ..solvers import SOLVERS, Goal, IKSettings, JacobianKind, get_solver, make_problem, pin
-from .common import UsageError, add_motion_arguments, add_skeleton_argument, load_inputs, pose_json, print_json
+from ..solvers import SOLVERS, Goal, JacobianKind, get_solver, make_problem, pin
+from .common import (UsageError, add_motion_arguments, add_skeleton_argument, add_solve_arguments, load_inputs,
+                     pinned_bones, pose_json, print_json, solve_settings)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,15 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--solver", choices=list(SOLVERS), default="dls", help="IK method (default: dls)")
     parser.add_argument("--jacobian", choices=[k.value for k in JacobianKind], default="analytic",
                         help="Jacobian of the 'jacobian' solver (default: analytic)")
-    parser.add_argument("--chain", type=int, default=None, metavar="N",
-                        help="bones with dofs that move, from the effector up (default: to the root)")
-    parser.add_argument("--pin", action="append", default=[], metavar="BONE", nargs="+",
-                        help="bones held where they are in the start pose")
+    add_solve_arguments(parser)
     add_motion_arguments(parser)
-    parser.add_argument("--max-iterations", type=int, default=100, metavar="K")
-    parser.add_argument("--tolerance", type=float, default=None, metavar="T",
-                        help="max distance to the target (default: 1e-4 x skeleton height)")
-    parser.add_argument("--no-limits", action="store_true", help="ignore the ASF joint limits")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--out", default=None, metavar="POSE.amc", help="write the solved pose as a one-frame AMC")
 
@@ -44,12 +38,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--target must be three finite numbers, not {args.target}")
     loaded = load_inputs(args)
     skel, pose = loaded.skeleton, loaded.pose
-    pins = [b for group in args.pin for b in group]
+    pins = pinned_bones(args)
     goals = [Goal(args.effector, tuple(args.target))] + [pin(skel, pose, _bone(skel, b)) for b in pins]
-    settings = IKSettings(
-        max_iterations=args.max_iterations, tolerance=args.tolerance, chain_length=args.chain,
-        limits=not args.no_limits, jacobian=args.jacobian,
-    )
+    settings = solve_settings(args, jacobian=args.jacobian)
     problem = make_problem(skel, goals, settings)
     result = get_solver(args.solver).solve(problem, pose)
     eff = forward_kinematics(skel, result.pose).ends[int(problem.bones[0])]

@@ -106,8 +106,10 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
                 dx = direction(Jw * ~at[:, None, :], rw, lam2)
                 dx[at] = 0.0
         dx *= s.step
+        if model.root_translation:
+            dx *= problem.unknown_scale  # the step was in t / translation_scale
         if s.max_dtheta is not None and dx.shape[-1]:
-            m = np.max(np.abs(dx), axis=-1, keepdims=True)
+            m = np.max(np.abs(dx), axis=-1, keepdims=True, where=problem.angle_mask, initial=0.0)
             dx *= np.minimum(1.0, s.max_dtheta / np.maximum(m, 1e-300))
         f0 = np.sum(wts * np.sum(diff * diff, axis=-1), axis=-1)
         qn = qa.copy()

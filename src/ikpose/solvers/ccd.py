@@ -111,7 +111,7 @@ class CCDSolver(Solver):
                     py + vy * c + (az * vx - ax * vz) * sn + ay * av,
                     pz + vz * c + (ax * vy - ay * vx) * sn + az * av,
                 ]
-        if problem.settings.root_translation:
+        if problem.model.root_translation:
             sw = sum(W)
             for c3 in range(3):
                 shift = sum(W[j] * (T[j][c3] - e[j][c3]) for j in range(len(W))) / sw

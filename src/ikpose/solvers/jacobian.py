@@ -28,11 +28,12 @@ from .problem import IKProblem, JacobianKind
 
 
 def numeric_jacobian(problem: IKProblem, q: np.ndarray, delta: float):
-    """``(E (g, 3), J (3g, n_unknowns))`` by forward differences, one batched FK call."""
+    """``(E (g, 3), J (3g, n_unknowns))`` by forward differences, one batched FK call.
+    Columns are per unit of ``unknowns / problem.unknown_scale`` (as the analytic one)."""
     unk = problem.unknowns
     n = len(unk)
     Q = np.repeat(q[None], n + 1, axis=0)
-    Q[np.arange(1, n + 1), unk] += delta
+    Q[np.arange(1, n + 1), unk] += delta * problem.unknown_scale
     P = problem.model.positions(Q)  # (n+1, g, 3)
     J = (P[1:] - P[0]).reshape(n, -1).T / delta
     return P[0], J
@@ -147,8 +148,10 @@ class JacobianSolver(Solver):
                     dx = self._direction(problem, J * ~fixed, r - J @ dfix, st)
                     dx = np.where(fixed, dfix, dx)
             dx = dx * (s.step * st.get("scale", 1.0))
+            if problem.model.root_translation:
+                dx = dx * problem.unknown_scale  # the step was in t / translation_scale
             if s.max_dtheta is not None and len(dx):
-                m = float(np.max(np.abs(dx)))
+                m = float(np.max(np.abs(dx), where=problem.angle_mask, initial=0.0))
                 if m > s.max_dtheta:
                     dx = dx * (s.max_dtheta / m)
             qn = q.copy()

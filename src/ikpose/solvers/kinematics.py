@@ -38,7 +38,8 @@ class _Base:
     active: np.ndarray
     root_translation: bool
 
-    def _init_common(self, skel: Skeleton, goal_bones, active, root_translation: bool) -> None:
+    def _init_common(self, skel: Skeleton, goal_bones, active, root_translation: bool,
+                     translation_scale: float = 1.0) -> None:
         self.skel = skel
         self.goal_bones = np.asarray(goal_bones, dtype=np.int64)
         self.active = np.asarray(active, dtype=np.int64)
@@ -54,7 +55,11 @@ class _Base:
             moves[j] = np.isin(dof_bone, skel.chain(int(b)))
         self.moves = moves
         self._moves_f = moves.astype(float)[:, None, :]  # (g, 1, k)
-        self._eye_rows = np.tile(_EYE, (g, 1))  # (3g, 3) root-translation columns
+        # root-translation columns, for the unknowns t / translation_scale: with a length
+        # scale comparable to the lever arms of the rotations, the least-norm step does not
+        # favour turning joints over moving the root (see IKProblem.unknown_scale)
+        self.translation_scale = float(translation_scale)
+        self._eye_rows = np.tile(_EYE, (g, 1)) * self.translation_scale  # (3g, 3)
         self.n_goals = g
 
     def _assemble(self, E: np.ndarray, axes: np.ndarray, pivots: np.ndarray, trans_cols=None) -> np.ndarray:
@@ -76,8 +81,9 @@ class PathModel(_Base):
     :class:`ikpose.fk.LinkTree` (the same links :func:`~ikpose.fk.forward_kinematics`
     composes, so the equations live in one place); any dof kind."""
 
-    def __init__(self, skel: Skeleton, goal_bones, active, *, root_translation: bool = False):
-        self._init_common(skel, goal_bones, active, root_translation)
+    def __init__(self, skel: Skeleton, goal_bones, active, *, root_translation: bool = False,
+                 translation_scale: float = 1.0):
+        self._init_common(skel, goal_bones, active, root_translation, translation_scale)
         self.tree = LinkTree.of(skel, self.goal_bones)
         kinds = skel.layout.kind[self.active]
         rot = kinds <= int(DofKind.RZ)
@@ -109,6 +115,9 @@ class PathModel(_Base):
         return E, self._assemble(E, axes, pivots, self._trans_cols)
 
 
-def make_model(skel: Skeleton, goal_bones, active, *, root_translation: bool = False) -> PathModel:
-    """The kinematics model of a problem (see :class:`PathModel`)."""
-    return PathModel(skel, goal_bones, active, root_translation=root_translation)
+def make_model(skel: Skeleton, goal_bones, active, *, root_translation: bool = False,
+               translation_scale: float = 1.0) -> PathModel:
+    """The kinematics model of a problem (see :class:`PathModel`). Its Jacobian's root
+    translation columns are ``translation_scale * I`` (unknowns ``t / translation_scale``)."""
+    return PathModel(skel, goal_bones, active, root_translation=root_translation,
+                     translation_scale=translation_scale)

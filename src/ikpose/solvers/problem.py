@@ -63,7 +63,10 @@ class IKSettings:
       ``max_iterations`` cap for :meth:`Solver.solve`; ``tolerance`` on the max goal
       distance (None: ``1e-4 *`` the skeleton's height, its rest-pose extent); ``chain_length``
       bones with dofs per goal, counted from the goal bone (None: to the root);
-      ``root_translation`` adds the root position as 3 unknowns; ``locked`` dofs that never
+      ``root_rotation`` lets the root's own rotation dofs move (off by default: the root is
+      the character's placement, and turning it to reach with a hand tips the whole body
+      over); ``root_translation`` adds the root position as 3 unknowns (a goal on the root
+      itself turns it on: nothing else moves the root's position); ``locked`` dofs that never
       move (dof indices, ``"bone.rx"`` names or bone names); ``limits`` keeps every dof in
       its ASF range; ``stall_window``/``stall_rtol``: stop as stalled when the error has not
       dropped by more than ``stall_rtol`` (relative) over that many iterations;
@@ -74,7 +77,8 @@ class IKSettings:
     Jacobian methods:
       ``step`` (alpha) scales each update; ``max_delta`` clamps the task-space error
       ``delta_e`` of each goal to this length (Buss & Kim; None: ``0.25 *`` height);
-      ``max_dtheta`` caps the largest joint change of one update (radians, None: off).
+      ``max_dtheta`` caps the largest joint-angle change of one update (radians, None: off;
+      translation unknowns are not counted).
     ``jacobian``: ``jacobian`` (analytic | numeric), ``fd_delta`` forward-difference step
       (radians / units), ``svd_rcond`` singular values below ``svd_rcond * sigma_max`` are
       dropped from the pseudoinverse.
@@ -86,6 +90,7 @@ class IKSettings:
     max_iterations: int = 100
     tolerance: float | None = None
     chain_length: int | None = None
+    root_rotation: bool = False
     root_translation: bool = False
     locked: tuple = ()
     limits: bool = True
@@ -236,9 +241,11 @@ class IKProblem:
         chosen: set[int] = set()
         for b in bones:
             chosen.update(int(d) for d in skel.chain_dofs(b, length=settings.chain_length))
-        locked = _resolve_locked(skel, settings.locked)
-        active = np.asarray(sorted(chosen - set(locked.tolist())), dtype=np.int64)
-        rt = bool(settings.root_translation)
+        locked = set(_resolve_locked(skel, settings.locked).tolist())
+        if not settings.root_rotation:
+            locked.update(range(skel.dof_slice(0).start, skel.dof_slice(0).stop))
+        active = np.asarray(sorted(chosen - locked), dtype=np.int64)
+        rt = bool(settings.root_translation) or any(b == 0 and not p for b, p in zip(bones, pinned))
         if len(active) == 0 and not rt:
             raise IKInputError(
                 f"nothing can move: the chains of {[skel.names[b] for b in bones]} have no unlocked dofs"
@@ -275,12 +282,12 @@ class IKProblem:
             chain = list(skel.chain(b))
             lens = skel.lengths[chain[: chain.index(top[n]) + 1]]
             inner.append(max(0.0, 2.0 * float(lens.max(initial=0.0)) - float(lens.sum())))
-        model = make_model(skel, bones, active, root_translation=rt)
+        height = skeleton_height(skel)
+        model = make_model(skel, bones, active, root_translation=rt, translation_scale=0.5 * height)
         unknowns = model.unknowns
         lim = np.concatenate([skel.limits, np.full((3, 2), [-math.inf, math.inf])])[unknowns]
         if not settings.limits:
             lim = np.full_like(lim, math.inf) * np.array([-1.0, 1.0])
-        height = skeleton_height(skel)
         tol = settings.tolerance if settings.tolerance is not None else 1e-4 * height
         for a in (lim,):
             a.setflags(write=False)
@@ -302,6 +309,29 @@ class IKProblem:
     @property
     def n_unknowns(self) -> int:
         return len(self.unknowns)
+
+    @property
+    def unknown_scale(self) -> np.ndarray:
+        """``(n_unknowns,)``: the Jacobian methods step in ``unknowns / unknown_scale``: 1
+        for dofs, half the skeleton height for the root translation (a radian of a joint
+        moves the effector by its lever arm, so a length of that order makes the two kinds
+        of unknowns equally cheap in the least-norm step)."""
+        m = self._cache.get("unknown_scale")
+        if m is None:
+            m = np.where(self.unknowns < self.skeleton.n_dofs, 1.0, self.model.translation_scale)
+            self._cache["unknown_scale"] = m
+        return m
+
+    @property
+    def angle_mask(self) -> np.ndarray:
+        """``(n_unknowns,)`` bool: which unknowns are rotations (``max_dtheta`` caps those;
+        translations are bounded by the ``max_delta`` clamp of the task-space error)."""
+        m = self._cache.get("angle_mask")
+        if m is None:
+            nd = self.skeleton.n_dofs
+            kinds = self.skeleton.layout.kind[np.minimum(self.unknowns, nd - 1)]
+            m = self._cache["angle_mask"] = (self.unknowns < nd) & (kinds <= 2)
+        return m
 
     def with_targets(self, targets) -> "IKProblem":
         """The same compiled problem with new targets ``(g, 3)`` (e.g. every frame of a drag)."""
@@ -366,7 +396,7 @@ class IKProblem:
         folded chain allows, or farther from a pinned bone up its chain than the bones
         between them reach (the pin's target is used: the goals cannot all hold)."""
         out = np.zeros(self.n_goals, dtype=bool)
-        if self.settings.root_translation:
+        if self.model.root_translation:
             return out
         d = np.linalg.norm(self.targets - self.pivots(q), axis=-1)
         tol = self.tolerance
