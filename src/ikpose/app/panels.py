@@ -213,7 +213,11 @@ class Panels:
         imgui.set_cursor_pos_x(max(imgui.get_cursor_pos_x() + 20, st.window[0] - tw - 16))
         if rec:
             blink = (self.app.rec.frames // 15) % 2 == 0
-            imgui.text_colored(_v4((1.0, 0.25, 0.25, 1.0) if blink else (0.6, 0.15, 0.15, 1.0)), "\u25cf")
+            p = imgui.get_cursor_screen_pos()
+            hgt = imgui.get_text_line_height()
+            imgui.get_window_draw_list().add_circle_filled(
+                imgui.ImVec2(p.x + 6, p.y + hgt * 0.5), 5.0, _u32((1.0, 0.25, 0.25, 1.0) if blink else (0.55, 0.12, 0.12, 1.0)))
+            imgui.dummy(imgui.ImVec2(14, hgt))
             imgui.same_line()
             imgui.text_colored(_v4((1.0, 0.55, 0.55, 1.0)), rec)
             imgui.same_line()
@@ -418,11 +422,11 @@ class Panels:
         _, self.rec_panels = imgui.checkbox("include the panels", self.rec_panels)
         if rec.active:
             imgui.push_style_color(imgui.Col_.button, _v4((0.75, 0.16, 0.16, 1.0)))
-            if imgui.button("\u25a0 Stop  (Ctrl+R)"):
+            if imgui.button("Stop recording  (Ctrl+R)"):
                 self.toggle_record()
             imgui.pop_style_color()
         else:
-            if imgui.button("\u25cf Record  (Ctrl+R)"):
+            if imgui.button("Record  (Ctrl+R)"):
                 self.toggle_record()
             imgui.same_line()
             imgui.begin_disabled(not self._can_solve_record())
