@@ -288,3 +288,34 @@ def test_root_translation_carries_the_body_to_a_far_hand_target(method):
         assert r.converged and r.iterations <= 20, (method, rr, r.reason, r.iterations, r.error)
         if not rr:
             assert np.all(r.pose.dofs[skel.dof_slice(0)] == 0)  # root rotation stays locked
+
+
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+@pytest.mark.parametrize("effector,top", [("ltibia", "lfemur"), ("lradius", "lhumerus")])
+def test_straight_limb_with_target_on_its_line_escapes_the_singularity(method, effector, top):
+    """Rest pose: the leg / arm is straight and the target lies on its line (it must fold).
+    Every joint axis is perpendicular to the error, so each method's step is exactly zero;
+    the shared loop nudges the pose at once (toward the middle of each joint's range: the
+    knee and the elbow bend the way they can) instead of sitting still until a restart."""
+    skel = _skel(BUNDLED)
+    rest = skel.rest_pose()
+    fk = forward_kinematics(skel, rest)
+    s, e = fk.starts[skel.index(top)], fk.ends[skel.index(effector)]
+    prob = IKProblem.build(skel, [Goal(effector, tuple(s + 0.6 * (e - s)))], IKSettings(chain_length=2))
+    r = get_solver(method).solve(prob, rest)
+    assert r.converged and r.iterations <= 15, (r.reason, r.iterations, r.history)
+    assert len(r.history) == r.iterations + 1
+    assert r.history[min(4, r.iterations)] < 0.8 * r.history[0]  # moving within the first few iterations (not after a stall)
+    bend = r.pose.dofs[skel.dof_slice(effector)][0]
+    assert bend > 0  # the knee / elbow flexes forward (its limits allow almost no hyperextension)
+
+
+def test_history_has_one_entry_per_iteration_even_with_restarts():
+    skel = _skel(BUNDLED)
+    targets = reachable_targets(skel, "lhand", 40, seed=11)
+    prob = IKProblem.build(skel, [Goal("lhand", tuple(targets[0]))], IKSettings(max_iterations=60))
+    for t in targets:
+        for m in ("dls", "jacobian", "ccd"):
+            r = get_solver(m).solve(prob.with_targets([t]), skel.zero_pose())
+            assert len(r.history) == r.iterations + 1 <= 61
+            assert r.history[-1] == pytest.approx(r.error)

@@ -25,6 +25,13 @@ class Solver(ABC):
     - ``STALLED``: the error has not dropped by more than ``settings.stall_rtol`` (relative)
       over the last ``settings.stall_window`` iterations.
 
+    Singular poses: when an iteration makes no progress at all although the targets are
+    within reach (a fully stretched limb with its target on the limb's line: every joint
+    axis is perpendicular to the error, so every method's step is zero), the pose is nudged
+    by a small deterministic amount (:meth:`IKProblem.nudged`: 0.1 rad toward the middle of
+    each joint's range, so knees and elbows bend the way they can) and solving goes on at
+    once, at most ``MAX_NUDGES`` times per solve.
+
     Any stop other than ``CONVERGED`` is reported as ``UNREACHABLE`` instead when a target is
     farther from its chain's root joint than the chain is long
     (:meth:`IKProblem.out_of_reach`), or, for a stall, when the pose is a stationary point of
@@ -33,6 +40,7 @@ class Solver(ABC):
     """
 
     name: ClassVar[str] = ""
+    MAX_NUDGES: ClassVar[int] = 3
 
     def start(self, problem: IKProblem, q: np.ndarray) -> dict:
         """Method state for a new solve (e.g. the DLS damping)."""
@@ -70,7 +78,7 @@ class Solver(ABC):
             history = list(state.history)
             total = state.total_iterations
             mstate = state.method
-            restarts, since, best = state.restarts, state.since, state.best
+            restarts, since, best, nudges = state.restarts, state.since, state.best, state.nudges
             d = problem.distances(q)
             reason = state.reason
         else:
@@ -78,7 +86,7 @@ class Solver(ABC):
             history = [float(d.max())]
             total = 0
             mstate = self.start(problem, q)
-            restarts, since, best = 0, 0, None
+            restarts, since, best, nudges = 0, 0, None, 0
             reason = StopReason.CONVERGED if d.max() <= tol else StopReason.RUNNING
         n = 0
         window = settings.stall_window
@@ -94,12 +102,20 @@ class Solver(ABC):
                 reason = StopReason.STALLED  # numerical failure: keep the last good pose
                 history.append(history[-1])
                 continue
+            stuck = err >= history[-1] * (1.0 - 1e-9)
             q, d = q_new, d_new
             history.append(err)
             if err <= tol:
                 reason = StopReason.CONVERGED
             elif total >= settings.max_iterations:
                 reason = StopReason.MAX_ITERATIONS
+            elif (stuck and nudges < self.MAX_NUDGES and not np.any(problem.out_of_reach(q) & (d > tol))
+                  and problem.stationary(q)):
+                nudges += 1  # a singular pose: every step is zero; move off it and go on
+                q = problem.nudged(q, nudges)
+                mstate = self.start(problem, q)
+                d = problem.distances(q)
+                since = len(history)
             elif len(history) - since > window and history[-1] > history[-1 - window] * (1.0 - settings.stall_rtol):
                 if restarts < settings.restarts and not np.any(problem.out_of_reach(q) & (d > tol)):
                     if best is None or err < float(best[1].max()):
@@ -109,17 +125,16 @@ class Solver(ABC):
                     mstate = self.start(problem, q)
                     d = problem.distances(q)
                     since = len(history)
-                    history.append(float(d.max()))
                     continue
                 reason = StopReason.STALLED
         if reason is not StopReason.RUNNING and best is not None and float(best[1].max()) < float(d.max()):
             q, d = best
-            history.append(float(d.max()))
+            history[-1] = float(d.max())  # the returned pose's error
         if not final and reason in (StopReason.STALLED, StopReason.MAX_ITERATIONS):
             far = problem.out_of_reach(q) & (d > tol)
             if np.any(far) or (reason is StopReason.STALLED and problem.stationary(q)):
                 reason = StopReason.UNREACHABLE
-        new_state = SolveState(problem, self.name, q, history, total, mstate, reason, restarts, since, best)
+        new_state = SolveState(problem, self.name, q, history, total, mstate, reason, restarts, since, best, nudges)
         return SolveResult(
             pose=problem.pose(q),
             converged=bool(d.max() <= tol),

@@ -10,7 +10,9 @@
 - ``delta_e`` per goal clamped to ``max_delta`` (Buss & Kim; default a quarter of the
   skeleton height); weights scale rows by ``sqrt(w)``; the step is scaled so no dof moves
   more than ``max_dtheta``; if the weighted squared error grew, the step is halved (up to 5
-  times) so one bad linearisation near a singularity cannot throw the chain around.
+  times) so one bad linearisation near a singularity cannot throw the chain around; if no
+  length works, the steepest-descent (Cauchy) step is tried the same way before the
+  iteration gives up.
 - Limits: see :mod:`.limits`.
 
 Per iteration the Jacobian at the new pose is evaluated together with its effector
@@ -66,6 +68,15 @@ def solve_spd(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     inv = 1.0 / det
     return np.array([(c00 * x + c01 * y + c02 * z) * inv, (c01 * x + c11 * y + c12 * z) * inv,
                      (c02 * x + c12 * y + c22 * z) * inv])
+
+
+def _cauchy(problem, J, r, st) -> np.ndarray:
+    """Steepest descent ``g = J^T r`` with the step length that minimises the linearised
+    error along it: ``|g|^2 / |J g|^2``."""
+    g = J.T @ r
+    Jg = J @ g
+    den = float(Jg @ Jg)
+    return g * (float(g @ g) / den) if den > 0 else g * 0.0
 
 
 class JacobianSolver(Solver):
@@ -128,9 +139,10 @@ class JacobianSolver(Solver):
         lo, hi = problem.lower, problem.upper
         tries = 0
         st["scale"] = 1.0
+        direction = self._direction
         while True:
             tries += 1
-            dx = self._direction(problem, J, r, st)
+            dx = direction(problem, J, r, st)
             if s.limits:
                 # clamping loop: dofs the step would push past a limit are set to that limit,
                 # taken out of the Jacobian, and the rest of the step is solved again for the
@@ -145,7 +157,7 @@ class JacobianSolver(Solver):
                         break
                     fixed = viol if fixed is None else fixed | viol
                     dfix = np.where(fixed, np.minimum(np.maximum(xn, lo), hi) - x, 0.0)
-                    dx = self._direction(problem, J * ~fixed, r - J @ dfix, st)
+                    dx = direction(problem, J * ~fixed, r - J @ dfix, st)
                     dx = np.where(fixed, dfix, dx)
             dx = dx * (s.step * st.get("scale", 1.0))
             if problem.model.root_translation:
@@ -164,5 +176,12 @@ class JacobianSolver(Solver):
                 st["ev"] = (qn, En, Jn)
                 return qn, En
             if not self._rejected(problem, st, tries):
+                if direction is not _cauchy:
+                    # near a singularity the Gauss-Newton direction can fail at every step
+                    # length tried; the steepest-descent (Cauchy) step always decreases the
+                    # linearised error, so try that before giving up on this iteration
+                    direction, tries = _cauchy, 0
+                    st["scale"] = 1.0
+                    continue
                 st["ev"] = (q, E, J if sw is None else J / sw[:, None])
                 return q, E

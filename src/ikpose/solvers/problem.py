@@ -373,6 +373,22 @@ class IKProblem:
         qn[self.unknowns] = np.clip(xn, self.lower, self.upper)
         return qn
 
+    def nudged(self, q: np.ndarray, seed: int, *, angle: float = 0.1) -> np.ndarray:
+        """A small deterministic move off a singular pose: every rotation unknown turns by
+        ``angle * u`` (``u`` in [0.5, 1], seeded) toward the middle of its range (random
+        sign where unlimited), at most a quarter of its range; translations stay."""
+        rng = np.random.default_rng(10_000 + seed)
+        x = q[self.unknowns]
+        u = rng.uniform(0.5, 1.0, len(x))
+        sign = rng.choice([-1.0, 1.0], len(x))
+        fin = np.isfinite(self.lower) & np.isfinite(self.upper)
+        mid = np.where(fin, 0.5 * (self.lower + self.upper), x)
+        sign = np.where(fin & (np.abs(mid - x) > 1e-9), np.sign(mid - x), sign)
+        amount = np.where(fin, np.minimum(angle, 0.25 * (np.where(fin, self.upper - self.lower, 0.0))), angle)
+        qn = q.copy()
+        qn[self.unknowns] = np.clip(x + np.where(self.angle_mask, sign * amount * u, 0.0), self.lower, self.upper)
+        return qn
+
     def pose(self, q: np.ndarray) -> Pose:
         nd = self.skeleton.n_dofs
         return Pose(np.array(q[..., nd:]), np.array(q[..., :nd]))

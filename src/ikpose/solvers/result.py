@@ -37,6 +37,7 @@ class SolveState:
     restarts: int = 0
     since: int = 0  # history index of the last (re)start
     best: tuple | None = None  # (q, distances) of the best pose before a restart
+    nudges: int = 0  # singularity escapes so far (see Solver._run)
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,8 +48,9 @@ class SolveResult:
     ``converged``: every goal within the tolerance; ``iterations``: iterations done by this
     call; ``errors (n_goals,)``: final distance effector-target of each goal (raw units);
     ``error``: the max of ``errors`` (the quantity compared with the tolerance);
-    ``history``: ``error`` at the start and after every iteration (for plots; with
-    ``step(..., state=...)`` it continues the earlier calls'); ``reason``: a
+    ``history``: ``error`` at the start and after every iteration, one entry per iteration
+    (for plots; with ``step(..., state=...)`` it continues the earlier calls'; when a
+    restart found a better pose than the last one, the last entry is the returned pose's); ``reason``: a
     :class:`StopReason`; ``time_ms``: wall time of this call; ``solver``: registry name;
     ``state``: pass back to ``step`` to continue exactly where this call stopped.
     """
