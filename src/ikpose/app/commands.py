@@ -28,12 +28,17 @@ from ikpose.solvers import IKSettings
 # creation
 
 
+#: the app's solver defaults: no random restarts (a restart jumps the pose somewhere else,
+#: which during a drag reads as popping; the next mouse move retries from where it is)
+GUI_SETTINGS = IKSettings(max_iterations=60, restarts=0)
+
+
 def new_state(skeleton, pose=None, *, skeleton_path: str = "", motion=None, motion_path=None, frame=None,
               window=(1280, 720), method: str = "dls") -> AppState:
     pose = skeleton.rest_pose() if pose is None else pose.copy()
     st = AppState(skeleton=skeleton, skeleton_path=str(skeleton_path or skeleton.path), pose=pose,
                   start_pose=pose.copy(), motion=motion, motion_path=str(motion_path) if motion_path else None,
-                  frame=frame, method=method, settings=IKSettings(max_iterations=60), window=tuple(window))
+                  frame=frame, method=method, settings=GUI_SETTINGS, window=tuple(window))
     st.viewport = (0, 0, *st.window)
     frame_all(st)
     return st

@@ -465,6 +465,12 @@ class Panels:
         ch, v = imgui.slider_int("max iterations", s.max_iterations, 1, 500)
         if ch:
             self._set(max_iterations=int(v))
+        ch, v = imgui.slider_int("restarts on stall", s.restarts, 0, 5)
+        if imgui.is_item_hovered():
+            imgui.set_tooltip("when a solve gets stuck short of a reachable target, start again from a\n"
+                              "perturbed pose (better success, but the pose can jump)")
+        if ch:
+            self._set(restarts=int(v))
         # chain length
         n_chain = len(st.skeleton.chain_dofs(st.effector)) and len(
             {int(b) for b in st.skeleton.layout.bone[st.skeleton.chain_dofs(st.effector)]}) if st.effector else 0
