@@ -1,5 +1,5 @@
 """Benchmark the IK solvers (issue 3): 200 random reachable targets (fixed seed) for a hand
-chain up to the root, start pose zero, tolerance 1e-4 x skeleton height, on the bundled
+chain up to the root (its rotation included), start pose zero, tolerance 1e-4 x skeleton height, on the bundled
 skeleton and a CMU one. Per method: median / p95 ms per solve, iterations, success rate,
 final error. Also a whole-body solve (hand goal, both feet and head pinned, all dofs), the
 batched API (solves/s at batch 1, 100, 10000) and ikpy on an equivalent chain (if installed).
@@ -86,10 +86,11 @@ def bench_skeleton(path, n_targets, n_ikpy, log):
     b = skel.index(effector)
     dofs = random_dofs(skel, n_targets, rng)
     targets = forward_kinematics(skel, Pose(np.zeros((n_targets, 3)), dofs)).ends[:, b]
-    out = {"skeleton": path.name, "n_targets": n_targets, "chain_dofs": int(len(skel.chain_dofs(b)))}
+    out = {"skeleton": path.name, "n_targets": n_targets, "chain_dofs": int(len(skel.chain_dofs(b)))}  # incl. root
     zero = skel.zero_pose()
     for method, jac in METHODS:
-        prob = IKProblem.build(skel, [Goal(effector, tuple(targets[0]))], IKSettings(jacobian=jac))
+        # the whole chain up to and including the root's rotation (as the ikpy chain below)
+        prob = IKProblem.build(skel, [Goal(effector, tuple(targets[0]))], IKSettings(jacobian=jac, root_rotation=True))
         out["tolerance"] = prob.tolerance
         solver = get_solver(method)
         solver.solve(prob, zero)  # warm up
@@ -115,7 +116,7 @@ def bench_skeleton(path, n_targets, n_ikpy, log):
         log(f"  whole body {method:8s} ({out['whole_body_dofs']} dofs, 4 goals) median {st['median_ms']:.3f} ms  "
             f"p95 {st['p95_ms']:.3f} ms  success {st['success_rate']:.1%}")
     # batched
-    prob = IKProblem.build(skel, [Goal(effector, tuple(targets[0]))])
+    prob = IKProblem.build(skel, [Goal(effector, tuple(targets[0]))], IKSettings(root_rotation=True))
     batch = {}
     for B in (1, 100, 10000):
         bt = targets[np.arange(B) % n_targets]

@@ -371,8 +371,16 @@ class FrameRenderer:
             if not p.title and not p.lines:
                 continue
             top = H - (y + h)
-            masks = ([(self._text_mask(p.title, s_title), (255, 255, 255), s_title)] if p.title else [])
-            masks += [(self._text_mask(t, s_line), (215, 220, 228), s_line) for t in p.lines]
+            st, sl = s_title, s_line
+            for _ in range(3):  # shrink the text until the widest line fits the panel
+                masks = ([(self._text_mask(p.title, st), (255, 255, 255), st)] if p.title else [])
+                masks += [(self._text_mask(t, sl), (215, 220, 228), sl) for t in p.lines]
+                widest = max(m.shape[1] for m, _, _ in masks)
+                room = w - 3 * pad - 6
+                if widest <= room or sl <= 9:
+                    break
+                f = room / widest
+                st, sl = max(9, int(st * f)), max(9, int(sl * f))
             bw = max(m.shape[1] for m, _, _ in masks) + 2 * pad + 6
             bh = sum(int(sz * 1.22) for _, _, sz in masks) + 2 * pad
             x0, y0 = x + pad, top + pad
