@@ -9,7 +9,6 @@ import pytest
 pytest.importorskip("moderngl")
 from ikpose.app import commands as C  # noqa: E402
 from ikpose.app.camera import OrbitCamera  # noqa: E402
-from ikpose.app.viewgeom import rest_bone_radii  # noqa: E402
 from ikpose.fk import forward_kinematics  # noqa: E402
 from ikpose.render import OffscreenTarget, RenderError, SkeletonRenderer, create_offscreen_context, default_bone_radii, scene  # noqa: E402
 from ikpose.resources import default_skeleton_path  # noqa: E402
@@ -90,11 +89,6 @@ def test_target_marker_and_split_viewports(gl, skel):
     vps = scene.split_viewports(1000, 500, 3, gap=2)
     assert [v[2] for v in vps] == [332, 332, 332] and vps[-1][0] + vps[-1][2] == 1000
     assert scene.floor_height(fk.ends) == pytest.approx(fk.ends[:, 1].min())
-
-
-def test_radii_rule_matches_renderer(skel):
-    fk = forward_kinematics(skel, skel.rest_pose())
-    assert np.allclose(rest_bone_radii(fk.starts, fk.ends), default_bone_radii(fk.starts, fk.ends))
 
 
 def test_gui_headless_frames_and_state_file(tmp_path):

@@ -279,7 +279,7 @@ def _with(line_no: int, new: str) -> str:
         (4, "  OFFSET 0 0", 4, "OFFSET needs 3"),
         (4, "  OFFSET 0 0 0 0", 4, "OFFSET"),
         (4, "  OFFSET 0 x 0", 4, "not a number"),
-        (4, "  OFFSET 0 nan 0", 4, "non-finite"),
+        (4, "  OFFSET 0 nan 0", 4, "not a finite number"),
         (5, "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation", 5, "declares 6"),
         (5, "  CHANNELS 5 Xposition Yposition Zposition Zrotation Xrotation Yrotation", 5, "declares 5"),
         (5, "  CHANNELS six Xposition", 5, "channel count"),

@@ -6,7 +6,8 @@ import sys
 from conftest import SRC
 
 CORE = ["ikpose", "ikpose.rotations", "ikpose.asf", "ikpose.amc", "ikpose.skeleton", "ikpose.fk",
-        "ikpose.bvh", "ikpose.solvers", "ikpose.app.camera", "ikpose.app.picking", "ikpose.record"]
+        "ikpose.bvh", "ikpose.solvers", "ikpose.app.camera", "ikpose.app.picking", "ikpose.render.viewgeom",
+        "ikpose.render.meshes", "ikpose.record", "ikpose.offline", "ikpose.cli"]
 
 
 def test_core_imports_with_gl_blocked():

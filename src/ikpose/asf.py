@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from .rotations import parse_axis_order
 from .textio import ParseError, decode_text, parse_float, read_text

@@ -44,11 +44,11 @@ from __future__ import annotations
 import math
 import os
 import re
-import tempfile
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
+
+from .textio import ParseError, atomic_write_text, parse_float
 
 __all__ = [
     "MAX_BVH_BYTES",
@@ -81,17 +81,8 @@ _CHANNEL_CANON = {c.lower(): c for c in CHANNEL_NAMES}
 _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 
 
-class BvhError(ValueError):
+class BvhError(ParseError):
     """A malformed BVH file.  ``str()`` is ``path:line: message``."""
-
-    def __init__(self, path: str | os.PathLike, line: int, message: str):
-        self.path = str(path)
-        self.line = int(line)
-        self.message = str(message)
-        super().__init__(f"{self.path}:{self.line}: {self.message}")
-
-    def __reduce__(self):  # keep it picklable despite the custom __init__
-        return (type(self), (self.path, self.line, self.message))
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -307,13 +298,7 @@ class _Tokens:
 
 
 def _parse_float(tok: str, path: str, line: int, what: str) -> float:
-    try:
-        v = float(tok)
-    except ValueError:
-        raise BvhError(path, line, f"{what}: {tok[:40]!r} is not a number") from None
-    if not math.isfinite(v):
-        raise BvhError(path, line, f"{what}: non-finite value {tok[:40]!r}")
-    return v
+    return parse_float(tok[:40], path, line, BvhError, what)
 
 
 class _Pending:
@@ -652,24 +637,7 @@ def write_bvh(bvh: Bvh, path: str | os.PathLike) -> None:
     :func:`read_bvh` gives back an equal :class:`Bvh` (end-site names are
     regenerated as ``<parent>_end``)."""
     text = format_bvh(bvh)
-    path = Path(os.fspath(path))
-    d = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=d)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    atomic_write_text(path, text)
 
 
 # ---------------------------------------------------------------------------

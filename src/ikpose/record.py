@@ -82,7 +82,6 @@ import enum
 import math
 import os
 import queue
-import secrets
 import signal
 import subprocess
 import tempfile

@@ -26,7 +26,6 @@ from __future__ import annotations
 import html
 import json
 import math
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -533,7 +532,7 @@ def _pictures(skel, res, outdir: Path, config: CompareConfig) -> dict:
     """Offscreen pictures: the unreachable poses, and strips of one solve per method."""
     from PIL import Image
 
-    from .offline import FrameRenderer, Panel, clip_camera, plan_solve, solve_panels
+    from .offline import FrameRenderer, clip_camera, plan_solve, solve_panels
 
     keys = res["config"]["methods"]
     specs = [method_spec(k) for k in keys]

@@ -25,6 +25,9 @@ class ParseError(IkposeError):
         where = f"{self.path}:{line}" if line is not None else self.path
         super().__init__(f"{where}: {message}")
 
+    def __reduce__(self):  # picklable despite the custom __init__
+        return (type(self), (self.path, self.line, self.message))
+
 
 def read_text(path: str | os.PathLike, error: type[ParseError]) -> str:
     """Read a text file for a parser, raising ``error`` for missing, huge or binary files."""
@@ -78,15 +81,21 @@ def parse_float(token: str, path, line: int, error: type[ParseError], what: str,
     return value
 
 
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, fsync, then rename over ``path``."""
+def atomic_write_text(path: str | os.PathLike, text: str, *, fsync: bool = True) -> None:
+    """Write ``text`` to a temporary file beside ``path``, flush (and fsync), then rename it
+    over ``path``: readers see the old file or the new one, never half of one. The file
+    gets the usual permissions (``0666`` less the umask), not the temporary file's 0600."""
     p = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
             f.write(text)
             f.flush()
-            os.fsync(f.fileno())
+            if fsync:
+                os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, p)
     except BaseException:
         try:

@@ -20,7 +20,7 @@ from ikpose.app.picking import pick_point, ray_capsule_entry
 from ikpose.app.state import AppGoal, AppState, Drag, Mode
 from ikpose.errors import IkposeError
 from ikpose.fk import forward_kinematics
-from ikpose.app.viewgeom import pick_radii, skeleton_size, split_viewports
+from ikpose.render.viewgeom import pick_radii, skeleton_size, split_viewports
 from ikpose.skeleton import Pose, load_skeleton
 from ikpose.solvers import IKSettings
 

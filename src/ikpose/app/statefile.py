@@ -25,14 +25,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import tempfile
 from enum import Enum
 
 import numpy as np
 
 from ikpose.app.state import AppState
 from ikpose.commands.common import pose_json
+from ikpose.textio import atomic_write_text
 
 
 def _plain(v):
@@ -104,19 +103,7 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
 def write_atomic(path, data: dict) -> None:
     """Write ``data`` as JSON to ``path``: temporary file in the same folder, fsync-free
     flush, then ``os.replace`` (readers never see a partial file)."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".state-", suffix=".json.tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(data, f, separators=(",", ":"))
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    atomic_write_text(path, json.dumps(data, separators=(",", ":")), fsync=False)
 
 
 def write_state(path, state: AppState, *, frame_count: int = 0) -> None:

@@ -10,8 +10,6 @@ from __future__ import annotations
 import argparse
 import math
 
-import numpy as np
-
 from ..amc import save_amc
 from ..fk import forward_kinematics
 from ..solvers import SOLVERS, Goal, JacobianKind, get_solver, make_problem, pin

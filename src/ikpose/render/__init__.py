@@ -3,9 +3,28 @@
 ``create_offscreen_context`` / ``OffscreenTarget`` render without a window;
 ``SkeletonRenderer`` draws bones, joints, markers, a ground grid and an axes
 indicator into whichever framebuffer is bound (a window's or an offscreen one).
+
+The names are loaded on first use, so the pure numpy parts (``ikpose.render.meshes``)
+import without moderngl.
 """
 
-from ikpose.render.context import OffscreenTarget, RenderError, create_offscreen_context
-from ikpose.render.skeleton_renderer import SkeletonRenderer, default_bone_radii
+from __future__ import annotations
 
-__all__ = ["OffscreenTarget", "RenderError", "SkeletonRenderer", "create_offscreen_context", "default_bone_radii"]
+import importlib
+
+_EXPORTS = {
+    "OffscreenTarget": "ikpose.render.context",
+    "RenderError": "ikpose.render.context",
+    "create_offscreen_context": "ikpose.render.context",
+    "SkeletonRenderer": "ikpose.render.skeleton_renderer",
+    "default_bone_radii": "ikpose.render.meshes",
+}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ikpose.render' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)

@@ -90,3 +90,16 @@ def axes_lines(length: float = 1.0):
         pos[2 * i + 1, i] = length
         col[2 * i : 2 * i + 2, i] = 1.0
     return pos, col
+
+
+def default_bone_radii(starts, ends) -> np.ndarray:
+    """Widest radius (n,) per bone: 10% of its length (Blender's proportion), clamped
+    to [0.4%, 3.5%] of the skeleton's bounding-box diagonal so short and zero-length
+    bones stay visible."""
+    s = np.asarray(starts, dtype=float).reshape(-1, 3)
+    e = np.asarray(ends, dtype=float).reshape(-1, 3)
+    if len(s) == 0:
+        return np.zeros(0)
+    pts = np.concatenate([s, e])
+    size = float(np.linalg.norm(pts.max(0) - pts.min(0))) or 1.0
+    return np.clip(0.1 * np.linalg.norm(e - s, axis=1), 0.004 * size, 0.035 * size)

@@ -19,7 +19,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from ikpose.app.viewgeom import bone_radii, pick_radii, skeleton_size, split_viewports  # noqa: F401  (pure, re-exported)
+from ikpose.render.viewgeom import bone_radii, pick_radii, skeleton_size, split_viewports  # noqa: F401  (pure, re-exported)
 
 RGBA = tuple[float, float, float, float]
 

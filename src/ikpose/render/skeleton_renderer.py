@@ -14,7 +14,7 @@ import math
 import moderngl
 import numpy as np
 
-from ikpose.render.meshes import grid_lines, octahedral_bone, uv_sphere
+from ikpose.render.meshes import default_bone_radii, grid_lines, octahedral_bone, uv_sphere
 
 _MESH_VS = """
 #version 330
@@ -125,19 +125,6 @@ def _as_colors(c, n: int, default) -> np.ndarray:
     if c.shape[1] == 3:
         c = np.c_[c, np.ones(n, np.float32)]
     return np.ascontiguousarray(c[:n], dtype=np.float32)
-
-
-def default_bone_radii(starts, ends) -> np.ndarray:
-    """Widest radius (n,) per bone: 10% of its length (Blender's proportion), clamped
-    to [0.4%, 3.5%] of the skeleton's bounding-box diagonal so short and zero-length
-    bones stay visible."""
-    s = np.asarray(starts, dtype=float).reshape(-1, 3)
-    e = np.asarray(ends, dtype=float).reshape(-1, 3)
-    if len(s) == 0:
-        return np.zeros(0)
-    pts = np.concatenate([s, e])
-    size = float(np.linalg.norm(pts.max(0) - pts.min(0))) or 1.0
-    return np.clip(0.1 * np.linalg.norm(e - s, axis=1), 0.004 * size, 0.035 * size)
 
 
 def bone_instances(starts, ends, radii, colors) -> np.ndarray:

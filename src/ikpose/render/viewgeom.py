@@ -5,17 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def rest_bone_radii(starts, ends) -> np.ndarray:
-    """The renderer's rule (:func:`ikpose.render.default_bone_radii`, a test checks they
-    agree): 10% of each bone's length clamped to [0.4%, 3.5%] of the bounding-box diagonal."""
-    s = np.asarray(starts, dtype=float).reshape(-1, 3)
-    e = np.asarray(ends, dtype=float).reshape(-1, 3)
-    if len(s) == 0:
-        return np.zeros(0)
-    pts = np.concatenate([s, e])
-    size = float(np.linalg.norm(pts.max(0) - pts.min(0))) or 1.0
-    return np.clip(0.1 * np.linalg.norm(e - s, axis=1), 0.004 * size, 0.035 * size)
+from ikpose.render.meshes import default_bone_radii
 
 
 def skeleton_size(skel) -> float:
@@ -43,7 +33,7 @@ def bone_radii(skel) -> np.ndarray:
         from ikpose.fk import forward_kinematics
 
         fk = forward_kinematics(skel, skel.rest_pose())
-        r = np.asarray(rest_bone_radii(fk.starts, fk.ends), dtype=float)
+        r = np.asarray(default_bone_radii(fk.starts, fk.ends), dtype=float)
         r.setflags(write=False)
         cache["scene_radii"] = r
     return r
