@@ -1,6 +1,7 @@
 """AMC reading and writing: every shared motion loads, round-trips, and bad input is an AmcError."""
 
 import math
+import os
 import random
 
 import numpy as np
@@ -129,6 +130,9 @@ def test_writer_output_is_conventional_amc(tiny, tmp_path):
     path = tmp_path / "pose.amc"
     save_amc(path, tiny, mo.poses[0])
     assert not list(tmp_path.glob(".*tmp"))  # atomic write leaves no temp file
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # not the temporary file's 0600
     np.testing.assert_allclose(load_amc(path, tiny).poses.dofs[0], mo.poses.dofs[0], atol=1e-12)
 
 
