@@ -319,3 +319,23 @@ def test_history_has_one_entry_per_iteration_even_with_restarts():
             r = get_solver(m).solve(prob.with_targets([t]), skel.zero_pose())
             assert len(r.history) == r.iterations + 1 <= 61
             assert r.history[-1] == pytest.approx(r.error)
+
+
+def test_pseudoinverse_with_limits_moves_from_the_t_pose():
+    """The T-pose hand toward a low target: the first step pushes spine dofs past their
+    limits; solved again without them, the reduced system keeps the full Jacobian's SVD
+    cutoff, so it does not spend the step on the wrist twist (whose column is almost zero
+    with the hand straight) and the analytic and numeric Jacobians make the same progress."""
+    skel = _skel(BUNDLED)
+    rest = skel.rest_pose()
+    t = np.array([-2.937, -1.079, -1.095])  # low, in front of the right hip: the left arm crosses the body
+    hist = {}
+    for jac in ("analytic", "numeric"):
+        r = get_solver("jacobian").solve(IKProblem.build(skel, [Goal("lhand", tuple(t))], IKSettings(jacobian=jac)), rest)
+        assert r.converged and r.iterations <= 20, (jac, r.history)
+        assert r.history[1] < 0.95 * r.history[0]  # the first iteration already helps
+        hist[jac] = np.array(r.history)
+        twist = abs(r.pose.dofs[skel.dof_slice("lwrist")][0])
+        assert twist < 0.5, twist
+    n = min(len(hist["analytic"]), len(hist["numeric"]), 5)
+    np.testing.assert_allclose(hist["analytic"][:n], hist["numeric"][:n], rtol=1e-3)

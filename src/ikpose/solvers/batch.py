@@ -68,13 +68,13 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     tol = problem.tolerance
     rcond2 = s.svd_rcond ** 2
 
-    def direction(Jw, rw, lam2):
+    def direction(Jw, rw, lam2, ref):
         JJ = Jw @ np.swapaxes(Jw, -1, -2)
         if method == "dls":
             y = np.linalg.solve(JJ + lam2[:, None, None] * eye, rw[..., None])
             return (np.swapaxes(Jw, -1, -2) @ y)[..., 0]
         w, U = np.linalg.eigh(JJ)
-        cut = rcond2 * w[..., -1:]
+        cut = rcond2 * ref[:, None]  # relative to the full Jacobian (see jacobian.pinv_apply)
         inv = np.where(w > np.maximum(cut, 1e-300), 1.0 / np.where(w > 0, w, 1.0), 0.0)
         y = U @ (inv * (np.swapaxes(U, -1, -2) @ rw[..., None])[..., 0])[..., None]
         return (np.swapaxes(Jw, -1, -2) @ y)[..., 0]
@@ -99,11 +99,12 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
         rw = r.reshape(len(idx), -1) * sw
         x = qa[:, unk]
         lam2 = lam[idx] ** 2
-        dx = direction(Jw, rw, lam2)
+        ref = np.sum(Jw * Jw, axis=(-2, -1))
+        dx = direction(Jw, rw, lam2, ref)
         if s.limits:
             at = ((x <= lo) & (dx < 0)) | ((x >= hi) & (dx > 0))
             if at.any():
-                dx = direction(Jw * ~at[:, None, :], rw, lam2)
+                dx = direction(Jw * ~at[:, None, :], rw, lam2, ref)
                 dx[at] = 0.0
         dx *= s.step
         if model.root_translation:

@@ -5,8 +5,12 @@
   batched FK call of the problem's kinematics model).
 - ``J+`` by truncated SVD, computed from the small symmetric ``J J^T (3g x 3g)``:
   ``J J^T = U diag(sigma^2) U^T`` and ``J+ e = J^T U diag(1/sigma^2) U^T e`` over the singular
-  values ``sigma_i > svd_rcond * sigma_max`` (default ``1e-3``); the rest are dropped. This
-  is the same as the SVD pseudoinverse with that cutoff, at a 3g x 3g cost.
+  values ``sigma_i > svd_rcond * |J|_F`` (default ``1e-3``; the Frobenius norm of the
+  iteration's full Jacobian, an upper bound of ``sigma_max`` that costs nothing); the rest
+  are dropped. This is the SVD pseudoinverse with that cutoff, at a 3g x 3g cost. The same
+  cutoff is kept when dofs at their limits are taken out and the step is solved again, so
+  the reduced system cannot turn a weak column (a wrist twist about an almost straight
+  hand) into a huge step.
 - ``delta_e`` per goal clamped to ``max_delta`` (Buss & Kim; default a quarter of the
   skeleton height); weights scale rows by ``sqrt(w)``; the step is scaled so no dof moves
   more than ``max_dtheta``; if the weighted squared error grew, the step is halved (up to 5
@@ -41,10 +45,12 @@ def numeric_jacobian(problem: IKProblem, q: np.ndarray, delta: float):
     return P[0], J
 
 
-def pinv_apply(J: np.ndarray, r: np.ndarray, rcond: float) -> np.ndarray:
-    """Truncated-SVD ``J+ r`` via eigh of ``J J^T``."""
+def pinv_apply(J: np.ndarray, r: np.ndarray, rcond: float, *, sigma2_max: float | None = None) -> np.ndarray:
+    """Truncated-SVD ``J+ r`` via eigh of ``J J^T``: singular values below ``rcond`` times
+    the largest (``sqrt(sigma2_max)`` when given: the full Jacobian's, so that a reduced
+    Jacobian, with the dofs at their limits taken out, does not blow up its weak columns)."""
     w, U = np.linalg.eigh(J @ J.T)
-    cut = (rcond * rcond) * w[-1]
+    cut = (rcond * rcond) * (w[-1] if sigma2_max is None else max(sigma2_max, w[-1]))
     inv = np.where(w > max(cut, 1e-300), 1.0 / np.where(w > 0, w, 1.0), 0.0)
     return J.T @ (U @ (inv * (U.T @ r)))
 
@@ -103,7 +109,10 @@ class JacobianSolver(Solver):
 
     # hooks --------------------------------------------------------------------------------
     def _direction(self, problem, J, r, st):
-        return pinv_apply(J, r, problem.settings.svd_rcond)
+        # the cutoff is relative to this iteration's full Jacobian (see pinv_apply)
+        if st.get("sigma2_max") is None:
+            st["sigma2_max"] = float(np.sum(J * J))  # >= sigma_max^2, cheap
+        return pinv_apply(J, r, problem.settings.svd_rcond, sigma2_max=st["sigma2_max"])
 
     def _rejected(self, problem, st, tries) -> bool:
         """A step raised the error: adjust and return True to try again (else keep q)."""
@@ -139,6 +148,7 @@ class JacobianSolver(Solver):
         lo, hi = problem.lower, problem.upper
         tries = 0
         st["scale"] = 1.0
+        st["sigma2_max"] = None
         direction = self._direction
         while True:
             tries += 1

@@ -80,7 +80,7 @@ class IKSettings:
       ``max_dtheta`` caps the largest joint-angle change of one update (radians, None: off;
       translation unknowns are not counted).
     ``jacobian``: ``jacobian`` (analytic | numeric), ``fd_delta`` forward-difference step
-      (radians / units), ``svd_rcond`` singular values below ``svd_rcond * sigma_max`` are
+      (radians / units), ``svd_rcond`` singular values below ``svd_rcond * |J|_F`` (>= ``sigma_max``) are
       dropped from the pseudoinverse.
     ``dls``: ``damping`` fixed lambda in units of the skeleton height (None: adaptive,
       Levenberg-Marquardt style between ``damping_min`` and ``1e3`` times height).
