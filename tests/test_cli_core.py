@@ -79,3 +79,14 @@ def test_bad_input_exit_status_2_with_message(tmp_path, default_asf, args, needl
 
 def test_python_m_and_version():
     assert ikpose("--version").stdout.startswith("ikpose ")
+
+
+def test_info_json_is_strict_json_and_devices_are_refused(default_asf):
+    def no_constants(name):
+        raise AssertionError(f"non-standard JSON constant {name}")
+
+    out = ikpose("info", default_asf, "--json").stdout
+    info = json.loads(out, parse_constant=no_constants)
+    assert info["bones"][0]["limits_deg"] == [[None, None]] * 3  # the root is unlimited
+    p = ikpose("fk", "/dev/zero", check=False)
+    assert p.returncode == 2 and "not a regular file" in p.stderr

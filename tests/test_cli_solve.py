@@ -101,3 +101,14 @@ def test_move_root_lets_the_character_step_to_a_far_target(skel_path):
     assert fixed["pose"]["root"][3:] == [0.0, 0.0, 0.0]  # the root's rotation is locked by default
     moved = json.loads(run(skel_path, *far, "--move-root").stdout)
     assert moved["converged"] and moved["pose"]["root"][:3] != [0.0, 0.0, 0.0]
+
+
+def test_unwritable_out_and_conflicts_exit_2(skel_path, tmp_path):
+    for args, needle in [
+        (["--effector", "lhand", "--target", 1, 2, 3, "--out", tmp_path / "no" / "dir" / "x.amc"], "cannot write"),
+        (["--effector", "lhand", "--target", 1, 2, 3, "--out", tmp_path], "cannot write"),
+        (["--effector", "lhand", "--target", 1, 2, 3, "--pin", "lhand"], "one goal per bone"),
+        (["--effector", "lhand", "--target", 1e300, 0, 0], "absurdly far"),
+    ]:
+        p = run(skel_path, *args)
+        assert p.returncode == 2 and needle in p.stderr and "Traceback" not in p.stderr, p.stderr

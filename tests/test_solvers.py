@@ -339,3 +339,44 @@ def test_pseudoinverse_with_limits_moves_from_the_t_pose():
         assert twist < 0.5, twist
     n = min(len(hist["analytic"]), len(hist["numeric"]), 5)
     np.testing.assert_allclose(hist["analytic"][:n], hist["numeric"][:n], rtol=1e-3)
+
+
+def test_conflicting_and_absurd_goals_are_typed_errors():
+    skel = _skel(BUNDLED)
+    rest = skel.rest_pose()
+    with pytest.raises(IKInputError, match="already has goal 0"):
+        IKProblem.build(skel, [Goal("lhand", (1.0, 2.0, 3.0)), pin(skel, rest, "lhand")])
+    with pytest.raises(IKInputError, match="absurdly far"):
+        IKProblem.build(skel, [Goal("lhand", (1e300, 0.0, 0.0))])
+    prob = IKProblem.build(skel, [Goal("lhand", (1.0, 2.0, 3.0))])
+    with pytest.raises(IKInputError, match="not finite"):
+        prob.with_targets([[np.nan, 0, 0]])
+
+
+def test_target_beyond_a_pin_on_another_branch_is_unreachable_even_with_root_translation():
+    """Foot pinned, hand target farther from the foot than the bones between them reach:
+    moving the root cannot help, so the result says unreachable."""
+    skel = _skel(BUNDLED)
+    rest = skel.rest_pose()
+    fk = forward_kinematics(skel, rest)
+    foot = fk.ends[skel.index("lfoot")]
+    for method in ("dls", "jacobian", "ccd"):
+        prob = IKProblem.build(skel, [Goal("lhand", tuple(foot + np.array([0.0, 80.0, 0.0]))), pin(skel, rest, "lfoot")],
+                               IKSettings(root_translation=True, root_rotation=True, max_iterations=60))
+        r = get_solver(method).solve(prob, rest)
+        assert r.reason is StopReason.UNREACHABLE, (method, r.reason)
+
+
+def test_singular_escape_with_unlimited_dofs_warns_nothing():
+    import warnings
+
+    skel = _skel(BUNDLED)
+    rest = skel.rest_pose()
+    fk = forward_kinematics(skel, rest)
+    s, e = fk.starts[skel.index("lhumerus")], fk.ends[skel.index("lradius")]
+    prob = IKProblem.build(skel, [Goal("lradius", tuple(s + 0.6 * (e - s)))], IKSettings(chain_length=2, limits=False))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for m in ("dls", "jacobian", "ccd"):
+            r = get_solver(m).solve(prob, rest)
+            assert np.all(np.isfinite(r.pose.dofs))

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
+import stat
 import tempfile
 from pathlib import Path
 
@@ -29,14 +31,49 @@ class ParseError(IkposeError):
         return (type(self), (self.path, self.line, self.message))
 
 
+def _read_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _read_umask()  # read once: os.umask is process-wide and not thread-safe to poke
+
+
+def json_dumps(obj) -> str:
+    """Strict JSON (no ``NaN``/``Infinity``, which JSON has not): non-finite numbers become
+    ``null``; numpy scalars and arrays become numbers and lists."""
+    return json.dumps(_json_safe(obj), separators=(",", ":"), allow_nan=False)
+
+
+def _json_safe(obj):
+    if isinstance(obj, dict):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if hasattr(obj, "tolist") and not isinstance(obj, (str, bytes)):
+        return _json_safe(obj.tolist())
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    return obj
+
+
+class WriteError(IkposeError):
+    """A file could not be written (bad folder, no permission, disk full)."""
+
+
 def read_text(path: str | os.PathLike, error: type[ParseError]) -> str:
-    """Read a text file for a parser, raising ``error`` for missing, huge or binary files."""
+    """Read a text file for a parser, raising ``error`` for missing, huge, binary or
+    non-regular files (a device or a pipe would never end)."""
     p = Path(path)
     try:
-        size = p.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise error(p, None, f"file is {size} bytes; the limit is {MAX_FILE_BYTES} bytes")
-        data = p.read_bytes()
+        st = p.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise error(p, None, "not a regular file")
+        if st.st_size > MAX_FILE_BYTES:
+            raise error(p, None, f"file is {st.st_size} bytes; the limit is {MAX_FILE_BYTES} bytes")
+        with open(p, "rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)  # the file may grow while we read it
     except OSError as exc:
         raise error(p, None, f"cannot read file: {exc.strerror or exc}") from None
     return decode_text(data, p, error)
@@ -86,6 +123,13 @@ def atomic_write_text(path: str | os.PathLike, text: str, *, fsync: bool = True)
     over ``path``: readers see the old file or the new one, never half of one. The file
     gets the usual permissions (``0666`` less the umask), not the temporary file's 0600."""
     p = Path(path)
+    try:
+        _write_replace(p, text, fsync)
+    except OSError as exc:
+        raise WriteError(f"cannot write {p}: {exc.strerror or exc}") from None
+
+
+def _write_replace(p: Path, text: str, fsync: bool) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
@@ -93,9 +137,7 @@ def atomic_write_text(path: str | os.PathLike, text: str, *, fsync: bool = True)
             f.flush()
             if fsync:
                 os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, p)
     except BaseException:
         try:

@@ -23,7 +23,6 @@ It is written atomically: a temporary file in the same directory, then ``os.repl
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from enum import Enum
 
@@ -31,7 +30,7 @@ import numpy as np
 
 from ikpose.app.state import AppState
 from ikpose.commands.common import pose_json
-from ikpose.textio import atomic_write_text
+from ikpose.textio import atomic_write_text, json_dumps
 
 
 def _plain(v):
@@ -103,7 +102,7 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
 def write_atomic(path, data: dict) -> None:
     """Write ``data`` as JSON to ``path``: temporary file in the same folder, fsync-free
     flush, then ``os.replace`` (readers never see a partial file)."""
-    atomic_write_text(path, json.dumps(data, separators=(",", ":")), fsync=False)
+    atomic_write_text(path, json_dumps(data), fsync=False)
 
 
 def write_state(path, state: AppState, *, frame_count: int = 0) -> None:

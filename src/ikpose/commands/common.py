@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,6 +11,7 @@ from ..amc import Motion, load_amc, pose_values
 from ..errors import IkposeError
 from ..resources import default_skeleton_path
 from ..skeleton import Pose, Skeleton, load_skeleton
+from ..textio import json_dumps
 
 
 class UsageError(IkposeError):
@@ -104,5 +104,6 @@ def pose_json(skel: Skeleton, pose: Pose) -> dict:
 
 
 def print_json(obj) -> None:
-    json.dump(obj, sys.stdout, indent=None, separators=(",", ":"))
-    sys.stdout.write("\n")
+    """One line of strict JSON on stdout (non-finite numbers, e.g. unlimited joint limits,
+    are ``null``)."""
+    sys.stdout.write(json_dumps(obj) + "\n")

@@ -234,6 +234,10 @@ class IKProblem:
             w = float(g.weight)
             if not (math.isfinite(w) and w > 0):
                 raise IKInputError(f"goal {n} ({skel.names[b]}): weight must be positive and finite, not {g.weight!r}")
+            if b in bones:
+                other = bones.index(b)
+                raise IKInputError(f"goal {n} ({skel.names[b]}{', pinned' if g.pinned else ''}): the bone already "
+                                   f"has goal {other}{' (pinned)' if goals[other].pinned else ''}; one goal per bone")
             bones.append(b)
             targets.append(t)
             weights.append(w)
@@ -266,13 +270,18 @@ class IKProblem:
             else:
                 upto = list(chain)[: list(chain).index(t_b) + 1]
                 reach.append(float(np.sum(skel.lengths[upto])))
-        # pairs (goal n, pinned goal m on n's chain, reach of the bones between them)
+        # pairs (goal n, pinned goal m, the longest their effector points can be apart: the
+        # lengths of the bones on the tree path between them, whatever the pose; pairs whose
+        # path has a stretching (tx ty tz l) dof are not bounded)
         pin_reach = []
+        stretchy = set(int(x) for x in dof_bone[skel.layout.kind > 2])
         for n, b in enumerate(bones):
-            chain = list(skel.chain(b))
             for m, bm in enumerate(bones):
-                if m != n and pinned[m] and bm in chain[1:]:
-                    pin_reach.append((n, m, float(np.sum(skel.lengths[chain[: chain.index(bm)]]))))
+                if m == n or not pinned[m]:
+                    continue
+                path = set(skel.chain(b).tolist()) ^ set(skel.chain(bm).tolist())
+                if not path & stretchy:
+                    pin_reach.append((n, m, float(np.sum(skel.lengths[sorted(path)]))))
         # inner radius of each goal's chain: 2 * longest bone - total (a folded chain)
         inner = []
         for n, b in enumerate(bones):
@@ -283,6 +292,7 @@ class IKProblem:
             lens = skel.lengths[chain[: chain.index(top[n]) + 1]]
             inner.append(max(0.0, 2.0 * float(lens.max(initial=0.0)) - float(lens.sum())))
         height = skeleton_height(skel)
+        _check_targets(np.asarray(targets, dtype=float), height, [skel.names[b] for b in bones])
         model = make_model(skel, bones, active, root_translation=rt, translation_scale=0.5 * height)
         unknowns = model.unknowns
         lim = np.concatenate([skel.limits, np.full((3, 2), [-math.inf, math.inf])])[unknowns]
@@ -336,8 +346,7 @@ class IKProblem:
     def with_targets(self, targets) -> "IKProblem":
         """The same compiled problem with new targets ``(g, 3)`` (e.g. every frame of a drag)."""
         t = np.array(targets, dtype=float).reshape(self.n_goals, 3)
-        if not np.all(np.isfinite(t)):
-            raise IKInputError(f"targets {t.tolist()} are not finite")
+        _check_targets(t, self.height, [self.skeleton.names[b] for b in self.bones])
         goals = tuple(Goal(g.bone, tuple(float(v) for v in tt), g.weight, g.pinned) for g, tt in zip(self.goals, t))
         return IKProblem(
             self.skeleton, goals, self.settings, self.bones, t, self.weights, self.pinned, self.active,
@@ -382,9 +391,10 @@ class IKProblem:
         u = rng.uniform(0.5, 1.0, len(x))
         sign = rng.choice([-1.0, 1.0], len(x))
         fin = np.isfinite(self.lower) & np.isfinite(self.upper)
-        mid = np.where(fin, 0.5 * (self.lower + self.upper), x)
+        lo, hi = np.where(fin, self.lower, 0.0), np.where(fin, self.upper, 0.0)
+        mid = np.where(fin, 0.5 * (lo + hi), x)
         sign = np.where(fin & (np.abs(mid - x) > 1e-9), np.sign(mid - x), sign)
-        amount = np.where(fin, np.minimum(angle, 0.25 * (np.where(fin, self.upper - self.lower, 0.0))), angle)
+        amount = np.where(fin, np.minimum(angle, 0.25 * (hi - lo)), angle)
         qn = q.copy()
         qn[self.unknowns] = np.clip(x + np.where(self.angle_mask, sign * amount * u, 0.0), self.lower, self.upper)
         return qn
@@ -412,11 +422,10 @@ class IKProblem:
         folded chain allows, or farther from a pinned bone up its chain than the bones
         between them reach (the pin's target is used: the goals cannot all hold)."""
         out = np.zeros(self.n_goals, dtype=bool)
-        if self.model.root_translation:
-            return out
-        d = np.linalg.norm(self.targets - self.pivots(q), axis=-1)
         tol = self.tolerance
-        out |= (d > self.reach + tol) | (d < self._cache["inner"] - tol)
+        if not self.model.root_translation:  # else the chain's root joint moves too
+            d = np.linalg.norm(self.targets - self.pivots(q), axis=-1)
+            out |= (d > self.reach + tol) | (d < self._cache["inner"] - tol)
         for n, m, r in self._cache["pin_reach"]:
             if np.linalg.norm(self.targets[n] - self.targets[m]) > r + tol:
                 out[n] = True
@@ -439,6 +448,20 @@ class IKProblem:
         grad = np.where((x >= self.upper - eps) & (grad > 0), 0.0, grad)
         scale = np.linalg.norm(Jw) * np.linalg.norm(r)
         return bool(np.linalg.norm(grad) <= rtol * scale)
+
+
+#: targets farther than this many skeleton heights from the origin are refused (they are
+#: typing errors, and squaring their distances overflows)
+MAX_TARGET_HEIGHTS = 1e6
+
+
+def _check_targets(targets: np.ndarray, height: float, names) -> None:
+    for t, name in zip(targets, names):
+        if not np.all(np.isfinite(t)):
+            raise IKInputError(f"target of {name} {t.tolist()} is not finite")
+        if float(np.max(np.abs(t))) > MAX_TARGET_HEIGHTS * height:
+            raise IKInputError(f"target of {name} {t.tolist()} is absurdly far: more than "
+                               f"{MAX_TARGET_HEIGHTS:g} x the skeleton height ({height:.4g}) from the origin")
 
 
 def make_problem(skel: Skeleton, goals, settings: IKSettings | None = None, **overrides) -> IKProblem:
