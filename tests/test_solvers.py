@@ -380,3 +380,23 @@ def test_singular_escape_with_unlimited_dofs_warns_nothing():
         for m in ("dls", "jacobian", "ccd"):
             r = get_solver(m).solve(prob, rest)
             assert np.all(np.isfinite(r.pose.dofs))
+
+
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+def test_reported_error_is_the_true_fk_error_with_translation_and_stretch_dofs(method):
+    """A skeleton with tx and l dofs: after any number of iterations the result's errors
+    are the distances FK gives for the returned pose (CCD tracks its effectors itself)."""
+    from ikpose.asf import parse_asf
+    from ikpose.skeleton import compile_skeleton
+    from test_jacobian import TRANS_ASF
+
+    skel = compile_skeleton(parse_asf(TRANS_ASF))
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        t = rng.normal(size=3) * 3
+        for iters in (1, 2, 5):
+            prob = IKProblem.build(skel, [Goal("c", tuple(t))], IKSettings(max_iterations=iters))
+            r = get_solver(method).solve(prob, skel.rest_pose())
+            e = forward_kinematics(skel, r.pose).ends[skel.index("c")]
+            assert r.error == pytest.approx(np.linalg.norm(e - t), abs=1e-9)
+            assert np.all(skel.clamp(r.pose.dofs) == r.pose.dofs)

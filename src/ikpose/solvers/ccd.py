@@ -2,7 +2,7 @@
 
 One iteration is one sweep over the active dofs from the effector end toward the root: bones
 in descending topological index (every bone after all its descendants), and within a bone
-slot 0 (applied first), 1, 2. Each dof is a hinge about its current world axis ``a`` through
+its ``l`` dof, rotation slots 0 (applied first), 1, 2, then ``tx ty tz``. Each dof is a hinge about its current world axis ``a`` through
 its bone's start ``p``. With that order no update changes the axis or pivot of a dof still to
 be visited, so axes and pivots come from one kinematics evaluation per sweep and only the
 effector points are rotated along (plain Python floats: far cheaper than numpy for these
@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from ..skeleton import DofKind
 from .base import Solver
 
 
@@ -37,7 +38,11 @@ class CCDSolver(Solver):
             skel = problem.skeleton
             lay = skel.layout
             act = problem.active
-            slot = [int(np.flatnonzero(lay.rot_slot_dof[lay.bone[d]] == d)[0]) if lay.kind[d] <= 2 else 3 for d in act]
+            # within a bone: its l (stretch) dof first, since its axis is the bone's direction,
+            # which the bone's own rotations change; then the rotations (pivot: the bone's
+            # start); then tx ty tz, which move that start but keep their axes (parent frame)
+            slot = [int(np.flatnonzero(lay.rot_slot_dof[lay.bone[d]] == d)[0]) if lay.kind[d] <= 2
+                    else (-1 if lay.kind[d] == int(DofKind.L) else 3) for d in act]
             order = sorted(range(len(act)), key=lambda i: (-int(lay.bone[act[i]]), slot[i]))
             moves = problem.model.moves  # (g, k)
             goals_of = [tuple(int(j) for j in np.flatnonzero(moves[:, i])) for i in range(len(act))]
