@@ -126,6 +126,8 @@ def test_writer_output_is_conventional_amc(tiny, tmp_path):
     lines = text.splitlines()
     assert lines[0].startswith("#!OML:ASF") and lines[1:4] == [":FULLY-SPECIFIED", ":DEGREES", "1"]
     assert lines[4].split()[0] == "root" and len(lines[4].split()) == 7
+    assert lines[4] == "root 1 2 3 10 20 30"  # values read from a file print as they were
+    assert lines[5] == "a 1.9e-14 -5 6"
     assert [l.split()[0] for l in lines[5:]] == ["a", "b"]
     path = tmp_path / "pose.amc"
     save_amc(path, tiny, mo.poses[0])

@@ -23,7 +23,7 @@ from ikpose.bvh import (
     write_bvh,
 )
 
-MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
+from conftest import MOCAP  # noqa: E402  (honours IKPOSE_MOCAP)
 SHARED_BVH = MOCAP / "bvh" / "imusim_16_15.bvh"
 
 ASF_BONES_IN_BVH = [

@@ -13,7 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = ROOT / "assets" / "asf" / "ikpose_humanoid.asf"
-MOCAP = ROOT.parent / "shared" / "mocap"
+from conftest import MOCAP  # noqa: E402  (honours IKPOSE_MOCAP)
 KEYS = {"solver", "converged", "reason", "iterations", "error", "effector", "history", "time_ms", "pose"}
 
 
@@ -57,6 +57,13 @@ def test_json_contract(skel_path, solver, jac, tmp_path):
     assert len(motion) == 1
     end = forward_kinematics(skel, motion.poses[0]).ends[skel.index("lhand")]
     np.testing.assert_allclose(end, obj["effector"], atol=1e-6)
+    # pose.bones: degrees in ASF dof order, the same numbers the AMC holds
+    written = motion.poses[0]
+    for name, vals in obj["pose"]["bones"].items():
+        np.testing.assert_allclose(np.radians(vals), written.dofs[skel.dof_slice(name)], atol=1e-9)
+        assert len(vals) == len(skel.asf.bone(name).dofs)
+    assert set(obj["pose"]["bones"]) == {b.name for b in skel.asf.bones if b.dofs}
+    np.testing.assert_allclose(obj["pose"]["root"][:3], written.root_translation, atol=1e-9)
 
 
 def test_human_readable_and_chain(skel_path):

@@ -178,3 +178,31 @@ def test_metres_conversion_follows_cmu_rule():
     m = need_mocap()
     skel = load_skeleton(m / "cmu/16.asf")
     assert skel.metres_per_unit == pytest.approx((1 / 0.45) * 2.54 / 100)
+
+
+def test_vicon_root_order_rz_ry_rx_means_rx_ry_rz_product():
+    """``order TX TY TZ RZ RY RX``: the AMC root values come as rz, ry, rx and the root's
+    rotation is R = Rx Ry Rz (RZ applied first), not the CMU Rz Ry Rx."""
+    from ikpose.rotations import rotation_about
+
+    m = need_mocap()
+    skel = load_skeleton(m / "other/vicon_fullbody5_B0035.asf")
+    rz, ry, rx = np.radians([30.0, 20.0, 10.0])
+    pose = skel.zero_pose()
+    pose.root_translation[:] = (1.0, 2.0, 3.0)
+    pose.dofs[:3] = (rz, ry, rx)  # the dof vector keeps the root's rotations in `order`
+    fk = forward_kinematics(skel, pose)
+    R = rotation_about(0, rx) @ rotation_about(1, ry) @ rotation_about(2, rz)
+    np.testing.assert_allclose(fk.R_world[0], R, atol=1e-12)
+    assert not np.allclose(fk.R_world[0], rotation_about(2, rz) @ rotation_about(1, ry) @ rotation_about(0, rx), atol=1e-3)
+    b = skel.index("lhipjoint")
+    expected = np.array([1.0, 2.0, 3.0]) + R @ (skel.lengths[b] * skel.directions[b])
+    np.testing.assert_allclose(fk.ends[b], expected, atol=1e-12)
+    # and the AMC reader puts the file's root values there: frame 1's rotation is Rx Ry Rz
+    frame = load_amc(m / "other/vicon_fullbody5_B0035_S02_T01.amc", skel).pose_at(1)
+    rz1, ry1, rx1 = frame.dofs[:3]
+    R1 = rotation_about(0, rx1) @ rotation_about(1, ry1) @ rotation_about(2, rz1)
+    np.testing.assert_allclose(forward_kinematics(skel, frame).R_world[0], R1, atol=1e-12)
+    # upright: the head is well above the root in the first frame (the wrong order tips it over)
+    f1 = forward_kinematics(skel, frame)
+    assert f1.ends[skel.index("head"), 1] - f1.ends[0, 1] > 0.3 * np.ptp(f1.ends[:, 1])

@@ -14,7 +14,7 @@ from ikpose.skeleton import Pose, compile_skeleton, load_skeleton
 from ikpose.solvers import IKProblem, Goal, numeric_jacobian
 from ikpose.solvers.kinematics import PathModel
 
-MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
+from conftest import MOCAP  # noqa: E402  (honours IKPOSE_MOCAP)
 BUNDLED = Path(__file__).resolve().parents[1] / "assets" / "asf" / "ikpose_humanoid.asf"
 
 

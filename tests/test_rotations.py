@@ -21,7 +21,8 @@ angle = st.floats(-np.pi, np.pi, allow_nan=False)
 
 @given(st.sampled_from(ORDERS_ANY), st.lists(angle, min_size=3, max_size=3))
 def test_order_composes_as_fixed_axis_product(order, angles):
-    """First letter applied first: R = R_last ... R_first; also equal to moving-axis reversed."""
+    """First letter applied first: R = R_last ... R_first (fixed axes), and the same
+    product built a second way, from Rodrigues rotations about the unit axes."""
     a = np.array(angles[: len(order)])
     r = euler_to_matrix(a, order)
     expected = np.eye(3)
@@ -71,6 +72,19 @@ def test_batched_shapes():
     a = np.random.default_rng(1).normal(size=(4, 5, 3))
     assert euler_to_matrix(a, "zyx").shape == (4, 5, 3, 3)
     assert matrix_to_euler(euler_to_matrix(a, "zyx"), "zyx").shape == (4, 5, 3)
+
+
+@given(st.sampled_from(ORDERS3), st.lists(angle, min_size=3, max_size=3))
+def test_fixed_axes_equal_moving_axes_in_reverse_order(order, angles):
+    """Applying the rotations about fixed axes in ``order`` equals applying them about the
+    body's own (moving) axes in the reverse order."""
+    a = np.array(angles)
+    fixed = euler_to_matrix(a, order)
+    moving = np.eye(3)
+    for letter, t in reversed(list(zip(order, a))):
+        axis_now = moving[:, "xyz".index(letter)]  # the body's current axis in world coordinates
+        moving = axis_angle_matrix(axis_now, t) @ moving
+    np.testing.assert_allclose(moving, fixed, atol=1e-12)
 
 
 def test_bad_orders_rejected():

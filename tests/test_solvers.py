@@ -14,7 +14,7 @@ from ikpose.solvers import (
     Goal, IKInputError, IKProblem, IKSettings, StopReason, get_solver, pin, solve_batch, solver_names,
 )
 
-MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
+from conftest import MOCAP  # noqa: E402  (honours IKPOSE_MOCAP)
 BUNDLED = Path(__file__).resolve().parents[1] / "assets" / "asf" / "ikpose_humanoid.asf"
 CMU16 = MOCAP / "cmu" / "16.asf"
 VICON = MOCAP / "other" / "vicon_fullbody5_B0035.asf"
@@ -139,28 +139,42 @@ def test_target_behind_a_pinned_bone(method):
 
 
 # -- limits and determinism ----------------------------------------------------------------------
-@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
-def test_joint_limits_never_violated(method):
-    skel = _skel(CMU16 if CMU16.exists() else BUNDLED)
-    rng = np.random.default_rng(5)
-    targets = reachable_targets(skel, "rhand", 30, seed=9) * rng.uniform(0.5, 2.0, (30, 1))
-    prob = IKProblem.build(skel, [Goal("rhand", (0, 0, 0))], IKSettings(max_iterations=40))
-    starts = random_dofs(skel, 30, rng)
-    solver = get_solver(method)
-    for t, d in zip(targets, starts):
-        r = solver.solve(prob.with_targets([t]), Pose(np.zeros(3), d))
-        assert np.all(r.pose.dofs >= skel.limits[:, 0]) and np.all(r.pose.dofs <= skel.limits[:, 1])
-        assert np.all(np.isfinite(r.pose.dofs))
+@pytest.mark.parametrize("method,jac", [("dls", "analytic"), ("jacobian", "analytic"), ("jacobian", "numeric"), ("ccd", "analytic")])
+def test_joint_limits_never_violated(method, jac):
+    """Every dof a solve moves stays in its ASF range: random in-limit starts, targets near
+    and beyond reach, with pins and with the root free, on two skeletons."""
+    for path in ([CMU16] if CMU16.exists() else []) + [BUNDLED]:
+        skel = load_skeleton(path)
+        rng = np.random.default_rng(5)
+        n = 40
+        targets = reachable_targets(skel, "rhand", n, seed=9) * rng.uniform(0.5, 2.0, (n, 1))
+        rest = skel.rest_pose()
+        cases = [
+            (IKProblem.build(skel, [Goal("rhand", (0, 0, 0))], IKSettings(max_iterations=40, jacobian=jac)), False),
+            (IKProblem.build(skel, [Goal("rhand", (0, 0, 0)), pin(skel, rest, "lfoot"), pin(skel, rest, "head")],
+                             IKSettings(max_iterations=40, jacobian=jac, root_rotation=True, root_translation=True)), True),
+        ]
+        starts = random_dofs(skel, n, rng)
+        solver = get_solver(method)
+        for prob, pins in cases:
+            for t, d in zip(targets, starts):
+                goal_t = [t] + ([g.target for g in prob.goals[1:]] if pins else [])
+                r = solver.solve(prob.with_targets(goal_t), Pose(np.zeros(3), d))
+                moved = prob.active
+                assert np.all(r.pose.dofs[moved] >= skel.limits[moved, 0]), (path.name, method)
+                assert np.all(r.pose.dofs[moved] <= skel.limits[moved, 1]), (path.name, method)
+                assert np.all(np.isfinite(r.pose.dofs)) and np.all(np.isfinite(r.pose.root_translation))
 
 
-@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
-def test_deterministic(method):
+@pytest.mark.parametrize("method,jac", [("dls", "analytic"), ("jacobian", "analytic"), ("jacobian", "numeric"), ("ccd", "analytic")])
+def test_deterministic(method, jac):
     skel = _skel(BUNDLED)
-    t = reachable_targets(skel, "rhand", 1, seed=3)[0]
-    prob = IKProblem.build(skel, [Goal("rhand", tuple(t)), pin(skel, skel.rest_pose(), "lfoot")])
-    a = get_solver(method).solve(prob, skel.rest_pose())
-    b = get_solver(method).solve(IKProblem.build(skel, prob.goals), skel.rest_pose())
-    assert np.array_equal(a.pose.dofs, b.pose.dofs) and a.history == b.history and a.reason == b.reason
+    for t in reachable_targets(skel, "rhand", 3, seed=3):
+        settings = IKSettings(jacobian=jac)
+        prob = IKProblem.build(skel, [Goal("rhand", tuple(t)), pin(skel, skel.rest_pose(), "lfoot")], settings)
+        a = get_solver(method).solve(prob, skel.rest_pose())
+        b = get_solver(method).solve(IKProblem.build(skel, prob.goals, settings), skel.rest_pose())
+        assert np.array_equal(a.pose.dofs, b.pose.dofs) and a.history == b.history and a.reason == b.reason
 
 
 # -- several goals ---------------------------------------------------------------------------------

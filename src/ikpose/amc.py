@@ -8,7 +8,7 @@ ignored with a warning. Frame numbers must count up by one from the first.
 
 Writing produces ``#!OML:ASF`` + ``:FULLY-SPECIFIED`` + ``:DEGREES``, then per frame the
 root in its ``order`` and every bone with dofs in ASF file order, with values printed to
-full double precision, so reading back gives the same numbers.
+15 significant digits, so reading back gives the same numbers to within 1e-15.
 """
 
 from __future__ import annotations
@@ -53,18 +53,6 @@ class Motion:
         return self.poses[k].copy()
 
 
-def _root_columns(skel: Skeleton) -> list[tuple[bool, int]]:
-    """For each root ``order`` token: (is_translation, translation axis or dof index)."""
-    cols, rot = [], 0
-    for tok in skel.root_order:
-        if tok.startswith("t"):
-            cols.append((True, "xyz".index(tok[1])))
-        else:
-            cols.append((False, rot))
-            rot += 1
-    return cols
-
-
 def _angle_mask(skel: Skeleton, sl: slice) -> np.ndarray:
     return skel.layout.kind[sl] <= int(DofKind.RZ)
 
@@ -84,7 +72,7 @@ def parse_amc(text: str | bytes, skel: Skeleton, *, path: str = "<string>") -> M
     warnings: list[str] = []
     warned: set[str] = set()
     asf_names = {b.name for b in skel.asf.bones}
-    root_cols = _root_columns(skel)
+    root_cols = skel.root_columns()
     slices = {skel.names[b]: skel.dof_slice(b) for b in range(1, skel.n_bones)}
     n_dofs = skel.n_dofs
     frame_numbers: list[int] = []
@@ -193,7 +181,7 @@ def pose_values(skel: Skeleton, pose: Pose) -> tuple[list[float], dict[str, list
     order, its values (degrees for rotations, raw units otherwise)."""
     dofs = np.asarray(pose.dofs, dtype=float)
     rt = np.asarray(pose.root_translation, dtype=float)
-    root = [float(rt[k]) if is_t else math.degrees(float(dofs[k])) for is_t, k in _root_columns(skel)]
+    root = [float(rt[k]) if is_t else math.degrees(float(dofs[k])) for is_t, k in skel.root_columns()]
     bones: dict[str, list[float]] = {}
     for b in skel.file_order[1:]:
         sl = skel.dof_slice(b)
@@ -220,9 +208,15 @@ def format_amc(skel: Skeleton, poses: Pose, *, frame_numbers=None, comment: str 
     for number, r, d in zip(frame_numbers, rt, dofs):
         root, bones = pose_values(skel, Pose(r, d))
         out.append(str(int(number)))
-        out.append("root " + " ".join(repr(v) for v in root))
-        out.extend(f"{name} " + " ".join(repr(v) for v in vals) for name, vals in bones.items())
+        out.append("root " + " ".join(_num(v) for v in root))
+        out.extend(f"{name} " + " ".join(_num(v) for v in vals) for name, vals in bones.items())
     return "\n".join(out) + "\n"
+
+
+def _num(v: float) -> str:
+    """15 significant digits: reading back gives the value to within an ulp or two, and a
+    value read from a file (0.489518, through radians and back) prints as it was."""
+    return format(v, ".15g")
 
 
 def save_amc(path: str | os.PathLike, skel: Skeleton, poses: Pose, **kwargs) -> None:

@@ -195,6 +195,22 @@ class Skeleton:
         b = self.index(bone) if isinstance(bone, str) else bone
         return slice(int(self.layout.start[b]), int(self.layout.start[b + 1]))
 
+    def root_columns(self) -> list[tuple[bool, int]]:
+        """For each root ``order`` token (the AMC root line's values, in order):
+        ``(True, axis)`` for a translation, ``(False, dof index)`` for a rotation (the root's
+        rotation dofs are the first entries of the dof vector, in ``order``)."""
+        cols = self._cache.get("root_columns")
+        if cols is None:
+            cols, rot = [], 0
+            for tok in self.root_order:
+                if tok.startswith("t"):
+                    cols.append((True, "xyz".index(tok[1])))
+                else:
+                    cols.append((False, rot))
+                    rot += 1
+            self._cache["root_columns"] = cols
+        return cols
+
     def dof_names(self) -> list[str]:
         return [f"{self.names[b]}.{DofKind(k).token}" for b, k in zip(self.layout.bone, self.layout.kind)]
 
