@@ -38,6 +38,18 @@ def timed(fn, *, repeat: int, number: int = 1) -> list[float]:
     return out
 
 
+def amc_pairs(mocap: Path) -> list[tuple[str, str]]:
+    """Every shared AMC with its skeleton: same folder, the ASF whose stem starts the AMC's
+    name (``16_15.amc`` -> ``16.asf``, ``blade_trial1.amc`` -> ``blade_trial1.asf``)."""
+    out = []
+    for amc in sorted(mocap.glob("*/*.amc")):
+        asfs = sorted(amc.parent.glob("*.asf"), key=lambda a: -len(a.stem))
+        match = next((a for a in asfs if amc.stem.startswith(a.stem) or amc.stem.split("_")[0] == a.stem.split("_")[0]), None)
+        if match is not None:
+            out.append((str(amc.relative_to(mocap)), str(match.relative_to(mocap))))
+    return out
+
+
 def naive_fk(skel, pose):
     """Baseline: one bone at a time, A_i = A_p C M C^T with per-dof rotation matrices."""
     from ikpose.rotations import rotation_about
@@ -72,9 +84,7 @@ def main() -> int:
     if args.mocap.is_dir():
         for asf in sorted(args.mocap.glob("*/*.asf")):
             report["parse_ms"][str(asf.relative_to(args.mocap))] = 1e3 * statistics.median(timed(lambda: compile_skeleton(load_asf(asf)), repeat=7))
-        pairs = {"cmu/16_15.amc": "cmu/16.asf", "cmu/02_01.amc": "cmu/02.asf", "other/endorphin_walking.amc": "other/endorphin_character01.asf",
-                 "other/blade_trial1.amc": "other/blade_trial1.asf", "other/vicon_fullbody5_B0035_S02_T01.amc": "other/vicon_fullbody5_B0035.asf"}
-        for amc, asf in pairs.items():
+        for amc, asf in amc_pairs(args.mocap):
             skel = load_skeleton(args.mocap / asf)
             report["parse_ms"][amc] = 1e3 * statistics.median(timed(lambda: load_amc(args.mocap / amc, skel), repeat=3))
     skel = load_skeleton(default_skeleton_path())

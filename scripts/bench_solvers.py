@@ -106,9 +106,11 @@ def bench_skeleton(path, n_targets, n_ikpy, log):
     wb_dofs = random_dofs(skel, n_targets, np.random.default_rng(7), arm)
     wb_targets = forward_kinematics(skel, Pose(np.zeros((n_targets, 3)), wb_dofs)).ends[:, b]
     pins = [pin(skel, zero, x) for x in ("lfoot", "rfoot", "head")]
-    prob = IKProblem.build(skel, [Goal(effector, tuple(wb_targets[0]))] + pins)
+    # all dofs on the goals' chains, the root's rotation and translation included
+    prob = IKProblem.build(skel, [Goal(effector, tuple(wb_targets[0]))] + pins,
+                           IKSettings(root_rotation=True, root_translation=True))
     out["whole_body_dofs"] = int(len(prob.active))
-    for method in ("dls", "jacobian"):
+    for method in ("dls", "jacobian", "ccd"):
         solver = get_solver(method)
         res = [solver.solve(prob.with_targets([t] + [p.target for p in pins]), zero) for t in wb_targets]
         out[f"whole_body_{method}"] = stats(res)
@@ -170,7 +172,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--targets", type=int, default=200)
-    ap.add_argument("--ikpy-targets", type=int, default=50)
+    ap.add_argument("--ikpy-targets", type=int, default=200)
     args = ap.parse_args(argv)
     log = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
     report = {"skeletons": []}

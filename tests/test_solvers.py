@@ -414,3 +414,26 @@ def test_reported_error_is_the_true_fk_error_with_translation_and_stretch_dofs(m
             e = forward_kinematics(skel, r.pose).ends[skel.index("c")]
             assert r.error == pytest.approx(np.linalg.norm(e - t), abs=1e-9)
             assert np.all(skel.clamp(r.pose.dofs) == r.pose.dofs)
+
+
+@pytest.mark.parametrize("method", ["dls", "jacobian", "ccd"])
+def test_pins_hold_while_the_dragged_target_is_out_of_reach(method):
+    """Pins weigh PIN_WEIGHT times an ordinary goal: when the effector's target cannot be
+    reached, the pinned thumb and foot stay put and the hand gives way."""
+    from ikpose.solvers import PIN_WEIGHT
+
+    skel = _skel(BUNDLED)
+    rest = skel.rest_pose()
+    fk = forward_kinematics(skel, rest)
+    far = fk.ends[skel.index("rhand")] + np.array([-20.0, -30.0, 10.0])
+    pins = [pin(skel, rest, "lthumb"), pin(skel, rest, "lfoot")]
+    assert all(p.weight == PIN_WEIGHT for p in pins)
+    prob = IKProblem.build(skel, [Goal("rhand", tuple(far))] + pins, IKSettings(max_iterations=200, restarts=0))
+    r = get_solver(method).solve(prob, rest)
+    h = prob.height
+    assert r.errors[0] > 0.1 * h  # the hand cannot get there
+    # DLS minimises the weighted error right to the end: the pins hold within 0.5% of the
+    # height. The pseudoinverse and CCD stop when the hand can get no closer, with the pins
+    # within 2% (measured 1.3% and 0.8%): use DLS when pins matter
+    slack = 0.005 if method == "dls" else 0.02
+    assert r.errors[1] < slack * h and r.errors[2] < slack * h, (method, r.errors / h)

@@ -22,7 +22,7 @@ from ikpose.errors import IkposeError
 from ikpose.fk import forward_kinematics
 from ikpose.render.viewgeom import pick_radii, skeleton_size, split_viewports
 from ikpose.skeleton import Pose, load_skeleton
-from ikpose.solvers import IKSettings
+from ikpose.solvers import PIN_WEIGHT, IKSettings
 
 # ---------------------------------------------------------------------------------------------
 # creation
@@ -282,7 +282,7 @@ def toggle_pin(state: AppState, bone: str | None = None) -> bool | None:
     else:
         if g is not None:
             state.goals.remove(g)
-        state.goals.append(AppGoal(bone, (0.0, 0.0, 0.0), pinned=True).moved(end_position(state, bone)))
+        state.goals.append(AppGoal(bone, (0.0, 0.0, 0.0), pinned=True, weight=PIN_WEIGHT).moved(end_position(state, bone)))
         pinned = True
     state.solve_pending = False
     state.solver_state = None

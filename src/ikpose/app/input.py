@@ -95,13 +95,14 @@ def _mouse(state: AppState, inp: InputFrame, ist: InputState) -> None:
     pos = inp.pos
     # --- an active target drag owns the mouse until release
     if state.drag is not None:
+        # this frame's motion first: the button may have been released after it (a fast
+        # drag can move and release within one frame)
+        if pos is not None and (inp.delta[0] or inp.delta[1]):
+            C.move_drag(state, pos[0], pos[1], depth=inp.ctrl)
+        if inp.wheel:
+            C.drag_depth(state, -inp.wheel * 25.0)
         if inp.released[LEFT] or not inp.down[LEFT]:
             C.end_drag(state)
-        else:
-            if pos is not None and (inp.delta[0] or inp.delta[1]):
-                C.move_drag(state, pos[0], pos[1], depth=inp.ctrl)
-            if inp.wheel:
-                C.drag_depth(state, -inp.wheel * 25.0)
         return
     # --- an active camera gesture owns it until its buttons are up
     if ist.camera_drag is not None:

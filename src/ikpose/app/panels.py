@@ -565,7 +565,7 @@ class Panels:
                 imgui.text("pinned" if g.pinned else "target")
                 imgui.table_next_column()
                 imgui.set_next_item_width(-1)
-                ch, v = imgui.slider_float(f"##w{i}", g.weight, 0.05, 10.0, "%.2f", imgui.SliderFlags_.logarithmic)
+                ch, v = imgui.slider_float(f"##w{i}", g.weight, 0.01, 1000.0, "%.3g", imgui.SliderFlags_.logarithmic)
                 if ch:
                     C.set_goal_weight(st, g.bone, v)
                 imgui.table_next_column()

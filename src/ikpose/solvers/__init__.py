@@ -23,7 +23,7 @@ from .batch import BatchResult, solve_batch
 from .ccd import CCDSolver
 from .dls import DLSSolver
 from .jacobian import JacobianSolver, numeric_jacobian
-from .problem import Goal, IKInputError, IKProblem, IKSettings, JacobianKind, make_problem, pin, skeleton_height
+from .problem import PIN_WEIGHT, Goal, IKInputError, IKProblem, IKSettings, JacobianKind, make_problem, pin, skeleton_height
 from .result import SolveResult, SolveState, StopReason
 
 #: registry: solver name -> class
@@ -61,7 +61,7 @@ def solve(skel, goals, pose=None, *, solver: str = "dls", settings: IKSettings |
 
 
 __all__ = [
-    "BatchResult", "CCDSolver", "DLSSolver", "Goal", "IKInputError", "IKProblem", "IKSettings", "JacobianKind",
+    "PIN_WEIGHT", "BatchResult", "CCDSolver", "DLSSolver", "Goal", "IKInputError", "IKProblem", "IKSettings", "JacobianKind",
     "JacobianSolver", "SOLVERS", "Solver", "SolveResult", "SolveState", "StopReason", "get_solver", "make_problem",
     "numeric_jacobian", "pin", "register", "skeleton_height", "solve", "solve_batch", "solver_names",
 ]

@@ -22,8 +22,9 @@ class Solver(ABC):
 
     - ``CONVERGED``: every goal's distance <= ``problem.tolerance``;
     - ``MAX_ITERATIONS``: ``settings.max_iterations`` iterations in total;
-    - ``STALLED``: the error has not dropped by more than ``settings.stall_rtol`` (relative)
-      over the last ``settings.stall_window`` iterations.
+    - ``STALLED``: the weighted squared error (the quantity every method minimises, so with
+      pins a solve goes on while they still settle) has not dropped by more than
+      ``settings.stall_rtol`` (relative) over the last ``settings.stall_window`` iterations.
 
     Singular poses: when an iteration makes no progress at all although the targets are
     within reach (a fully stretched limb with its target on the limb's line: every joint
@@ -80,10 +81,12 @@ class Solver(ABC):
             mstate = state.method
             restarts, since, best, nudges = state.restarts, state.since, state.best, state.nudges
             d = problem.distances(q)
+            objective = list(state.objective)
             reason = state.reason
         else:
             d = problem.distances(q)
             history = [float(d.max())]
+            objective = [float(problem.weights @ (d * d))]
             total = 0
             mstate = self.start(problem, q)
             restarts, since, best, nudges = 0, 0, None, 0
@@ -101,10 +104,13 @@ class Solver(ABC):
             if not math.isfinite(err):
                 reason = StopReason.STALLED  # numerical failure: keep the last good pose
                 history.append(history[-1])
+                objective.append(objective[-1])
                 continue
-            stuck = err >= history[-1] * (1.0 - 1e-9)
+            obj = float(problem.weights @ (d_new * d_new))
+            stuck = obj >= objective[-1] * (1.0 - 1e-9)
             q, d = q_new, d_new
             history.append(err)
+            objective.append(obj)
             if err <= tol:
                 reason = StopReason.CONVERGED
             elif total >= settings.max_iterations:
@@ -116,7 +122,7 @@ class Solver(ABC):
                 mstate = self.start(problem, q)
                 d = problem.distances(q)
                 since = len(history)
-            elif len(history) - since > window and history[-1] > history[-1 - window] * (1.0 - settings.stall_rtol):
+            elif len(objective) - since > window and objective[-1] > objective[-1 - window] * (1.0 - settings.stall_rtol):
                 if restarts < settings.restarts and not np.any(problem.out_of_reach(q) & (d > tol)):
                     if best is None or err < float(best[1].max()):
                         best = (q, d)
@@ -134,7 +140,8 @@ class Solver(ABC):
             far = problem.out_of_reach(q) & (d > tol)
             if np.any(far) or (reason is StopReason.STALLED and problem.stationary(q)):
                 reason = StopReason.UNREACHABLE
-        new_state = SolveState(problem, self.name, q, history, total, mstate, reason, restarts, since, best, nudges)
+        new_state = SolveState(problem, self.name, q, history, total, mstate, reason, restarts, since, best, nudges,
+                               objective)
         return SolveResult(
             pose=problem.pose(q),
             converged=bool(d.max() <= tol),

@@ -49,8 +49,14 @@ def effector_positions(skel: Skeleton, pose: Pose, bones) -> np.ndarray:
     return ends[[skel.index(b) if isinstance(b, str) else int(b) for b in bones]]
 
 
-def pin(skel: Skeleton, pose: Pose, bone: str | int, *, weight: float = 1.0) -> Goal:
-    """A goal that holds ``bone``'s effector point where it is in ``pose``."""
+#: default weight of a pin: 100 times an ordinary goal's, so when the goals conflict (a target
+#: out of reach) the pins hold and the effector gives way
+PIN_WEIGHT = 100.0
+
+
+def pin(skel: Skeleton, pose: Pose, bone: str | int, *, weight: float = PIN_WEIGHT) -> Goal:
+    """A goal that holds ``bone``'s effector point where it is in ``pose`` (weight
+    :data:`PIN_WEIGHT` unless given)."""
     p = effector_positions(skel, pose, [bone])[0]
     return Goal(bone, (float(p[0]), float(p[1]), float(p[2])), weight, True)
 

@@ -38,6 +38,7 @@ class SolveState:
     since: int = 0  # history index of the last (re)start
     best: tuple | None = None  # (q, distances) of the best pose before a restart
     nudges: int = 0  # singularity escapes so far (see Solver._run)
+    objective: list = field(default_factory=list)  # weighted squared error after each iteration
 
 
 @dataclass(frozen=True, eq=False)
