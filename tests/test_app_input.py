@@ -114,3 +114,23 @@ def test_keys_ignored_while_typing(st):
     first = st.method
     I.handle(st, I.InputFrame(keys=(I.KeyPress("tab"),), ui_keyboard=True), I.InputState())
     assert st.method == first
+
+
+def test_changing_the_chain_or_solver_after_a_drag_is_one_undo_step(st):
+    C.select(st, "lhand")
+    C.set_target(st, "lhand", C.end_position(st, "lhand") + np.array([25.0, -10.0, 0.0]), record=True)
+    for _ in range(100):  # out of reach: the arm stretches toward it
+        if not solving.advance(st):
+            break
+    dragged = st.pose.copy()
+    n = len(st.history)
+    for _ in range(6):  # a much shorter chain cannot hold that pose: solved again, it changes
+        press(st, I.KeyPress("["))
+    press(st, I.KeyPress("tab"))
+    for _ in range(100):
+        if not solving.advance(st):
+            break
+    assert not np.allclose(st.pose.dofs, dragged.dofs)
+    assert len(st.history) == n + 1  # one step for the run of changes
+    press(st, I.KeyPress("z", ctrl=True))
+    np.testing.assert_allclose(st.pose.dofs, dragged.dofs)

@@ -398,3 +398,15 @@ def test_atexit_closes_forgotten_recorder(tmp_path, name):
         with Image.open(out) as im:
             assert im.n_frames == 12
     assert no_partials(tmp_path)
+
+
+def test_finished_files_get_normal_permissions(tmp_path):
+    from ikpose.textio import NEW_FILE_MODE
+
+    frame = np.zeros((32, 48, 3), np.uint8)
+    for name in ("a.gif", "a.mp4"):
+        rec = open_recorder(tmp_path / name, fps=10)
+        for _ in range(3):
+            rec.write(frame)
+        rec.close()
+        assert (tmp_path / name).stat().st_mode & 0o777 == NEW_FILE_MODE, name

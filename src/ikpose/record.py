@@ -94,6 +94,7 @@ from typing import Callable
 import numpy as np
 
 from .errors import IkposeError
+from .textio import NEW_FILE_MODE
 
 __all__ = [
     "Format",
@@ -196,6 +197,7 @@ def _partial_name(target: Path) -> Path:
     except OSError as exc:
         raise RecordError(f"cannot record to {str(target)!r}: {exc.strerror or exc}") from exc
     os.close(fd)
+    os.chmod(name, NEW_FILE_MODE)  # the finished file gets the usual permissions, not 0600
     return Path(name)
 
 

@@ -37,7 +37,9 @@ def _read_umask() -> int:
     return mask
 
 
-_UMASK = _read_umask()  # read once: os.umask is process-wide and not thread-safe to poke
+#: mode of the files ikpose writes: 0666 less the umask (read once: os.umask is process-wide
+#: and not thread-safe to poke), not a temporary file's 0600
+NEW_FILE_MODE = 0o666 & ~_read_umask()
 
 
 def json_dumps(obj) -> str:
@@ -137,7 +139,7 @@ def _write_replace(p: Path, text: str, fsync: bool) -> None:
             f.flush()
             if fsync:
                 os.fsync(f.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)
+        os.chmod(tmp, NEW_FILE_MODE)
         os.replace(tmp, p)
     except BaseException:
         try:

@@ -135,6 +135,20 @@ def _push(state: AppState, label: str) -> None:
     state.history.push(state.snapshot(label))
 
 
+RESOLVE_LABEL = "solver change"
+
+
+def _push_resolve(state: AppState) -> None:
+    """Before a change of solver, mode or settings that re-solves the goals (so the pose
+    changes): one undo step, shared by a run of such changes (a slider drag, Tab Tab Tab)."""
+    if not state.goals or state.drag is not None:
+        return
+    labels = state.history.labels()
+    if labels and labels[-1] == RESOLVE_LABEL and not state.history.can_redo:
+        return
+    _push(state, RESOLVE_LABEL)
+
+
 def select(state: AppState, bone: str | None) -> None:
     """Make ``bone`` the end effector (None: deselect). The previous effector's unpinned
     goal is dropped (the pose stays as it is)."""
@@ -329,6 +343,7 @@ def set_method(state: AppState, key: str) -> None:
     method_by_key(key)
     if key == state.method:
         return
+    _push_resolve(state)
     state.method = key
     state.solver_state = None
     state.solve_pending = bool(state.goals)
@@ -352,6 +367,7 @@ def set_settings(state: AppState, **changes) -> None:
     new = replace(state.settings, **changes).validated()
     if new == state.settings:
         return
+    _push_resolve(state)
     state.settings = new
     state.solver_state = None
     state.solve_pending = bool(state.goals)
@@ -369,6 +385,7 @@ def set_mode(state: AppState, mode: Mode | str) -> None:
     mode = Mode(mode)
     if mode is state.mode:
         return
+    _push_resolve(state)
     state.mode = mode
     state.solver_state = None
     state.solve_pending = bool(state.goals)
