@@ -61,7 +61,10 @@ def hook(app, frame):
     # start frame + one frame per solver iteration + 0.5 s hold at 10 fps
     assert len(frames) == int(n_frames) == 1 + int(iters) + 5
     assert float(err) < 0.05
-    assert frames.shape[2] == 1000 - 250 - 350  # the 3D view between the side panels
+    from ikpose.app.panels import panel_widths
+
+    lw, rw = panel_widths(1000)
+    assert frames.shape[2] == 1000 - lw - rw  # the 3D view between the side panels
     diffs = [np.abs(frames[k + 1].astype(int) - frames[k]).mean() for k in range(len(frames) - 1)]
     assert max(diffs[: int(iters)]) > 0.5  # the character moves while solving
     assert max(diffs[-4:]) < 0.5  # and holds still at the end

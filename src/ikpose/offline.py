@@ -362,25 +362,33 @@ class FrameRenderer:
         return m
 
     def draw_labels(self, img: np.ndarray, panels: Sequence[Panel], vps) -> None:
-        """Title + lines in a darkened box at each panel's top-left (in place)."""
+        """Title + lines in a darkened box at each panel's top-left (in place). One text
+        size for all panels: the largest at which every panel's widest line fits."""
         H = img.shape[0]
-        s_title = max(11, int(round(H / 26)))
-        s_line = max(10, int(round(H / 36)))
-        pad = max(4, s_line // 2)
+        key = ("label_sizes", H, tuple(int(v[2]) for v in vps))
+        # sizes only ever shrink within a clip (same frame size and panels): no jumping text
+        s_title, s_line = self._font_cache.get(key, (max(11, int(round(H / 26))), max(10, int(round(H / 36)))))
+        pad = max(4, max(10, int(round(H / 36))) // 2)
+
+        def masks_at(p, st, sl):
+            m = [(self._text_mask(p.title, st), (255, 255, 255), st)] if p.title else []
+            return m + [(self._text_mask(t, sl), (215, 220, 228), sl) for t in p.lines]
+
+        for _ in range(3):  # shrink until the widest line of every panel fits its panel
+            f = 1.0
+            for p, (x, y, w, h) in zip(panels, vps):
+                if p.title or p.lines:
+                    widest = max(m.shape[1] for m, _, _ in masks_at(p, s_title, s_line))
+                    f = min(f, (w - 3 * pad - 6) / max(widest, 1))
+            if f >= 1.0 or s_line <= 9:
+                break
+            s_title, s_line = max(9, int(s_title * f)), max(9, int(s_line * f))
+        self._font_cache[key] = (s_title, s_line)
         for p, (x, y, w, h) in zip(panels, vps):
             if not p.title and not p.lines:
                 continue
             top = H - (y + h)
-            st, sl = s_title, s_line
-            for _ in range(3):  # shrink the text until the widest line fits the panel
-                masks = ([(self._text_mask(p.title, st), (255, 255, 255), st)] if p.title else [])
-                masks += [(self._text_mask(t, sl), (215, 220, 228), sl) for t in p.lines]
-                widest = max(m.shape[1] for m, _, _ in masks)
-                room = w - 3 * pad - 6
-                if widest <= room or sl <= 9:
-                    break
-                f = room / widest
-                st, sl = max(9, int(st * f)), max(9, int(sl * f))
+            masks = masks_at(p, s_title, s_line)
             bw = max(m.shape[1] for m, _, _ in masks) + 2 * pad + 6
             bh = sum(int(sz * 1.22) for _, _, sz in masks) + 2 * pad
             x0, y0 = x + pad, top + pad
@@ -622,7 +630,9 @@ def render_motion(skel: Skeleton, motion, out, *, fps: float = 30.0, motion_fps:
                   start_frame: int | None = None, size=(1280, 720), samples: int = 4, preset: str = "superfast",
                   crf: int = 23, progress: bool = True) -> RenderStats:
     """Play ``motion`` (an :class:`~ikpose.amc.Motion`) to video at ``fps``, sampling it at
-    ``motion_fps`` (CMU files are 120 Hz). The camera frames the whole motion."""
+    ``motion_fps`` (CMU files are 120 Hz). The camera frames the whole motion; when the root
+    travels farther than the body is tall (a walk, a run) it frames the body instead and
+    follows the root across the floor, so the figure stays large."""
     if not (math.isfinite(motion_fps) and motion_fps > 0):
         raise IkposeError(f"motion fps must be positive, not {motion_fps}")
     n_m = len(motion)
@@ -640,8 +650,17 @@ def render_motion(skel: Skeleton, motion, out, *, fps: float = 30.0, motion_fps:
     starts = np.asarray(fk_all.starts).reshape(len(idx), -1, 3)
     pts = np.concatenate([ends.reshape(-1, 3), starts[:, 0]])
     fr = FrameRenderer(w, h, samples=samples)
+    root_path = starts[:, 0]  # (F, 3)
+    travel = float(np.max(np.ptp(root_path[:, [0, 2]], axis=0)))
+    body = float(np.max(np.ptp(ends, axis=1)))
+    follow = travel > body
     try:
-        cam = clip_camera(skel, pts, w / h)
+        if follow:  # frame every pose as if the root stood still at its first position
+            local = (ends - root_path[:, None, :]).reshape(-1, 3) + root_path[0]
+            cam = clip_camera(skel, local, w / h)
+        else:
+            cam = clip_camera(skel, pts, w / h)
+        base = np.array(cam.target, dtype=float)
         fr.set_grid(skel, pts)
         grid_y = float(ends[..., 1].min())
         name = getattr(motion, "path", "") or "motion"
@@ -654,7 +673,12 @@ def render_motion(skel: Skeleton, motion, out, *, fps: float = 30.0, motion_fps:
             pose = motion.poses[j]
             panel = Panel(skel, pose, title=name,
                           lines=[f"frame {int(motion.frame_numbers[j])}  ({j + 1}/{n_m})", f"t = {k / fps:.2f} s"])
-            return fr.render([panel], cam, grid_y=grid_y)
+            view = cam
+            if follow:
+                view = cam.copy()
+                shift = root_path[k] - root_path[0]
+                view.target = base + np.array([shift[0], 0.0, shift[2]])
+            return fr.render([panel], view, grid_y=grid_y)
 
         written, _ = _record_frames(out, fps, size, len(idx), frame_at, preset=preset, crf=crf,
                                     progress=progress, label="render")

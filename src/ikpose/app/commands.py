@@ -54,7 +54,7 @@ def view_rects(state: AppState) -> list[tuple[int, int, int, int]]:
     x, y, w, h = state.viewport
     c = state.compare
     n = len(c.runs) if (c.enabled and not c.overlay and c.runs) else 1
-    if n <= 2 or w < 2 * 200:
+    if n <= 3 or w < 2 * 200:  # up to 3 side by side; 4 in a 2 x 2 grid ...
         return [(x + vx, y, vw, vh) for vx, _, vw, vh in split_viewports(w, h, n, gap=2)]
     cols = int(math.ceil(math.sqrt(n)))  # 3-4 runs: a 2 x 2 grid, 5-6: 3 x 2 ...
     rows = int(math.ceil(n / cols))
@@ -131,22 +131,21 @@ def hover(state: AppState, px: float | None, py: float | None) -> None:
 # selection, goals, pins
 
 
-def _push(state: AppState, label: str) -> None:
-    state.history.push(state.snapshot(label))
-
-
 RESOLVE_LABEL = "solver change"
 
 
 def _push_resolve(state: AppState) -> None:
-    """Before a change of solver, mode or settings that re-solves the goals (so the pose
-    changes): one undo step, shared by a run of such changes (a slider drag, Tab Tab Tab)."""
-    if not state.goals or state.drag is not None:
-        return
-    labels = state.history.labels()
-    if labels and labels[-1] == RESOLVE_LABEL and not state.history.can_redo:
-        return
-    _push(state, RESOLVE_LABEL)
+    """Before a change of solver, mode or settings that re-solves the goals: remember the
+    state; :func:`ikpose.app.solving.advance` makes it one undo step if the re-solve moves
+    the pose (a run of changes, a slider drag or Tab Tab Tab, shares it; a change that
+    moves nothing leaves no empty undo step)."""
+    if state.goals and state.drag is None and state.resolve_before is None:
+        state.resolve_before = state.snapshot(RESOLVE_LABEL)
+
+
+def _push(state: AppState, label: str) -> None:
+    state.resolve_before = None  # a new undo step of its own supersedes a pending re-solve one
+    state.history.push(state.snapshot(label))
 
 
 def select(state: AppState, bone: str | None) -> None:
@@ -517,7 +516,7 @@ def load_skeleton_file(state: AppState, path, now: float = 0.0) -> bool:
         if skel.n_bones == 0:
             raise IkposeError(f"{path}: the skeleton has no bones")
     except (IkposeError, OSError) as exc:
-        state.error(str(exc), now)
+        state.error(str(exc), now, kept=True)
         return False
     _push(state, f"load {Path(path).name}")
     if state.compare.enabled:
@@ -547,7 +546,7 @@ def load_amc_file(state: AppState, path, frame: int | None = None, now: float = 
             frame = int(motion.frame_numbers[0])
         pose = motion.pose_at(frame)
     except (IkposeError, OSError, IndexError) as exc:
-        state.error(str(exc), now)
+        state.error(str(exc), now, kept=True)
         return False
     _push(state, f"load {Path(path).name}")
     state.motion, state.motion_path, state.frame = motion, path, int(frame)

@@ -22,8 +22,16 @@ from ikpose.app.input import BINDINGS
 from ikpose.app.state import Mode
 from ikpose.render.scene import DEFAULT_STYLE
 
-LEFT_W = 250
+STATUS_SECONDS = 4.0  # how long a status notice ("undid drag lhand") stays in the status line
+LEFT_W = 250  # side panel widths at 1280 pixels and wider; narrower windows shrink them
 RIGHT_W = 350
+
+
+def panel_widths(window_w: int) -> tuple[int, int]:
+    """Left and right panel widths for a window ``window_w`` wide (the 3D view keeps at
+    least about half of a small window)."""
+    f = min(1.0, window_w / 1280.0)
+    return int(max(170, LEFT_W * f)), int(max(230, RIGHT_W * f))
 
 RUN_COLORS = (
     (0.30, 0.78, 0.95, 1.0),  # cyan
@@ -45,6 +53,23 @@ def _v4(c, a=None):
 
 def _u32(c, a=None):
     return imgui.color_convert_float4_to_u32(_v4(c, a))
+
+
+def _setup_error_plot(n: int) -> None:
+    """Axes of an error-against-iteration plot of ``n`` points: whole-number iteration
+    ticks, log error, legend in the top-right corner (the curves fall away from it)."""
+    implot.setup_axes("iteration", "error", 0, implot.AxisFlags_.auto_fit)
+    last = max(n - 1, 1)
+    implot.setup_axis_limits(implot.ImAxis_.x1, 0.0, float(last), implot.Cond_.always)
+    step = max(1, int(math.ceil(last / 8)))
+    implot.setup_axis_ticks(implot.ImAxis_.x1, [float(v) for v in range(0, last + 1, step)])
+    implot.setup_axis_scale(implot.ImAxis_.y1, implot.Scale_.log10)
+    implot.setup_legend(implot.Location_.north_east)
+
+
+def _fmt_ms(ms: float) -> str:
+    """Milliseconds, or "-" when not measured (a recorded solve shows iterations, not time)."""
+    return f"{ms:.2f}" if math.isfinite(ms) else "-"
 
 
 def _fmt_err(e: float) -> str:
@@ -72,6 +97,7 @@ class Panels:
         self._bone_order = None
         self._dismissed = 0
         self._last_hist = np.zeros(0)
+        self._status = ("", 0.0)  # (status text, when it first showed)
         # Record panel fields (text buffers, like save_path)
         from ikpose.app.recording import default_record_path
 
@@ -86,8 +112,9 @@ class Panels:
     def layout(self, w: int, h: int):
         """Window rect (x, y-top, w, h) of the 3D view for this frame."""
         self.menu_h = imgui.get_frame_height()
-        x0 = LEFT_W if self.show_left else 0
-        x1 = w - (RIGHT_W if self.show_right else 0)
+        lw, rw = panel_widths(w)
+        x0 = lw if self.show_left else 0
+        x1 = w - (rw if self.show_right else 0)
         y0 = int(math.ceil(self.menu_h))
         return (int(x0), y0, max(int(x1 - x0), 1), max(int(h - y0), 1))
 
@@ -119,13 +146,14 @@ class Panels:
         top = int(math.ceil(self.menu_h))
         if self.show_left:
             imgui.set_next_window_pos(imgui.ImVec2(0, top))
-            imgui.set_next_window_size(imgui.ImVec2(LEFT_W, h - top))
+            imgui.set_next_window_size(imgui.ImVec2(panel_widths(w)[0], h - top))
             imgui.begin("Skeleton##panel", None, flags)
             self._skeleton_panel()
             imgui.end()
         if self.show_right:
-            imgui.set_next_window_pos(imgui.ImVec2(w - RIGHT_W, top))
-            imgui.set_next_window_size(imgui.ImVec2(RIGHT_W, h - top))
+            rw = panel_widths(w)[1]
+            imgui.set_next_window_pos(imgui.ImVec2(w - rw, top))
+            imgui.set_next_window_size(imgui.ImVec2(rw, h - top))
             imgui.begin("Inspector##panel", None, flags)
             self._inspector()
             imgui.end()
@@ -248,8 +276,8 @@ class Panels:
         self._heading("Skeleton")
         imgui.text_disabled(f"{skel.name or os.path.basename(st.skeleton_path)}: {skel.n_bones} bones, {skel.n_dofs} dofs")
         imgui.set_next_item_width(-1)
-        _, self.asf_path = imgui.input_text("##asf", self.asf_path)
-        if imgui.button("Open ASF"):
+        enter, self.asf_path = imgui.input_text("##asf", self.asf_path, imgui.InputTextFlags_.enter_returns_true)
+        if imgui.button("Open ASF") or enter:
             C.load_skeleton_file(st, self.asf_path, now=time.time())
             self._bone_order = None
         imgui.same_line()
@@ -258,17 +286,17 @@ class Panels:
         imgui.spacing()
         self._heading("Motion (start pose)")
         imgui.set_next_item_width(-1)
-        _, self.amc_path = imgui.input_text("##amc", self.amc_path)
+        enter, self.amc_path = imgui.input_text("##amc", self.amc_path, imgui.InputTextFlags_.enter_returns_true)
         imgui.set_next_item_width(90)
         _, self.amc_frame = imgui.input_int("frame", self.amc_frame)
         imgui.same_line()
-        if imgui.button("Load AMC"):
+        if imgui.button("Load AMC") or enter:
             C.load_amc_file(st, self.amc_path, self.amc_frame, now=time.time())
         imgui.same_line()
         if imgui.button("...##amc"):
             self._browse("amc")
         u = st.skeleton.asf.units
-        imgui.push_text_wrap_pos(LEFT_W - 10)
+        imgui.push_text_wrap_pos(panel_widths(st.window[0])[0] - 10)
         imgui.text_disabled(f"units: length x{u.length:g} ({st.skeleton.metres_per_unit:.4f} m per unit), angles in {u.angle}")
         imgui.pop_text_wrap_pos()
         imgui.separator()
@@ -588,7 +616,7 @@ class Panels:
         app = self.app
         ft = app.frame_times[-60:]
         fms = float(np.median(ft)) if ft else 0.0
-        imgui.text(f"{st.fps:5.1f} fps   frame {fms:5.2f} ms   solver {s.time_ms:6.2f} ms")
+        imgui.text(f"{st.fps:5.1f} fps   frame {fms:5.2f} ms   solver {_fmt_ms(s.time_ms)} ms")
         status = s.reason or "idle"
         col = (0.45, 0.85, 0.45, 1) if s.converged else (0.95, 0.75, 0.30, 1) if s.reason else (0.6, 0.6, 0.6, 1)
         imgui.text_colored(_v4(col), f"{status}")
@@ -601,13 +629,13 @@ class Panels:
             self._last_hist = hist
         if len(hist) < 2:
             imgui.text_disabled("Drag a bone: the error of each iteration is plotted here.")
+        elif len(hist) < 2:
+            imgui.text_disabled("error against iteration: drag a target to see the solve")
         elif implot.begin_plot("##err", imgui.ImVec2(-1, 150)):
-            implot.setup_axes("iteration", "error", implot.AxisFlags_.auto_fit, implot.AxisFlags_.auto_fit)
-            implot.setup_axis_scale(implot.ImAxis_.y1, implot.Scale_.log10)
-            if len(hist):
-                y = np.maximum(hist, 1e-12)
-                implot.plot_line(self._method_label(st.method), np.arange(len(y), dtype=float), y,
-                                 implot.Spec(line_color=_v4(DEFAULT_STYLE.effector), line_weight=2.0))
+            _setup_error_plot(len(hist))
+            y = np.maximum(hist, 1e-12)
+            implot.plot_line(self._method_label(st.method), np.arange(len(y), dtype=float), y,
+                             implot.Spec(line_color=_v4(DEFAULT_STYLE.effector), line_weight=2.0))
             implot.end_plot()
 
     def _fk_panel(self) -> None:
@@ -692,7 +720,7 @@ class Panels:
                 imgui.table_next_column()
                 imgui.text_colored(_v4(run_color(i)), f"{r.stats.total_iterations}")
                 imgui.table_next_column()
-                imgui.text(f"{r.stats.time_ms:.2f}")
+                imgui.text(_fmt_ms(r.stats.time_ms))
                 imgui.table_next_column()
                 imgui.text(_fmt_err(r.stats.error))
             imgui.end_table()
@@ -710,9 +738,11 @@ class Panels:
             if imgui.button("- remove last"):
                 c.runs.pop()
                 C.frame_all(st)
-        if implot.begin_plot("error vs iteration##cmp", imgui.ImVec2(-1, 190)):
-            implot.setup_axes("iteration", "error", implot.AxisFlags_.auto_fit, implot.AxisFlags_.auto_fit)
-            implot.setup_axis_scale(implot.ImAxis_.y1, implot.Scale_.log10)
+        longest = max((len(r.stats.history) for r in c.runs), default=0)
+        if longest < 2:
+            imgui.text_disabled("error against iteration: drag a target to start the race")
+        elif implot.begin_plot("error vs iteration##cmp", imgui.ImVec2(-1, 190)):
+            _setup_error_plot(longest)
             for i, r in enumerate(c.runs):
                 hist = np.maximum(np.asarray(r.stats.history, dtype=float), 1e-12)
                 if len(hist):
@@ -733,7 +763,8 @@ class Panels:
                 yy = y + 10 + (22 * i if c.overlay else 0)
                 head = self._short_label(r.method)
                 s = r.stats
-                line = f"{s.total_iterations} it   {s.time_ms:.2f} ms   err {_fmt_err(s.error)}   {s.reason}"
+                ms = _fmt_ms(s.time_ms)
+                line = f"{s.total_iterations} it   {ms + ' ms   ' if ms != '-' else ''}err {_fmt_err(s.error)}   {s.reason}"
                 tw = max(imgui.calc_text_size(head).x, imgui.calc_text_size(line).x)
                 box_h = 40 if not c.overlay else 20
                 dl.add_rect_filled(imgui.ImVec2(x + 8, yy - 4), imgui.ImVec2(x + 26 + tw + 10, yy + box_h),
@@ -759,7 +790,9 @@ class Panels:
         parts.append(self._method_label(st.method) + (" (incremental)" if st.mode is Mode.INCREMENTAL else ""))
         if st.hover and st.hover != st.effector:
             parts.append(f"hover {st.hover}")
-        if st.status:
+        if st.status != self._status[0]:
+            self._status = (st.status, time.time())
+        if st.status and time.time() - self._status[1] < STATUS_SECONDS:  # a notice fades out
             parts.append(st.status)
         text = "   \u2022   ".join(parts)
         ty = y + h - 26
@@ -787,6 +820,7 @@ class Panels:
             return
         msg = errs[-1]
         x, y, w, h = st.viewport
+        w = max(w - 110, 200)  # leave the legend in the top-right corner visible
         imgui.set_next_window_pos(imgui.ImVec2(x + 12, y + 12))
         imgui.set_next_window_size(imgui.ImVec2(max(w - 24, 100), 0))
         imgui.push_style_color(imgui.Col_.window_bg, _u32((0.55, 0.12, 0.14, 0.96)))
@@ -797,7 +831,8 @@ class Panels:
         imgui.push_text_wrap_pos(max(w - 110, 100))
         imgui.text_wrapped(msg.text)
         imgui.pop_text_wrap_pos()
-        imgui.text_disabled("The skeleton and pose were left as they were.")
+        if msg.kept:
+            imgui.text_disabled("The skeleton and pose were left as they were.")
         imgui.same_line(max(w - 110, 100))
         if imgui.button("Dismiss"):
             self._dismissed = len(errs)

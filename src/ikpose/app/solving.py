@@ -127,6 +127,7 @@ def advance(state: AppState, now: float = 0.0, *, budget_ms: float | None = None
         return _advance_compare(state, now, budget_ms=budget_ms)
     if not state.solve_pending or not state.goals:
         state.solve_pending = False
+        state.resolve_before = None  # the change moved nothing: no undo step
         return False
     try:
         method = method_by_key(state.method)
@@ -135,6 +136,10 @@ def advance(state: AppState, now: float = 0.0, *, budget_ms: float | None = None
         state.solve_pending = False
         state.error(f"solver: {exc}", now)
         return False
+    before = state.resolve_before
+    if before is not None and not np.array_equal(res.pose.dofs, before.pose.dofs):
+        state.history.push(before)  # the re-solve after a solver / settings change moved the pose
+        state.resolve_before = None
     state.pose = res.pose
     state.solver_state = res.state
     state.stats = _stats(res, state.stats.total_iterations)
@@ -154,6 +159,7 @@ def compare_start(state: AppState, keys: list[str] | None = None) -> None:
         keys = [state.method] + ([other] if other in ms else [k for k in ms if k != state.method][:1])
     c = state.compare
     c.enabled = True
+    state.resolve_before = None  # compare runs do not change the app's undoable pose
     c.start_pose = state.pose.copy()
     c.runs = [CompareRun(k, state.pose.copy()) for k in keys if k in ms]
     state.solve_pending = bool(state.goals)
@@ -233,7 +239,7 @@ def show_frames(state: AppState, shown) -> None:
     c = state.compare
     runs = c.runs if c.enabled and len(c.runs) == len(shown) else None
     for i, f in enumerate(shown):
-        stats = SolveStats(f.key, int(f.iterations), int(f.iterations), float(f.error), f.reason, 0.0,
+        stats = SolveStats(f.key, int(f.iterations), int(f.iterations), float(f.error), f.reason, math.nan,
                            f.reason == "converged", tuple(f.history))
         if runs is not None:
             runs[i].pose, runs[i].stats, runs[i].state, runs[i].done = f.pose.copy(), stats, None, f.done

@@ -112,6 +112,7 @@ class Message:
     text: str
     kind: str = "error"  # error | info
     time: float = 0.0
+    kept: bool = False  # an error that left the skeleton and pose as they were (a bad load)
 
 
 @dataclass
@@ -137,6 +138,7 @@ class AppState:
     stats: SolveStats = field(default_factory=SolveStats)
     solve_pending: bool = False  # goals changed since the last finished solve
     solver_state: object = None  # SolveState carried between incremental steps
+    resolve_before: object = None  # Snapshot before a solver / settings change, kept as an undo step if the re-solve moves the pose
     compare: CompareState = field(default_factory=CompareState)
     messages: list = field(default_factory=list)  # [Message] newest last
     window: tuple[int, int] = (1280, 720)
@@ -194,14 +196,15 @@ class AppState:
         self.drag = None
         self.solve_pending = False
         self.solver_state = None
+        self.resolve_before = None
         self.hover = None
         self.touch()
 
     def touch(self) -> None:
         self.version += 1
 
-    def error(self, text: str, now: float = 0.0) -> None:
-        self.messages.append(Message(text, "error", now))
+    def error(self, text: str, now: float = 0.0, *, kept: bool = False) -> None:
+        self.messages.append(Message(text, "error", now, kept))
         del self.messages[:-20]
         self.touch()
 
