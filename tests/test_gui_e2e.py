@@ -112,12 +112,11 @@ def test_drag_switch_undo_screenshot(display, tmp_path):
         xdo(env, "mouseup", 1)
         s = read_state(state_file, cond=lambda s: s["effector"] is not None and not s["dragging"])
         picked = s["effector"]
-        assert picked in ("lhand", "lfingers", "lthumb", "lwrist"), picked
+        assert picked == "lhand", picked  # a click on the joint at a bone's end picks that bone
         end1 = np.array(s["bones"][picked]["end"])
         pix1 = np.array(s["bones"][picked]["pixel"])
-        # on screen, the bone's end followed the mouse (up = smaller y, left = smaller x)
-        moved = pix1 - np.array([px, py])
-        assert moved[1] < -45 and moved[0] < -25, (picked, moved.tolist())
+        # on screen, the hand's end is where the mouse let go (the target is reachable)
+        assert np.linalg.norm(pix1 - np.array([px + dx, py + dy])) < 8, (pix1.tolist(), px + dx, py + dy)
         assert np.linalg.norm(end1 - end0) > 1.0
         assert any(g["bone"] == picked and not g["pinned"] for g in s["goals"])
         assert s["pose"] != rest_pose
@@ -165,3 +164,39 @@ def test_drag_switch_undo_screenshot(display, tmp_path):
     assert rc == 0, (tmp_path / "app.log").read_text()[-3000:]
     # the state file is written on exit too
     assert json.loads(state_file.read_text())["window"] == [1280, 720]
+
+
+def test_ctrl_r_records_and_ctrl_c_in_the_terminal_leaves_a_valid_video(display, tmp_path):
+    """Ctrl+R in the window starts recording (to ikpose-<time>.mp4 in the working folder);
+    SIGINT to the app, as Ctrl+C in its terminal sends, ends it cleanly with a valid file."""
+    import signal
+
+    import imageio.v3 as iio
+
+    env = dict(os.environ, DISPLAY=display, PYTHONPATH=str(ROOT / "src"))
+    state_file = tmp_path / "S.json"
+    app = subprocess.Popen([sys.executable, "-m", "ikpose", "gui", "--state-out", str(state_file), "--msaa", "0"],
+                           env=env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        s = read_state(state_file, cond=lambda s: s["frame_count"] >= 0, timeout=30)
+        vx, vy, vw, vh = s["viewport"]
+        xdo(env, "mousemove", vx + vw // 2, vy + vh - 60)  # over the view, off the skeleton
+        time.sleep(0.3)
+        xdo(env, "key", "ctrl+r")
+        t0 = time.time()
+        while not list(tmp_path.glob("ikpose-*.mp4")) and not list(tmp_path.glob("ikpose-*.partial-*")):
+            assert time.time() - t0 < 10, "no recording started"
+            time.sleep(0.1)
+        time.sleep(1.5)
+        xdo(env, "mousemove", vx + vw // 2 + 80, vy + vh // 2)  # something moves: hover
+        time.sleep(0.5)
+        app.send_signal(signal.SIGINT)
+        out, _ = app.communicate(timeout=30)
+    finally:
+        if app.poll() is None:
+            app.kill()
+    assert app.returncode == 0, out[-2000:]
+    videos = list(tmp_path.glob("ikpose-*.mp4"))
+    assert len(videos) == 1 and not list(tmp_path.glob("*.partial-*")), list(tmp_path.iterdir())
+    frames = list(iio.imiter(videos[0]))
+    assert len(frames) > 10 and frames[0].shape[0] > 100
