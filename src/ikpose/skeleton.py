@@ -1,8 +1,7 @@
 """Compile an :class:`~ikpose.asf.AsfSkeleton` into flat arrays for FK, Jacobians and IK.
 
-Bones are stored in breadth-first (topological) order, index 0 being the root, so every
-depth level is one contiguous index range (``Skeleton.levels``) and a parent always comes
-before its children.
+Bones are stored in breadth-first (topological) order, index 0 being the root, so a parent
+always comes before its children.
 
 The degrees of freedom form one vector (``Pose.dofs``): the root's rotation dofs (in the
 order the root ``order`` lists them) and then every bone's dofs in ASF ``dof`` order, bone
@@ -154,7 +153,6 @@ class Skeleton:
     path: str
     names: tuple[str, ...]
     parents: np.ndarray
-    levels: tuple[tuple[int, int], ...]
     directions: np.ndarray
     lengths: np.ndarray
     C: np.ndarray
@@ -274,21 +272,13 @@ def compile_skeleton(asf: AsfSkeleton) -> Skeleton:
     # breadth-first from the root, siblings in hierarchy order
     names = [ROOT_NAME]
     parents = [-1]
-    depth = [0]
     head = 0
     while head < len(names):
         for child in asf.children.get(names[head], ()):
             names.append(child)
             parents.append(head)
-            depth.append(depth[head] + 1)
         head += 1
     n = len(names)
-    levels = []
-    lo = 0
-    for i in range(1, n + 1):
-        if i == n or depth[i] != depth[lo]:
-            levels.append((lo, i))
-            lo = i
     directions = np.zeros((n, 3))
     lengths = np.zeros(n)
     C = np.zeros((n, 3, 3))
@@ -329,7 +319,6 @@ def compile_skeleton(asf: AsfSkeleton) -> Skeleton:
         path=asf.path,
         names=tuple(names),
         parents=parents_a,
-        levels=tuple(levels),
         directions=directions,
         lengths=lengths,
         C=C,

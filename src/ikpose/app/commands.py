@@ -440,25 +440,23 @@ def _sync_compare(state: AppState) -> None:
         state.solve_pending = False
 
 
-def reset_rest(state: AppState) -> None:
-    _push(state, "reset to rest")
-    state.pose = state.skeleton.rest_pose()
+def _reset(state: AppState, pose, label: str) -> None:
+    _push(state, label)
+    state.pose = pose
     state.goals = []
     state.solve_pending = False
     state.solver_state = None
     _sync_compare(state)
     state.touch()
+
+
+def reset_rest(state: AppState) -> None:
+    _reset(state, state.skeleton.rest_pose(), "reset to rest")
 
 
 def reset_frame(state: AppState) -> None:
     """Back to the loaded AMC frame (the rest pose if none was loaded)."""
-    _push(state, "reset to frame")
-    state.pose = state.start_pose.copy()
-    state.goals = []
-    state.solve_pending = False
-    state.solver_state = None
-    _sync_compare(state)
-    state.touch()
+    _reset(state, state.start_pose.copy(), "reset to frame")
 
 
 def undo(state: AppState) -> bool:
