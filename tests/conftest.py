@@ -56,3 +56,23 @@ def default_asf() -> Path:
 def artifacts() -> Path:
     ARTIFACTS.mkdir(exist_ok=True)
     return ARTIFACTS
+
+
+@pytest.fixture(scope="module")
+def skel():
+    """The bundled skeleton (modules may define their own ``skel``)."""
+    from ikpose.resources import default_skeleton_path
+    from ikpose.skeleton import load_skeleton
+
+    return load_skeleton(default_skeleton_path())
+
+
+@pytest.fixture()
+def st(skel):
+    """A fresh GUI state on the bundled skeleton: 1280x720 window, the default panel layout."""
+    from ikpose.app import commands as C
+
+    s = C.new_state(skel, window=(1280, 720))
+    s.viewport = (250, 23, 680, 697)
+    C.frame_all(s)
+    return s

@@ -4,26 +4,10 @@ event, mouse gestures select, drag and move the camera."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from ikpose.app import commands as C
 from ikpose.app import input as I
 from ikpose.app import solving
-from ikpose.resources import default_skeleton_path
-from ikpose.skeleton import load_skeleton
-
-
-@pytest.fixture(scope="module")
-def skel():
-    return load_skeleton(default_skeleton_path())
-
-
-@pytest.fixture()
-def st(skel):
-    s = C.new_state(skel, window=(1280, 720))
-    s.viewport = (250, 23, 680, 697)
-    C.frame_all(s)
-    return s
 
 
 def press(st, *keys, ist=None):

@@ -13,21 +13,6 @@ from ikpose.app import solving
 from ikpose.app.state import Mode
 from ikpose.app.statefile import state_dict, write_atomic, write_state
 from ikpose.app.undo import UndoStack
-from ikpose.resources import default_skeleton_path
-from ikpose.skeleton import load_skeleton
-
-
-@pytest.fixture(scope="module")
-def skel():
-    return load_skeleton(default_skeleton_path())
-
-
-@pytest.fixture()
-def st(skel):
-    s = C.new_state(skel, window=(1280, 720))
-    s.viewport = (250, 23, 680, 697)
-    C.frame_all(s)
-    return s
 
 
 def hand_pixel(st, bone="lhand"):

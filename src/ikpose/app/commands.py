@@ -143,6 +143,13 @@ def _push_resolve(state: AppState) -> None:
         state.resolve_before = state.snapshot(RESOLVE_LABEL)
 
 
+def _resolve(state: AppState) -> None:
+    """After a solver / mode / settings change: solve the goals again from the current pose."""
+    state.solver_state = None
+    state.solve_pending = bool(state.goals)
+    state.touch()
+
+
 def _push(state: AppState, label: str) -> None:
     state.resolve_before = None  # a new undo step of its own supersedes a pending re-solve one
     state.history.push(state.snapshot(label))
@@ -344,12 +351,10 @@ def set_method(state: AppState, key: str) -> None:
         return
     _push_resolve(state)
     state.method = key
-    state.solver_state = None
-    state.solve_pending = bool(state.goals)
     if state.compare.enabled and state.compare.runs:
         state.compare.runs[0].method = key
         state.compare.runs[0].state = None
-    state.touch()
+    _resolve(state)
 
 
 def cycle_method(state: AppState, step: int = 1) -> str:
@@ -368,9 +373,7 @@ def set_settings(state: AppState, **changes) -> None:
         return
     _push_resolve(state)
     state.settings = new
-    state.solver_state = None
-    state.solve_pending = bool(state.goals)
-    state.touch()
+    _resolve(state)
 
 
 def set_chain_length(state: AppState, length: int | None) -> None:
@@ -386,9 +389,7 @@ def set_mode(state: AppState, mode: Mode | str) -> None:
         return
     _push_resolve(state)
     state.mode = mode
-    state.solver_state = None
-    state.solve_pending = bool(state.goals)
-    state.touch()
+    _resolve(state)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -76,14 +76,15 @@ def bone_colors(skel, *, effector=None, chain: Sequence = (), pinned: Sequence =
     Precedence: ordinary < chain < pinned < effector; the hovered bone is mixed toward
     ``style.hover``. Bones are indices or names.
     """
-    n = skel.n_bones
-    c = np.tile(np.asarray(style.bone, np.float32), (n, 1))
-    ch = _indices(skel, chain)
-    if ch:
-        c[ch] = style.chain
-    pn = _indices(skel, pinned)
-    if pn:
-        c[pn] = style.pinned
+    return _role_colors(skel, style.bone, chain, pinned, effector, hover, style)
+
+
+def _role_colors(skel, base, chain, pinned, effector, hover, style: SceneStyle) -> np.ndarray:
+    """``base`` everywhere, then chain < pinned < effector on top, hover mixed in."""
+    c = np.tile(np.asarray(base, np.float32), (skel.n_bones, 1))
+    for bones, color in ((_indices(skel, chain), style.chain), (_indices(skel, pinned), style.pinned)):
+        if bones:
+            c[bones] = color
     e = _index(skel, effector)
     if e is not None:
         c[e] = style.effector
@@ -98,19 +99,7 @@ def joint_colors(skel, *, effector=None, pinned: Sequence = (), hover=None,
                  style: SceneStyle = DEFAULT_STYLE) -> np.ndarray:
     """RGBA per joint sphere ``(n_bones, 4)`` (the sphere at bone i's end): light grey,
     effector / pinned / hovered ends coloured like their bones."""
-    n = skel.n_bones
-    c = np.tile(np.asarray(style.joint, np.float32), (n, 1))
-    pn = _indices(skel, pinned)
-    if pn:
-        c[pn] = style.pinned
-    e = _index(skel, effector)
-    if e is not None:
-        c[e] = style.effector
-    h = _index(skel, hover)
-    if h is not None:
-        m = float(style.hover_mix)
-        c[h, :3] = (1 - m) * c[h, :3] + m * np.asarray(style.hover[:3], np.float32)
-    return c
+    return _role_colors(skel, style.joint, (), pinned, effector, hover, style)
 
 
 def marker_arrays(targets, skel_size: float, *, style: SceneStyle = DEFAULT_STYLE):
