@@ -1,6 +1,5 @@
 """AMC reading and writing: every shared motion loads, round-trips, and bad input is an AmcError."""
 
-import math
 import os
 import random
 

@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 
 pytest.importorskip("moderngl")
-from ikpose.app import commands as C  # noqa: E402
 from ikpose.app.camera import OrbitCamera  # noqa: E402
 from ikpose.fk import forward_kinematics  # noqa: E402
-from ikpose.render import OffscreenTarget, RenderError, SkeletonRenderer, create_offscreen_context, default_bone_radii, scene  # noqa: E402
+from ikpose.render import OffscreenTarget, RenderError, SkeletonRenderer, create_offscreen_context, scene  # noqa: E402
 from ikpose.resources import default_skeleton_path  # noqa: E402
 from ikpose.skeleton import load_skeleton  # noqa: E402
 

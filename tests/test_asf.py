@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import ASF_FILES, MOCAP, mocap_params, need_mocap
+from conftest import ASF_FILES, mocap_params, need_mocap
 from ikpose.asf import AsfError, load_asf, parse_asf
 from ikpose.skeleton import compile_skeleton, load_skeleton
 from ikpose.textio import MAX_FILE_BYTES

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import MOCAP, need_mocap
+from conftest import need_mocap
 from ikpose.amc import load_amc
 from ikpose.asf import parse_asf
 from ikpose.bvh import bvh_fk, read_bvh

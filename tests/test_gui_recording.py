@@ -3,14 +3,12 @@ record", closing the window mid-recording, and a bad path reported in the window
 
 from __future__ import annotations
 
-import math
 import os
 import subprocess
 import sys
 
 import imageio.v3 as iio
 import numpy as np
-import pytest
 
 from conftest import SRC
 
