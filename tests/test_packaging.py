@@ -1,0 +1,22 @@
+"""The wheel ships the bundled skeleton where ``ikpose.resources`` looks for it."""
+
+import subprocess
+import sys
+import zipfile
+
+from conftest import ROOT
+
+
+def test_wheel_contains_the_default_skeleton_and_entry_point(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+                        str(ROOT), "-w", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    (wheel,) = tmp_path.glob("ikpose-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        names = set(z.namelist())
+        assert "ikpose/assets/asf/ikpose_humanoid.asf" in names
+        assert "ikpose/resources.py" in names and "ikpose/__main__.py" in names
+        entry = next(n for n in names if n.endswith("entry_points.txt"))
+        assert "ikpose = ikpose.cli:main" in z.read(entry).decode()
+        asset = z.read("ikpose/assets/asf/ikpose_humanoid.asf")
+    assert asset == (ROOT / "assets" / "asf" / "ikpose_humanoid.asf").read_bytes()
