@@ -119,3 +119,14 @@ def test_unwritable_out_and_conflicts_exit_2(skel_path, tmp_path):
     ]:
         p = run(skel_path, *args)
         assert p.returncode == 2 and needle in p.stderr and "Traceback" not in p.stderr, p.stderr
+
+
+def test_lock_keeps_dofs_still(skel_path):
+    args = ["--effector", "lhand", "--target", 10, 15, 5, "--json"]
+    free = json.loads(run(skel_path, *args).stdout)
+    locked = json.loads(run(skel_path, *args, "--lock", "lradius", "lhumerus.rz").stdout)
+    assert any(abs(v) > 1e-6 for v in free["pose"]["bones"]["lradius"])
+    assert locked["pose"]["bones"]["lradius"] == [0.0]
+    assert locked["pose"]["bones"]["lhumerus"][2] == 0.0
+    bad = run(skel_path, *args, "--lock", "nosuchbone")
+    assert bad.returncode == 2 and "nosuchbone" in bad.stderr

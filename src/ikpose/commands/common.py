@@ -38,6 +38,8 @@ def add_solve_arguments(parser: argparse.ArgumentParser) -> None:
                         help="bones with dofs that move, from the effector up (default: to the root)")
     parser.add_argument("--pin", action="append", default=[], metavar="BONE", nargs="+",
                         help="bones held where they are in the start pose")
+    parser.add_argument("--lock", action="append", default=[], metavar="DOF", nargs="+",
+                        help="dofs that must not move: a bone name (all its dofs) or bone.rx / bone.ry ...")
     parser.add_argument("--move-root", action="store_true",
                         help="let the root (hips) turn and move too (default: the character stays in place)")
     parser.add_argument("--max-iterations", type=int, default=100, metavar="K",
@@ -63,9 +65,10 @@ def solve_settings(args: argparse.Namespace, **extra):
         raise UsageError(f"--chain must be >= 1, not {args.chain}")
     if args.tolerance is not None and not (math.isfinite(args.tolerance) and args.tolerance > 0):
         raise UsageError(f"--tolerance must be a positive number, not {args.tolerance}")
+    locked = tuple(d for group in getattr(args, "lock", []) for d in group)
     return IKSettings(max_iterations=args.max_iterations, tolerance=args.tolerance, chain_length=args.chain,
                       limits=not args.no_limits, root_rotation=args.move_root, root_translation=args.move_root,
-                      **extra)
+                      locked=locked, **extra)
 
 
 @dataclass
