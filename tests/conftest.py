@@ -45,6 +45,29 @@ def mocap_params(items):
     return items
 
 
+_GL: list = []
+
+
+def gl_error() -> str | None:
+    """Why offscreen OpenGL (EGL) cannot be used here, or None when it can (checked once)."""
+    if not _GL:
+        try:
+            from ikpose.render import create_offscreen_context
+
+            create_offscreen_context().release()
+            _GL.append(None)
+        except Exception as exc:  # RenderError, or moderngl missing
+            _GL.append(f"no offscreen OpenGL (EGL): {exc}")
+    return _GL[0]
+
+
+def need_gl() -> None:
+    """Skip the calling test, saying why, when offscreen OpenGL is not available."""
+    reason = gl_error()
+    if reason:
+        pytest.skip(reason)
+
+
 @pytest.fixture(scope="session")
 def default_asf() -> Path:
     from ikpose.resources import default_skeleton_path

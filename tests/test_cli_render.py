@@ -12,23 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import gl_error
 from ikpose.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 pytest.importorskip("moderngl")
 
 
-def _gl_ok() -> bool:
-    try:
-        from ikpose.render import create_offscreen_context
-
-        create_offscreen_context().release()
-        return True
-    except Exception:
-        return False
-
-
-pytestmark = pytest.mark.skipif(not _gl_ok(), reason="no offscreen OpenGL (EGL)")
+pytestmark = pytest.mark.skipif(gl_error() is not None, reason=str(gl_error()))
 
 
 def ikpose(*args, **kw):

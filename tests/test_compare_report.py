@@ -12,28 +12,17 @@ import pytest
 from ikpose.cli import main
 from ikpose.offline import method_keys, method_spec
 from ikpose.report import default_effectors, drag_path, problem_for, sample_targets
+from conftest import need_gl
 from ikpose.skeleton import load_skeleton
 from ikpose.solvers import get_solver
 
 
-def _gl_ok() -> bool:
-    try:
-        from ikpose.render import create_offscreen_context
-
-        create_offscreen_context().release()
-        return True
-    except Exception:
-        return False
-
-
 @pytest.fixture(scope="module")
 def report(tmp_path_factory, default_asf):
-    pytest.importorskip("matplotlib")
+    need_gl()  # the report's pictures are rendered offscreen
     out = tmp_path_factory.mktemp("report")
     argv = ["compare", str(default_asf), "--effector", "lhand", "rfoot", "--targets", "4", "--seed", "7",
             "--max-iterations", "40", "--drag-steps", "8", "--quiet", "--out", str(out)]
-    if not _gl_ok():
-        argv.insert(-2, "--no-pictures")
     assert main(argv) == 0
     return out
 
@@ -49,8 +38,7 @@ def test_report_files_and_figures(report):
         with Image.open(report / f) as im:
             assert im.size[0] > 200 and im.size[1] > 100
         assert f"src='{f}'" in html  # the HTML shows the same figures
-    if _gl_ok():
-        assert {"strips.png", "unreachable.png"} <= set(figs)
+    assert {"strips.png", "unreachable.png"} <= set(figs)
     for section in ("Reachable targets", "Error against iteration", "rotation is distributed", "Smoothness",
                     "singular", "Unreachable"):
         assert section in md and section in html

@@ -17,17 +17,14 @@ from ikpose.solvers import IKSettings
 pytest.importorskip("moderngl")
 from ikpose import offline  # noqa: E402
 from ikpose.offline import method_spec, plan_solve, render_motion, render_solve  # noqa: E402
-from ikpose.render import RenderError, create_offscreen_context  # noqa: E402
+from conftest import need_gl  # noqa: E402
 
 W, H = 480, 360
 
 
 @pytest.fixture(scope="module", autouse=True)
 def _gl():
-    try:
-        create_offscreen_context().release()
-    except RenderError as exc:
-        pytest.skip(f"no offscreen OpenGL: {exc}")
+    need_gl()
 
 
 @pytest.fixture(scope="module")
