@@ -21,11 +21,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from ikpose.amc import load_amc  # noqa: E402
-from ikpose.asf import load_asf  # noqa: E402
-from ikpose.fk import forward_kinematics  # noqa: E402
-from ikpose.resources import default_skeleton_path  # noqa: E402
-from ikpose.skeleton import Pose, compile_skeleton, load_skeleton  # noqa: E402
+from ikpose.core.fk import forward_kinematics  # noqa: E402
+from ikpose.core.skeleton import Pose  # noqa: E402
+from ikpose.formats.amc import load_amc  # noqa: E402
+from ikpose.formats.asf import load_asf  # noqa: E402
+from ikpose.formats.asf_skeleton import compile_skeleton
+from ikpose.formats.loading import load_skeleton
+from ikpose.formats.resources import default_skeleton_path  # noqa: E402
 
 
 def timed(fn, *, repeat: int, number: int = 1) -> list[float]:
@@ -52,7 +54,7 @@ def amc_pairs(mocap: Path) -> list[tuple[str, str]]:
 
 def naive_fk(skel, pose):
     """Baseline: one bone at a time, A_i = A_p C M C^T with per-dof rotation matrices."""
-    from ikpose.rotations import rotation_about
+    from ikpose.core.rotations import rotation_about
 
     n = skel.n_bones
     A = np.zeros((n, 3, 3))

@@ -43,12 +43,12 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from ikpose.app import commands as C
-    from ikpose.app import solving
-    from ikpose.app.main import App, AppOptions
+    from ikpose.app.gui.main import App, AppOptions
     from ikpose.app.state import Mode
-    from ikpose.fk import forward_kinematics
-    from ikpose.resources import default_skeleton_path
-    from ikpose.skeleton import load_skeleton
+    from ikpose.core.fk import forward_kinematics
+    from ikpose.formats.loading import load_skeleton
+    from ikpose.formats.resources import default_skeleton_path
+    from ikpose.solvers.methods import method_keys
 
     w, h = (int(v) for v in args.size.split("x"))
     skel = load_skeleton(default_skeleton_path())
@@ -79,10 +79,9 @@ def main(argv=None) -> int:
                       screenshot=args.screenshot)
     app = App(state, opts)
     if args.compare or args.overlay:
-        keys = [m.key for m in solving.methods()]
-        keys = [args.solver] + [k for k in ("ccd", "jacobian-analytic", "jacobian-numeric", "dls") if k != args.solver]
-        solving.compare_start(state, keys[:max(2, args.runs)])
-        state.compare.overlay = args.overlay
+        keys = [args.solver] + [k for k in method_keys() if k != args.solver]
+        C.compare_start(state, keys[:max(2, args.runs)])
+        C.set_overlay(state, args.overlay)
     C.frame_all(state)
     t_init = time.perf_counter() - T_PROCESS
     app.run()

@@ -25,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src"))
 
-from ikpose.record import DEFAULT_CRF, DEFAULT_PRESET, open_recorder  # noqa: E402
+from ikpose.video.recorder import DEFAULT_CRF, DEFAULT_PRESET, open_recorder  # noqa: E402
 
 W, H = 1280, 720
 

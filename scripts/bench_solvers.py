@@ -21,8 +21,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from ikpose.fk import forward_kinematics  # noqa: E402
-from ikpose.skeleton import Pose, load_skeleton  # noqa: E402
+from ikpose.core.fk import forward_kinematics  # noqa: E402
+from ikpose.core.skeleton import Pose  # noqa: E402
+from ikpose.formats.loading import load_skeleton
 from ikpose.solvers import Goal, IKProblem, IKSettings, get_solver, pin, solve_batch  # noqa: E402
 
 SKELETONS = [ROOT / "assets" / "asf" / "ikpose_humanoid.asf", ROOT.parent / "shared" / "mocap" / "cmu" / "16.asf"]

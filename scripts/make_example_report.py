@@ -16,8 +16,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from ikpose.cli import main as ikpose_main  # noqa: E402
-from ikpose.resources import default_skeleton_path  # noqa: E402
+from ikpose.cli.main import main as ikpose_main  # noqa: E402
+from ikpose.formats.resources import default_skeleton_path  # noqa: E402
 
 
 def main() -> int:

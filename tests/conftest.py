@@ -69,8 +69,20 @@ def need_gl() -> None:
 
 
 @pytest.fixture(scope="session")
+def gl_context():
+    """The one headless (EGL) OpenGL context of the test session; skips, saying why, where
+    offscreen OpenGL is not available."""
+    need_gl()
+    from ikpose.render import create_offscreen_context
+
+    ctx = create_offscreen_context()
+    yield ctx
+    ctx.release()
+
+
+@pytest.fixture(scope="session")
 def default_asf() -> Path:
-    from ikpose.resources import default_skeleton_path
+    from ikpose.formats.resources import default_skeleton_path
 
     return default_skeleton_path()
 
@@ -84,8 +96,8 @@ def artifacts() -> Path:
 @pytest.fixture(scope="module")
 def skel():
     """The bundled skeleton (modules may define their own ``skel``)."""
-    from ikpose.resources import default_skeleton_path
-    from ikpose.skeleton import load_skeleton
+    from ikpose.formats.loading import load_skeleton
+    from ikpose.formats.resources import default_skeleton_path
 
     return load_skeleton(default_skeleton_path())
 

@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 
 from conftest import AMC_PAIRS, MOCAP, mocap_params, need_mocap
-from ikpose.amc import AmcError, format_amc, load_amc, parse_amc, save_amc
-from ikpose.asf import parse_asf
-from ikpose.skeleton import compile_skeleton, load_skeleton
+from ikpose.errors import AmcError
+from ikpose.formats.amc import format_amc, load_amc, parse_amc, save_amc
+from ikpose.formats.asf import parse_asf
+from ikpose.formats.asf_skeleton import compile_skeleton
+from ikpose.formats.loading import load_skeleton
 from test_asf import GOOD
 
 FRAME_COUNTS = {

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
 from ikpose.app.recording import RecordingController, SolveDriver, default_record_path
-from ikpose.record import RecordError
-from ikpose.skeleton import load_skeleton
+from ikpose.errors import RecordError
+from ikpose.formats.loading import load_skeleton
 
 
 class FakeFramebuffer:
@@ -160,7 +159,7 @@ def skel(default_asf):
 
 
 def _reachable_target(skel, bone="lhand"):
-    from ikpose.fk import forward_kinematics
+    from ikpose.core.fk import forward_kinematics
 
     rng = np.random.default_rng(3)
     pose = skel.rest_pose()
@@ -171,8 +170,9 @@ def _reachable_target(skel, bone="lhand"):
 
 
 def test_solve_and_record_drives_one_step_per_frame_and_stops_itself(tmp_path, skel):
-    from ikpose.offline import method_spec, plan_solve
+    from ikpose.jobs.solve_plan import plan_solve
     from ikpose.solvers import IKSettings
+    from ikpose.solvers.methods import get_method
 
     target = _reachable_target(skel)
     settings = IKSettings(chain_length=3, max_iterations=60)
@@ -194,7 +194,7 @@ def test_solve_and_record_drives_one_step_per_frame_and_stops_itself(tmp_path, s
         rec.on_frame(fb)
     assert not rec.active and rec.error is None and rec.last_saved == str(out)
     # the same frames as the offline planner: frame 0 = start, one step of K per frame, then the hold
-    plan = plan_solve(skel, skel.rest_pose(), "lhand", target, [method_spec(m) for m in methods],
+    plan = plan_solve(skel, skel.rest_pose(), "lhand", target, [get_method(m) for m in methods],
                       settings=settings, iterations_per_frame=K, hold=hold / 30, fps=30)
     assert len(shown_log) == plan.n_frames == fb.reads
     for k, row in enumerate(shown_log):
@@ -223,7 +223,7 @@ def test_stop_mid_solve_keeps_a_valid_file(tmp_path, skel):
 
 
 def test_solver_error_in_driver_is_reported(skel):
-    from ikpose.solvers import IKInputError
+    from ikpose.errors import IKInputError
 
     with pytest.raises(IKInputError):
         SolveDriver(skel, skel.rest_pose(), ["dls"], effector="lhand")

@@ -7,28 +7,23 @@ import numpy as np
 import pytest
 
 pytest.importorskip("moderngl")
-from ikpose.app.camera import OrbitCamera  # noqa: E402
-from ikpose.fk import forward_kinematics  # noqa: E402
-from ikpose.render import OffscreenTarget, RenderError, SkeletonRenderer, create_offscreen_context, scene  # noqa: E402
-from ikpose.resources import default_skeleton_path  # noqa: E402
-from ikpose.skeleton import load_skeleton  # noqa: E402
+from ikpose.core.fk import forward_kinematics  # noqa: E402
+from ikpose.formats.loading import load_skeleton  # noqa: E402
+from ikpose.formats.resources import default_skeleton_path  # noqa: E402
+from ikpose.render import OffscreenTarget, SkeletonRenderer, scene  # noqa: E402
+from ikpose.render.camera import OrbitCamera, fit_camera  # noqa: E402
 
 W, H = 480, 360
 FLAT = scene.SceneStyle(background=(0.1, 0.1, 0.1))
 
 
 @pytest.fixture(scope="module")
-def gl():
-    try:
-        ctx = create_offscreen_context()
-    except RenderError as exc:
-        pytest.skip(f"no offscreen OpenGL: {exc}")
-    target = OffscreenTarget(ctx, W, H, samples=0)
-    r = SkeletonRenderer(ctx)
-    yield ctx, target, r
+def gl(gl_context):
+    target = OffscreenTarget(gl_context, W, H, samples=0)
+    r = SkeletonRenderer(gl_context)
+    yield gl_context, target, r
     r.release()
     target.release()
-    ctx.release()
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +45,7 @@ def near(img, rgb, tol=60):
 def test_scene_pixels(gl, skel):
     fk = forward_kinematics(skel, skel.rest_pose())
     cam = OrbitCamera(yaw=0.0, pitch=0.1)
-    scene.fit_camera(cam, skel, np.r_[fk.starts, fk.ends], W / H)
+    fit_camera(cam, skel, np.r_[fk.starts, fk.ends], W / H)
     img = render(gl, skel, fk, cam, grid=False, show_axes=False)
     bg = np.array([0.1, 0.1, 0.1]) * 255
     fg = np.abs(img - bg).sum(axis=2) > 30
@@ -80,7 +75,7 @@ def test_scene_pixels(gl, skel):
 def test_target_marker_and_split_viewports(gl, skel):
     fk = forward_kinematics(skel, skel.rest_pose())
     cam = OrbitCamera(yaw=0.0, pitch=0.0)
-    scene.fit_camera(cam, skel, np.r_[fk.starts, fk.ends], W / H)
+    fit_camera(cam, skel, np.r_[fk.starts, fk.ends], W / H)
     target = fk.ends[skel.index("lhand")] + np.array([0.0, 8.0, 0.0])
     img = render(gl, skel, fk, cam, effector="lhand", targets=[(target, "target")], grid=False, show_axes=False)
     (x, y), = cam.project(target[None], W, H)[0]
@@ -113,3 +108,29 @@ def test_gui_headless_frames_and_state_file(tmp_path):
     img = np.asarray(Image.open(shot))
     assert img.shape == (500, 800, 3) and img.std() > 10
     assert not (tmp_path / "imgui.ini").exists()
+
+
+def test_gui_headless_compare_mode_draws_every_run_in_its_colour(tmp_path):
+    """`ikpose gui --compare`: two copies side by side, each in its method's colour."""
+    import json
+    import subprocess
+    import sys
+
+    from ikpose.solvers.methods import method_colour
+
+    shot, state = tmp_path / "c.png", tmp_path / "s.json"
+    r = subprocess.run([sys.executable, "-m", "ikpose", "gui", "--headless", "--frames", "4", "--compare",
+                        "--solver", "dls", "--state-out", str(state), "--screenshot", str(shot), "--size", "1000x560"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr[-2000:]
+    d = json.loads(state.read_text())
+    assert d["compare"]["enabled"] and [run["method"] for run in d["compare"]["runs"]] == ["dls", "ccd"]
+    from PIL import Image
+
+    img = np.asarray(Image.open(shot)).astype(int)
+    x, y, w, h = d["viewport"]  # the first of the two side-by-side views
+    for i, key in enumerate(("dls", "ccd")):
+        view = img[y:y + h, x + i * (w + 2):x + i * (w + 2) + w]
+        # the label's colour square is drawn in exactly the method's colour
+        hits = np.all(np.abs(view - np.array(method_colour(key))) <= 2, axis=-1)
+        assert hits.sum() >= 30, (key, int(hits.sum()))

@@ -13,6 +13,7 @@ from ikpose.app import solving
 from ikpose.app.state import Mode
 from ikpose.app.statefile import state_dict, write_atomic, write_state
 from ikpose.app.undo import UndoStack
+from ikpose.solvers.methods import method_keys
 
 
 def hand_pixel(st, bone="lhand"):
@@ -129,7 +130,7 @@ def test_pins_hold_while_dragging_another_goal(st):
     assert {g.bone for g in st.goals} == {"lhand", "head"}
 
 
-@pytest.mark.parametrize("key", ["ccd", "jacobian-analytic", "jacobian-numeric", "dls"])
+@pytest.mark.parametrize("key", method_keys())
 def test_every_method_moves_the_hand(skel, key):
     st = C.new_state(skel)
     C.set_method(st, key)
@@ -202,7 +203,7 @@ def test_load_amc_and_save_round_trip(st, tmp_path):
 
 
 def test_compare_mode_runs_each_method(st):
-    solving.compare_start(st, ["dls", "ccd"])
+    C.compare_start(st, ["dls", "ccd"])
     assert len(C.view_rects(st)) == 2
     drag(st, "lhand", -40, -60)
     for _ in range(60):
@@ -212,7 +213,7 @@ def test_compare_mode_runs_each_method(st):
     assert all(r.stats.total_iterations > 0 and len(r.stats.history) > 1 for r in runs)
     d = state_dict(st)
     assert d["compare"]["enabled"] and len(d["compare"]["runs"]) == 2
-    solving.compare_stop(st)
+    C.compare_stop(st)
     assert len(C.view_rects(st)) == 1
 
 

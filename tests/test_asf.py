@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 from conftest import ASF_FILES, mocap_params, need_mocap
-from ikpose.asf import AsfError, load_asf, parse_asf
-from ikpose.skeleton import compile_skeleton, load_skeleton
-from ikpose.textio import MAX_FILE_BYTES
+from ikpose.errors import AsfError
+from ikpose.formats.asf import load_asf, parse_asf
+from ikpose.formats.asf_skeleton import compile_skeleton
+from ikpose.formats.loading import load_skeleton
+from ikpose.formats.textio import MAX_FILE_BYTES
 
 GOOD = """\
 # a comment line
@@ -209,7 +211,7 @@ def test_ten_thousand_bone_chain_loads_without_recursion():
     t0 = time.perf_counter()
     skel = compile_skeleton(parse_asf("\n".join(parts)))
     assert skel.n_bones == n + 1 and skel.chain(f"b{n - 1}").shape == (n + 1,)
-    from ikpose.fk import forward_kinematics
+    from ikpose.core.fk import forward_kinematics
 
     ends = forward_kinematics(skel, skel.rest_pose()).ends
     assert ends[-1, 1] == pytest.approx(n)

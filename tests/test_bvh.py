@@ -1,4 +1,4 @@
-"""Tests for ikpose.bvh (BVH reader, writer, forward kinematics)."""
+"""Tests for ikpose.formats.bvh, bvh_parse, bvh_fk (BVH reader, writer, forward kinematics)."""
 
 from __future__ import annotations
 
@@ -9,21 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ikpose import bvh as bvhmod
-from ikpose.bvh import (
-    Bvh,
-    BvhError,
-    BvhJoint,
-    bvh_fk,
-    bvh_rest_positions,
-    euler_matrix,
-    format_bvh,
-    parse_bvh,
-    read_bvh,
-    write_bvh,
-)
-
 from conftest import MOCAP  # noqa: E402  (honours IKPOSE_MOCAP)
+from ikpose.errors import BvhError
+from ikpose.formats import bvh_parse as bvhmod
+from ikpose.formats.bvh import Bvh, BvhJoint, format_bvh, write_bvh
+from ikpose.formats.bvh_fk import bvh_fk, bvh_rest_positions, euler_matrix
+from ikpose.formats.bvh_parse import parse_bvh, read_bvh
+
 SHARED_BVH = MOCAP / "bvh" / "imusim_16_15.bvh"
 
 ASF_BONES_IN_BVH = [

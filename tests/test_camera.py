@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from ikpose.app.camera import OrbitCamera, depth_drag, drag_plane_point
+from ikpose.render.camera import OrbitCamera, depth_drag, drag_plane_point
 
 W, H = 640, 360
 

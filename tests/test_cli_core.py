@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from conftest import SRC, need_mocap
-from ikpose.amc import load_amc
-from ikpose.fk import forward_kinematics
-from ikpose.skeleton import load_skeleton
+from ikpose.core.fk import forward_kinematics
+from ikpose.formats.amc import load_amc
+from ikpose.formats.loading import load_skeleton
 
 
 def ikpose(*args, check=True):
@@ -27,7 +27,7 @@ def test_fk_json_contract_for_amc_frame():
     out = json.loads(ikpose("fk", m / "cmu/16.asf", "--amc", m / "cmu/16_15.amc", "--frame", 5, "--json").stdout)
     assert set(out) == {"units", "bones", "frames"} and out["units"] == "file"
     skel = load_skeleton(m / "cmu/16.asf")
-    assert out["bones"][0] == "root" and out["bones"] == ["root"] + [b.name for b in skel.asf.bones]
+    assert out["bones"][0] == "root" and out["bones"] == ["root"] + [b.name for b in skel.source.bones]
     (frame,) = out["frames"]
     assert frame["frame"] == 5 and set(frame) == {"frame", "start", "end"}
     fk = forward_kinematics(skel, load_amc(m / "cmu/16_15.amc", skel).pose_at(5))

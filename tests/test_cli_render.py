@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import gl_error
-from ikpose.cli import main
+from ikpose.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 pytest.importorskip("moderngl")
@@ -60,8 +60,9 @@ def test_render_png_sequence_and_jacobian_flag(tmp_path, default_asf):
 
 
 def test_play_motion(tmp_path, default_asf):
-    from ikpose.amc import save_amc
-    from ikpose.skeleton import Pose, load_skeleton
+    from ikpose.core.skeleton import Pose
+    from ikpose.formats.amc import save_amc
+    from ikpose.formats.loading import load_skeleton
 
     skel = load_skeleton(default_asf)
     F = 25

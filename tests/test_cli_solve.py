@@ -14,6 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = ROOT / "assets" / "asf" / "ikpose_humanoid.asf"
 from conftest import MOCAP  # noqa: E402  (honours IKPOSE_MOCAP)
+
 KEYS = {"solver", "converged", "reason", "iterations", "error", "effector", "history", "time_ms", "pose"}
 
 
@@ -32,9 +33,9 @@ def skel_path():
 
 @pytest.mark.parametrize("solver,jac", [("dls", "analytic"), ("jacobian", "numeric"), ("ccd", "analytic")])
 def test_json_contract(skel_path, solver, jac, tmp_path):
-    from ikpose.amc import load_amc
-    from ikpose.fk import forward_kinematics
-    from ikpose.skeleton import load_skeleton
+    from ikpose.core.fk import forward_kinematics
+    from ikpose.formats.amc import load_amc
+    from ikpose.formats.loading import load_skeleton
 
     skel = load_skeleton(skel_path)
     rest = forward_kinematics(skel, skel.rest_pose()).ends[skel.index("lhand")]
@@ -61,8 +62,8 @@ def test_json_contract(skel_path, solver, jac, tmp_path):
     written = motion.poses[0]
     for name, vals in obj["pose"]["bones"].items():
         np.testing.assert_allclose(np.radians(vals), written.dofs[skel.dof_slice(name)], atol=1e-9)
-        assert len(vals) == len(skel.asf.bone(name).dofs)
-    assert set(obj["pose"]["bones"]) == {b.name for b in skel.asf.bones if b.dofs}
+        assert len(vals) == len(skel.source.bone(name).dofs)
+    assert set(obj["pose"]["bones"]) == {b.name for b in skel.source.bones if b.dofs}
     np.testing.assert_allclose(obj["pose"]["root"][:3], written.root_translation, atol=1e-9)
 
 

@@ -9,12 +9,12 @@ import re
 import numpy as np
 import pytest
 
-from ikpose.cli import main
-from ikpose.offline import method_keys, method_spec
-from ikpose.report import default_effectors, drag_path, problem_for, sample_targets
 from conftest import need_gl
-from ikpose.skeleton import load_skeleton
+from ikpose.cli.main import main
+from ikpose.formats.loading import load_skeleton
+from ikpose.jobs.report.experiments import default_effectors, drag_path, problem_for, sample_targets
 from ikpose.solvers import get_solver
+from ikpose.solvers.methods import get_method, method_keys
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def test_report_numbers_match_a_direct_run(report, default_asf):
         targets, _ = sample_targets(skel, e, 4, 7)
         assert np.allclose(er["targets"], targets)
         for key, m in er["methods"].items():
-            spec = method_spec(key)
+            spec = get_method(key)
             solver = get_solver(spec.solver)
             problem = problem_for(skel, e, spec, 40, targets[0])
             direct = [solver.solve(problem.with_targets(t[None]), skel.rest_pose()) for t in targets]

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ikpose import resources
-from ikpose.resources import default_skeleton_path
+from ikpose.formats import resources
+from ikpose.formats.resources import default_skeleton_path
 
 ASF = Path(__file__).resolve().parents[1] / "assets" / "asf" / "ikpose_humanoid.asf"
 RAW_TO_M = 0.0254 / 0.45

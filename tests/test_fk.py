@@ -6,11 +6,14 @@ import numpy as np
 import pytest
 
 from conftest import need_mocap
-from ikpose.amc import load_amc
-from ikpose.asf import parse_asf
-from ikpose.bvh import bvh_fk, read_bvh
-from ikpose.fk import forward_kinematics
-from ikpose.skeleton import Pose, compile_skeleton, load_skeleton
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.skeleton import Pose
+from ikpose.formats.amc import load_amc
+from ikpose.formats.asf import parse_asf
+from ikpose.formats.asf_skeleton import compile_skeleton
+from ikpose.formats.bvh_fk import bvh_fk
+from ikpose.formats.bvh_parse import read_bvh
+from ikpose.formats.loading import load_skeleton
 
 CM_PER_RAW = 2.54 / 0.45  # imusim's BVH is in cm; CMU raw units are inches * 0.45
 
@@ -183,7 +186,7 @@ def test_metres_conversion_follows_cmu_rule():
 def test_vicon_root_order_rz_ry_rx_means_rx_ry_rz_product():
     """``order TX TY TZ RZ RY RX``: the AMC root values come as rz, ry, rx and the root's
     rotation is R = Rx Ry Rz (RZ applied first), not the CMU Rz Ry Rx."""
-    from ikpose.rotations import rotation_about
+    from ikpose.core.rotations import rotation_about
 
     m = need_mocap()
     skel = load_skeleton(m / "other/vicon_fullbody5_B0035.asf")
@@ -206,3 +209,14 @@ def test_vicon_root_order_rz_ry_rx_means_rx_ry_rz_product():
     # upright: the head is well above the root in the first frame (the wrong order tips it over)
     f1 = forward_kinematics(skel, frame)
     assert f1.ends[skel.index("head"), 1] - f1.ends[0, 1] > 0.3 * np.ptp(f1.ends[:, 1])
+
+
+def test_skeleton_height_is_the_rest_pose_extent_by_fk(default_asf):
+    """Two routes: the skeleton's own rest extent and the extent of FK of the rest pose."""
+    from conftest import ASF_FILES
+
+    for path in [default_asf, *ASF_FILES]:
+        skel = load_skeleton(path)
+        fk = forward_kinematics(skel, skel.rest_pose())
+        extent = float(np.max(np.ptp(np.concatenate([fk.starts, fk.ends]), axis=0)))
+        assert skel.height == pytest.approx(extent, rel=1e-12), path

@@ -19,9 +19,9 @@ def run_app_script(tmp_path, script: str, frames: int, *extra: str) -> subproces
 import sys
 sys.argv = ["ikpose"]
 from ikpose.app import commands as C
-from ikpose.app.main import App, AppOptions
-from ikpose.resources import default_skeleton_path
-from ikpose.skeleton import load_skeleton
+from ikpose.app.gui.main import App, AppOptions
+from ikpose.formats.resources import default_skeleton_path
+from ikpose.formats.loading import load_skeleton
 skel = load_skeleton(default_skeleton_path())
 state = C.new_state(skel, window=(1000, 560))
 {script}
@@ -44,9 +44,10 @@ def hook(app, frame):
         C.select(st, "lhand")
         C.set_target(st, "lhand", C.end_position(st, "lhand") + np.array([-4.0, -12.0, 6.0]))
         st.solve_pending = False  # nothing solved yet: the recording shows the whole solve
-        p = app.panels
+        from ikpose.app.gui.panels.record import solve_and_record
+        p = app.ui
         p.rec_path, p.rec_fps, p.rec_ipf, p.rec_hold = {str(out)!r}, 10, 1, 0.5
-        p.solve_and_record()
+        solve_and_record(app.ui, st)
     if frame > 1 and not app.rec.active and not getattr(app, "_done", False):
         app._done = True
         print("FRAMES", app.rec.last_frames, "ITER", st.stats.iterations, "ERR", st.stats.error, flush=True)
@@ -59,7 +60,7 @@ def hook(app, frame):
     # start frame + one frame per solver iteration + 0.5 s hold at 10 fps
     assert len(frames) == int(n_frames) == 1 + int(iters) + 5
     assert float(err) < 0.05
-    from ikpose.app.panels import panel_widths
+    from ikpose.app.gui.widgets import panel_widths
 
     lw, rw = panel_widths(1000)
     assert frames.shape[2] == 1000 - lw - rw  # the 3D view between the side panels
@@ -73,8 +74,9 @@ def test_record_then_close_window_mid_recording_leaves_valid_file(tmp_path):
     script = f"""
 def hook(app, frame):
     if frame == 2:
-        app.panels.rec_path = {str(out)!r}
-        app.panels.toggle_record()
+        from ikpose.app.gui.panels.record import toggle_record
+        app.ui.rec_path = {str(out)!r}
+        toggle_record(app.ui, app.state)
         assert app.rec.active, app.rec.error
     if frame == 10:
         C.set_view(app.state, "left")
@@ -90,8 +92,9 @@ def test_bad_record_path_is_reported_and_app_keeps_running(tmp_path):
     script = f"""
 def hook(app, frame):
     if frame == 2:
-        app.panels.rec_path = {str(tmp_path / "no" / "such" / "dir" / "x.mp4")!r}
-        app.panels.toggle_record()
+        from ikpose.app.gui.panels.record import toggle_record
+        app.ui.rec_path = {str(tmp_path / "no" / "such" / "dir" / "x.mp4")!r}
+        toggle_record(app.ui, app.state)
     if frame == 5:
         print("ACTIVE", app.rec.active, "MSG", [m.text for m in app.state.messages if m.kind == "error"], flush=True)
 """

@@ -8,13 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ikpose.asf import parse_asf
-from ikpose.fk import dof_axes, forward_kinematics, position_jacobian
-from ikpose.skeleton import Pose, compile_skeleton, load_skeleton
-from ikpose.solvers import IKProblem, Goal, numeric_jacobian
+from conftest import MOCAP  # noqa: E402  (honours IKPOSE_MOCAP)
+from ikpose.core.fk import dof_axes, forward_kinematics, position_jacobian
+from ikpose.core.skeleton import Pose
+from ikpose.formats.asf import parse_asf
+from ikpose.formats.asf_skeleton import compile_skeleton
+from ikpose.formats.loading import load_skeleton
+from ikpose.solvers import Goal, IKProblem, numeric_jacobian
 from ikpose.solvers.kinematics import PathModel
 
-from conftest import MOCAP  # noqa: E402  (honours IKPOSE_MOCAP)
 BUNDLED = Path(__file__).resolve().parents[1] / "assets" / "asf" / "ikpose_humanoid.asf"
 
 

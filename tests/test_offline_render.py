@@ -1,4 +1,4 @@
-"""Headless rendering (ikpose.offline): solve videos, compare panels, motion playback.
+"""Headless rendering (ikpose.jobs.clips): solve videos, compare panels, motion playback.
 
 Small sizes (480x360 and less) and few frames, so the module runs in a few seconds.
 """
@@ -10,14 +10,17 @@ import math
 import numpy as np
 import pytest
 
-from ikpose.fk import forward_kinematics
-from ikpose.skeleton import Pose, load_skeleton
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.skeleton import Pose
+from ikpose.formats.loading import load_skeleton
 from ikpose.solvers import IKSettings
 
 pytest.importorskip("moderngl")
-from ikpose import offline  # noqa: E402
-from ikpose.offline import method_spec, plan_solve, render_motion, render_solve  # noqa: E402
 from conftest import need_gl  # noqa: E402
+from ikpose.jobs.clips import motion_frame_indices, render_motion, render_solve, solve_panels  # noqa: E402
+from ikpose.jobs.progress import Progress  # noqa: E402
+from ikpose.jobs.solve_plan import plan_solve  # noqa: E402
+from ikpose.solvers.methods import get_method, method_colour, method_keys  # noqa: E402
 
 W, H = 480, 360
 
@@ -81,7 +84,7 @@ def test_solve_video_mp4_frames_motion_and_effector_at_target(tmp_path, skel):
     target = reachable_target(skel)
     settings = IKSettings(chain_length=3)
     hold, fps, k = 0.5, 24, 1
-    plan = plan_solve(skel, skel.rest_pose(), "lhand", target, [method_spec("dls")], settings=settings,
+    plan = plan_solve(skel, skel.rest_pose(), "lhand", target, [get_method("dls")], settings=settings,
                       iterations_per_frame=k, hold=hold, fps=fps)
     assert plan.tracks[0].reasons[-1] == "converged"
     n = expected_frames(plan, hold, fps, k)
@@ -118,7 +121,7 @@ def test_solve_video_mp4_frames_motion_and_effector_at_target(tmp_path, skel):
 def test_iterations_per_frame_and_gif(tmp_path, skel):
     target = reachable_target(skel, "rfoot", seed=5)
     k, hold, fps = 3, 0.25, 20
-    plan = plan_solve(skel, skel.rest_pose(), "rfoot", target, [method_spec("ccd")],
+    plan = plan_solve(skel, skel.rest_pose(), "rfoot", target, [get_method("ccd")],
                       settings=IKSettings(chain_length=3, max_iterations=40), iterations_per_frame=k, hold=hold, fps=fps)
     t = plan.tracks[0]
     assert all(0 < b - a <= k for a, b in zip(t.iterations[:-1], t.iterations[1:]))
@@ -138,7 +141,7 @@ def test_iterations_per_frame_and_gif(tmp_path, skel):
 def test_compare_panels_labelled_and_all_chase_the_same_target(tmp_path, skel):
     target = reachable_target(skel, seed=11)
     keys = ["ccd", "jacobian-numeric", "dls"]
-    plan = plan_solve(skel, skel.rest_pose(), "lhand", target, [method_spec(k) for k in keys],
+    plan = plan_solve(skel, skel.rest_pose(), "lhand", target, [get_method(k) for k in keys],
                       settings=IKSettings(chain_length=3, max_iterations=30), iterations_per_frame=2, hold=0.1, fps=20)
     # every copy starts from the same pose and chases the same target
     assert all(np.array_equal(t.poses[0].dofs, plan.tracks[0].poses[0].dofs) for t in plan.tracks)
@@ -152,7 +155,7 @@ def test_compare_panels_labelled_and_all_chase_the_same_target(tmp_path, skel):
     for i, ((x, y, w, h), key) in enumerate(zip(st.viewports, keys)):
         top = 300 - (y + h)
         box = last[top:top + 80, x:x + w]
-        accent = np.array(offline.method_color(key, i))
+        accent = np.array(method_colour(key, i))
         assert np.sum(np.all(box == accent, axis=-1)) > 20, key  # the panel's accent bar
         assert np.sum(np.all(box > 200, axis=-1)) > 25, key  # white title text
         # the panel's copy reached (or got close to) the target
@@ -166,26 +169,26 @@ def test_compare_panels_labelled_and_all_chase_the_same_target(tmp_path, skel):
 
 def test_labels_match_the_plan(skel):
     target = reachable_target(skel)
-    plan = plan_solve(skel, skel.rest_pose(), "lhand", target, [method_spec("ccd"), method_spec("jacobian")],
+    plan = plan_solve(skel, skel.rest_pose(), "lhand", target, [get_method("ccd"), get_method("jacobian")],
                       settings=IKSettings(chain_length=3, max_iterations=20))
-    panels = offline.solve_panels(plan, 3)
+    panels = solve_panels(plan, 3)
     assert [p.title for p in panels] == ["CCD", "Jacobian pinv (analytic)"]
     assert panels[0].lines[0] == f"iteration {plan.tracks[0].iterations[3]}"
     assert panels[1].lines[1].startswith(f"error {plan.tracks[1].errors[min(3, len(plan.tracks[1].errors) - 1)]:.3g}")
 
 
 def test_method_names():
-    assert offline.method_keys()[:4] == ["ccd", "jacobian-analytic", "jacobian-numeric", "dls"]
-    assert method_spec("jacobian", jacobian="numeric").key == "jacobian-numeric"
-    assert dict(method_spec("jacobian-numeric").overrides) == {"jacobian": "numeric"}
+    assert method_keys()[:4] == ["ccd", "jacobian-analytic", "jacobian-numeric", "dls"]
+    assert get_method("jacobian", jacobian="numeric").key == "jacobian-numeric"
+    assert dict(get_method("jacobian-numeric").overrides) == {"jacobian": "numeric"}
     with pytest.raises(Exception, match="unknown solver"):
-        method_spec("fabrik-9000")
+        get_method("fabrik-9000")
     with pytest.raises(Exception, match="unknown solver"):
-        method_spec("jacobian-symbolic")
+        get_method("jacobian-symbolic")
 
 
 def test_motion_playback_frames(tmp_path, skel):
-    from ikpose.amc import Motion
+    from ikpose.formats.amc import Motion
 
     F = 61
     dofs = np.zeros((F, skel.n_dofs))
@@ -194,7 +197,7 @@ def test_motion_playback_frames(tmp_path, skel):
     root = np.tile(skel.rest_pose().root_translation, (F, 1))
     root[:, 2] += np.linspace(0, 10, F)
     motion = Motion("walk.amc", np.arange(1, F + 1), Pose(root, dofs), True)
-    idx = offline.motion_frame_indices(F, 120.0, 30.0)
+    idx = motion_frame_indices(F, 120.0, 30.0)
     assert len(idx) == 16 and idx[0] == 0 and idx[-1] == 60 and np.all(np.diff(idx) == 4)
     out = tmp_path / "motion.mp4"
     st = render_motion(skel, motion, out, fps=30, motion_fps=120, size=(320, 240), progress=False)
@@ -211,7 +214,7 @@ def test_progress_bar_text():
     import io
 
     s = io.StringIO()
-    p = offline.Progress(8, "render", stream=s)
+    p = Progress(8, "render", stream=s)
     for i in range(1, 9):
         p.update(i)
     p.finish()

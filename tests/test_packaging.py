@@ -1,4 +1,4 @@
-"""The wheel ships the bundled skeleton where ``ikpose.resources`` looks for it."""
+"""The wheel ships the bundled skeleton where ``ikpose.formats.resources`` looks for it."""
 
 import subprocess
 import sys
@@ -15,8 +15,8 @@ def test_wheel_contains_the_default_skeleton_and_entry_point(tmp_path):
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
         assert "ikpose/assets/asf/ikpose_humanoid.asf" in names
-        assert "ikpose/resources.py" in names and "ikpose/__main__.py" in names
+        assert "ikpose/formats/resources.py" in names and "ikpose/__main__.py" in names
         entry = next(n for n in names if n.endswith("entry_points.txt"))
-        assert "ikpose = ikpose.cli:main" in z.read(entry).decode()
+        assert "ikpose = ikpose.cli.main:main" in z.read(entry).decode()
         asset = z.read("ikpose/assets/asf/ikpose_humanoid.asf")
     assert asset == (ROOT / "assets" / "asf" / "ikpose_humanoid.asf").read_bytes()

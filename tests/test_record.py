@@ -1,4 +1,4 @@
-"""Tests for ikpose.record: decode what was written and check count, size, timing and content."""
+"""Tests for ikpose.video (recorder and sinks): decode what was written and check count, size, timing and content."""
 
 from __future__ import annotations
 
@@ -10,14 +10,13 @@ import textwrap
 import time
 from pathlib import Path
 
+import imageio_ffmpeg
 import numpy as np
 import pytest
 from PIL import Image, ImageSequence
 
-import imageio_ffmpeg
-
-from ikpose.errors import IkposeError
-from ikpose.record import FixedStepClock, Format, RecordError, frame_times, open_recorder
+from ikpose.errors import IkposeError, RecordError
+from ikpose.video.recorder import FixedStepClock, Format, frame_times, open_recorder
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 W, H = 160, 120
@@ -122,16 +121,16 @@ def test_mp4_size_option_resizes(tmp_path):
 
 
 def test_mp4_failure_keeps_existing_file(tmp_path, monkeypatch):
-    import ikpose.record as record
+    import ikpose.video.sinks as sinks
 
     out = tmp_path / "keep.mp4"
     out.write_bytes(b"precious")
     with pytest.raises(RecordError, match="preset"):
         open_recorder(out, fps=10, preset="no-such-preset")
-    real = record._Mp4Sink.command
+    real = sinks.Mp4Sink.command
     # An encoder option ffmpeg rejects: it exits as soon as it sees the first frame.
     monkeypatch.setattr(
-        record._Mp4Sink, "command", lambda self, w, h: real(self, w, h)[:-3] + ["-x264opts", "bogus=1", "-f", "mp4", str(self.tmp)]
+        sinks.Mp4Sink, "command", lambda self, w, h: real(self, w, h)[:-3] + ["-x264opts", "bogus=1", "-f", "mp4", str(self.tmp)]
     )
     rec = open_recorder(out, fps=10)
     t0 = time.monotonic()
@@ -269,7 +268,7 @@ RECORD_SCRIPT = textwrap.dedent(
     """
     import sys, time, numpy as np
     sys.path.insert(0, {src!r})
-    from ikpose.record import open_recorder
+    from ikpose.video.recorder import open_recorder
     rec = open_recorder({out!r}, fps=20)
     try:
         for k in range(100000):
@@ -384,7 +383,7 @@ def test_atexit_closes_forgotten_recorder(tmp_path, name):
         f"""
         import sys, numpy as np
         sys.path.insert(0, {SRC!r})
-        from ikpose.record import open_recorder
+        from ikpose.video.recorder import open_recorder
         rec = open_recorder({str(out)!r}, fps=10)
         for k in range(12):
             rec.write(np.full((120, 160, 3), 20 * k, np.uint8))
@@ -401,7 +400,7 @@ def test_atexit_closes_forgotten_recorder(tmp_path, name):
 
 
 def test_finished_files_get_normal_permissions(tmp_path):
-    from ikpose.textio import NEW_FILE_MODE
+    from ikpose.formats.textio import NEW_FILE_MODE
 
     frame = np.zeros((32, 48, 3), np.uint8)
     for name in ("a.gif", "a.mp4"):

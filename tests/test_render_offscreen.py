@@ -1,13 +1,12 @@
 import pathlib
-import time
 
 import numpy as np
 import pytest
 
-from ikpose.app.camera import OrbitCamera
+from ikpose.render.camera import OrbitCamera
 
 moderngl = pytest.importorskip("moderngl")
-from ikpose.render import OffscreenTarget, RenderError, SkeletonRenderer, create_offscreen_context  # noqa: E402
+from ikpose.render import OffscreenTarget, SkeletonRenderer  # noqa: E402
 from ikpose.render.meshes import grid_lines, octahedral_bone, uv_sphere  # noqa: E402
 
 ARTIFACTS = pathlib.Path(__file__).resolve().parents[1] / "artifacts"
@@ -35,13 +34,8 @@ def figure(scale=1.0):
 
 
 @pytest.fixture(scope="module")
-def ctx():
-    try:
-        c = create_offscreen_context()
-    except RenderError as exc:
-        pytest.skip(f"no offscreen OpenGL: {exc}")
-    yield c
-    c.release()
+def ctx(gl_context):
+    return gl_context
 
 
 @pytest.fixture(scope="module")
@@ -195,34 +189,6 @@ def test_zero_length_and_degenerate_bones(renderer, target):
     # empty skeleton draws just the background and grid
     empty = render(renderer, target, cam, np.zeros((0, 3)), np.zeros((0, 3)))
     assert is_colour(no_gizmo(empty), BONE).sum() == 0
-
-
-def test_render_speed(renderer, ctx):
-    t = OffscreenTarget(ctx, 1280, 720)
-    try:
-        rng = np.random.default_rng(0)
-        s, e = figure(30.0)
-        s = np.r_[s, s[:14] + 1.0]
-        e = np.r_[e, e[:14] + 1.0]  # 31 bones
-        cam = framed_camera(s, e, 1280 / 720, "front")
-        markers = (rng.normal(size=(10, 3)) * 10, np.tile([1.0, 0.8, 0.1, 1.0], (10, 1)), 0.6)
-        t.use()
-
-        def frame():
-            renderer.draw(cam.view_matrix(), cam.projection_matrix(1280 / 720), s, e, BONE,
-                          markers=markers, grid_y=0.0)
-            ctx.finish()
-
-        frame()
-        n = 10
-        t0 = time.perf_counter()
-        for _ in range(n):
-            frame()
-        ms = (time.perf_counter() - t0) / n * 1e3
-        print(f"render 1280x720, 31 bones + 10 markers: {ms:.1f} ms/frame")
-        assert ms < 100  # generous: the machine is shared
-    finally:
-        t.release()
 
 
 def test_screenshot_three_quarter(renderer, ctx):

@@ -6,13 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ikpose.rotations import (
-    axis_angle_matrix,
-    euler_to_matrix,
-    matrix_to_euler,
-    parse_axis_order,
-    rotation_about,
-)
+from ikpose.core.rotations import axis_angle_matrix, euler_to_matrix, matrix_to_euler, parse_axis_order, rotation_about
 
 ORDERS3 = ["".join(p) for p in itertools.permutations("xyz")]
 ORDERS_ANY = ORDERS3 + ["x", "y", "z", "xy", "zx", "yz", "zy"]

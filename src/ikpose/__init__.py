@@ -1,9 +1,74 @@
-"""ikpose: pose articulated characters from Acclaim ASF/AMC files with inverse kinematics.
+"""ikpose: pose articulated characters (Acclaim ASF/AMC) with inverse kinematics.
 
-The package root imports nothing heavy: the numpy core lives in ``ikpose.asf``,
-``ikpose.amc``, ``ikpose.skeleton``, ``ikpose.fk``, ``ikpose.rotations`` and
-``ikpose.solvers``; the GUI (``ikpose.app``) and renderer (``ikpose.render``) are
-imported only when used.
+The public face, no GL::
+
+    import ikpose
+
+    skel = ikpose.load_skeleton("16.asf")
+    pose = skel.rest_pose()
+    goals = [ikpose.Goal("lhand", (10.0, 20.0, 5.0)), ikpose.pin(skel, pose, "lfoot")]
+    problem = ikpose.IKProblem.build(skel, goals, ikpose.IKSettings(tolerance=1e-3))
+    result = ikpose.get_solver("dls").solve(problem, pose)
+    result.pose, result.error, result.converged, result.iterations
+
+Names load on first use, so ``import ikpose`` is cheap; the layers underneath are
+``ikpose.core`` (numpy), ``ikpose.formats`` (files), ``ikpose.solvers`` (IK) and, above them,
+rendering, video, jobs, the app and the CLI (see docs/ARCHITECTURE.md).
 """
 
+from __future__ import annotations
+
+import importlib
+
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    # files
+    "load_skeleton": "ikpose.formats.loading",
+    "load_motion": "ikpose.formats.loading",
+    "save_motion": "ikpose.formats.loading",
+    "Motion": "ikpose.formats.amc",
+    # the model
+    "Skeleton": "ikpose.core.skeleton",
+    "Pose": "ikpose.core.skeleton",
+    "forward_kinematics": "ikpose.core.fk",
+    # solving
+    "Goal": "ikpose.solvers.problem",
+    "IKProblem": "ikpose.solvers.problem",
+    "IKSettings": "ikpose.solvers.problem",
+    "pin": "ikpose.solvers.problem",
+    "PIN_WEIGHT": "ikpose.solvers.problem",
+    "SolveResult": "ikpose.solvers.result",
+    "StopReason": "ikpose.solvers.result",
+    "get_solver": "ikpose.solvers",
+    "solver_names": "ikpose.solvers",
+    "solve_batch": "ikpose.solvers",
+    "get_method": "ikpose.solvers.methods",
+    "methods": "ikpose.solvers.methods",
+    # errors
+    "IkposeError": "ikpose.errors",
+    "ParseError": "ikpose.errors",
+    "AsfError": "ikpose.errors",
+    "AmcError": "ikpose.errors",
+    "BvhError": "ikpose.errors",
+    "WriteError": "ikpose.errors",
+    "SkeletonError": "ikpose.errors",
+    "IKInputError": "ikpose.errors",
+    "RecordError": "ikpose.errors",
+    "UsageError": "ikpose.errors",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ikpose' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(list(globals()) + __all__)

@@ -1,5 +1,5 @@
 """``python -m ikpose`` is the same as the ``ikpose`` command."""
 
-from ikpose.cli import main
+from ikpose.cli.main import main
 
 raise SystemExit(main())

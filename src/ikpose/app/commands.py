@@ -1,28 +1,48 @@
 """Commands: every change the user can make to the :class:`AppState` (pure: no GL).
 
-Input handling (:mod:`ikpose.app.input`) and the panels call these; tests call them
-directly. Each command that changes the pose or the goals records one undo step.
-Coordinates are window pixels (origin top-left, as glfw reports the cursor).
+Input handling (:mod:`ikpose.app.input`) and the panels change the state only through
+these; tests call them directly. Each command that changes the pose or the goals records
+one undo step. Coordinates are window pixels (origin top-left, as glfw reports the cursor).
+
+The commands of compare mode (:mod:`ikpose.app.compare`), files (:mod:`ikpose.app.files`)
+and the camera (:mod:`ikpose.app.view`) live in those modules and are re-exported here,
+so a caller needs this one module. (A little over 400 lines: one short function per user
+action.)
 """
 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
-from ikpose.amc import load_amc, save_amc
-from ikpose.app.camera import depth_drag, drag_plane_point
-from ikpose.app.picking import pick_point, ray_capsule_entry
-from ikpose.app.state import AppGoal, AppState, Drag, Mode
+from ikpose.app.compare import (
+    add_run,
+    compare_restart,
+    compare_start,
+    compare_stop,
+    remove_run,
+    run_colour,
+    set_overlay,
+    set_run_method,
+    sync_compare,
+    toggle_compare,
+)
+from ikpose.app.files import load_amc_file, load_skeleton_file, save_pose
+from ikpose.app.state import AppState, Drag, Mode
+from ikpose.app.view import bone_pixels, frame_all, pick, rect_at, set_view, view_rects
+from ikpose.core.skeleton import Pose
 from ikpose.errors import IkposeError
-from ikpose.fk import forward_kinematics
-from ikpose.render.viewgeom import pick_radii, skeleton_size, split_viewports
-from ikpose.skeleton import Pose, load_skeleton
-from ikpose.solvers import PIN_WEIGHT, IKSettings
+from ikpose.render.camera import depth_drag, drag_plane_point
+from ikpose.solvers import PIN_WEIGHT, Goal, IKSettings
+from ikpose.solvers.methods import get_method, methods
+
+__all__ = [  # the re-exported commands and queries, besides the ones defined here
+    "add_run", "bone_pixels", "compare_restart", "compare_start", "compare_stop", "frame_all", "load_amc_file",
+    "load_skeleton_file", "pick", "rect_at", "remove_run", "run_colour", "save_pose", "set_overlay", "set_run_method",
+    "set_view", "sync_compare", "toggle_compare", "view_rects",
+]
 
 # ---------------------------------------------------------------------------------------------
 # creation
@@ -44,87 +64,15 @@ def new_state(skeleton, pose=None, *, skeleton_path: str = "", motion=None, moti
     return st
 
 
-# ---------------------------------------------------------------------------------------------
-# viewports and picking
-
-
-def view_rects(state: AppState) -> list[tuple[int, int, int, int]]:
-    """Window rectangles (x, y-from-top, w, h) of the 3D views: one, or one per compare run
-    side by side (ghost overlay: one)."""
-    x, y, w, h = state.viewport
-    c = state.compare
-    n = len(c.runs) if (c.enabled and not c.overlay and c.runs) else 1
-    if n <= 3 or w < 2 * 200:  # up to 3 side by side; 4 in a 2 x 2 grid ...
-        return [(x + vx, y, vw, vh) for vx, _, vw, vh in split_viewports(w, h, n, gap=2)]
-    cols = int(math.ceil(math.sqrt(n)))  # 3-4 runs: a 2 x 2 grid, 5-6: 3 x 2 ...
-    rows = int(math.ceil(n / cols))
-    out = []
-    for k in range(n):
-        r, col = divmod(k, cols)
-        cx = split_viewports(w, 1, cols, gap=2)[col]
-        cy = split_viewports(h, 1, rows, gap=2)[r]
-        out.append((x + cx[0], y + cy[0], cx[2], cy[2]))
-    return out
-
-
-def rect_at(state: AppState, px: float, py: float) -> int | None:
-    for i, (x, y, w, h) in enumerate(view_rects(state)):
-        if x <= px < x + w and y <= py < y + h:
-            return i
-    return None
-
-
-def fk_for_view(state: AppState, i: int):
-    c = state.compare
-    if c.enabled and not c.overlay and c.runs and i < len(c.runs):
-        return forward_kinematics(state.skeleton, c.runs[i].pose)
-    return state.fk()
-
-
-def pick(state: AppState, px: float, py: float) -> str | None:
-    """Bone (name) whose capsule the ray through window pixel (px, py) enters first."""
-    i = rect_at(state, px, py)
-    if i is None:
-        return None
-    x, y, w, h = view_rects(state)[i]
-    fk = fk_for_view(state, i)
-    o, d = state.camera.ray_from_pixel(px - x, py - y, w, h)
-    b = pick_bone(o, d, fk.starts, fk.ends, pick_radii(state.skeleton))
-    return None if b is None else state.skeleton.names[b]
-
-
-def pick_bone(origin, direction, starts, ends, radii) -> int | None:
-    """Bone hit by the ray: its capsule is entered first; but a hit on a joint sphere at a
-    bone's *end* (the tip a user grabs) picks the bone ending there, not the child that
-    starts at the same point."""
-    t = ray_capsule_entry(origin, direction, starts, ends, radii)
-    if t.size == 0 or not np.isfinite(t).any():
-        return None
-    best = int(np.argmin(t))
-    r = np.broadcast_to(np.asarray(radii, dtype=float), (len(t),))
-    tip = pick_point(origin, direction, ends, 0.9 * r)
-    if tip is not None:
-        # the joint's nearest approach must be about as near as the first surface hit
-        o = np.asarray(origin, float)
-        dd = np.asarray(direction, float) / np.linalg.norm(direction)
-        t_tip = float((ends[tip] - o) @ dd)
-        if t_tip <= t[best] + 2.0 * r[tip] and np.isfinite(t[tip]):
-            return int(tip)
-    return best
-
-
-def bone_pixels(state: AppState, view: int = 0):
-    """Window pixels (n_bones, 2) and depths (n_bones,) of every bone's end in view ``view``."""
-    x, y, w, h = view_rects(state)[view]
-    fk = fk_for_view(state, view)
-    px, depth = state.camera.project(fk.ends, w, h)
-    return px + np.array([x, y]), depth
-
-
 def hover(state: AppState, px: float | None, py: float | None) -> None:
-    b = None if px is None else pick(state, px, py)
-    if b != state.hover:
-        state.hover = b
+    """The bone under window pixel (px, py) (None: the cursor left the view) is hovered."""
+    hover_bone(state, None if px is None else pick(state, px, py))
+
+
+def hover_bone(state: AppState, bone: str | None) -> None:
+    """``bone`` is hovered (highlighted; P pins it)."""
+    if bone != state.hover:
+        state.hover = bone
 
 
 # ---------------------------------------------------------------------------------------------
@@ -151,8 +99,7 @@ def _resolve(state: AppState) -> None:
 
 
 def _push(state: AppState, label: str) -> None:
-    state.resolve_before = None  # a new undo step of its own supersedes a pending re-solve one
-    state.history.push(state.snapshot(label))
+    state.push_undo(label)
 
 
 def select(state: AppState, bone: str | None) -> None:
@@ -181,7 +128,7 @@ def set_target(state: AppState, bone: str, target, *, record: bool = False) -> N
         _push(state, f"move {bone}")
     g = state.goal_for(bone)
     if g is None:
-        state.goals.append(AppGoal(bone, (0.0, 0.0, 0.0)).moved(t))
+        state.goals.append(Goal(bone, (0.0, 0.0, 0.0)).moved(t))
     else:
         state.goals[state.goals.index(g)] = g.moved(t)
     state.solve_pending = True
@@ -199,7 +146,7 @@ def begin_drag(state: AppState, bone: str, px: float, py: float) -> None:
     g = state.goal_for(bone)
     if g is None:
         anchor = end_position(state, bone)
-        state.goals.append(AppGoal(bone, (0.0, 0.0, 0.0)).moved(anchor))
+        state.goals.append(Goal(bone, (0.0, 0.0, 0.0)).moved(anchor))
     else:
         anchor = np.asarray(g.target, dtype=float)
     i = rect_at(state, px, py)
@@ -208,8 +155,6 @@ def begin_drag(state: AppState, bone: str, px: float, py: float) -> None:
     under = drag_plane_point(state.camera, anchor, px - x, py - y, w, h)
     state.drag = Drag(bone, rect, anchor - under, (float(px), float(py)))
     if state.compare.enabled:
-        from ikpose.app.solving import compare_restart
-
         compare_restart(state, state.pose)
     state.touch()
 
@@ -263,8 +208,6 @@ def end_drag(state: AppState) -> None:
         return
     state.drag = None
     if state.compare.enabled and d.moved:
-        from ikpose.app.solving import compare_restart
-
         compare_restart(state)  # the race: every solver from the pose the drag started at
     if not d.moved:
         # a click without motion: keep the selection, drop the no-op undo entry
@@ -302,7 +245,7 @@ def toggle_pin(state: AppState, bone: str | None = None) -> bool | None:
     else:
         if g is not None:
             state.goals.remove(g)
-        state.goals.append(AppGoal(bone, (0.0, 0.0, 0.0), pinned=True, weight=PIN_WEIGHT).moved(end_position(state, bone)))
+        state.goals.append(Goal(bone, (0.0, 0.0, 0.0), PIN_WEIGHT, True).moved(end_position(state, bone)))
         pinned = True
     state.solve_pending = False
     state.solver_state = None
@@ -338,15 +281,22 @@ def set_goal_weight(state: AppState, bone: str, weight: float) -> None:
     state.touch()
 
 
+def solve_goals(state: AppState) -> list:
+    """The app's goals as solver goals, the effector's first and the pins after it (what
+    "solve and record" solves); empty unless the effector has an unpinned goal."""
+    g = state.goal_for(state.effector) if state.effector else None
+    if g is None or g.pinned:
+        return []
+    return [g] + [p for p in state.goals if p.pinned]
+
+
 # ---------------------------------------------------------------------------------------------
 # solver choice and settings
 
 
 def set_method(state: AppState, key: str) -> None:
     """Switch the solver live (mid-drag too)."""
-    from ikpose.app.solving import method_by_key
-
-    method_by_key(key)
+    get_method(key)
     if key == state.method:
         return
     _push_resolve(state)
@@ -358,8 +308,6 @@ def set_method(state: AppState, key: str) -> None:
 
 
 def cycle_method(state: AppState, step: int = 1) -> str:
-    from ikpose.app.solving import methods
-
     keys = [m.key for m in methods()]
     i = keys.index(state.method) if state.method in keys else -1
     set_method(state, keys[(i + step) % len(keys)])
@@ -374,6 +322,14 @@ def set_settings(state: AppState, **changes) -> None:
     _push_resolve(state)
     state.settings = new
     _resolve(state)
+
+
+def set_iterations_per_frame(state: AppState, n: int) -> None:
+    """Incremental mode: solver iterations per frame (at least 1)."""
+    n = max(1, int(n))
+    if n != state.iterations_per_frame:
+        state.iterations_per_frame = n
+        state.touch()
 
 
 def set_chain_length(state: AppState, length: int | None) -> None:
@@ -416,29 +372,13 @@ def set_dof(state: AppState, dof: int, value: float) -> None:
     if g is not None and not g.pinned:
         state.goals[state.goals.index(g)] = g.moved(end_position(state, g.bone))
     if state.compare.enabled:
-        from ikpose.app.solving import compare_restart
-
         compare_restart(state, state.pose)
         state.solve_pending = False
-    state.touch()
-
-
-def set_root_translation(state: AppState, value) -> None:
-    v = np.asarray(value, dtype=float).reshape(3)
-    state.pose = Pose(v.copy(), state.pose.dofs.copy())
     state.touch()
 
 
 # ---------------------------------------------------------------------------------------------
 # resets, undo
-
-
-def _sync_compare(state: AppState) -> None:
-    if state.compare.enabled:
-        from ikpose.app.solving import compare_restart
-
-        compare_restart(state, state.pose)
-        state.solve_pending = False
 
 
 def _reset(state: AppState, pose, label: str) -> None:
@@ -447,7 +387,7 @@ def _reset(state: AppState, pose, label: str) -> None:
     state.goals = []
     state.solve_pending = False
     state.solver_state = None
-    _sync_compare(state)
+    sync_compare(state)
     state.touch()
 
 
@@ -468,7 +408,7 @@ def undo(state: AppState) -> bool:
         state.status = "nothing to undo"
         return False
     state.restore(snap)
-    _sync_compare(state)
+    sync_compare(state)
     state.status = f"undid {snap.label}" if snap.label else "undo"
     return True
 
@@ -479,93 +419,6 @@ def redo(state: AppState) -> bool:
         state.status = "nothing to redo"
         return False
     state.restore(snap)
-    _sync_compare(state)
+    sync_compare(state)
     state.status = "redo"
-    return True
-
-
-# ---------------------------------------------------------------------------------------------
-# camera
-
-
-def frame_all(state: AppState) -> None:
-    fk = state.fk()
-    x, y, w, h = view_rects(state)[0]
-    cam = state.camera
-    cam.frame(np.r_[fk.starts, fk.ends], max(w, 1) / max(h, 1))  # as render.scene.fit_camera
-    cam.scene_radius = max(float(cam.scene_radius), 0.5 * skeleton_size(state.skeleton))
-    state.touch()
-
-
-def set_view(state: AppState, name: str) -> None:
-    state.camera.set_view(name)
-    state.touch()
-
-
-# ---------------------------------------------------------------------------------------------
-# files
-
-
-def load_skeleton_file(state: AppState, path, now: float = 0.0) -> bool:
-    """Open an ASF. On a malformed file the error (file:line: reason) goes to the banner
-    and nothing else changes."""
-    path = os.path.expanduser(str(path).strip())
-    try:
-        skel = load_skeleton(path)
-        if skel.n_bones == 0:
-            raise IkposeError(f"{path}: the skeleton has no bones")
-    except (IkposeError, OSError) as exc:
-        state.error(str(exc), now, kept=True)
-        return False
-    _push(state, f"load {Path(path).name}")
-    if state.compare.enabled:
-        from ikpose.app.solving import compare_stop
-
-        compare_stop(state)
-    state.skeleton, state.skeleton_path = skel, path
-    state.motion = state.motion_path = state.frame = None
-    state.pose = skel.rest_pose()
-    state.start_pose = state.pose.copy()
-    state.goals, state.effector, state.hover, state.drag = [], None, None, None
-    state.solve_pending = False
-    state.solver_state = None
-    frame_all(state)
-    state.info(f"loaded {path} ({skel.n_bones} bones, {skel.n_dofs} dofs)", now)
-    state.touch()
-    return True
-
-
-def load_amc_file(state: AppState, path, frame: int | None = None, now: float = 0.0) -> bool:
-    """Open an AMC for the current skeleton and take frame ``frame`` (default its first) as
-    the pose and the "reset to frame" pose. Errors go to the banner; nothing changes."""
-    path = os.path.expanduser(str(path).strip())
-    try:
-        motion = load_amc(path, state.skeleton)
-        if frame is None:
-            frame = int(motion.frame_numbers[0])
-        pose = motion.pose_at(frame)
-    except (IkposeError, OSError, IndexError) as exc:
-        state.error(str(exc), now, kept=True)
-        return False
-    _push(state, f"load {Path(path).name}")
-    state.motion, state.motion_path, state.frame = motion, path, int(frame)
-    state.pose = pose.copy()
-    state.start_pose = pose.copy()
-    state.goals = [g for g in state.goals if False]
-    state.solve_pending = False
-    state.solver_state = None
-    _sync_compare(state)
-    state.info(f"loaded {path} frame {frame}", now)
-    state.touch()
-    return True
-
-
-def save_pose(state: AppState, path, now: float = 0.0) -> bool:
-    path = os.path.expanduser(str(path).strip())
-    try:
-        save_amc(path, state.skeleton, state.pose, comment="posed with ikpose")
-    except (IkposeError, OSError) as exc:
-        state.error(f"cannot save {path}: {exc}", now)
-        return False
-    state.info(f"saved pose to {path}", now)
     return True

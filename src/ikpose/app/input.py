@@ -190,9 +190,7 @@ def _key(state: AppState, press: KeyPress, ist: InputState) -> None:
 
         C.set_mode(state, Mode.INCREMENTAL if state.mode is Mode.CONVERGE else Mode.CONVERGE)
     elif k == "c":
-        from ikpose.app import solving
-
-        solving.compare_stop(state) if state.compare.enabled else solving.compare_start(state)
+        C.toggle_compare(state)
     elif k == "r":
         C.reset_frame(state) if shift else C.reset_rest(state)
     elif k in ("[", "]", "\\"):

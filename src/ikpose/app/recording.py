@@ -3,9 +3,9 @@
 No GL, glfw or imgui here: the app hands :meth:`RecordingController.on_frame` a callback
 that reads its framebuffer (``(h, w, 3)`` uint8 RGB, top row first), and the callback runs
 only while recording. Encoding runs on the recorder's background thread
-(:mod:`ikpose.record`), so the UI stays responsive; frames are never dropped (a full queue
+(:mod:`ikpose.video.recorder`), so the UI stays responsive; frames are never dropped (a full queue
 makes ``write`` wait), and time advances by exactly ``1/fps`` per recorded frame
-(:class:`~ikpose.record.FixedStepClock`), so a recording does not depend on machine speed.
+(:class:`~ikpose.video.recorder.FixedStepClock`), so a recording does not depend on machine speed.
 
 Wiring in the main loop (see also the module's tests)::
 
@@ -32,11 +32,13 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable
 
 import numpy as np
 
-from ..record import FixedStepClock, Format, RecordError, open_recorder
+from ikpose.errors import RecordError
+from ikpose.jobs.solve_plan import SolveDriver, SolveFrame
+from ikpose.video.recorder import FixedStepClock, Format, open_recorder
 
 __all__ = ["RecordingController", "SolveDriver", "SolveFrame", "default_record_path"]
 
@@ -53,106 +55,6 @@ def default_record_path(directory: str | os.PathLike | None = None, suffix: str 
         path = os.path.join(d, f"{stem}-{n}{suffix}")
         n += 1
     return path
-
-
-# ----------------------------------------------------------------------- solve driver
-
-
-@dataclass
-class SolveFrame:
-    """What one method shows in the current frame."""
-
-    key: str
-    label: str
-    pose: object
-    iterations: int
-    error: float
-    reason: str  # "running" while it moves
-    history: tuple = ()
-
-    @property
-    def done(self) -> bool:
-        return self.reason != "running"
-
-
-class SolveDriver:
-    """From ``start`` toward the goals, one :meth:`Solver.step` of ``iterations_per_frame``
-    iterations per :meth:`advance` call, for each of ``methods`` (its own copy of the
-    skeleton each: compare mode passes several). The first call shows the start pose;
-    after every method has stopped, ``hold_frames`` more calls show the result, then
-    :attr:`finished` is True.
-
-    ``goals``: :class:`ikpose.solvers.Goal` list (effector first, pins after), or pass
-    ``effector`` + ``target``. ``methods``: names as in :func:`ikpose.offline.method_spec`
-    (``ccd``, ``jacobian-analytic``, ``jacobian-numeric``, ``dls``, ...) or MethodSpecs.
-    """
-
-    def __init__(self, skel, start, methods: Sequence, *, goals=None, effector: str | None = None, target=None,
-                 settings=None, iterations_per_frame: int = 1, hold_frames: int = 0):
-        from ..offline import MethodSpec, method_spec
-        from ..solvers import Goal, IKInputError, IKProblem, get_solver
-
-        if goals is None:
-            if effector is None or target is None:
-                raise IKInputError("SolveDriver needs goals, or an effector and a target")
-            goals = [Goal(effector, tuple(float(v) for v in np.asarray(target, float).reshape(3)))]
-        if int(iterations_per_frame) < 1:
-            raise IKInputError(f"iterations per frame must be >= 1, not {iterations_per_frame}")
-        if not methods:
-            raise IKInputError("SolveDriver needs at least one method")
-        self.skeleton = skel
-        self.k = int(iterations_per_frame)
-        self.hold_frames = max(0, int(hold_frames))
-        self.specs = [m if isinstance(m, MethodSpec) else method_spec(str(m)) for m in methods]
-        self._problems = [IKProblem.build(skel, goals, s.settings(settings)) for s in self.specs]
-        self._solvers = [get_solver(s.solver) for s in self.specs]
-        self._results: list = [None] * len(self.specs)
-        self._start = start
-        self.frames = 0  # advance() calls so far
-        self._held = 0
-        self.current: list[SolveFrame] = []
-
-    @property
-    def problem(self):
-        return self._problems[0]
-
-    @property
-    def solving(self) -> bool:
-        return not self.current or any(not f.done for f in self.current)
-
-    @property
-    def finished(self) -> bool:
-        """Every method stopped and the hold frames were shown."""
-        return bool(self.current) and not self.solving and self._held >= self.hold_frames
-
-    def advance(self) -> list[SolveFrame]:
-        """The frames to show now (one per method); steps each running method once."""
-        if not self.current:
-            out = []
-            for spec, problem in zip(self.specs, self._problems):
-                q = problem.state(self._start)
-                d = float(problem.distances(q).max())
-                reason = "converged" if d <= problem.tolerance else "running"
-                out.append(SolveFrame(spec.key, spec.label, problem.pose(q), 0, d, reason, (d,)))
-            self.current = out
-        elif self.solving:
-            out = []
-            for i, (spec, problem, solver) in enumerate(zip(self.specs, self._problems, self._solvers)):
-                prev = self.current[i]
-                if prev.done:
-                    out.append(prev)
-                    continue
-                r = self._results[i]
-                r = solver.step(problem, prev.pose, iterations=self.k, state=r.state if r is not None else None)
-                self._results[i] = r
-                total = int(r.state.total_iterations) if r.state is not None else prev.iterations + r.iterations
-                out.append(SolveFrame(spec.key, spec.label, r.pose, total, float(r.error),
-                                      getattr(r.reason, "value", str(r.reason)), tuple(r.history)))
-            self.current = out
-        else:
-            self._held += 1
-        self.frames += 1
-        return self.current
 
 
 # ------------------------------------------------------------------------- controller
@@ -173,7 +75,7 @@ class _Session:
 class RecordingController:
     """Start/stop a recording, feed it one frame per app frame, report status and errors.
 
-    ``opener`` (default :func:`ikpose.record.open_recorder`) is injectable for tests.
+    ``opener`` (default :func:`ikpose.video.recorder.open_recorder`) is injectable for tests.
     """
 
     def __init__(self, *, opener: Callable = open_recorder, preset: str = "superfast", crf: int = 23):
@@ -230,9 +132,6 @@ class RecordingController:
             return f"Saved {self.last_saved} ({self.last_frames} frames)"
         return ""
 
-    def clear_error(self) -> None:
-        self.error = None
-
     def frame_dt(self, wall_dt: float) -> float:
         """The time step the app should advance animations by: ``1/fps`` while recording
         (fixed step, so the video does not depend on machine speed), else ``wall_dt``."""
@@ -286,14 +185,6 @@ class RecordingController:
         return s.path
 
     close = stop
-
-    def toggle(self, path, fps: float = 30.0, size=None, include_panels: bool = False) -> bool:
-        """The Record button / key: start if idle, else stop. Returns :attr:`active`."""
-        if self._s is not None:
-            self.stop()
-        else:
-            self.start(path, fps, size, include_panels)
-        return self.active
 
     def _fail(self, msg: str) -> None:
         s, self._s = self._s, None

@@ -14,31 +14,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from ikpose import solvers as _solvers
-from ikpose.app.state import BUILTIN_METHODS, AppState, CompareRun, Method, Mode, SolveStats
+from ikpose.app.state import AppState, Mode, SolveStats
 from ikpose.errors import IkposeError
-from ikpose.solvers import Goal, IKProblem, IKSettings, get_solver
+from ikpose.solvers import IKProblem, IKSettings, get_solver
+from ikpose.solvers.methods import Method, get_method
 
 _SOLVER_CACHE: dict = {}
-
-
-def methods() -> list[Method]:
-    """Every choice the UI offers: the built-ins whose solver is registered, then one per
-    other registered solver (methods added later show up by themselves)."""
-    names = list(getattr(_solvers, "SOLVERS", {}) or {})
-    out = [m for m in BUILTIN_METHODS if m.solver in names]
-    known = {m.solver for m in out}
-    for n in names:
-        if n not in known:
-            out.append(Method(n, n.replace("_", " ").upper() if len(n) <= 4 else n.replace("_", " ").title(), n))
-    return out
-
-
-def method_by_key(key: str) -> Method:
-    for m in methods():
-        if m.key == key:
-            return m
-    raise IkposeError(f"unknown solver method {key!r}; choose from {', '.join(m.key for m in methods())}")
 
 
 def solver_for(method: Method):
@@ -70,7 +51,7 @@ def problem_for(state: AppState, method: Method) -> IKProblem | None:
             return hit
         p = hit.with_targets(targets)
     else:
-        goals = [Goal(g.bone, g.target, g.weight, g.pinned) for g in state.goals]
+        goals = list(state.goals)
         p = IKProblem.build(state.skeleton, goals, settings)
         if len(_PROBLEMS) > 32:
             _PROBLEMS.clear()
@@ -130,7 +111,7 @@ def advance(state: AppState, now: float = 0.0, *, budget_ms: float | None = None
         state.resolve_before = None  # the change moved nothing: no undo step
         return False
     try:
-        method = method_by_key(state.method)
+        method = get_method(state.method)
         res = _run_one(state, method, state.pose, state.solver_state, budget_ms=budget_ms)
     except IkposeError as exc:
         state.solve_pending = False
@@ -149,57 +130,6 @@ def advance(state: AppState, now: float = 0.0, *, budget_ms: float | None = None
     return True
 
 
-# -- compare mode ----------------------------------------------------------------------------
-def compare_start(state: AppState, keys: list[str] | None = None) -> None:
-    """Enter compare mode: one run per method (default: the current one plus every other
-    built-in), all starting from the current pose."""
-    ms = [m.key for m in methods()]
-    if keys is None:  # the current method and the most different other one
-        other = "ccd" if state.method != "ccd" else "dls"
-        keys = [state.method] + ([other] if other in ms else [k for k in ms if k != state.method][:1])
-    c = state.compare
-    c.enabled = True
-    state.resolve_before = None  # compare runs do not change the app's undoable pose
-    c.start_pose = state.pose.copy()
-    c.runs = [CompareRun(k, state.pose.copy()) for k in keys if k in ms]
-    state.solve_pending = bool(state.goals)
-    _reframe(state)
-
-
-def _reframe(state: AppState) -> None:
-    from ikpose.app.commands import frame_all
-
-    frame_all(state)
-
-
-def compare_stop(state: AppState, adopt: int = 0) -> None:
-    """Leave compare mode, keeping run ``adopt``'s pose as the app's pose."""
-    c = state.compare
-    if c.runs and 0 <= adopt < len(c.runs):
-        state.pose = c.runs[adopt].pose.copy()
-        state.method = c.runs[adopt].method
-    c.enabled = False
-    c.runs = []
-    state.solve_pending = False
-    _reframe(state)
-
-
-def compare_restart(state: AppState, pose=None) -> None:
-    """Put every run back at the common start (or ``pose``) and chase the target again."""
-    c = state.compare
-    if pose is not None:
-        c.start_pose = pose.copy()
-    if c.start_pose is None:
-        c.start_pose = state.pose.copy()
-    for r in c.runs:
-        r.pose = c.start_pose.copy()
-        r.state = None
-        r.done = False
-        r.stats = SolveStats()
-    state.solve_pending = bool(state.goals)
-    state.touch()
-
-
 def _advance_compare(state: AppState, now: float, *, budget_ms: float | None = None) -> bool:
     c = state.compare
     if not c.runs or not state.goals:
@@ -215,7 +145,7 @@ def _advance_compare(state: AppState, now: float, *, budget_ms: float | None = N
         if r.done and not state.solve_pending:
             continue
         try:
-            m = method_by_key(r.method)
+            m = get_method(r.method)
             res = _run_one(state, m, r.pose, r.state, budget_ms=budget)
         except IkposeError as exc:
             state.error(f"compare ({r.method}): {exc}", now)
@@ -248,13 +178,3 @@ def show_frames(state: AppState, shown) -> None:
     state.solve_pending = False
     state.solver_state = None
     state.touch()
-
-
-def timed(fn, *a, **k):
-    t0 = time.perf_counter()
-    out = fn(*a, **k)
-    return out, (time.perf_counter() - t0) * 1e3
-
-
-def finite_or_none(x: float):
-    return None if x is None or not math.isfinite(x) else float(x)

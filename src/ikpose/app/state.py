@@ -13,10 +13,11 @@ from enum import Enum
 
 import numpy as np
 
-from ikpose.app.camera import OrbitCamera
 from ikpose.app.undo import Snapshot, UndoStack
-from ikpose.fk import FKResult, forward_kinematics
-from ikpose.skeleton import Pose, Skeleton
+from ikpose.core.fk import FKResult, forward_kinematics
+from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.render.camera import OrbitCamera
+from ikpose.solvers.problem import Goal
 
 
 class Mode(str, Enum):
@@ -24,40 +25,6 @@ class Mode(str, Enum):
 
     CONVERGE = "converge"  # solve (up to max_iterations) every frame
     INCREMENTAL = "incremental"  # one step per frame: the movement toward the target is visible
-
-
-@dataclass(frozen=True)
-class Method:
-    """A solver choice in the UI: registry ``solver`` name plus setting overrides."""
-
-    key: str
-    label: str
-    solver: str
-    overrides: tuple = ()  # ((field, value), ...)
-
-
-#: the built-in choices; solvers registered later appear after these (see solving.methods())
-BUILTIN_METHODS = (
-    Method("ccd", "CCD", "ccd"),
-    Method("jacobian-analytic", "Jacobian pseudoinverse (analytic)", "jacobian", (("jacobian", "analytic"),)),
-    Method("jacobian-numeric", "Jacobian pseudoinverse (numeric)", "jacobian", (("jacobian", "numeric"),)),
-    Method("dls", "Damped least squares (DLS)", "dls"),
-)
-
-
-@dataclass(frozen=True)
-class AppGoal:
-    """A goal as the app keeps it: the bone's end should reach ``target``.
-    ``pinned`` goals hold a bone where it was when pinned."""
-
-    bone: str
-    target: tuple[float, float, float]
-    pinned: bool = False
-    weight: float = 1.0
-
-    def moved(self, target) -> "AppGoal":
-        t = np.asarray(target, dtype=float).reshape(3)
-        return AppGoal(self.bone, (float(t[0]), float(t[1]), float(t[2])), self.pinned, self.weight)
 
 
 @dataclass
@@ -89,7 +56,7 @@ class SolveStats:
 class CompareRun:
     """One copy of the character in compare mode."""
 
-    method: str  # Method.key
+    method: str  # ikpose.solvers.methods.Method key
     pose: Pose
     stats: SolveStats = field(default_factory=SolveStats)
     state: object = None  # SolveState for incremental continuation
@@ -102,7 +69,6 @@ class CompareState:
     overlay: bool = False  # ghost overlay in one viewport instead of side by side
     runs: list = field(default_factory=list)  # [CompareRun]
     start_pose: Pose | None = None  # common start of the current chase
-    problem_key: object = None
 
 
 @dataclass
@@ -124,7 +90,7 @@ class AppState:
     motion: object = None
     motion_path: str | None = None
     frame: int | None = None
-    goals: list = field(default_factory=list)  # [AppGoal]; at most one unpinned (the effector's)
+    goals: list = field(default_factory=list)  # [ikpose.solvers.Goal]; at most one unpinned (the effector's)
     effector: str | None = None
     hover: str | None = None
     method: str = "dls"
@@ -157,7 +123,7 @@ class AppState:
             self._fk = (key, forward_kinematics(self.skeleton, self.pose))
         return self._fk[1]
 
-    def goal_for(self, bone: str) -> AppGoal | None:
+    def goal_for(self, bone: str) -> Goal | None:
         return next((g for g in self.goals if g.bone == bone), None)
 
     @property
@@ -165,7 +131,7 @@ class AppState:
         return [g.bone for g in self.goals if g.pinned]
 
     @property
-    def effector_goal(self) -> AppGoal | None:
+    def effector_goal(self) -> Goal | None:
         if self.effector is None:
             return None
         g = self.goal_for(self.effector)
@@ -185,6 +151,11 @@ class AppState:
     def snapshot(self, label: str = "") -> Snapshot:
         return Snapshot(self.skeleton, self.skeleton_path, self.motion, self.motion_path, self.frame,
                         self.start_pose.copy(), self.pose.copy(), tuple(self.goals), self.effector, label)
+
+    def push_undo(self, label: str) -> None:
+        """Record the state as it is now as one undo step (before a change)."""
+        self.resolve_before = None  # a new undo step of its own supersedes a pending re-solve one
+        self.history.push(self.snapshot(label))
 
     def restore(self, snap: Snapshot) -> None:
         self.skeleton, self.skeleton_path = snap.skeleton, snap.skeleton_path

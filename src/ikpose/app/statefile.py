@@ -29,8 +29,11 @@ from enum import Enum
 import numpy as np
 
 from ikpose.app.state import AppState
-from ikpose.commands.common import pose_json
-from ikpose.textio import atomic_write_text, json_dumps
+from ikpose.app.view import bone_pixels, view_rects
+from ikpose.errors import IkposeError
+from ikpose.formats.amc import pose_json
+from ikpose.formats.textio import atomic_write_text, json_dumps
+from ikpose.solvers.methods import get_method
 
 
 def _plain(v):
@@ -52,16 +55,13 @@ def settings_json(settings) -> dict:
 
 
 def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
-    from ikpose.app import commands
-    from ikpose.app.solving import method_by_key
-
     skel = state.skeleton
     try:
-        solver = method_by_key(state.method).solver
-    except Exception:
+        solver = get_method(state.method).solver
+    except IkposeError:
         solver = state.method
     fk = state.fk()
-    px, depth = commands.bone_pixels(state, 0)
+    px, depth = bone_pixels(state, 0)
     bones = {}
     for i, name in enumerate(skel.names):
         p = px[i] if depth[i] > 0 else (math.nan, math.nan)
@@ -79,7 +79,7 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
                    "weight": float(g.weight)} for g in state.goals],
         "pose": pose_json(skel, state.pose),
         "bones": bones,
-        "viewport": [int(v) for v in commands.view_rects(state)[0]],
+        "viewport": [int(v) for v in view_rects(state)[0]],
         "hover": state.hover,
         "dragging": state.drag is not None,
         "stats": {"iterations": s.iterations, "total_iterations": s.total_iterations, "error": _plain(s.error),
@@ -88,7 +88,7 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
                     "runs": [{"method": r.method, "iterations": r.stats.total_iterations,
                               "error": _plain(r.stats.error), "time_ms": _plain(r.stats.time_ms)}
                              for r in state.compare.runs]},
-        "undo": {"undo": len(state.history), "redo": len(state.history._redo)},
+        "undo": {"undo": len(state.history), "redo": state.history.redo_count},
         "skeleton": state.skeleton_path,
         "motion": state.motion_path,
         "frame": state.frame,

@@ -9,15 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
-import numpy as np
-
 T = TypeVar("T")
 
 
 @dataclass(frozen=True, eq=False)
 class Snapshot:
     """Everything an undo step restores. ``goals`` is a tuple of
-    :class:`ikpose.app.state.AppGoal` (immutable); the skeleton objects are immutable and
+    :class:`ikpose.solvers.Goal` (immutable); the skeleton objects are immutable and
     shared, poses are copied."""
 
     skeleton: Any
@@ -30,12 +28,6 @@ class Snapshot:
     goals: tuple
     effector: str | None
     label: str = ""
-
-    def same_pose(self, other: "Snapshot") -> bool:
-        return (self.skeleton is other.skeleton
-                and np.array_equal(self.pose.dofs, other.pose.dofs)
-                and np.array_equal(self.pose.root_translation, other.pose.root_translation))
-
 
 @dataclass
 class UndoStack(Generic[T]):
@@ -76,6 +68,10 @@ class UndoStack(Generic[T]):
     @property
     def can_redo(self) -> bool:
         return bool(self._redo)
+
+    @property
+    def redo_count(self) -> int:
+        return len(self._redo)
 
     def __len__(self) -> int:
         return len(self._undo)

@@ -5,9 +5,7 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-
-class RenderError(RuntimeError):
-    """OpenGL could not be set up."""
+from ikpose.errors import RenderError
 
 
 def create_offscreen_context(require: int = 330) -> moderngl.Context:

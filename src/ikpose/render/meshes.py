@@ -82,16 +82,6 @@ def grid_lines(extent: float, spacing: float, y: float = 0.0, centre=(0.0, 0.0))
     return np.concatenate([vx.reshape(-1, 3), vz.reshape(-1, 3)]).astype(np.float32)
 
 
-def axes_lines(length: float = 1.0):
-    """Lines (6, 3) and colours (6, 3) for +x (red), +y (green), +z (blue) from the origin."""
-    pos = np.zeros((6, 3), np.float32)
-    col = np.zeros((6, 3), np.float32)
-    for i in range(3):
-        pos[2 * i + 1, i] = length
-        col[2 * i : 2 * i + 2, i] = 1.0
-    return pos, col
-
-
 def default_bone_radii(starts, ends) -> np.ndarray:
     """Widest radius (n,) per bone: 10% of its length (Blender's proportion), clamped
     to [0.4%, 3.5%] of the skeleton's bounding-box diagonal so short and zero-length

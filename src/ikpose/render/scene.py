@@ -19,7 +19,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from ikpose.render.viewgeom import bone_radii, pick_radii, skeleton_size, split_viewports  # noqa: F401  (pure, re-exported)
+from ikpose.render.viewgeom import bone_radii, pick_radii, split_viewports  # noqa: F401  (pure, re-exported)
 
 RGBA = tuple[float, float, float, float]
 
@@ -134,21 +134,6 @@ def floor_height(ends) -> float:
     return float(e[:, 1].min()) if len(e) else 0.0
 
 
-def fit_camera(camera, skel, points, aspect: float, *, margin: float = 1.15) -> None:
-    """Frame ``points (n, 3)`` (e.g. every bone start and end) in ``camera`` for a viewport
-    of ``aspect = w / h``; keeps the view direction. ``scene_radius`` is made at least half
-    the skeleton's size so clip planes and zoom limits suit the character."""
-    camera.frame(points, aspect, margin=margin)
-    if skel is not None:
-        camera.scene_radius = max(float(camera.scene_radius), 0.5 * skeleton_size(skel))
-
-
-def viewport_to_window(viewport, fb_height: int) -> tuple[int, int, int, int]:
-    """GL viewport (x, y-from-bottom, w, h) -> window rectangle (x, y-from-top, w, h)."""
-    x, y, w, h = viewport
-    return int(x), int(fb_height - y - h), int(w), int(h)
-
-
 def draw_skeleton(renderer, camera, skel, fk, viewport, *, effector=None, chain: Sequence = (),
                   pinned: Sequence = (), hover=None, targets: Sequence = (), ghost: bool = False,
                   clear: bool = True, style: SceneStyle = DEFAULT_STYLE, grid: bool = True,
@@ -170,7 +155,7 @@ def draw_skeleton(renderer, camera, skel, fk, viewport, *, effector=None, chain:
     aspect = max(w, 1) / max(h, 1)
     starts = np.asarray(fk.starts, dtype=float).reshape(-1, 3)
     ends = np.asarray(fk.ends, dtype=float).reshape(-1, 3)
-    size = skeleton_size(skel)
+    size = skel.height
     radii = bone_radii(skel)
     if bone_color is not None:
         bcol = np.tile(np.asarray(bone_color, np.float32), (skel.n_bones, 1))

@@ -2,9 +2,12 @@
 a ground grid (line geometry fading with distance), a flat or gradient background
 and a world-axes indicator.
 
-All matrices are row-major numpy (4, 4) as produced by ``ikpose.app.camera``;
+All matrices are row-major numpy (4, 4) as produced by ``ikpose.render.camera``;
 sizes are world units, so they must come from the skeleton's own scale
 (:func:`default_bone_radii` derives sensible ones).
+
+Longer than most modules: it is one GL object (programs, buffers, one ``draw``) with its
+GLSL sources inline, which reads better whole than split.
 """
 
 from __future__ import annotations

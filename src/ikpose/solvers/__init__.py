@@ -18,40 +18,26 @@ Methods are registered by name in :data:`SOLVERS` (:func:`register` adds one).
 
 from __future__ import annotations
 
-from .base import Solver
-from .batch import BatchResult, solve_batch
-from .ccd import CCDSolver
-from .dls import DLSSolver
-from .jacobian import JacobianSolver, numeric_jacobian
-from .problem import PIN_WEIGHT, Goal, IKInputError, IKProblem, IKSettings, JacobianKind, make_problem, pin, skeleton_height
-from .result import SolveResult, SolveState, StopReason
-
-#: registry: solver name -> class
-SOLVERS: dict[str, type[Solver]] = {}
-
-
-def register(cls: type[Solver]) -> type[Solver]:
-    """Add a solver class to :data:`SOLVERS` under ``cls.name`` (usable as a decorator)."""
-    if not cls.name:
-        raise ValueError(f"{cls.__name__} has no name")
-    SOLVERS[cls.name] = cls
-    return cls
-
+from ikpose.errors import IKInputError
+from ikpose.solvers.base import Solver
+from ikpose.solvers.batch import BatchResult, solve_batch
+from ikpose.solvers.ccd import CCDSolver
+from ikpose.solvers.dls import DLSSolver
+from ikpose.solvers.jacobian import JacobianSolver, numeric_jacobian
+from ikpose.solvers.problem import (
+    PIN_WEIGHT,
+    Goal,
+    IKProblem,
+    IKSettings,
+    JacobianKind,
+    make_problem,
+    pin,
+)
+from ikpose.solvers.registry import SOLVERS, get_solver, register, solver_names
+from ikpose.solvers.result import SolveResult, SolveState, StopReason
 
 for _cls in (CCDSolver, JacobianSolver, DLSSolver):
     register(_cls)
-
-
-def solver_names() -> list[str]:
-    return list(SOLVERS)
-
-
-def get_solver(name: str) -> Solver:
-    """A solver instance by registry name; IKInputError listing the names if unknown."""
-    try:
-        return SOLVERS[name]()
-    except KeyError:
-        raise IKInputError(f"unknown solver {name!r}; choose from {', '.join(SOLVERS)}") from None
 
 
 def solve(skel, goals, pose=None, *, solver: str = "dls", settings: IKSettings | None = None, **overrides) -> SolveResult:
@@ -63,5 +49,5 @@ def solve(skel, goals, pose=None, *, solver: str = "dls", settings: IKSettings |
 __all__ = [
     "PIN_WEIGHT", "BatchResult", "CCDSolver", "DLSSolver", "Goal", "IKInputError", "IKProblem", "IKSettings", "JacobianKind",
     "JacobianSolver", "SOLVERS", "Solver", "SolveResult", "SolveState", "StopReason", "get_solver", "make_problem",
-    "numeric_jacobian", "pin", "register", "skeleton_height", "solve", "solve_batch", "solver_names",
+    "numeric_jacobian", "pin", "register", "solve", "solve_batch", "solver_names",
 ]

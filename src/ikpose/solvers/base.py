@@ -9,9 +9,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..skeleton import Pose
-from .problem import IKProblem
-from .result import SolveResult, SolveState, StopReason
+from ikpose.core.skeleton import Pose
+from ikpose.solvers.problem import IKProblem
+from ikpose.solvers.result import SolveResult, SolveState, StopReason
 
 
 class Solver(ABC):
@@ -63,7 +63,7 @@ class Solver(ABC):
         repeated ``step`` calls then give the same poses as one ``solve``. ``reason`` is
         ``RUNNING`` while no stop rule has fired."""
         if iterations < 1:
-            from .problem import IKInputError
+            from ikpose.errors import IKInputError
 
             raise IKInputError(f"step: iterations must be >= 1, not {iterations}")
         return self._run(problem, pose, iterations, state)
@@ -161,8 +161,3 @@ def clamp_residual(r: np.ndarray, max_delta: float) -> np.ndarray:
     """Buss & Kim: shorten each goal's error vector ``(..., g, 3)`` to at most ``max_delta``."""
     n = np.sqrt(np.sum(r * r, axis=-1, keepdims=True))
     return r * np.minimum(1.0, max_delta / np.maximum(n, 1e-300))
-
-
-def weighted_sse(problem: IKProblem, E: np.ndarray) -> float:
-    d = problem.targets - E
-    return float(np.sum(problem.weights * np.sum(d * d, axis=-1)))

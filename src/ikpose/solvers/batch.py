@@ -13,9 +13,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..skeleton import Pose
-from .base import clamp_residual
-from .problem import IKInputError, IKProblem
+from ikpose.core.skeleton import Pose
+from ikpose.errors import IKInputError
+from ikpose.solvers.base import clamp_residual
+from ikpose.solvers.problem import IKProblem
 
 
 class BatchResult(NamedTuple):

@@ -25,30 +25,31 @@ import math
 
 import numpy as np
 
-from ..skeleton import DofKind
-from .base import Solver
+from ikpose.core.skeleton import DofKind
+from ikpose.solvers.base import Solver
 
 
 class CCDSolver(Solver):
     name = "ccd"
 
     def _plan(self, problem):
-        plan = problem._cache.get("ccd_plan")
-        if plan is None:
-            skel = problem.skeleton
-            lay = skel.layout
-            act = problem.active
-            # within a bone: its l (stretch) dof first, since its axis is the bone's direction,
-            # which the bone's own rotations change; then the rotations (pivot: the bone's
-            # start); then tx ty tz, which move that start but keep their axes (parent frame)
-            slot = [int(np.flatnonzero(lay.rot_slot_dof[lay.bone[d]] == d)[0]) if lay.kind[d] <= 2
-                    else (-1 if lay.kind[d] == int(DofKind.L) else 3) for d in act]
-            order = sorted(range(len(act)), key=lambda i: (-int(lay.bone[act[i]]), slot[i]))
-            moves = problem.model.moves  # (g, k)
-            goals_of = [tuple(int(j) for j in np.flatnonzero(moves[:, i])) for i in range(len(act))]
-            rot = [bool(lay.kind[d] <= 2) for d in act]
-            plan = problem._cache["ccd_plan"] = (order, goals_of, rot)
-        return plan
+        return problem.memo("ccd_plan", lambda: self._build_plan(problem))
+
+    @staticmethod
+    def _build_plan(problem):
+        skel = problem.skeleton
+        lay = skel.layout
+        act = problem.active
+        # within a bone: its l (stretch) dof first, since its axis is the bone's direction,
+        # which the bone's own rotations change; then the rotations (pivot: the bone's
+        # start); then tx ty tz, which move that start but keep their axes (parent frame)
+        slot = [int(np.flatnonzero(lay.rot_slot_dof[lay.bone[d]] == d)[0]) if lay.kind[d] <= 2
+                else (-1 if lay.kind[d] == int(DofKind.L) else 3) for d in act]
+        order = sorted(range(len(act)), key=lambda i: (-int(lay.bone[act[i]]), slot[i]))
+        moves = problem.model.moves  # (g, k)
+        goals_of = [tuple(int(j) for j in np.flatnonzero(moves[:, i])) for i in range(len(act))]
+        rot = [bool(lay.kind[d] <= 2) for d in act]
+        return order, goals_of, rot
 
     def iterate(self, problem, q, st):
         order, goals_of, rot = self._plan(problem)

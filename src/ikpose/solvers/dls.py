@@ -19,7 +19,7 @@ otherwise). ``delta_e`` clamping (Buss & Kim), weights, ``max_dtheta`` and limit
 
 from __future__ import annotations
 
-from .jacobian import JacobianSolver, solve_spd
+from ikpose.solvers.jacobian import JacobianSolver, solve_spd
 
 
 class DLSSolver(JacobianSolver):

@@ -29,8 +29,8 @@ import math
 
 import numpy as np
 
-from .base import Solver
-from .problem import IKProblem, JacobianKind
+from ikpose.solvers.base import Solver
+from ikpose.solvers.problem import IKProblem, JacobianKind
 
 
 def numeric_jacobian(problem: IKProblem, q: np.ndarray, delta: float):

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..fk import LinkTree
-from ..skeleton import DofKind, Skeleton
+from ikpose.core.fk import LinkTree
+from ikpose.core.skeleton import DofKind, Skeleton
 
 _EYE = np.eye(3)
 _I1 = np.array([1, 2, 0])

@@ -9,19 +9,15 @@ Units: lengths are the skeleton file's raw units, angles radians.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
 
-from ..errors import IkposeError
-from ..fk import forward_kinematics
-from ..skeleton import Pose, Skeleton
-from .kinematics import make_model
-
-
-class IKInputError(IkposeError):
-    """Bad input to a solve: unknown bone, NaN/inf target or weight, empty chain, bad settings."""
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.errors import IKInputError, IkposeError
+from ikpose.solvers.kinematics import make_model
 
 
 class JacobianKind(str, Enum):
@@ -41,6 +37,11 @@ class Goal:
     target: tuple[float, float, float]
     weight: float = 1.0
     pinned: bool = False
+
+    def moved(self, target) -> "Goal":
+        """The same goal with a new ``target (3,)``."""
+        t = np.asarray(target, dtype=float).reshape(3)
+        return replace(self, target=(float(t[0]), float(t[1]), float(t[2])))
 
 
 def effector_positions(skel: Skeleton, pose: Pose, bones) -> np.ndarray:
@@ -146,31 +147,15 @@ class IKSettings:
         return self
 
 
-def skeleton_height(skel: Skeleton) -> float:
-    """Largest extent of the rest pose (bone starts and ends), raw units; >= a tiny floor."""
-    cached = skel._cache.get("ik_height")
-    if cached is None:
-        fk = forward_kinematics(skel, skel.rest_pose())
-        pts = np.concatenate([fk.starts, fk.ends])
-        h = float(np.max(np.ptp(pts, axis=0)))
-        if not h > 0:
-            h = float(np.sum(skel.lengths)) or 1.0
-        cached = skel._cache["ik_height"] = h
-    return cached
-
-
 def _resolve_locked(skel: Skeleton, locked) -> np.ndarray:
-    names = skel._cache.get("ik_dof_names")
-    if names is None:
-        names = skel._cache["ik_dof_names"] = {n: i for i, n in enumerate(skel.dof_names())}
     out: list[int] = []
     for item in locked:
         if isinstance(item, (int, np.integer)):
             if not 0 <= int(item) < skel.n_dofs:
                 raise IKInputError(f"locked dof index {item} out of range 0..{skel.n_dofs - 1}")
             out.append(int(item))
-        elif isinstance(item, str) and item in names:
-            out.append(names[item])
+        elif isinstance(item, str) and skel.dof_index(item) is not None:
+            out.append(skel.dof_index(item))
         elif isinstance(item, str):
             try:
                 b = skel.index(item)
@@ -297,7 +282,7 @@ class IKProblem:
             chain = list(skel.chain(b))
             lens = skel.lengths[chain[: chain.index(top[n]) + 1]]
             inner.append(max(0.0, 2.0 * float(lens.max(initial=0.0)) - float(lens.sum())))
-        height = skeleton_height(skel)
+        height = skel.height
         _check_targets(np.asarray(targets, dtype=float), height, [skel.names[b] for b in bones])
         model = make_model(skel, bones, active, root_translation=rt, translation_scale=0.5 * height)
         unknowns = model.unknowns
@@ -318,6 +303,14 @@ class IKProblem:
         )
 
     # -- derived ---------------------------------------------------------------------------
+    def memo(self, key: str, build):
+        """What ``build()`` returns, computed once per compiled problem (shared by the
+        :meth:`with_targets` copies of a drag): a method's precomputed plan."""
+        value = self._cache.get(key)
+        if value is None:
+            value = self._cache[key] = build()
+        return value
+
     @property
     def n_goals(self) -> int:
         return len(self.bones)

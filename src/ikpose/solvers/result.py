@@ -7,7 +7,7 @@ from enum import Enum
 
 import numpy as np
 
-from ..skeleton import Pose
+from ikpose.core.skeleton import Pose
 
 
 class StopReason(str, Enum):
@@ -18,9 +18,6 @@ class StopReason(str, Enum):
     STALLED = "stalled"  # the error stopped dropping, and the targets look reachable
     UNREACHABLE = "unreachable"  # a target is out of the chain's reach, or no move reduces the error
     RUNNING = "running"  # step(): the step budget ran out before any of the above
-
-    #: alias: "tolerance" reached
-    TOLERANCE = "converged"
 
 
 @dataclass

@@ -1,0 +1,65 @@
+"""The Compare panel: the racing methods, their iterations, time and error, and the error
+curves side by side."""
+
+from __future__ import annotations
+
+import numpy as np
+from imgui_bundle import imgui, implot
+
+from ikpose.app import commands as C
+from ikpose.app.gui.ui import UiState
+from ikpose.app.gui.widgets import fmt_err, fmt_ms, method_label, setup_error_plot, v4
+from ikpose.app.state import AppState
+from ikpose.solvers.methods import methods
+
+
+def compare_panel(ui: UiState, st: AppState) -> None:
+    c = st.compare
+    ch, v = imgui.checkbox("ghost overlay", c.overlay)
+    if ch:
+        C.set_overlay(st, v)
+    imgui.same_line()
+    if imgui.button("Restart race"):
+        C.compare_restart(st)
+    imgui.same_line()
+    if imgui.button("Exit"):
+        C.compare_stop(st)
+        return
+    if imgui.begin_table("runs", 4, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop):
+        for name, wgt in (("solver", 3.0), ("it", 0.8), ("ms", 1.0), ("error", 1.3)):
+            imgui.table_setup_column(name, 0, wgt)
+        imgui.table_headers_row()
+        for i, r in enumerate(c.runs):
+            imgui.table_next_row()
+            imgui.table_next_column()
+            imgui.set_next_item_width(-1)
+            if imgui.begin_combo(f"##run{i}", method_label(r.method)):
+                for m in methods():
+                    if imgui.selectable(m.label, m.key == r.method)[0]:
+                        C.set_run_method(st, i, m.key)
+                imgui.end_combo()
+            imgui.same_line()
+            imgui.table_next_column()
+            imgui.text_colored(v4(C.run_colour(st, i)), f"{r.stats.total_iterations}")
+            imgui.table_next_column()
+            imgui.text(fmt_ms(r.stats.time_ms))
+            imgui.table_next_column()
+            imgui.text(fmt_err(r.stats.error))
+        imgui.end_table()
+    if imgui.button("+ add solver"):
+        C.add_run(st)
+    if len(c.runs) > 2:
+        imgui.same_line()
+        if imgui.button("- remove last"):
+            C.remove_run(st)
+    longest = max((len(r.stats.history) for r in c.runs), default=0)
+    if longest < 2:
+        imgui.text_disabled("error against iteration: drag a target to start the race")
+    elif implot.begin_plot("error vs iteration##cmp", imgui.ImVec2(-1, 190)):
+        setup_error_plot(longest)
+        for i, r in enumerate(c.runs):
+            hist = np.maximum(np.asarray(r.stats.history, dtype=float), 1e-12)
+            if len(hist):
+                implot.plot_line(f"{method_label(r.method)}##{i}", np.arange(len(hist), dtype=float), hist,
+                                 implot.Spec(line_color=v4(C.run_colour(st, i)), line_weight=2.0))
+        implot.end_plot()

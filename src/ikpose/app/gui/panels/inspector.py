@@ -1,0 +1,146 @@
+"""The Inspector (right): Solver, Goals, Stats, Bone (FK), Pose, Record, and Compare when on;
+plus the Goals, Stats, Bone and Pose panels themselves (each a few lines)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from imgui_bundle import imgui, implot
+
+from ikpose.app import commands as C
+from ikpose.app.gui.panels.compare import compare_panel
+from ikpose.app.gui.panels.record import record_panel
+from ikpose.app.gui.panels.solver import solver_panel
+from ikpose.app.gui.ui import UiState
+from ikpose.app.gui.widgets import fmt_err, fmt_ms, heading, method_label, setup_error_plot, v4
+from ikpose.app.state import AppState
+from ikpose.core.skeleton import DofKind
+from ikpose.render.scene import DEFAULT_STYLE
+
+
+def inspector(ui: UiState, st: AppState) -> None:
+    open_ = imgui.TreeNodeFlags_.default_open
+    if st.compare.enabled and imgui.collapsing_header("Compare", open_):
+        compare_panel(ui, st)
+    if imgui.collapsing_header("Solver", open_):
+        solver_panel(ui, st)
+    if imgui.collapsing_header("Goals", open_):
+        goals_panel(ui, st)
+    if imgui.collapsing_header("Stats", open_):
+        stats_panel(ui, st)
+    if imgui.collapsing_header("Bone (FK)", open_):
+        bone_panel(ui, st)
+    if imgui.collapsing_header("Pose"):
+        pose_panel(ui, st)
+    if imgui.collapsing_header("Record", open_ if ui.rec.active else 0):
+        record_panel(ui, st)
+
+
+def goals_panel(ui: UiState, st: AppState) -> None:
+    if not st.goals:
+        imgui.text_disabled("No goals. Click and drag a bone; P pins one.")
+    remove = None
+    if st.goals and imgui.begin_table("goals", 4, imgui.TableFlags_.sizing_stretch_prop | imgui.TableFlags_.row_bg):
+        imgui.table_setup_column("bone", 0, 2.0)
+        imgui.table_setup_column("kind", 0, 1.2)
+        imgui.table_setup_column("weight", 0, 1.8)
+        imgui.table_setup_column("", 0, 0.6)
+        for i, g in enumerate(st.goals):
+            imgui.table_next_row()
+            imgui.table_next_column()
+            col = DEFAULT_STYLE.pinned if g.pinned else DEFAULT_STYLE.effector
+            imgui.text_colored(v4(col), g.bone)
+            imgui.table_next_column()
+            imgui.text("pinned" if g.pinned else "target")
+            imgui.table_next_column()
+            imgui.set_next_item_width(-1)
+            ch, v = imgui.slider_float(f"##w{i}", g.weight, 0.01, 1000.0, "%.3g", imgui.SliderFlags_.logarithmic)
+            if ch:
+                C.set_goal_weight(st, g.bone, v)
+            imgui.table_next_column()
+            if imgui.small_button(f"x##g{i}"):
+                remove = g.bone
+        imgui.end_table()
+    if remove:
+        C.remove_goal(st, remove)
+    if st.goals and imgui.button("Clear all goals"):
+        C.clear_goals(st)
+    if st.effector:
+        imgui.same_line()
+        g = st.goal_for(st.effector)
+        if imgui.button("Unpin selected (P)" if (g and g.pinned) else "Pin selected (P)"):
+            C.toggle_pin(st, st.effector)
+
+
+def stats_panel(ui: UiState, st: AppState) -> None:
+    s = st.stats
+    recent = list(ui.frame_ms)[-60:]
+    fms = float(np.median(recent)) if recent else 0.0
+    imgui.text(f"{st.fps:5.1f} fps   frame {fms:5.2f} ms   solver {fmt_ms(s.time_ms)} ms")
+    status = s.reason or "idle"
+    col = (0.45, 0.85, 0.45, 1) if s.converged else (0.95, 0.75, 0.30, 1) if s.reason else (0.6, 0.6, 0.6, 1)
+    imgui.text_colored(v4(col), f"{status}")
+    imgui.same_line()
+    imgui.text(f"  {s.iterations} it this frame, {s.total_iterations} in solve, error {fmt_err(s.error)}")
+    hist = np.asarray(s.history, dtype=float)
+    if len(hist) < 2:
+        hist = ui.last_history
+    else:
+        ui.last_history = hist
+    if len(hist) < 2:
+        imgui.text_disabled("Drag a bone: the error of each iteration is plotted here.")
+    elif implot.begin_plot("##err", imgui.ImVec2(-1, 150)):
+        setup_error_plot(len(hist))
+        y = np.maximum(hist, 1e-12)
+        implot.plot_line(method_label(st.method), np.arange(len(y), dtype=float), y,
+                         implot.Spec(line_color=v4(DEFAULT_STYLE.effector), line_weight=2.0))
+        implot.end_plot()
+
+
+def bone_panel(ui: UiState, st: AppState) -> None:
+    """The selected bone's dofs as sliders within their limits (forward kinematics)."""
+    skel = st.skeleton
+    if st.effector is None:
+        imgui.text_disabled("Select a bone to edit its dofs.")
+        return
+    b = skel.index(st.effector)
+    sl = skel.dof_slice(b)
+    heading(ui, st.effector)
+    if sl.stop == sl.start:
+        imgui.text_disabled("this bone has no dofs")
+    for d in range(sl.start, sl.stop):
+        kind = DofKind(int(skel.layout.kind[d]))
+        lo, hi = skel.limits[d]
+        v = float(st.pose.dofs[d])
+        imgui.set_next_item_width(-60)
+        if kind.is_rotation:
+            lo_d = math.degrees(lo) if math.isfinite(lo) else -180.0
+            hi_d = math.degrees(hi) if math.isfinite(hi) else 180.0
+            ch, nv = imgui.slider_float(f"{kind.token}##dof{d}", math.degrees(v), lo_d, hi_d, "%.1f deg")
+            nv = math.radians(nv)
+        else:
+            span = 10.0 * max(1.0, abs(v))
+            ch, nv = imgui.slider_float(f"{kind.token}##dof{d}", v, lo if math.isfinite(lo) else -span,
+                                        hi if math.isfinite(hi) else span, "%.3f")
+        if imgui.is_item_activated():
+            C.begin_edit(st, f"edit {skel.dof_names()[d]}")
+        if ch:
+            C.set_dof(st, d, nv)
+    e = st.fk().ends[b]
+    imgui.text_disabled(f"end  {e[0]:8.3f} {e[1]:8.3f} {e[2]:8.3f}")
+
+
+def pose_panel(ui: UiState, st: AppState) -> None:
+    if imgui.button("Reset to rest"):
+        C.reset_rest(st)
+    imgui.same_line()
+    if imgui.button("Reset to AMC frame"):
+        C.reset_frame(st)
+    imgui.set_next_item_width(-80)
+    _, ui.save_path = imgui.input_text("##save", ui.save_path)
+    imgui.same_line()
+    if imgui.button("Save AMC"):
+        C.save_pose(st, ui.save_path, now=time.time())
+    imgui.text_disabled(f"undo steps: {len(st.history)}   redo: {st.history.redo_count}")

@@ -1,0 +1,59 @@
+"""The GUI's own small state: widget buffers (typed paths, record options), which panels are
+shown, and the few app services the panels use (the recording controller, the bold font).
+
+Everything the user edits lives in :class:`~ikpose.app.state.AppState` and changes through
+:mod:`ikpose.app.commands`; this holds only what a widget needs between frames.
+"""
+
+from __future__ import annotations
+
+import collections
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ikpose.app.recording import RecordingController, default_record_path
+from ikpose.app.state import AppState
+
+#: frame times kept for the Stats panel (a bounded buffer: the app may run for hours)
+FRAME_TIMES_KEPT = 240
+
+
+def default_save_path(state: AppState) -> str:
+    """``<skeleton name>_pose.amc`` in the working directory."""
+    base = os.path.splitext(os.path.basename(state.skeleton_path or "pose"))[0]
+    return os.path.join(os.getcwd(), f"{base}_pose.amc")
+
+
+@dataclass
+class UiState:
+    rec: RecordingController
+    asf_path: str = ""
+    amc_path: str = ""
+    amc_frame: int = 1
+    save_path: str = ""
+    show_left: bool = True
+    show_right: bool = True
+    show_help: bool = False
+    open_save: bool = False  # open the "save pose" popup next frame
+    dialog: object = None  # (kind, portable_file_dialogs object) while a file dialog is open
+    menu_h: float = 0.0
+    bone_order: tuple | None = None  # (skeleton, [(bone, depth)]) cache of the bone tree listing
+    dismissed: object = None  # the error message the user dismissed (the banner shows newer ones)
+    last_history: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    status: tuple = ("", 0.0)  # (status text, when it first showed)
+    rec_path: str = ""
+    rec_fps: int = 30
+    rec_size: str = ""
+    rec_panels: bool = False
+    rec_ipf: int = 1
+    rec_hold: float = 1.0
+    font_bold: object = None
+    frame_ms: collections.deque = field(default_factory=lambda: collections.deque(maxlen=FRAME_TIMES_KEPT))
+    quit_requested: bool = False
+
+    @classmethod
+    def for_state(cls, state: AppState, rec: RecordingController) -> "UiState":
+        return cls(rec=rec, asf_path=state.skeleton_path, amc_path=state.motion_path or "",
+                   amc_frame=int(state.frame or 1), save_path=default_save_path(state), rec_path=default_record_path())

@@ -1,0 +1,71 @@
+"""Small imgui helpers shared by the panels: colours, headings, number formats, the error plot."""
+
+from __future__ import annotations
+
+import math
+
+from imgui_bundle import imgui, implot
+
+from ikpose.app.gui.ui import UiState
+
+STATUS_SECONDS = 4.0  # how long a status notice ("undid drag lhand") stays in the status line
+LEFT_W = 250  # side panel widths at 1280 pixels and wider; narrower windows shrink them
+RIGHT_W = 350
+
+
+def panel_widths(window_w: int) -> tuple[int, int]:
+    """Left and right panel widths for a window ``window_w`` wide (the 3D view keeps at
+    least about half of a small window)."""
+    f = min(1.0, window_w / 1280.0)
+    return int(max(170, LEFT_W * f)), int(max(230, RIGHT_W * f))
+
+
+def v4(c, a=None):
+    """An ImVec4 from an RGB(A) tuple of floats in 0..1."""
+    alpha = a if a is not None else (c[3] if len(c) > 3 else 1.0)
+    return imgui.ImVec4(float(c[0]), float(c[1]), float(c[2]), float(alpha))
+
+
+def u32(c, a=None):
+    return imgui.color_convert_float4_to_u32(v4(c, a))
+
+
+def heading(ui: UiState, text: str) -> None:
+    if ui.font_bold is not None:
+        imgui.push_font(ui.font_bold, 15.0)
+    imgui.text(text)
+    if ui.font_bold is not None:
+        imgui.pop_font()
+
+
+def setup_error_plot(n: int) -> None:
+    """Axes of an error-against-iteration plot of ``n`` points: whole-number iteration
+    ticks, log error, legend in the top-right corner (the curves fall away from it)."""
+    implot.setup_axes("iteration", "error", 0, implot.AxisFlags_.auto_fit)
+    last = max(n - 1, 1)
+    implot.setup_axis_limits(implot.ImAxis_.x1, 0.0, float(last), implot.Cond_.always)
+    step = max(1, int(math.ceil(last / 8)))
+    implot.setup_axis_ticks(implot.ImAxis_.x1, [float(v) for v in range(0, last + 1, step)])
+    implot.setup_axis_scale(implot.ImAxis_.y1, implot.Scale_.log10)
+    implot.setup_legend(implot.Location_.north_east)
+
+
+def fmt_ms(ms: float) -> str:
+    """Milliseconds, or "-" when not measured (a recorded solve shows iterations, not time)."""
+    return f"{ms:.2f}" if math.isfinite(ms) else "-"
+
+
+def fmt_err(e: float) -> str:
+    if e is None or not math.isfinite(e):
+        return "-"
+    return f"{e:.2e}" if e < 0.01 else f"{e:.3f}"
+
+
+def method_label(key: str, *, short: bool = False) -> str:
+    """The catalogue label of method ``key`` (the key itself if unknown)."""
+    from ikpose.solvers.methods import methods
+
+    for m in methods():
+        if m.key == key:
+            return m.short if short else m.label
+    return key

@@ -1,0 +1,103 @@
+"""Arguments and loading shared by the sub-commands."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.errors import UsageError
+from ikpose.formats.amc import Motion, load_amc
+from ikpose.formats.loading import load_skeleton
+from ikpose.formats.resources import default_skeleton_path
+from ikpose.formats.textio import json_dumps
+
+
+def add_skeleton_argument(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:
+    if optional:
+        parser.add_argument("skeleton", nargs="?", type=Path, default=None,
+                            help="Acclaim .asf skeleton (default: the bundled humanoid)")
+    else:
+        parser.add_argument("skeleton", type=Path, help="Acclaim .asf skeleton file")
+
+
+def add_motion_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--amc", type=Path, default=None, help="Acclaim .amc motion for the start pose")
+    parser.add_argument("--frame", type=int, default=None,
+                        help="frame number as written in the .amc file (default: its first frame)")
+
+
+def add_solve_arguments(parser: argparse.ArgumentParser) -> None:
+    """The solve options shared by ``solve``, ``render`` and ``screenshot``."""
+    parser.add_argument("--chain", type=int, default=None, metavar="N",
+                        help="bones with dofs that move, from the effector up (default: to the root)")
+    parser.add_argument("--pin", action="append", default=[], metavar="BONE", nargs="+",
+                        help="bones held where they are in the start pose")
+    parser.add_argument("--lock", action="append", default=[], metavar="DOF", nargs="+",
+                        help="dofs that must not move: a bone name (all its dofs) or bone.rx / bone.ry ...")
+    parser.add_argument("--move-root", action="store_true",
+                        help="let the root (hips) turn and move too (default: the character stays in place)")
+    parser.add_argument("--max-iterations", type=int, default=100, metavar="K",
+                        help="iteration cap of the solve (default 100)")
+    parser.add_argument("--tolerance", type=float, default=None, metavar="T",
+                        help="max distance to the target (default: 1e-4 x skeleton height)")
+    parser.add_argument("--no-limits", action="store_true", help="ignore the ASF joint limits")
+
+
+def pinned_bones(args: argparse.Namespace) -> list[str]:
+    return [b for group in args.pin for b in group]
+
+
+def solve_settings(args: argparse.Namespace, **extra):
+    """:class:`~ikpose.solvers.IKSettings` from :func:`add_solve_arguments` options."""
+    import math
+
+    from ikpose.solvers import IKSettings
+
+    if args.max_iterations < 1:
+        raise UsageError(f"--max-iterations must be >= 1, not {args.max_iterations}")
+    if args.chain is not None and args.chain < 1:
+        raise UsageError(f"--chain must be >= 1, not {args.chain}")
+    if args.tolerance is not None and not (math.isfinite(args.tolerance) and args.tolerance > 0):
+        raise UsageError(f"--tolerance must be a positive number, not {args.tolerance}")
+    locked = tuple(d for group in getattr(args, "lock", []) for d in group)
+    return IKSettings(max_iterations=args.max_iterations, tolerance=args.tolerance, chain_length=args.chain,
+                      limits=not args.no_limits, root_rotation=args.move_root, root_translation=args.move_root,
+                      locked=locked, **extra)
+
+
+@dataclass
+class Loaded:
+    skeleton: Skeleton
+    motion: Motion | None
+    pose: Pose  # start pose: the AMC frame if given, else the rest pose
+    frame: int | None
+
+
+def load_inputs(args: argparse.Namespace) -> Loaded:
+    """Skeleton (the bundled one when ``args.skeleton`` is None), motion, start pose."""
+    path = args.skeleton if getattr(args, "skeleton", None) is not None else default_skeleton_path()
+    skel = load_skeleton(path)
+    motion = None
+    frame = getattr(args, "frame", None)
+    amc = getattr(args, "amc", None)
+    if amc is None and frame is not None:
+        raise UsageError("--frame needs --amc")
+    pose = skel.rest_pose()
+    if amc is not None:
+        motion = load_amc(amc, skel)
+        if frame is None:
+            frame = int(motion.frame_numbers[0])
+        try:
+            pose = motion.pose_at(frame)
+        except IndexError as exc:
+            raise UsageError(str(exc)) from None
+    return Loaded(skel, motion, pose, frame)
+
+
+def print_json(obj) -> None:
+    """One line of strict JSON on stdout (non-finite numbers, e.g. unlimited joint limits,
+    are ``null``)."""
+    sys.stdout.write(json_dumps(obj) + "\n")

@@ -1,0 +1,91 @@
+"""``ikpose compare``: a report comparing every IK solver on the same problems.
+
+Writes ``report.md``, ``report.html`` (same content), PNG figures and ``results.json``
+(every number, raw) into ``--out DIR/``. See :mod:`ikpose.report` for what is measured.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ikpose.cli.common import add_skeleton_argument, load_inputs
+from ikpose.errors import UsageError
+from ikpose.jobs.progress import Progress
+from ikpose.solvers.methods import method_keys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_skeleton_argument(parser, optional=True)
+    parser.add_argument("--effector", action="append", default=[], metavar="BONE", nargs="+",
+                        help="effectors to test (default: a hand, a foot and the head)")
+    parser.add_argument("--targets", type=int, default=100, metavar="N",
+                        help="random reachable targets per effector (default 100)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--solvers", default=None, metavar="A,B,...",
+                        help=f"methods to compare (default every one: {','.join(method_keys())})")
+    parser.add_argument("--max-iterations", type=int, default=100, metavar="N", help="iteration cap (default 100)")
+    parser.add_argument("--drag-steps", type=int, default=90, metavar="N", help="steps of the drag path (default 90)")
+    parser.add_argument("--no-pictures", action="store_true", help="skip the offscreen pictures (no GL needed)")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    parser.add_argument("--out", required=True, metavar="DIR/", help="output directory (created)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ikpose.jobs.report.document import write_report
+    from ikpose.jobs.report.experiments import CompareConfig, run_comparison
+    from ikpose.solvers.methods import get_method
+
+    if args.targets < 1 or args.targets > 100000:
+        raise UsageError(f"--targets must be 1..100000, not {args.targets}")
+    if args.max_iterations < 1:
+        raise UsageError(f"--max-iterations must be >= 1, not {args.max_iterations}")
+    if args.drag_steps < 2:
+        raise UsageError(f"--drag-steps must be >= 2, not {args.drag_steps}")
+    methods = []
+    if args.solvers:
+        methods = [n.strip() for n in args.solvers.split(",") if n.strip()]
+        try:
+            methods = [get_method(n).key for n in methods]
+        except Exception as exc:
+            raise UsageError(str(exc)) from None
+        if len(set(methods)) != len(methods):
+            raise UsageError(f"--solvers names a method twice: {args.solvers}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {args.out!r} exists and is not a directory")
+    if not out.parent.is_dir():
+        raise UsageError(f"--out: directory {str(out.parent)!r} does not exist")
+    loaded = load_inputs(args)
+    skel = loaded.skeleton
+    effectors = [b for group in args.effector for b in group]
+    for e in effectors:
+        skel.index(e)
+    config = CompareConfig(effectors=effectors, targets=args.targets, seed=args.seed, methods=methods,
+                           max_iterations=args.max_iterations, drag_steps=args.drag_steps)
+    bar = None
+
+    def progress(done, total, what):
+        nonlocal bar
+        if args.quiet:
+            return
+        if bar is None:
+            bar = Progress(total, "compare", unit="runs")
+        bar.update(done)
+
+    res = run_comparison(skel, config, progress=progress)
+    if bar is not None:
+        bar.finish()
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create {args.out!r}: {exc.strerror or exc}") from None
+    write_report(skel, res, out, config, pictures=not args.no_pictures)
+    if not args.quiet:
+        for e, er in res["effectors"].items():
+            row = ", ".join(f"{k} {100 * m['summary']['success_rate']:.0f}%" for k, m in er["methods"].items())
+            print(f"{e}: {row}", file=sys.stderr)
+    print(f"wrote {out / 'report.md'} and {out / 'report.html'}")
+    return 0

@@ -1,0 +1,65 @@
+"""``ikpose gui``: the interactive posing app (also what ``ikpose`` with no arguments runs)."""
+
+from __future__ import annotations
+
+import argparse
+
+from ikpose.cli.common import add_motion_arguments, add_skeleton_argument, load_inputs
+from ikpose.errors import UsageError
+from ikpose.formats.textio import parse_size
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        return parse_size(text, what="window size", low=64, high=16384)
+    except UsageError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_skeleton_argument(parser, optional=True)
+    add_motion_arguments(parser)
+    parser.add_argument("--state-out", metavar="FILE", default=None,
+                        help="write the app state as JSON to FILE (atomically) whenever it changes and on exit")
+    parser.add_argument("--size", type=_size, default=(1280, 720), metavar="WxH", help="window size (default 1280x720)")
+    parser.add_argument("--frames", type=int, default=None, metavar="N", help="quit after N frames (tests, benchmarks)")
+    parser.add_argument("--headless", action="store_true",
+                        help="no X server: glfw null platform + EGL (for benchmarks and tests)")
+    parser.add_argument("--msaa", type=int, default=None, metavar="N",
+                        help="multisample anti-aliasing samples for the 3D view (0: off; default 4 on a GPU, "
+                        "off on software OpenGL such as llvmpipe, where it halves the frame rate)")
+    parser.add_argument("--vsync", action="store_true", help="wait for vertical sync (default off)")
+    parser.add_argument("--solver", default="dls", help="start with this solver method (ccd, jacobian-analytic, "
+                        "jacobian-numeric, dls, ...)")
+    parser.add_argument("--compare", action="store_true", help="start in compare mode")
+    parser.add_argument("--screenshot", metavar="PNG", default=None, help="save the last frame as PNG (with --frames)")
+
+
+def run(args: argparse.Namespace) -> int:
+    loaded = load_inputs(args)
+    if args.frames is not None and args.frames < 1:
+        raise UsageError("--frames must be >= 1")
+    from ikpose.app import commands as C
+    from ikpose.solvers.methods import method_keys
+
+    keys = method_keys()
+    if args.solver not in keys:
+        raise UsageError(f"unknown solver {args.solver!r}; choose from {', '.join(keys)}")
+    try:
+        from ikpose.app.gui.main import App, AppOptions
+        from ikpose.errors import WindowError
+    except ImportError as exc:  # pragma: no cover - missing GUI dependencies
+        raise UsageError(f"the GUI needs moderngl, glfw and imgui-bundle: {exc}") from None
+    state = C.new_state(loaded.skeleton, loaded.pose, skeleton_path=str(loaded.skeleton.path),
+                        motion=loaded.motion, motion_path=args.amc, frame=loaded.frame, window=args.size,
+                        method=args.solver)
+    opts = AppOptions(size=args.size, state_out=args.state_out, frames=args.frames, headless=args.headless,
+                      msaa=args.msaa, vsync=args.vsync, screenshot=args.screenshot)
+    try:
+        app = App(state, opts)
+    except WindowError as exc:
+        raise UsageError(str(exc)) from None
+    if args.compare:
+        C.compare_start(state)
+    C.frame_all(state)
+    return app.run()

@@ -1,0 +1,73 @@
+"""The ``ikpose`` command. Each sub-command lives in ``ikpose.cli.<name>`` and provides
+``add_arguments(parser)`` and ``run(args) -> int``; bad input exits with status 2 and a
+one-line message on stderr (file, line and reason for malformed files), never a traceback.
+With no sub-command, ``ikpose`` opens the GUI on the bundled skeleton.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from ikpose.errors import IkposeError
+
+#: sub-command name -> (module under ikpose.cli, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "gui": ("gui", "open the interactive posing app (the default)"),
+    "info": ("info", "print a skeleton's bone tree, dofs, limits and units"),
+    "fk": ("fk", "forward kinematics: world positions of every bone"),
+    "solve": ("solve", "solve inverse kinematics for a target, headless"),
+    "render": ("render", "render a solve or a motion to video, offscreen"),
+    "screenshot": ("screenshot", "render one frame to a PNG, offscreen"),
+    "compare": ("compare", "write a report comparing every IK solver"),
+}
+
+
+def _load(name: str):
+    return importlib.import_module(f"ikpose.cli.{COMMANDS[name][0]}")
+
+
+def build_parser(available: dict[str, object]) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ikpose", description="Pose Acclaim ASF/AMC skeletons with inverse kinematics.")
+    from ikpose import __version__
+
+    parser.add_argument("--version", action="version", version=f"ikpose {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, module in available.items():
+        p = sub.add_parser(name, help=COMMANDS[name][1], description=COMMANDS[name][1])
+        module.add_arguments(p)
+    return parser
+
+
+def _available() -> dict[str, object]:
+    return {name: _load(name) for name in COMMANDS}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    available = _available()
+    if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--version")):
+        argv = ["gui"] + argv
+    parser = build_parser(available)
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(available[args.command].run(args) or 0)
+    except IkposeError as exc:
+        print(f"ikpose {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # output piped into e.g. `head`
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    except KeyboardInterrupt:
+        print(f"ikpose {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

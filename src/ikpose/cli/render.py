@@ -1,0 +1,153 @@
+"""``ikpose render``: render a solve (or a motion) to video, offscreen (EGL, no display).
+
+With ``--effector`` and ``--target``: the solve from the start pose (rest, or ``--amc`` /
+``--frame``) to the target, one solver step of ``--iterations-per-frame`` iterations per
+video frame, then ``--hold`` seconds of the result. ``--compare A,B,...`` renders several
+methods side by side, each labelled with its name, iteration and error.
+
+Without ``--effector``: plays the ``--amc`` motion (from ``--frame`` if given) to video.
+
+Output by suffix: ``.mp4`` (H.264), ``.gif``, or a directory (PNG sequence). A text progress
+bar goes to stderr. Ctrl+C stops early and still leaves a valid file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from ikpose.cli.common import (
+    add_motion_arguments,
+    add_skeleton_argument,
+    add_solve_arguments,
+    load_inputs,
+    pinned_bones,
+    solve_settings,
+)
+from ikpose.errors import UsageError
+from ikpose.formats.textio import parse_size as parse_frame_size
+from ikpose.jobs.clips import render_motion, render_solve
+from ikpose.jobs.solve_plan import plan_solve
+from ikpose.solvers.methods import get_method, method_keys
+
+#: videos up to this many pixels get 4x MSAA by default (--samples overrides)
+AUTO_MSAA_PIXELS = 640 * 480 + 1
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``--size`` of a render or screenshot."""
+    return parse_frame_size(text, what="--size", low=16, high=8192)
+
+
+def add_target_arguments(parser: argparse.ArgumentParser, *, compare: bool) -> None:
+    """--effector/--target/--solver/... shared by render and screenshot."""
+    parser.add_argument("--effector", default=None, metavar="BONE",
+                        help="bone whose end should reach the target")
+    parser.add_argument("--target", nargs=3, type=float, default=None, metavar=("X", "Y", "Z"),
+                        help="target point, raw file units, world frame")
+    names = ", ".join(method_keys())
+    parser.add_argument("--solver", default="dls", metavar="NAME", help=f"IK method ({names}; default dls)")
+    if compare:
+        parser.add_argument("--compare", default=None, metavar="A,B,...",
+                            help=f"render several methods side by side (from: {names}; 'all' for every one)")
+    parser.add_argument("--jacobian", choices=("analytic", "numeric"), default=None,
+                        help="Jacobian of a plain 'jacobian' solver (default analytic)")
+    add_solve_arguments(parser)
+    add_motion_arguments(parser)
+    parser.add_argument("--size", default="1280x720", metavar="WxH", help="image size (default 1280x720)")
+    parser.add_argument("--samples", type=int, default=None, metavar="N",
+                        help="MSAA samples (0 = off; default 4 for pictures and videos up to 640x480, "
+                             "else 0 for speed)")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_skeleton_argument(parser)
+    add_target_arguments(parser, compare=True)
+    parser.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
+    parser.add_argument("--iterations-per-frame", type=int, default=1, metavar="K",
+                        help="solver iterations per video frame (default 1)")
+    parser.add_argument("--hold", type=float, default=1.0, metavar="SECONDS",
+                        help="still frames of the result at the end (default 1 s)")
+    parser.add_argument("--motion-fps", type=float, default=120.0,
+                        help="frame rate of the --amc motion when playing it (default 120, as CMU)")
+    parser.add_argument("--preset", default="superfast", help="libx264 preset for .mp4 (default superfast)")
+    parser.add_argument("--crf", type=int, default=23, help="H.264 quality, 0-51, lower is better (default 23)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--out", required=True, metavar="FILE.mp4|FILE.gif|DIR/", help="output video")
+
+
+def methods_from_args(args, *, compare: bool = True):
+    names = []
+    if compare and getattr(args, "compare", None):
+        text = args.compare.strip()
+        names = method_keys() if text.lower() == "all" else [n for n in text.split(",") if n.strip()]
+        if not names:
+            raise UsageError("--compare needs solver names separated by commas")
+    else:
+        names = [args.solver]
+    try:
+        specs = [get_method(n, jacobian=args.jacobian) for n in names]
+    except Exception as exc:
+        raise UsageError(str(exc)) from None
+    keys = [s.key for s in specs]
+    if len(set(keys)) != len(keys):
+        raise UsageError(f"--compare names a solver twice: {','.join(keys)}")
+    if len(specs) > 8:
+        raise UsageError("--compare takes at most 8 solvers")
+    return specs
+
+
+def check_target_args(args) -> bool:
+    """True if a solve is asked for; UsageError for half a request."""
+    if args.effector is None and args.target is None:
+        if getattr(args, "compare", None):
+            raise UsageError("--compare needs --effector and --target")
+        return False
+    if args.effector is None or args.target is None:
+        raise UsageError("--effector and --target go together")
+    if not all(math.isfinite(v) for v in args.target):
+        raise UsageError(f"--target must be three finite numbers, not {args.target}")
+    return True
+
+
+def run(args: argparse.Namespace) -> int:
+    size = parse_size(args.size)
+    if not (math.isfinite(args.fps) and 0 < args.fps <= 240):
+        raise UsageError(f"--fps must be in (0, 240], not {args.fps}")
+    if args.iterations_per_frame < 1:
+        raise UsageError(f"--iterations-per-frame must be >= 1, not {args.iterations_per_frame}")
+    if not (math.isfinite(args.hold) and args.hold >= 0):
+        raise UsageError(f"--hold must be >= 0 seconds, not {args.hold}")
+    # MSAA costs ~25 ms a frame at 1280x720 on llvmpipe (render + resolve): a 300-frame 720p video
+    # takes ~7 s without it and ~15 s with it on 2 cores, so by default it is on only for small videos
+    samples = (4 if size[0] * size[1] <= AUTO_MSAA_PIXELS else 0) if args.samples is None else args.samples
+    if not 0 <= samples <= 16:
+        raise UsageError(f"--samples must be 0..16, not {samples}")
+    solving = check_target_args(args)
+    if not solving and args.amc is None:
+        raise UsageError("give --effector BONE --target X Y Z to render a solve, or --amc MOTION.amc to play a motion")
+    from ikpose.video.recorder import Format
+
+    Format.for_path(args.out)  # RecordError (exit 2) for an unknown suffix, before any work
+    loaded = load_inputs(args)
+    skel = loaded.skeleton
+    quiet = args.quiet
+    if solving:
+        specs = methods_from_args(args)
+        pins = pinned_bones(args)
+        plan = plan_solve(skel, loaded.pose, args.effector, args.target, specs, settings=solve_settings(args),
+                          iterations_per_frame=args.iterations_per_frame, hold=args.hold, fps=args.fps, pins=pins)
+        stats = render_solve(plan, args.out, size=size, samples=samples, preset=args.preset, crf=args.crf,
+                             progress=not quiet)
+        if not quiet:
+            for t in plan.tracks:
+                print(f"{t.method.key}: {t.reasons[-1]} after {t.iterations[-1]} iterations, error {t.errors[-1]:.4g}",
+                      file=sys.stderr)
+    else:
+        stats = render_motion(skel, loaded.motion, args.out, fps=args.fps, motion_fps=args.motion_fps,
+                              start_frame=args.frame, size=size, samples=samples, preset=args.preset,
+                              crf=args.crf, progress=not quiet)
+    print(f"wrote {args.out}: {stats.frames} frames, {stats.width}x{stats.height} at {stats.fps:g} fps "
+          f"({stats.frames / stats.fps:.2f} s of video) in {stats.seconds:.1f} s")
+    return 0

@@ -1,1 +1,0 @@
-"""Sub-commands of the ``ikpose`` CLI, one module each (see ``ikpose.cli``)."""

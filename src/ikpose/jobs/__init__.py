@@ -1,0 +1,1 @@
+"""Headless work: solve planning, offscreen clips, progress, the comparison report."""
