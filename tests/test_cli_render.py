@@ -95,7 +95,7 @@ def test_screenshot_solved_pose(tmp_path, default_asf):
 
 @pytest.mark.parametrize("argv, message", [
     (["--effector", "lhand", "--target", "1", "2", "3", "--compare", "ccd,nope"], "unknown solver"),
-    (["--effector", "lhand", "--target", "1", "2", "3", "--solver", "fabrik"], "unknown solver"),
+    (["--effector", "lhand", "--target", "1", "2", "3", "--solver", "spline-ik"], "unknown solver"),
     (["--effector", "lhand"], "go together"),
     (["--effector", "nohand", "--target", "1", "2", "3"], "unknown bone"),
     (["--effector", "lhand", "--target", "1", "2", "3", "--size", "big"], "--size"),

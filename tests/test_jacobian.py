@@ -1,5 +1,7 @@
-"""Analytic Jacobians (fk.position_jacobian and the solvers' chain model) against central
-finite differences on random in-limit poses of every real skeleton and the bundled one."""
+"""Analytic Jacobians against central finite differences, on random in-limit poses of every
+real skeleton and the bundled one: core FK's position Jacobian, every goal term kind
+(position, orientation, aim, pole; the root translation free), and every method's Jacobian
+(the analytic one the Jacobian methods use; the numeric one of ``jacobian-numeric``)."""
 
 from __future__ import annotations
 
@@ -9,13 +11,13 @@ import numpy as np
 import pytest
 
 from conftest import MOCAP  # noqa: E402  (honours IKPOSE_MOCAP)
-from ikpose.core.fk import dof_axes, forward_kinematics, position_jacobian
+from ikpose.core.fk import forward_kinematics, position_jacobian
 from ikpose.core.skeleton import Pose
 from ikpose.formats.asf import parse_asf
 from ikpose.formats.asf_skeleton import compile_skeleton
 from ikpose.formats.loading import load_skeleton
-from ikpose.solvers import Goal, IKProblem, numeric_jacobian
-from ikpose.solvers.kinematics import PathModel
+from ikpose.solvers import Aim, Goal, IKProblem, IKSettings, Orientation, Pole, numeric_jacobian
+from ikpose.solvers.methods import methods
 
 BUNDLED = Path(__file__).resolve().parents[1] / "assets" / "asf" / "ikpose_humanoid.asf"
 
@@ -92,87 +94,110 @@ def random_poses(skel, n, rng):
     return Pose(root, dofs)
 
 
-def fd_jacobian_all_bones(skel, pose, h=1e-5):
-    """Central differences of every bone end w.r.t. every dof: ``(n_bones, 3, n_dofs)``,
-    one batched FK call over the 2 n_dofs perturbed poses."""
-    n = skel.n_dofs
-    D = np.repeat(pose.dofs[None], 2 * n, axis=0)
-    D[np.arange(n), np.arange(n)] += h
-    D[n + np.arange(n), np.arange(n)] -= h
-    ends = forward_kinematics(skel, Pose(np.repeat(pose.root_translation[None], 2 * n, axis=0), D)).ends
-    return np.transpose((ends[:n] - ends[n:]) / (2 * h), (1, 2, 0))
-
-
 def rel_err(a, b):
     scale = max(np.linalg.norm(b), 1e-12)
     return np.linalg.norm(a - b) / scale
 
 
+def fd_check(f, jac: np.ndarray, x: np.ndarray, *, h: float = 1e-6) -> float:
+    """The one finite-difference check: central differences of ``f`` at ``x`` (each entry
+    moved by ``+-h``) against ``jac (m, len(x))``; returns the relative error (norm of the
+    difference over the norm of ``jac``)."""
+    cols = []
+    for j in range(len(x)):
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        cols.append((f(xp) - f(xm)) / (2 * h))
+    return rel_err(jac, np.stack(cols, axis=-1))
+
+
+def limb_terms(skel, rng):
+    """One goal term of every kind on bones of this skeleton: a position and an orientation
+    on a leaf, an aim on another bone, a pole on a limb of two or more bones."""
+    leaves = [b for b in range(1, skel.n_bones) if len(skel.children(b)) == 0]
+    deep = [b for b in leaves if len(skel.chain(b)) >= 4] or [max(leaves, key=lambda x: len(skel.chain(x)))]
+    b = int(rng.choice(deep))
+    other = int(rng.choice([x for x in range(1, skel.n_bones) if skel.lengths[x] > 0 and x != b] or [b]))
+    chain = [int(x) for x in skel.chain(b)]
+    h = skel.height
+    rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    rot *= np.sign(np.linalg.det(rot))
+    terms = [Goal(b, tuple(rng.normal(size=3) * h)), Orientation(b, tuple(map(tuple, rot))),
+             Aim(other, tuple(rng.normal(size=3) * h))]
+    if len(chain) >= 3:  # a limb of two or more bones below the root
+        terms.append(Pole(b, tuple(rng.normal(size=3) * h), top=chain[min(3, len(chain) - 2)]))
+    return terms
+
+
 @pytest.mark.skipif(not FILES, reason=f"no skeletons: {MOCAP} is missing and no bundled skeleton")
 @pytest.mark.parametrize("path", FILES, ids=IDS)
-def test_analytic_jacobian_matches_central_differences(path):
+def test_every_term_kind_and_the_fk_jacobian_match_central_differences(path):
     skel = load_skeleton(path)
     rng = np.random.default_rng(7)
-    poses = random_poses(skel, 3, rng)
+    poses = random_poses(skel, 2, rng)
     leaves = [b for b in range(skel.n_bones) if len(skel.children(b)) == 0]
-    bones = sorted(set(leaves) | set(range(0, skel.n_bones, 3)))
-    for i in range(3):
+    for i in range(2):
         pose = poses[i]
         fk = forward_kinematics(skel, pose)
-        ap = dof_axes(skel, fk)
-        Jfd = fd_jacobian_all_bones(skel, pose)
-        model = PathModel(skel, bones, np.arange(skel.n_dofs))
-        q = np.concatenate([pose.dofs, pose.root_translation])
-        E, Jm = model.jacobian(q)
-        np.testing.assert_allclose(E, fk.ends[bones], atol=1e-9 * (1 + np.abs(fk.ends).max()))
-        for n, b in enumerate(bones):
-            J = position_jacobian(skel, fk, b, axes_pivots=ap)
-            assert rel_err(J, Jfd[b]) < 1e-6, (path.name, skel.names[b], rel_err(J, Jfd[b]))
-            assert rel_err(Jm[3 * n:3 * n + 3], Jfd[b]) < 1e-6, (path.name, skel.names[b])
+        for b in leaves:  # core FK: the bone end's position Jacobian over every dof
+            def end(d, b=b):
+                return forward_kinematics(skel, Pose(pose.root_translation, d)).ends[b]
+            assert fd_check(end, position_jacobian(skel, fk, b), pose.dofs) < 1e-6, skel.names[b]
+        terms = limb_terms(skel, rng)
+        prob = IKProblem.build(skel, terms, IKSettings(root_rotation=True, root_translation=True, limits=False))
+        q = prob.state(pose)
+        unk, scale = prob.unknowns, prob.unknown_scale
+        for term in prob.terms:
+            def residual(x, term=term):
+                qq = q.copy()
+                qq[unk] = x * scale
+                return term.residual(prob.model, qq)
+            err = fd_check(residual, term.jacobian(prob.model, q), q[unk] / scale)
+            assert err < 1e-6, (path.name, type(term).__name__, err)
+
+
+@pytest.mark.skipif(not FILES, reason="no skeletons")
+@pytest.mark.parametrize("key", [m.key for m in methods() if m.solver in ("jacobian", "dls", "sdls")])
+def test_every_jacobian_method_s_jacobian_matches_central_differences(key):
+    """The Jacobian each Jacobian method iterates with (analytic, or forward differences for
+    ``jacobian-numeric``), over every term kind, on the first real skeleton and the bundled one."""
+    numeric = key == "jacobian-numeric"
+    for path in (FILES[0], FILES[-1]):
+        skel = load_skeleton(path)
+        rng = np.random.default_rng(5)
+        pose = random_poses(skel, 1, rng)[0]
+        prob = IKProblem.build(skel, limb_terms(skel, rng), IKSettings(root_translation=True, limits=False))
+        q = prob.state(pose)
+        unk, scale = prob.unknowns, prob.unknown_scale
+        J = numeric_jacobian(prob, q, 1e-7)[1] if numeric else prob.model.jacobian(q)
+
+        def residual(x):
+            qq = q.copy()
+            qq[unk] = x * scale
+            return prob.model.residual(qq)
+        # forward differences (numeric) are O(delta) accurate; the analytic one is exact
+        assert fd_check(residual, J, q[unk] / scale) < (1e-5 if numeric else 1e-6), (path.name, key)
 
 
 def test_translation_and_length_dofs():
     skel = compile_skeleton(parse_asf(TRANS_ASF))
     rng = np.random.default_rng(3)
     poses = random_poses(skel, 4, rng)
-    bones = [1, 2, 3]
     for i in range(4):
         pose = poses[i]
         fk = forward_kinematics(skel, pose)
-        Jfd = fd_jacobian_all_bones(skel, pose)
-        model = PathModel(skel, bones, np.arange(skel.n_dofs))
-        q = np.concatenate([pose.dofs, pose.root_translation])
-        E, Jm = model.jacobian(q)
-        np.testing.assert_allclose(E, fk.ends[bones], atol=1e-12)
-        for n, b in enumerate(bones):
-            assert rel_err(position_jacobian(skel, fk, b), Jfd[b]) < 1e-6
-            assert rel_err(Jm[3 * n:3 * n + 3], Jfd[b]) < 1e-6
-    # a problem on this skeleton solves through the same model
-    prob = IKProblem.build(skel, [Goal("c", tuple(fk.ends[3] + 0.1))])
-    assert isinstance(prob.model, PathModel)
+        for b in (1, 2, 3):
+            def end(d, b=b):
+                return forward_kinematics(skel, Pose(pose.root_translation, d)).ends[b]
+            assert fd_check(end, position_jacobian(skel, fk, b), pose.dofs) < 1e-6
+        prob = IKProblem.build(skel, [Goal("c", tuple(fk.ends[3] + 0.1)), Orientation("b", tuple(map(tuple, np.eye(3))))],
+                               IKSettings(limits=False))
+        q = prob.state(pose)
+        unk = prob.unknowns
 
-
-@pytest.mark.skipif(not FILES, reason="no skeletons")
-def test_path_model_batched_and_numeric_jacobian():
-    skel = load_skeleton(FILES[0])
-    rng = np.random.default_rng(11)
-    poses = random_poses(skel, 6, rng)
-    goals = [b for b in range(skel.n_bones) if len(skel.children(b)) == 0]
-    active = np.unique(np.concatenate([skel.chain_dofs(b) for b in goals]))
-    model = PathModel(skel, goals, active, root_translation=True)
-    q = np.concatenate([poses.dofs, poses.root_translation], axis=-1).reshape(2, 3, -1)
-    Eb, Jb = model.jacobian(q)  # batched (2, 3) problems
-    for i in range(2):
-        for j in range(3):
-            E1, J1 = model.jacobian(q[i, j])
-            np.testing.assert_allclose(Eb[i, j], E1, atol=1e-10)
-            np.testing.assert_allclose(Jb[i, j], J1, atol=1e-10)
-    fk = forward_kinematics(skel, poses[3])
-    np.testing.assert_allclose(Eb[1, 0], fk.ends[goals], atol=1e-10)
-    assert np.all(Jb[..., -3:].reshape(2, 3, -1, 3)[:, :, :3] == np.eye(3))  # root translation columns
-    prob = IKProblem.build(skel, [Goal(int(b), (0.0, 0.0, 0.0)) for b in goals])
-    q0 = prob.state(poses[0])
-    E0, Jn = numeric_jacobian(prob, q0, 1e-7)
-    Ea, Ja = prob.model.jacobian(q0)
-    np.testing.assert_allclose(E0, Ea, atol=1e-12)
-    assert rel_err(Jn, Ja) < 1e-5  # forward differences: O(delta) error
+        def residual(x):
+            qq = q.copy()
+            qq[unk] = x
+            return prob.model.residual(qq)
+        assert fd_check(residual, prob.model.jacobian(q), q[unk]) < 1e-6

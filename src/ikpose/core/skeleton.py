@@ -216,6 +216,35 @@ class Skeleton:
         return [f"{self.names[b]}.{DofKind(k).token}" for b, k in zip(self.layout.bone, self.layout.kind)]
 
     @cached_property
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(ints (n_bones, 8), floats (n_bones, 22))``: the skeleton as the compiled
+        kernels read it (layout in :mod:`ikpose.core.kernels`)."""
+        from ikpose.core import kernels as K
+
+        lay = self.layout
+        ints = -np.ones((self.n_bones, K.N_INTS), dtype=np.int64)
+        floats = np.zeros((self.n_bones, K.N_FLOATS))
+        ints[:, K.I_PARENT] = self.parents
+        ints[:, K.I_SLOT:K.I_SLOT + 3] = lay.rot_slot_dof
+        ints[:, K.I_LEN] = lay.length_dof
+        floats[:, K.F_LENGTH] = self.lengths
+        floats[:, K.F_DIR:K.F_DIR + 3] = self.directions
+        floats[:, K.F_SLOT_AXES:K.F_SLOT_AXES + 9] = lay.rot_slot_axis.reshape(-1, 9)
+        floats[:, K.F_TRANS_AXES:K.F_TRANS_AXES + 9] = np.swapaxes(self.C, 1, 2).reshape(-1, 9)  # columns C e_k
+        for d in lay.trans_dof:
+            ints[lay.bone[d], K.I_TRANS + int(lay.kind[d]) - int(DofKind.TX)] = d
+        ints.setflags(write=False)
+        floats.setflags(write=False)
+        return ints, floats
+
+    @cached_property
+    def all_bones(self) -> np.ndarray:
+        """``arange(n_bones)``: every bone, parents first (the order FK evaluates)."""
+        out = np.arange(self.n_bones, dtype=np.int64)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
     def height(self) -> float:
         """Largest extent of the rest pose (bone starts and ends), raw units; the size every
         tolerance, damping and camera distance is relative to. Never zero (the sum of bone

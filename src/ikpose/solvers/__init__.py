@@ -1,4 +1,5 @@
-"""Inverse kinematics solvers: one module per method behind one small interface.
+"""Inverse kinematics: goal terms, one compiled problem, one method per module behind one
+small interface, and the kernels that run them.
 
 Typical use (the GUI does this every frame of a drag)::
 
@@ -6,14 +7,15 @@ Typical use (the GUI does this every frame of a drag)::
 
     goals = [Goal("lhand", target), pin(skel, pose, "lfoot"), pin(skel, pose, "rfoot")]
     problem = IKProblem.build(skel, goals, IKSettings(chain_length=None))
-    solver = get_solver("dls")              # or "ccd", "jacobian"
+    solver = get_solver("dls")              # or "ccd", "jacobian", "sdls", "fabrik"
     result = solver.solve(problem, pose)     # to convergence
     # or incrementally, one iteration per frame:
     result = solver.step(problem, pose)
     result = solver.step(problem, result.pose, state=result.state)
     problem = problem.with_targets(new_targets)   # a new drag position, same compilation
 
-Methods are registered by name in :data:`SOLVERS` (:func:`register` adds one).
+Methods are registered by name in :data:`SOLVERS` (:func:`register` adds one); the method
+catalogue (:mod:`ikpose.solvers.methods`) names the choices users see.
 """
 
 from __future__ import annotations
@@ -22,32 +24,38 @@ from ikpose.errors import IKInputError
 from ikpose.solvers.base import Solver
 from ikpose.solvers.batch import BatchResult, solve_batch
 from ikpose.solvers.ccd import CCDSolver
-from ikpose.solvers.dls import DLSSolver
-from ikpose.solvers.jacobian import JacobianSolver, numeric_jacobian
-from ikpose.solvers.problem import (
+from ikpose.solvers.fabrik import FABRIKSolver
+from ikpose.solvers.goals import (
     PIN_WEIGHT,
+    Aim,
     Goal,
-    IKProblem,
-    IKSettings,
-    JacobianKind,
-    make_problem,
+    GoalTerm,
+    Orientation,
+    Pole,
+    Position,
+    Posture,
+    hold_orientation,
     pin,
 )
+from ikpose.solvers.jacobian import DLSSolver, JacobianSolver, SDLSSolver, numeric_jacobian
+from ikpose.solvers.methods import method_solver
+from ikpose.solvers.problem import IKProblem, IKSettings, JacobianKind, make_problem
 from ikpose.solvers.registry import SOLVERS, get_solver, register, solver_names
 from ikpose.solvers.result import SolveResult, SolveState, StopReason
 
-for _cls in (CCDSolver, JacobianSolver, DLSSolver):
+for _cls in (CCDSolver, JacobianSolver, DLSSolver, SDLSSolver, FABRIKSolver):
     register(_cls)
 
 
 def solve(skel, goals, pose=None, *, solver: str = "dls", settings: IKSettings | None = None, **overrides) -> SolveResult:
     """One-shot convenience: build the problem and solve it from ``pose`` (default rest)."""
     problem = make_problem(skel, goals, settings, **overrides)
-    return get_solver(solver).solve(problem, skel.rest_pose() if pose is None else pose)
+    return method_solver(solver).solve(problem, skel.rest_pose() if pose is None else pose)
 
 
 __all__ = [
-    "PIN_WEIGHT", "BatchResult", "CCDSolver", "DLSSolver", "Goal", "IKInputError", "IKProblem", "IKSettings", "JacobianKind",
-    "JacobianSolver", "SOLVERS", "Solver", "SolveResult", "SolveState", "StopReason", "get_solver", "make_problem",
-    "numeric_jacobian", "pin", "register", "solve", "solve_batch", "solver_names",
+    "PIN_WEIGHT", "Aim", "BatchResult", "CCDSolver", "DLSSolver", "FABRIKSolver", "Goal", "GoalTerm", "IKInputError",
+    "IKProblem", "IKSettings", "JacobianKind", "JacobianSolver", "Orientation", "Pole", "Position", "Posture",
+    "SDLSSolver", "SOLVERS", "Solver", "SolveResult", "SolveState", "StopReason", "get_solver", "hold_orientation",
+    "make_problem", "method_solver", "numeric_jacobian", "pin", "register", "solve", "solve_batch", "solver_names",
 ]

@@ -101,10 +101,12 @@ CATALOGUE: tuple[Method, ...] = (
     Method("jacobian-numeric", "Jacobian pseudoinverse (numeric)", "Jacobian pinv (numeric)", "jacobian",
            (("jacobian", "numeric"),), (STEP, MAX_DTHETA, SVD_RCOND, FD_DELTA), (150, 110, 235)),
     Method("dls", "Damped least squares (DLS)", "DLS", "dls", (), (STEP, MAX_DTHETA, DAMPING), (90, 200, 120)),
+    Method("sdls", "Selectively damped least squares (SDLS)", "SDLS", "sdls", (), (STEP,), (225, 95, 165)),
+    Method("fabrik", "FABRIK (forward and backward reaching)", "FABRIK", "fabrik", (), (), (235, 190, 60)),
 )
 
 #: colours for methods without one of their own, and for a second run of the same method
-PALETTE = ((235, 190, 60), (220, 90, 160), (70, 200, 200), (180, 180, 180))
+PALETTE = ((70, 200, 200), (180, 180, 180), (200, 150, 90), (130, 200, 240))
 
 
 def _default(name: str, index: int) -> Method:
@@ -153,3 +155,18 @@ def method_colour(key: str, index: int = 0) -> tuple[int, int, int]:
         if m.key == key:
             return m.colour
     return PALETTE[index % len(PALETTE)]
+
+
+def method_solver(key: str):
+    """The solver of a method key (``jacobian-numeric``: the ``jacobian`` solver with the
+    numeric Jacobian, whatever the problem's settings say); registry names work too."""
+    from ikpose.errors import IKInputError
+    from ikpose.solvers.registry import SOLVERS
+
+    m = get_method(key)
+    jac = dict(m.overrides).get("jacobian")
+    try:
+        cls = SOLVERS[m.solver]
+    except KeyError:
+        raise IKInputError(f"unknown solver {m.solver!r}; choose from {', '.join(SOLVERS)}") from None
+    return cls(jacobian=jac) if jac is not None else cls()

@@ -34,3 +34,4 @@ def get_solver(name: str):
         return SOLVERS[name]()
     except KeyError:
         raise IKInputError(f"unknown solver {name!r}; choose from {', '.join(SOLVERS)}") from None
+

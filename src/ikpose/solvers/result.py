@@ -22,20 +22,17 @@ class StopReason(str, Enum):
 
 @dataclass
 class SolveState:
-    """Opaque carry-over between :meth:`Solver.step` calls (pass ``result.state`` back)."""
+    """Opaque carry-over between :meth:`Solver.step` calls (pass ``result.state`` back):
+    the kernel's carried state (iterations, damping, nudges, restarts, objective history)
+    and the best pose kept before a restart."""
 
     problem: object
     solver: str
     q: np.ndarray
     history: list
     total_iterations: int
-    method: dict = field(default_factory=dict)
-    reason: StopReason = StopReason.RUNNING
-    restarts: int = 0
-    since: int = 0  # history index of the last (re)start
-    best: tuple | None = None  # (q, distances) of the best pose before a restart
-    nudges: int = 0  # singularity escapes so far (see Solver._run)
-    objective: list = field(default_factory=list)  # weighted squared error after each iteration
+    kernel: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    best: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,9 +40,12 @@ class SolveResult:
     """The outcome of a solve. Never raised, always returned.
 
     ``pose``: the final pose (every dof within its limits when limits are on);
-    ``converged``: every goal within the tolerance; ``iterations``: iterations done by this
-    call; ``errors (n_goals,)``: final distance effector-target of each goal (raw units);
-    ``error``: the max of ``errors`` (the quantity compared with the tolerance);
+    ``converged``: every hard goal within its tolerance; ``iterations``: iterations done by
+    this call; ``errors (n_terms,)``: each goal term's final error (distance for positions,
+    radians for orientation, aim and pole goals), in the problem's term order;
+    ``error``: the largest hard goal's error in units of the position tolerance (the
+    distance for position goals; an angle scaled by ``tolerance / angle_tolerance``), the
+    quantity compared with the tolerance;
     ``history``: ``error`` at the start and after every iteration, one entry per iteration
     (for plots; with ``step(..., state=...)`` it continues the earlier calls'; when a
     restart found a better pose than the last one, the last entry is the returned pose's); ``reason``: a

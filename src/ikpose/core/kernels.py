@@ -1,0 +1,136 @@
+"""Compiled forward kinematics (numba ``@njit(cache=True)``): the one implementation behind
+:func:`ikpose.core.fk.forward_kinematics` and every IK solver's chain evaluation.
+
+A skeleton is packed into two arrays (:meth:`ikpose.core.skeleton.Skeleton.packed`):
+
+``ints (n_bones, 8)``: parent, the dof of rotation slots 0..2 (-1 unused), the dof of
+``tx ty tz`` (-1), the ``l`` dof (-1);
+``floats (n_bones, 22)``: length, direction (3), the three slot axes ``C e_k`` (9, slot-major),
+the three translation axes ``C e_x, C e_y, C e_z`` (9).
+
+Per bone ``b`` with parent ``p`` (root: ``A_p = I``, start = the root translation)::
+
+    start_b = end_p + A_p sum_k t_k (C e_k)
+    A_b     = A_p R(u_2, q_2) R(u_1, q_1) R(u_0, q_0)     (slot 0 applied first)
+    end_b   = start_b + (length_b + l_b) A_b direction_b
+
+Besides positions and rotations, the kernels give each evaluated dof's world axis and pivot:
+a rotation slot's axis is the frame just above it times ``u_k`` (pivot: the bone's start), a
+translation dof's axis ``A_p C e_k``, an ``l`` dof's ``A_b direction_b``. The root translation
+is not a dof; its three "axes" are the world axes (entries ``n_dofs .. n_dofs + 2``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+#: column layout of the packed arrays
+I_PARENT, I_SLOT, I_TRANS, I_LEN = 0, 1, 4, 7
+F_LENGTH, F_DIR, F_SLOT_AXES, F_TRANS_AXES = 0, 1, 4, 13
+N_INTS, N_FLOATS = 8, 22
+
+
+@njit(cache=True, inline="always")
+def rotate_frame(F, ux, uy, uz, angle, out):
+    """``out = F @ R(u, angle)`` (Rodrigues) for 3x3 ``F``; ``out`` may not alias ``F``."""
+    c = np.cos(angle)
+    s = np.sin(angle)
+    t = 1.0 - c
+    r00 = c + t * ux * ux
+    r01 = t * ux * uy - s * uz
+    r02 = t * ux * uz + s * uy
+    r10 = t * ux * uy + s * uz
+    r11 = c + t * uy * uy
+    r12 = t * uy * uz - s * ux
+    r20 = t * ux * uz - s * uy
+    r21 = t * uy * uz + s * ux
+    r22 = c + t * uz * uz
+    for i in range(3):
+        a, b, d = F[i, 0], F[i, 1], F[i, 2]
+        out[i, 0] = a * r00 + b * r10 + d * r20
+        out[i, 1] = a * r01 + b * r11 + d * r21
+        out[i, 2] = a * r02 + b * r12 + d * r22
+
+
+@njit(cache=True)
+def fk_bones(ints, floats, order, q, n_dofs, R, S, E, axes, pivots, want_axes):
+    """FK of the bones in ``order`` (a topological list, parents first) for one state
+    ``q (n_dofs + 3,)`` = [dofs, root translation]: fills ``R (n_bones, 3, 3)``, starts
+    ``S``, ends ``E (n_bones, 3)`` and, with ``want_axes``, for every dof of those bones
+    ``axes`` and ``pivots`` ``(n_dofs + 3, 3)``. Bones not in ``order`` are left as they are."""
+    F = np.empty((3, 3))
+    G = np.empty((3, 3))
+    for ii in range(order.shape[0]):
+        b = order[ii]
+        p = ints[b, I_PARENT]
+        if p < 0:
+            for i in range(3):
+                for j in range(3):
+                    F[i, j] = 1.0 if i == j else 0.0
+                S[b, i] = q[n_dofs + i]
+            if want_axes:
+                for k in range(3):
+                    d = n_dofs + k
+                    for i in range(3):
+                        axes[d, i] = 1.0 if i == k else 0.0
+                        pivots[d, i] = S[b, i]
+        else:
+            for i in range(3):
+                for j in range(3):
+                    F[i, j] = R[p, i, j]
+                S[b, i] = E[p, i]
+            for k in range(3):
+                d = ints[b, I_TRANS + k]
+                if d >= 0:
+                    o = F_TRANS_AXES + 3 * k
+                    for i in range(3):
+                        a = F[i, 0] * floats[b, o] + F[i, 1] * floats[b, o + 1] + F[i, 2] * floats[b, o + 2]
+                        if want_axes:
+                            axes[d, i] = a
+                            pivots[d, i] = E[p, i]
+                        S[b, i] += q[d] * a
+        for k in range(2, -1, -1):  # last slot outermost: slot 0 is applied first
+            d = ints[b, I_SLOT + k]
+            if d < 0:
+                continue
+            o = F_SLOT_AXES + 3 * k
+            ux, uy, uz = floats[b, o], floats[b, o + 1], floats[b, o + 2]
+            if want_axes:
+                for i in range(3):
+                    axes[d, i] = F[i, 0] * ux + F[i, 1] * uy + F[i, 2] * uz
+                    pivots[d, i] = S[b, i]
+            rotate_frame(F, ux, uy, uz, q[d], G)
+            for i in range(3):
+                for j in range(3):
+                    F[i, j] = G[i, j]
+        length = floats[b, F_LENGTH]
+        ld = ints[b, I_LEN]
+        if ld >= 0:
+            length += q[ld]
+        for i in range(3):
+            for j in range(3):
+                R[b, i, j] = F[i, j]
+            w = F[i, 0] * floats[b, F_DIR] + F[i, 1] * floats[b, F_DIR + 1] + F[i, 2] * floats[b, F_DIR + 2]
+            E[b, i] = S[b, i] + length * w
+            if ld >= 0 and want_axes:
+                axes[ld, i] = w
+                pivots[ld, i] = S[b, i]
+
+
+@njit(cache=True)
+def fk_pose(ints, floats, q, n_dofs, R, SE, AP):
+    """FK of every bone for one state: ``R (n_bones, 3, 3)``, ``SE (2, n_bones, 3)`` starts
+    and ends, ``AP (2, n_dofs + 3, 3)`` dof axes and pivots."""
+    order = np.arange(ints.shape[0])
+    fk_bones(ints, floats, order, q, n_dofs, R, SE[0], SE[1], AP[0], AP[1], True)
+
+
+@njit(cache=True, parallel=True)
+def fk_many(ints, floats, Q, n_dofs, R, S, E):
+    """FK of every bone for many states ``Q (B, n_dofs + 3)`` in parallel:
+    ``R (B, n_bones, 3, 3)``, ``S``, ``E (B, n_bones, 3)`` (a motion's frames, a batch)."""
+    order = np.arange(ints.shape[0])
+    none = np.empty((0, 3))
+    for f in prange(Q.shape[0]):
+        fk_bones(ints, floats, order, Q[f], n_dofs, R[f], S[f], E[f], none, none, False)

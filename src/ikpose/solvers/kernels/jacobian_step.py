@@ -1,0 +1,498 @@
+"""One iteration of the Jacobian methods: damped least squares (adaptive Levenberg-Marquardt
+damping), the truncated-SVD pseudoinverse, and selectively damped least squares (Buss & Kim
+2005), with the shared limits model and step control.
+
+The system: rows ``Jw (m, n)`` and residual ``rw (m,)`` of the goal terms (weighted), each
+term's error clamped to ``max_delta`` first (Buss & Kim); a posture term adds the rows
+``sqrt(p_w) (x - ref)`` (identity columns), so every method sees one stacked least-squares
+problem ``min |J dx + r|^2``.
+
+Limits (one model for every method): unknowns sitting at a bound whose step pushes outward
+are frozen (their column taken out) and the step solved again, once; then every unknown is
+clamped into its box. Steps are scaled by ``step`` and so that no rotation turns more than
+``max_dtheta``; a step that raises the objective is rejected: DLS raises its damping, the
+others halve the step (the pseudoinverse and SDLS then try the steepest-descent step).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ikpose.solvers.kernels.evaluate import evaluate, jacobian_at, numeric_jacobian
+from ikpose.solvers.kernels.layout import (
+    C_DAMPING,
+    C_DAMPING_MIN,
+    C_FD_DELTA,
+    C_HEIGHT,
+    C_LIMITS,
+    C_MAX_DELTA,
+    C_MAX_DTHETA,
+    C_METHOD,
+    C_NUMERIC,
+    C_PRIORITY,
+    C_STEP,
+    C_SVD_RCOND,
+    M_DLS,
+    M_PINV,
+    S_LAMBDA,
+    U_ROT,
+)
+from ikpose.solvers.kernels.linalg import eigh_jacobi, solve_spd
+
+GAMMA_MAX = np.pi / 4.0  # SDLS: largest change of any joint in one step
+
+
+@njit(cache=True)
+def stacked(P, cfg, q, r, J, errs, Js, rs):
+    """Fill ``Js (m + n_post, n)`` and ``rs`` with the clamped goal rows and the posture
+    rows; returns the number of rows used."""
+    t_row, t_w, p_w, p_ref, unk, uscale = P[13], P[12], P[17], P[18], P[5], P[8]
+    n = unk.shape[0]
+    md = cfg[C_MAX_DELTA]
+    m = 0
+    for t in range(t_row.shape[0] - 1):
+        a, b = t_row[t], t_row[t + 1]
+        nrm = 0.0
+        for i in range(a, b):
+            nrm += r[i] * r[i]
+        nrm = np.sqrt(nrm) / max(t_w[t], 1e-300)  # the unweighted error
+        f = 1.0 if nrm <= md else md / nrm
+        for i in range(a, b):
+            rs[m] = r[i] * f
+            for j in range(n):
+                Js[m, j] = J[i, j]
+            m += 1
+    for j in range(n):
+        if p_w[j] > 0.0:
+            s = np.sqrt(p_w[j])
+            rs[m] = s * (q[unk[j]] / uscale[j] - p_ref[j])
+            for k in range(n):
+                Js[m, k] = s if k == j else 0.0
+            m += 1
+    return m
+
+
+@njit(cache=True)
+def _dls(Js, rs, m, n, frozen, lam, dx):
+    """``dx = -J^T (J J^T + lam^2 I)^-1 r`` over the free columns (the smaller system)."""
+    if m <= n:
+        A = np.empty((m, m))
+        for i in range(m):
+            for k in range(i, m):
+                s = 0.0
+                for j in range(n):
+                    if not frozen[j]:
+                        s += Js[i, j] * Js[k, j]
+                A[i, k] = s
+                A[k, i] = s
+            A[i, i] += lam * lam
+        b = np.empty(m)
+        for i in range(m):
+            b[i] = -rs[i]
+        y = np.zeros(m)
+        if not solve_spd(A, b, m, y):
+            y[:] = 0.0
+        for j in range(n):
+            s = 0.0
+            if not frozen[j]:
+                for i in range(m):
+                    s += Js[i, j] * y[i]
+            dx[j] = s
+    else:
+        A = np.empty((n, n))
+        b = np.empty(n)
+        for j in range(n):
+            for k in range(j, n):
+                s = 0.0
+                if not frozen[j] and not frozen[k]:
+                    for i in range(m):
+                        s += Js[i, j] * Js[i, k]
+                A[j, k] = s
+                A[k, j] = s
+            A[j, j] += lam * lam if not frozen[j] else 1.0
+            s = 0.0
+            if not frozen[j]:
+                for i in range(m):
+                    s -= Js[i, j] * rs[i]
+            b[j] = s
+        if not solve_spd(A, b, n, dx):
+            dx[:] = 0.0
+
+
+@njit(cache=True)
+def _svd(Js, m, n, frozen, sig, U, V):
+    """Thin SVD of the free columns of ``Js[:m]`` from the smaller Gram matrix: returns k,
+    with ``sig[:k]``, ``U[:m, :k]``, ``V[:n, :k]`` (singular values below 1e-150 dropped)."""
+    if m <= n:
+        G = np.empty((m, m))
+        for i in range(m):
+            for k in range(i, m):
+                s = 0.0
+                for j in range(n):
+                    if not frozen[j]:
+                        s += Js[i, j] * Js[k, j]
+                G[i, k] = s
+                G[k, i] = s
+        w = np.empty(m)
+        W = np.empty((m, m))
+        eigh_jacobi(G, m, w, W)
+        kk = 0
+        for c in range(m):
+            if w[c] > 1e-300:
+                sv = np.sqrt(w[c])
+                sig[kk] = sv
+                for i in range(m):
+                    U[i, kk] = W[i, c]
+                for j in range(n):
+                    s = 0.0
+                    if not frozen[j]:
+                        for i in range(m):
+                            s += Js[i, j] * W[i, c]
+                    V[j, kk] = s / sv
+                kk += 1
+        return kk
+    G = np.empty((n, n))
+    for j in range(n):
+        for k in range(j, n):
+            s = 0.0
+            if not frozen[j] and not frozen[k]:
+                for i in range(m):
+                    s += Js[i, j] * Js[i, k]
+            G[j, k] = s
+            G[k, j] = s
+    w = np.empty(n)
+    W = np.empty((n, n))
+    eigh_jacobi(G, n, w, W)
+    kk = 0
+    for c in range(n):
+        if w[c] > 1e-300:
+            sv = np.sqrt(w[c])
+            sig[kk] = sv
+            for j in range(n):
+                V[j, kk] = W[j, c]
+            for i in range(m):
+                s = 0.0
+                for j in range(n):
+                    s += Js[i, j] * W[j, c]
+                U[i, kk] = s / sv
+            kk += 1
+    return kk
+
+
+@njit(cache=True)
+def _pinv(Js, rs, m, n, frozen, sig2_max, rcond, dx):
+    """Truncated-SVD pseudoinverse step ``-J+ r``: singular values below
+    ``rcond * sqrt(sig2_max)`` (the full Jacobian's ``|J|_F``) are dropped."""
+    kmax = min(m, n)
+    sig = np.empty(kmax)
+    U = np.empty((m, kmax))
+    V = np.empty((n, kmax))
+    k = _svd(Js, m, n, frozen, sig, U, V)
+    cut = rcond * np.sqrt(sig2_max)
+    for j in range(n):
+        dx[j] = 0.0
+    for c in range(k):
+        if sig[c] <= cut:
+            continue
+        a = 0.0
+        for i in range(m):
+            a -= U[i, c] * rs[i]
+        a /= sig[c]
+        for j in range(n):
+            dx[j] += a * V[j, c]
+
+
+@njit(cache=True)
+def _clamp_max_abs(v, n, d):
+    mx = 0.0
+    for j in range(n):
+        if abs(v[j]) > mx:
+            mx = abs(v[j])
+    if mx > d:
+        f = d / mx
+        for j in range(n):
+            v[j] *= f
+
+
+@njit(cache=True)
+def _sdls(P, Js, rs, m, n, frozen, dx):
+    """Selectively damped least squares (Buss & Kim 2005): each singular direction's step is
+    clamped by ``gamma_i = gamma_max min(1, N_i / M_i)``, where ``N_i`` sums the norms of
+    ``u_i``'s blocks (one block per goal term; one per posture row) and ``M_i`` estimates the
+    end-effector motion that direction's joint change causes; then the whole step by
+    ``gamma_max``."""
+    t_row = P[13]
+    n_goal_rows = t_row[-1]
+    nt = t_row.shape[0] - 1
+    kmax = min(m, n)
+    sig = np.empty(kmax)
+    U = np.empty((m, kmax))
+    V = np.empty((n, kmax))
+    k = _svd(Js, m, n, frozen, sig, U, V)
+    # rho_j: sum over blocks of the norm of the block's column j
+    rho = np.zeros(n)
+    for j in range(n):
+        if frozen[j]:
+            continue
+        s = 0.0
+        for t in range(nt):
+            b2 = 0.0
+            for i in range(t_row[t], t_row[t + 1]):
+                b2 += Js[i, j] * Js[i, j]
+            s += np.sqrt(b2)
+        for i in range(n_goal_rows, m):
+            s += abs(Js[i, j])
+        rho[j] = s
+    phi = np.empty(n)
+    for j in range(n):
+        dx[j] = 0.0
+    for c in range(k):
+        if sig[c] <= 1e-12 * sig[0]:
+            continue
+        alpha = 0.0
+        for i in range(m):
+            alpha -= U[i, c] * rs[i]
+        N = 0.0
+        for t in range(nt):
+            b2 = 0.0
+            for i in range(t_row[t], t_row[t + 1]):
+                b2 += U[i, c] * U[i, c]
+            N += np.sqrt(b2)
+        for i in range(n_goal_rows, m):
+            N += abs(U[i, c])
+        M = 0.0
+        for j in range(n):
+            M += abs(V[j, c]) * rho[j]
+        M /= sig[c]
+        gamma = GAMMA_MAX * (min(1.0, N / M) if M > 0 else 1.0)
+        for j in range(n):
+            phi[j] = alpha / sig[c] * V[j, c]
+        _clamp_max_abs(phi, n, gamma)
+        for j in range(n):
+            dx[j] += phi[j]
+    _clamp_max_abs(dx, n, GAMMA_MAX)
+
+
+@njit(cache=True)
+def _direction(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
+    if method == M_DLS:
+        _dls(Js, rs, m, n, frozen, lam, dx)
+    elif method == M_PINV:
+        _pinv(Js, rs, m, n, frozen, sig2_max, cfg[C_SVD_RCOND], dx)
+    else:
+        _sdls(P, Js, rs, m, n, frozen, dx)
+
+
+@njit(cache=True)
+def _prioritized(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
+    """Pins first: ``dx1`` solves the pinned terms' rows; the other rows are solved in the
+    null space of the pins' (damped) Jacobian and added."""
+    t_row, t_pin = P[13], P[16]
+    nt = t_row.shape[0] - 1
+    n1 = 0
+    for t in range(nt):
+        if t_pin[t]:
+            n1 += t_row[t + 1] - t_row[t]
+    if n1 == 0 or n1 == m:
+        _direction(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
+        return
+    J1 = np.zeros((n1, n))
+    r1 = np.zeros(n1)
+    J2 = np.zeros((m - n1, n))
+    r2 = np.zeros(m - n1)
+    a = 0
+    c = 0
+    for t in range(nt):
+        for i in range(t_row[t], t_row[t + 1]):
+            if t_pin[t]:
+                J1[a] = Js[i]
+                r1[a] = rs[i]
+                a += 1
+            else:
+                J2[c] = Js[i]
+                r2[c] = rs[i]
+                c += 1
+    for i in range(t_row[nt], m):  # posture rows: secondary
+        J2[c] = Js[i]
+        r2[c] = rs[i]
+        c += 1
+    dx1 = np.zeros(n)
+    _dls(J1, r1, n1, n, frozen, max(lam, 1e-6 * cfg[C_HEIGHT]), dx1)
+    # projector onto the pins' row space: P1 = J1^T (J1 J1^T + lam^2)^-1 J1 (column by column)
+    lam1 = max(lam, 1e-6 * cfg[C_HEIGHT])
+    P1 = np.zeros((n, n))
+    e = np.zeros(n1)
+    col = np.zeros(n)
+    for j in range(n):
+        if frozen[j]:
+            continue
+        for i in range(n1):
+            e[i] = -J1[i, j]  # _dls solves J dx = -r
+        _dls(J1, e, n1, n, frozen, lam1, col)
+        for k in range(n):
+            P1[k, j] = col[k]
+    J2N = np.zeros((m - n1, n))
+    for i in range(m - n1):
+        for j in range(n):
+            s = J2[i, j]
+            for k in range(n):
+                s -= J2[i, k] * P1[k, j]
+            J2N[i, j] = s
+        s = r2[i]
+        for k in range(n):
+            s += J2[i, k] * dx1[k]
+        r2[i] = s
+    dx2 = np.zeros(n)
+    _direction(P, cfg, method, J2N, r2, m - n1, n, frozen, lam, sig2_max, dx2)
+    for j in range(n):
+        dx[j] = dx1[j] + dx2[j]
+
+
+@njit(cache=True)
+def _solve_free(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
+    if cfg[C_PRIORITY] > 0:
+        _prioritized(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
+    else:
+        _direction(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
+
+
+@njit(cache=True)
+def _limited_direction(P, cfg, method, Js, rs, m, n, x, lam, sig2_max, dx):
+    """The step within the limits (the active set): unknowns the step would carry past a
+    bound are fixed at that bound (those already there and pushing outward stay put), and
+    the other unknowns' step is solved again for the error that remains, up to 3 rounds."""
+    lo, hi = P[9], P[10]
+    frozen = np.zeros(n, dtype=np.bool_)
+    fixed = np.zeros(n)
+    _solve_free(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
+    if cfg[C_LIMITS] <= 0:
+        return
+    r2 = np.empty(m)
+    for _round in range(3):
+        again = False
+        for j in range(n):
+            if frozen[j]:
+                continue
+            v = x[j] + dx[j]
+            if v < lo[j] or v > hi[j]:
+                frozen[j] = True
+                fixed[j] = min(max(v, lo[j]), hi[j]) - x[j]
+                again = True
+        if not again:
+            break
+        for i in range(m):  # the error left once the fixed unknowns have moved to their bounds
+            s = rs[i]
+            for j in range(n):
+                if frozen[j]:
+                    s += Js[i, j] * fixed[j]
+            r2[i] = s
+        _solve_free(P, cfg, method, Js, r2, m, n, frozen, lam, sig2_max, dx)
+        for j in range(n):
+            if frozen[j]:
+                dx[j] = fixed[j]
+
+
+@njit(cache=True)
+def _cauchy(Js, rs, m, n, dx):
+    """Steepest descent ``-J^T r`` with the length minimising the linearised error."""
+    for j in range(n):
+        s = 0.0
+        for i in range(m):
+            s -= Js[i, j] * rs[i]
+        dx[j] = s
+    den = 0.0
+    num = 0.0
+    for i in range(m):
+        s = 0.0
+        for j in range(n):
+            s += Js[i, j] * dx[j]
+        den += s * s
+    for j in range(n):
+        num += dx[j] * dx[j]
+    f = num / den if den > 0 else 0.0
+    for j in range(n):
+        dx[j] *= f
+
+
+@njit(cache=True)
+def jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_cur, j_valid, scratch):
+    """One iteration from ``q`` (FK in ``cur``, residual ``r``; Jacobian ``J`` valid if
+    ``j_valid``). On an accepted step ``q`` holds the new state and ``trial``, ``r_t``,
+    ``errs_t`` its FK, residual and errors (the caller swaps them with ``cur``, ``r``,
+    ``errs``). Returns ``(f_new, accepted)``."""
+    unk, uscale, lo, hi, unk_kind = P[5], P[8], P[9], P[10], P[7]
+    n = unk.shape[0]
+    method = int(cfg[C_METHOD])
+    if not j_valid:
+        if cfg[C_NUMERIC] > 0:
+            numeric_jacobian(P, t_f, q, r, J, cfg[C_FD_DELTA], scratch)
+        else:
+            jacobian_at(P, t_f, q, cur, r, J, errs)
+    m_goal = r.shape[0]
+    Js = np.empty((m_goal + n, n))
+    rs = np.empty(m_goal + n)
+    m = stacked(P, cfg, q, r, J, errs, Js, rs)
+    sig2_max = 0.0
+    for i in range(m):
+        for j in range(n):
+            sig2_max += Js[i, j] * Js[i, j]
+    x = np.empty(n)
+    for j in range(n):
+        x[j] = q[unk[j]] / uscale[j]
+    dx = np.empty(n)
+    qn = q.copy()
+    adaptive = method == M_DLS and cfg[C_DAMPING] <= 0
+    lam = st[S_LAMBDA] if method == M_DLS else 0.0
+    scale = 1.0
+    tries = 0
+    cauchy = False
+    dummy = np.empty((0, 0))
+    max_tries = 8 if adaptive else 6
+    while True:
+        tries += 1
+        if cauchy:
+            _cauchy(Js, rs, m, n, dx)
+            if cfg[C_LIMITS] > 0:
+                for j in range(n):
+                    eps = 1e-12 * max(1.0, abs(x[j]))
+                    if (x[j] <= lo[j] + eps and dx[j] < 0) or (x[j] >= hi[j] - eps and dx[j] > 0):
+                        dx[j] = 0.0
+        else:
+            _limited_direction(P, cfg, method, Js, rs, m, n, x, lam, sig2_max, dx)
+        f = cfg[C_STEP] * scale
+        for j in range(n):
+            dx[j] *= f
+        mdt = cfg[C_MAX_DTHETA]
+        if mdt > 0:
+            mx = 0.0
+            for j in range(n):
+                if unk_kind[j] == U_ROT and abs(dx[j]) > mx:
+                    mx = abs(dx[j])
+            if mx > mdt:
+                g = mdt / mx
+                for j in range(n):
+                    dx[j] *= g
+        for j in range(n):
+            v = x[j] + dx[j]
+            if cfg[C_LIMITS] > 0:
+                v = min(max(v, lo[j]), hi[j])
+            qn[unk[j]] = v * uscale[j]
+        f_new = evaluate(P, t_f, qn, trial, r_t, dummy, False, errs_t, cfg[C_MAX_DELTA])
+        if f_new <= f_cur and np.isfinite(f_new):
+            if adaptive:
+                st[S_LAMBDA] = max(lam / 3.0, cfg[C_DAMPING_MIN] * cfg[C_HEIGHT])
+            q[:] = qn
+            return f_new, True
+        if adaptive:
+            lam = min(lam * 4.0, 1e3 * cfg[C_HEIGHT])
+            st[S_LAMBDA] = lam
+        else:
+            scale *= 0.5
+        if tries >= max_tries:
+            if method != M_DLS and not cauchy:
+                cauchy = True  # near a singularity every length of the step may fail
+                tries = 0
+                scale = 1.0
+                continue
+            return f_cur, False

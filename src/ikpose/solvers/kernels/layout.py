@@ -1,0 +1,68 @@
+"""Index constants shared by the solver kernels and the Python side that packs their arrays.
+
+Term kinds, the columns of the packed term arrays, the settings vector ``cfg`` and the
+carried solve state ``st`` (so that :meth:`Solver.step` continues a solve exactly).
+"""
+
+# -- goal term kinds (t_i[:, 0]) ------------------------------------------------------------
+POSITION, ORIENTATION, AIM, POLE = 0, 1, 2, 3
+KIND_NAMES = ("position", "orientation", "aim", "pole")
+
+# t_i columns: kind, bone 0, bone 1, bone 2 (pole: top bone, middle bone, effector bone)
+TI_KIND, TI_B0, TI_B1, TI_B2 = 0, 1, 2, 3
+N_TI = 4
+# t_f columns
+TF_TARGET = 0  # position target / aim point / pole point (3); orientation: rotation (9)
+TF_AXIS = 3  # aim: the bone axis, rest frame (3)
+TF_L_ORIENT = 9  # orientation: length scale of one radian
+TF_L_AIM = 6
+TF_L_POLE = 3
+TF_EPS_POLE = 4
+N_TF = 16
+
+# -- unknown kinds (unk_kind) ---------------------------------------------------------------
+U_ROT, U_TRANS, U_LEN, U_ROOT = 0, 1, 2, 3
+
+# -- methods ---------------------------------------------------------------------------------
+M_DLS, M_PINV, M_SDLS, M_CCD, M_FABRIK = 0, 1, 2, 3, 4
+
+# -- stop reasons (match ikpose.solvers.result.StopReason) -----------------------------------
+R_RUNNING, R_CONVERGED, R_MAX_ITERATIONS, R_STALLED, R_UNREACHABLE = 0, 1, 2, 3, 4
+
+# -- cfg: the settings vector ----------------------------------------------------------------
+C_METHOD = 0
+C_NUMERIC = 1  # 1: finite-difference Jacobian
+C_MAX_ITER = 2
+C_TOL = 3  # position tolerance (raw units)
+C_STALL_WINDOW = 4
+C_STALL_RTOL = 5
+C_STEP = 6
+C_MAX_DELTA = 7
+C_MAX_DTHETA = 8  # <= 0: off
+C_RESTARTS = 9
+C_FD_DELTA = 10
+C_SVD_RCOND = 11
+C_DAMPING = 12  # <= 0: adaptive
+C_DAMPING_MIN = 13
+C_MAX_ANGLE = 14  # CCD, <= 0: off
+C_HEIGHT = 15
+C_LIMITS = 16
+C_ROOT_TRANS = 17  # 1: the root translation is among the unknowns
+C_NUDGE = 18  # most singular-pose nudges per solve
+C_SETTLE = 19  # 1: soft terms present: keep going after convergence while the objective drops
+C_PRIORITY = 20  # 1: pins first, the other goals in their null space
+N_CFG = 24
+
+# -- st: the carried state -------------------------------------------------------------------
+S_TOTAL = 0  # iterations so far
+S_LAMBDA = 1
+S_NUDGES = 2
+S_RESTARTS = 3
+S_SINCE = 4  # objective-history index of the last (re)start
+S_BEST_ERR = 5  # error of the best pose kept before a restart (inf: none)
+S_REASON = 6
+S_STARTED = 7
+S_NOBJ = 8  # number of objective values recorded
+S_OBJ = 16  # objective ring buffer starts here
+OBJ_RING = 64
+N_ST = S_OBJ + OBJ_RING

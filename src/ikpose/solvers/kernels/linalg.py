@@ -1,0 +1,93 @@
+"""Small dense linear algebra for the solver kernels, written out (numba needs scipy for
+``np.linalg``; these systems are at most a few dozen unknowns).
+
+- :func:`solve_spd`: Cholesky solve of a symmetric positive definite system (DLS);
+- :func:`eigh_jacobi`: eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations
+  (the truncated-SVD pseudoinverse and SDLS take the SVD of ``J`` from its smaller Gram matrix).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def solve_spd(A, b, n, x):
+    """``x[:n] = A[:n, :n]^-1 b[:n]`` for SPD ``A``, overwriting ``A`` with its Cholesky
+    factor. Returns False (x untouched) if ``A`` is not numerically positive definite."""
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        if not s > 1e-300:
+            return False
+        d = np.sqrt(s)
+        A[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    for i in range(n):  # L y = b
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * x[k]
+        x[i] = s / A[i, i]
+    for i in range(n - 1, -1, -1):  # L^T x = y
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= A[k, i] * x[k]
+        x[i] = s / A[i, i]
+    return True
+
+
+@njit(cache=True)
+def eigh_jacobi(A, n, w, V):
+    """Eigenvalues ``w[:n]`` and eigenvectors (columns of ``V[:n, :n]``) of the symmetric
+    ``A[:n, :n]`` (overwritten). Cyclic Jacobi sweeps until the off-diagonal part is below
+    1e-15 of the norm (at most 30 sweeps)."""
+    for i in range(n):
+        for j in range(n):
+            V[i, j] = 1.0 if i == j else 0.0
+    norm = 0.0
+    for i in range(n):
+        for j in range(n):
+            norm += A[i, j] * A[i, j]
+    if norm == 0.0:
+        for i in range(n):
+            w[i] = 0.0
+        return
+    for _ in range(30):
+        off = 0.0
+        for i in range(n):
+            for j in range(i + 1, n):
+                off += A[i, j] * A[i, j]
+        if off <= 1e-30 * norm:
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = A[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (A[q, q] - A[p, p]) / (2.0 * apq)
+                t = (1.0 if theta >= 0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                c = 1.0 / np.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):
+                    akp = A[k, p]
+                    akq = A[k, q]
+                    A[k, p] = c * akp - s * akq
+                    A[k, q] = s * akp + c * akq
+                for k in range(n):
+                    apk = A[p, k]
+                    aqk = A[q, k]
+                    A[p, k] = c * apk - s * aqk
+                    A[q, k] = s * apk + c * aqk
+                for k in range(n):
+                    vkp = V[k, p]
+                    vkq = V[k, q]
+                    V[k, p] = c * vkp - s * vkq
+                    V[k, q] = s * vkp + c * vkq
+    for i in range(n):
+        w[i] = A[i, i]

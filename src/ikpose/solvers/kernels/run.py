@@ -1,0 +1,346 @@
+"""The solve loop, compiled: every method's iterations, the stopping rules, singular-pose
+nudges and restarts, in one call per :meth:`Solver.solve` (or per :meth:`Solver.step`).
+
+Stopping, checked after every iteration in this order:
+
+- converged: every hard goal within its tolerance (with soft terms, a posture or a pole,
+  only once an iteration lowers the objective by less than ``stall_rtol``: they settle);
+- max_iterations: the cap on the whole solve;
+- a singular pose: no progress at all although the targets are within reach and no small
+  move reduces the error (a straight limb, its target on its line): the pose is nudged by a
+  small seeded amount toward the middle of each rotation's range, at most ``C_NUDGE`` times;
+- stalled: the objective fell by less than ``stall_rtol`` over ``stall_window`` iterations;
+  the solve first restarts (up to ``restarts`` times, from a seeded perturbation of the pose,
+  keeping the best pose) unless a target is out of reach.
+
+A stop other than converged is reported as unreachable when a target is out of reach, or for
+a stall when the pose is a stationary point of the objective.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ikpose.solvers.kernels.bundle import unpack
+from ikpose.solvers.kernels.ccd_step import ccd_sweep
+from ikpose.solvers.kernels.evaluate import (
+    error_measure,
+    evaluate,
+    jacobian_at,
+    n_rows,
+    new_buf,
+    numeric_jacobian,
+    out_of_reach,
+)
+from ikpose.solvers.kernels.fabrik_step import fabrik_iterate
+from ikpose.solvers.kernels.jacobian_step import jacobian_iterate
+from ikpose.solvers.kernels.layout import (
+    C_DAMPING,
+    C_HEIGHT,
+    C_LIMITS,
+    C_MAX_DELTA,
+    C_MAX_ITER,
+    C_METHOD,
+    C_NUDGE,
+    C_RESTARTS,
+    C_ROOT_TRANS,
+    C_SETTLE,
+    C_STALL_RTOL,
+    C_STALL_WINDOW,
+    C_TOL,
+    M_CCD,
+    M_FABRIK,
+    N_ST,
+    OBJ_RING,
+    R_CONVERGED,
+    R_MAX_ITERATIONS,
+    R_RUNNING,
+    R_STALLED,
+    R_UNREACHABLE,
+    S_BEST_ERR,
+    S_LAMBDA,
+    S_NOBJ,
+    S_NUDGES,
+    S_OBJ,
+    S_REASON,
+    S_RESTARTS,
+    S_SINCE,
+    S_STARTED,
+    S_TOTAL,
+    U_ROOT,
+    U_ROT,
+)
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+
+
+@njit(cache=True)
+def _uniform(state):
+    """splitmix64: returns (new state, a uniform number in [0, 1))."""
+    state = state + _GOLDEN
+    z = state
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    z = z ^ (z >> np.uint64(31))
+    return state, float(z >> np.uint64(11)) / 9007199254740992.0
+
+
+@njit(cache=True)
+def _reset_method(cfg, st):
+    st[S_LAMBDA] = (cfg[C_DAMPING] if cfg[C_DAMPING] > 0 else 0.05) * cfg[C_HEIGHT]
+
+
+@njit(cache=True)
+def _push_obj(st, f):
+    k = int(st[S_NOBJ])
+    st[S_OBJ + k % OBJ_RING] = f
+    st[S_NOBJ] = k + 1
+
+
+@njit(cache=True)
+def _obj(st, back):
+    """The objective ``back`` entries before the newest (0: the newest)."""
+    k = int(st[S_NOBJ]) - 1 - back
+    return st[S_OBJ + k % OBJ_RING]
+
+
+@njit(cache=True)
+def _nudge(P, q, seed, angle):
+    """Turn every rotation unknown by ``angle * u`` (u in [0.5, 1], seeded) toward the middle
+    of its range (a random sign where unlimited), at most a quarter of its range."""
+    unk, unk_kind, lo, hi = P[5], P[7], P[9], P[10]
+    s = np.uint64(10000 + seed) * _GOLDEN
+    for j in range(unk.shape[0]):
+        s, u = _uniform(s)
+        s, v = _uniform(s)
+        if unk_kind[j] != U_ROT:
+            continue
+        x = q[unk[j]]
+        u = 0.5 + 0.5 * u
+        if np.isfinite(lo[j]) and np.isfinite(hi[j]):
+            mid = 0.5 * (lo[j] + hi[j])
+            sign = 1.0 if mid > x else -1.0
+            if abs(mid - x) <= 1e-9:
+                sign = 1.0 if v < 0.5 else -1.0
+            amount = min(angle, 0.25 * (hi[j] - lo[j]))
+        else:
+            sign = 1.0 if v < 0.5 else -1.0
+            amount = angle
+        q[unk[j]] = min(max(x + sign * amount * u, lo[j]), hi[j])
+
+
+@njit(cache=True)
+def _perturb(P, cfg, q, seed):
+    """A restart point: every unknown halfway toward a seeded random value in its range
+    (+-0.5 rad, or +-0.05 height for the root translation, where unlimited)."""
+    unk, unk_kind, uscale, lo, hi = P[5], P[7], P[8], P[9], P[10]
+    s = np.uint64(seed) * _GOLDEN
+    for j in range(unk.shape[0]):
+        s, u = _uniform(s)
+        x = q[unk[j]] / uscale[j]
+        if np.isfinite(lo[j]) and np.isfinite(hi[j]):
+            xn = x + 0.5 * (lo[j] + u * (hi[j] - lo[j]) - x)
+        else:
+            span = 0.05 * cfg[C_HEIGHT] / uscale[j] if unk_kind[j] == U_ROOT else 0.5
+            xn = x + span * (2.0 * u - 1.0)
+        q[unk[j]] = min(max(xn, lo[j]), hi[j]) * uscale[j]
+
+
+@njit(cache=True)
+def _stationary(P, cfg, q, J, r, rtol):
+    """No small move of the free unknowns lowers the objective: the projected gradient
+    ``J^T r`` (+ posture) is below ``rtol |J|_F |r|``."""
+    unk, uscale, lo, hi, p_w, p_ref = P[5], P[8], P[9], P[10], P[17], P[18]
+    n = unk.shape[0]
+    m = r.shape[0]
+    g2 = 0.0
+    jf = 0.0
+    rn = 0.0
+    for i in range(m):
+        rn += r[i] * r[i]
+    for j in range(n):
+        x = q[unk[j]] / uscale[j]
+        g = 0.0
+        for i in range(m):
+            g += J[i, j] * r[i]
+            jf += J[i, j] * J[i, j]
+        if p_w[j] > 0:
+            d = x - p_ref[j]
+            g += p_w[j] * d
+            rn += p_w[j] * d * d
+            jf += p_w[j]
+        if cfg[C_LIMITS] > 0:
+            span = hi[j] - lo[j]
+            eps = 1e-9 * (span if np.isfinite(span) else 1.0)
+            if (x <= lo[j] + eps and g > 0) or (x >= hi[j] - eps and g < 0):
+                g = 0.0  # pushing against a limit (the step is -g)
+        g2 += g * g
+    return np.sqrt(g2) <= rtol * np.sqrt(jf) * np.sqrt(rn)
+
+
+@njit(cache=True)
+def run(ib, fb, t_f, cfg, st, q, best_q, budget, hist, errs):
+    """Iterate from ``q`` (updated in place) for at most ``budget`` iterations, continuing
+    the carried state ``st`` (problem blobs ``ib``, ``fb``: see :mod:`.bundle`). ``hist[0]``
+    gets the error at the start, ``hist[1 + k]`` after iteration ``k``; ``errs (T,)`` the
+    final term errors. Returns the iterations done."""
+    P, ccd_order, fab = unpack(ib, fb)
+    unk, uscale, lo, hi = P[5], P[8], P[9], P[10]
+    for i in range(q.shape[0]):
+        if not np.isfinite(q[i]):
+            return -1
+    for j in range(unk.shape[0]):  # the start pose, clamped into the limits
+        q[unk[j]] = min(max(q[unk[j]], lo[j] * uscale[j]), hi[j] * uscale[j])
+    return _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab)
+
+
+@njit(cache=True)
+def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
+    errs_out = errs
+    method = int(cfg[C_METHOD])
+    tol = cfg[C_TOL]
+    n = P[5].shape[0]
+    m = n_rows(P)
+    cur = new_buf(P)
+    trial = new_buf(P)
+    scratch = new_buf(P)
+    r = np.empty(m)
+    r_t = np.empty(m)
+    J = np.zeros((m, n))
+    errs_t = np.empty(errs.shape[0])
+    dummy = np.empty((0, 0))
+    root_free = cfg[C_ROOT_TRANS] > 0
+    window = int(cfg[C_STALL_WINDOW])
+    rtol = cfg[C_STALL_RTOL]
+    f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+    err = error_measure(P, cfg, errs)
+    if st[S_STARTED] == 0:
+        st[S_STARTED] = 1
+        _reset_method(cfg, st)
+        st[S_BEST_ERR] = np.inf
+        _push_obj(st, f)
+        st[S_REASON] = R_CONVERGED if err <= tol else R_RUNNING
+    hist[0] = err
+    reason = int(st[S_REASON])
+    if reason != R_RUNNING:
+        return 0
+    j_valid = False
+    done = 0
+    while reason == R_RUNNING and done < budget:
+        f_prev = f
+        if method == M_CCD:
+            ccd_sweep(P, t_f, cfg, q, scratch, ccd_order)
+            f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+            j_valid = False
+        elif method == M_FABRIK:
+            fabrik_iterate(P, t_f, cfg, q, scratch, fab[0], fab[1], fab[2], fab[3], fab[4], fab[5], fab[6])
+            f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+            j_valid = False
+        else:
+            f, accepted = jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f,
+                                           j_valid, scratch)
+            if accepted:  # the trial's FK, residual and errors become the current ones
+                cur, trial = trial, cur
+                r, r_t = r_t, r
+                errs, errs_t = errs_t, errs
+            j_valid = not accepted  # a rejected step leaves q and its Jacobian as they were
+        done += 1
+        st[S_TOTAL] += 1
+        err = error_measure(P, cfg, errs)
+        if not (np.isfinite(err) and np.isfinite(f)):  # numerical failure: keep the last good pose
+            reason = R_STALLED
+            hist[done] = hist[done - 1]
+            _push_obj(st, f_prev)
+            f = f_prev
+            continue
+        # no progress: for the sweeping methods, less than 0.01% (they can creep along a level set)
+        stuck = f >= f_prev * (1.0 - (1e-4 if method == M_CCD or method == M_FABRIK else 1e-9))
+        _push_obj(st, f)
+        hist[done] = err
+        settling = cfg[C_SETTLE] > 0 and f_prev - f > rtol * f_prev
+        converged = err <= tol and not settling
+        capped = st[S_TOTAL] >= cfg[C_MAX_ITER]
+        singular = False
+        if (not converged and not capped and stuck and st[S_NUDGES] < cfg[C_NUDGE]
+                and not out_of_reach(P, t_f, cfg, cur, errs, root_free)):
+            if method == M_CCD or method == M_FABRIK:
+                singular = True  # a sweep that moves nothing is its own fixed point: move off it
+            else:
+                if not j_valid:
+                    jacobian_at(P, t_f, q, cur, r, J, errs)
+                    j_valid = True
+                singular = _stationary(P, cfg, q, J, r, 1e-2)
+        if converged:
+            reason = R_CONVERGED
+        elif capped:
+            reason = R_MAX_ITERATIONS
+        elif singular:
+            st[S_NUDGES] += 1  # a singular pose: every step is zero; move off it and go on
+            _nudge(P, q, int(st[S_NUDGES]), 0.1)
+            _reset_method(cfg, st)
+            f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+            j_valid = False
+            st[S_SINCE] = st[S_NOBJ]
+        elif st[S_NOBJ] - st[S_SINCE] > window and _obj(st, 0) > _obj(st, window) * (1.0 - rtol):
+            if st[S_RESTARTS] < cfg[C_RESTARTS] and not out_of_reach(P, t_f, cfg, cur, errs, root_free):
+                if err < st[S_BEST_ERR]:
+                    st[S_BEST_ERR] = err
+                    best_q[:] = q
+                st[S_RESTARTS] += 1
+                _perturb(P, cfg, q, int(st[S_RESTARTS]))
+                _reset_method(cfg, st)
+                f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+                j_valid = False
+                st[S_SINCE] = st[S_NOBJ]
+                continue
+            reason = R_STALLED
+    if reason != R_RUNNING and st[S_BEST_ERR] < err:
+        q[:] = best_q
+        f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+        err = error_measure(P, cfg, errs)
+        hist[done] = err  # the returned pose's error
+    if reason == R_STALLED or reason == R_MAX_ITERATIONS:
+        far = out_of_reach(P, t_f, cfg, cur, errs, root_free)
+        if not far and reason == R_STALLED:
+            jacobian_at(P, t_f, q, cur, r, J, errs)
+            far = _stationary(P, cfg, q, J, r, 1e-2)
+        if far:
+            reason = R_UNREACHABLE
+    st[S_REASON] = reason
+    errs_out[:] = errs
+    return done
+
+
+@njit(cache=True, parallel=True)
+def run_many(ib, fb, t_f_all, cfg, Q, budget, errs_all, iters, reasons):
+    """:func:`run` for many independent problems in parallel: item ``k`` solves ``t_f_all[k]``
+    from ``Q[k]`` (updated in place) with a fresh state; term errors, iterations and stop
+    reasons come back per item."""
+    P, ccd_order, fab = unpack(ib, fb)
+    for k in prange(Q.shape[0]):
+        st = np.zeros(N_ST)
+        best = Q[k].copy()
+        hist = np.empty(budget + 1)
+        iters[k] = _run(P, t_f_all[k], cfg, st, Q[k], best, budget, hist, errs_all[k], ccd_order, fab)
+        reasons[k] = int(st[S_REASON])
+
+
+@njit(cache=True)
+def evaluate_entry(ib, fb, t_f, q, r, J, want_J, errs, E):
+    """Residuals (and Jacobian), term errors and every bone's end ``E (n_bones, 3)`` at ``q``
+    (for tests and tools); returns the objective."""
+    P, _, _ = unpack(ib, fb)
+    buf = new_buf(P)
+    f = evaluate(P, t_f, q, buf, r, J, want_J, errs, np.inf)
+    E[...] = buf[2]
+    return f
+
+
+@njit(cache=True)
+def numeric_entry(ib, fb, t_f, q, r, J, delta):
+    """The forward-difference Jacobian at ``q`` (``r``: the residual there)."""
+    P, _, _ = unpack(ib, fb)
+    numeric_jacobian(P, t_f, q, r, J, delta, new_buf(P))
