@@ -9,8 +9,8 @@ from pathlib import Path
 
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import UsageError
-from ikpose.formats.amc import Motion, load_amc
-from ikpose.formats.loading import load_skeleton
+from ikpose.formats.amc import Motion
+from ikpose.formats.loading import load_motion, load_skeleton
 from ikpose.formats.resources import default_skeleton_path
 from ikpose.formats.textio import json_dumps
 
@@ -18,15 +18,17 @@ from ikpose.formats.textio import json_dumps
 def add_skeleton_argument(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:
     if optional:
         parser.add_argument("skeleton", nargs="?", type=Path, default=None,
-                            help="Acclaim .asf skeleton (default: the bundled humanoid)")
+                            help="Acclaim .asf or .bvh skeleton (default: the bundled humanoid)")
     else:
-        parser.add_argument("skeleton", type=Path, help="Acclaim .asf skeleton file")
+        parser.add_argument("skeleton", type=Path, help="Acclaim .asf or .bvh skeleton file (a BVH brings its frames)")
 
 
 def add_motion_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--amc", type=Path, default=None, help="Acclaim .amc motion for the start pose")
+    parser.add_argument("--amc", type=Path, default=None,
+                        help="Acclaim .amc motion for the start pose (a .bvh skeleton has its own frames)")
     parser.add_argument("--frame", type=int, default=None,
-                        help="frame number as written in the .amc file (default: its first frame)")
+                        help="frame number as written in the .amc file, or of the .bvh counted from 1 "
+                             "(default: the first frame)")
 
 
 def add_solve_arguments(parser: argparse.ArgumentParser) -> None:
@@ -72,22 +74,26 @@ def solve_settings(args: argparse.Namespace, **extra):
 class Loaded:
     skeleton: Skeleton
     motion: Motion | None
-    pose: Pose  # start pose: the AMC frame if given, else the rest pose
+    pose: Pose  # start pose: the AMC (or BVH) frame if there is one, else the rest pose
     frame: int | None
 
 
 def load_inputs(args: argparse.Namespace) -> Loaded:
-    """Skeleton (the bundled one when ``args.skeleton`` is None), motion, start pose."""
+    """Skeleton (the bundled one when ``args.skeleton`` is None), motion, start pose. A BVH
+    skeleton's motion is its own frames (``--amc`` replaces them)."""
+    from ikpose.formats.bvh_skeleton import own_motion
+
     path = args.skeleton if getattr(args, "skeleton", None) is not None else default_skeleton_path()
     skel = load_skeleton(path)
-    motion = None
     frame = getattr(args, "frame", None)
     amc = getattr(args, "amc", None)
-    if amc is None and frame is not None:
-        raise UsageError("--frame needs --amc")
+    motion = load_motion(amc, skel) if amc is not None else own_motion(skel)
+    if motion is not None and len(motion) == 0 and amc is None:
+        motion = None  # a BVH without frames: its rest pose
+    if motion is None and frame is not None:
+        raise UsageError("--frame needs --amc (or a .bvh skeleton with frames)")
     pose = skel.rest_pose()
-    if amc is not None:
-        motion = load_amc(amc, skel)
+    if motion is not None:
         if frame is None:
             frame = int(motion.frame_numbers[0])
         try:

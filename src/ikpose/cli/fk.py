@@ -23,9 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.all_frames and args.frame is not None:
         raise UsageError("--all-frames and --frame exclude each other")
-    if args.all_frames and args.amc is None:
-        raise UsageError("--all-frames needs --amc")
     loaded = load_inputs(args)
+    if args.all_frames and loaded.motion is None:
+        raise UsageError("--all-frames needs --amc (or a .bvh skeleton with frames)")
     skel = loaded.skeleton
     if args.all_frames:
         poses, numbers = loaded.motion.poses, loaded.motion.frame_numbers.tolist()

@@ -1,4 +1,4 @@
-"""``ikpose info SKELETON.asf``: the bone tree with dofs and limits, and the units."""
+"""``ikpose info SKELETON.asf|.bvh``: the bone tree with dofs and limits, and the units."""
 
 from __future__ import annotations
 
@@ -26,15 +26,29 @@ def _limit_text(kind: int, lo: float, hi: float) -> str:
     return f"{one(lo)}..{one(hi)}"
 
 
+def _file_facts(skel) -> dict:
+    """Format, version, units and warnings of the file the skeleton was read from."""
+    from ikpose.formats.bvh_skeleton import BvhSource
+
+    src = skel.source
+    if isinstance(src, BvhSource):
+        return {"format": "bvh", "version": None, "warnings": list(src.warnings), "frames": src.bvh.n_frames,
+                "frame_time": src.bvh.frame_time,
+                "units": {"mass": None, "length": None, "angle": "deg", "metres_per_unit": skel.metres_per_unit}}
+    return {"format": "asf", "version": src.version, "warnings": list(src.warnings),
+            "units": {"mass": src.units.mass, "length": src.units.length, "angle": src.units.angle,
+                      "metres_per_unit": skel.metres_per_unit}}
+
+
 def run(args: argparse.Namespace) -> int:
     skel = load_inputs(args).skeleton
-    asf = skel.source
+    facts = _file_facts(skel)
+    units = facts["units"]
     lay = skel.layout
     if args.json:
         print_json({
-            "path": skel.path, "name": skel.name, "version": asf.version,
-            "units": {"mass": asf.units.mass, "length": asf.units.length, "angle": asf.units.angle,
-                      "metres_per_unit": skel.metres_per_unit},
+            "path": skel.path, "name": skel.name, "version": facts["version"], "format": facts["format"],
+            "units": units,
             "root_order": list(skel.root_order),
             "bones": [{
                 "name": skel.names[b], "parent": skel.names[skel.parents[b]] if b else None,
@@ -43,12 +57,16 @@ def run(args: argparse.Namespace) -> int:
                 "limits_deg": [[math.degrees(v) if DofKind(lay.kind[d]).is_rotation else v for v in skel.limits[d]]
                                for d in range(skel.dof_slice(b).start, skel.dof_slice(b).stop)],
             } for b in skel.file_order],
-            "warnings": list(asf.warnings),
-        })
+            "warnings": facts["warnings"],
+        } | ({"frames": facts["frames"], "frame_time": facts["frame_time"]} if "frames" in facts else {}))
         return 0
-    print(f"{skel.path}: {skel.name or '(unnamed)'}  version {asf.version or '?'}")
-    print(f"units: mass {asf.units.mass:g}, length {asf.units.length:g}, angle {asf.units.angle}"
-          f"  (1 raw unit = {skel.metres_per_unit:.6g} m by the CMU rule)")
+    if facts["format"] == "bvh":
+        print(f"{skel.path}: BVH, root {skel.name}, {facts['frames']} frames at {facts['frame_time']:g} s")
+        print(f"units: not stated in BVH; guessed 1 unit = {skel.metres_per_unit:g} m from the height")
+    else:
+        print(f"{skel.path}: {skel.name or '(unnamed)'}  version {facts['version'] or '?'}")
+        print(f"units: mass {units['mass']:g}, length {units['length']:g}, angle {units['angle']}"
+              f"  (1 raw unit = {skel.metres_per_unit:.6g} m by the CMU rule)")
     ends = np.ptp(forward_kinematics(skel, skel.rest_pose()).ends, axis=0)
     print(f"{skel.n_bones} bones, {skel.n_dofs} dofs; rest-pose extent x {ends[0]:.4g}, y {ends[1]:.4g}, z {ends[2]:.4g}")
     print(f"root order: {' '.join(skel.root_order)}")
@@ -63,6 +81,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'  ' * depth}{skel.names[b]}{length}  dofs: {dofs}")
         for c in reversed(skel.children(b).tolist()):
             stack.append((c, depth + 1))
-    for w in asf.warnings:
+    for w in facts["warnings"]:
         print(f"warning: {w}")
     return 0

@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "render": ("render", "render a solve or a motion to video, offscreen"),
     "screenshot": ("screenshot", "render one frame to a PNG, offscreen"),
     "compare": ("compare", "write a report comparing every IK solver"),
+    "export": ("export", "write a skeleton and its motion or pose as BVH, or a Blender rig (.blend)"),
 }
 
 

@@ -1,27 +1,43 @@
 """Open skeletons and motions from files, whatever their format (the public entry points).
 
-``load_skeleton(path)`` compiles an Acclaim ``.asf`` into a
-:class:`~ikpose.core.skeleton.Skeleton`; ``load_motion(path, skeleton)`` reads an ``.amc``
-for it; ``save_motion(path, skeleton, poses)`` writes one (atomically).
+``load_skeleton(path)`` compiles an Acclaim ``.asf`` or a ``.bvh`` (its hierarchy) into a
+:class:`~ikpose.core.skeleton.Skeleton`; ``load_motion(path, skeleton)`` reads an ``.amc``,
+or a ``.bvh``'s frames for a skeleton read from that BVH; ``save_motion(path, skeleton, poses)``
+writes an AMC (atomically). The format is chosen by the file's suffix (any letter case);
+anything but ``.bvh`` is read as Acclaim.
 """
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.formats.amc import Motion, load_amc, save_amc
 from ikpose.formats.asf_skeleton import load_asf_skeleton
 
 
+def is_bvh(path: str | os.PathLike) -> bool:
+    """Whether ``path`` names a BVH file (by its suffix)."""
+    return Path(str(path)).suffix.lower() == ".bvh"
+
+
 def load_skeleton(path: str | os.PathLike) -> Skeleton:
-    """Parse and compile a skeleton file. Raises a :class:`~ikpose.errors.ParseError`
-    naming the file and line for malformed input."""
+    """Parse and compile a skeleton file (``.asf``, or ``.bvh``). Raises a
+    :class:`~ikpose.errors.ParseError` naming the file and line for malformed input."""
+    if is_bvh(path):
+        from ikpose.formats.bvh_skeleton import load_bvh_skeleton
+
+        return load_bvh_skeleton(path)
     return load_asf_skeleton(path)
 
 
 def load_motion(path: str | os.PathLike, skeleton: Skeleton) -> Motion:
-    """Every frame of a motion file for ``skeleton``."""
+    """Every frame of a motion file (``.amc``, or ``.bvh``) for ``skeleton``."""
+    if is_bvh(path):
+        from ikpose.formats.bvh_skeleton import load_bvh_motion
+
+        return load_bvh_motion(path, skeleton)
     return load_amc(path, skeleton)
 
 

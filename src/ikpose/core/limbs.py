@@ -1,0 +1,191 @@
+"""Limbs of any skeleton, found from its tree: the chain an IK handle on a hand or a foot moves.
+
+The rule (one place, used by the Blender rig export, the report's DCC comparison and the GUI's
+limb handles): a **junction** is the root or a bone with three or more children (the hips,
+the chest). A limb's chain runs from its effector up to, but not including, the nearest
+junction above it (:func:`limb_chain`). The **limbs** are the branches that hang from a
+junction and hold no junction themselves; in each, the effector (hand, foot) is the bone after
+the two longest consecutive bones of the branch's main path (upper arm + forearm, thigh +
+shin); names (CMU ``lhand``/``rfoot``, ``LeftFoot``...) only break ties. Whether a branch is
+a leg, an arm or something else (the head) comes from names where they say so, else from the
+direction the branch points relative to the spine in the rest pose (down: leg, sideways: arm).
+
+numpy only; no recursion over the tree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ikpose.core.skeleton import Skeleton
+
+#: name hints, lower case; only a tie-breaker when the tree alone is ambiguous
+_EFFECTOR_HINTS = ("hand", "foot")
+_NOT_EFFECTOR = ("finger", "thumb", "toe", "index", "end", "site")
+_LEG_HINTS = ("foot", "leg", "femur", "thigh", "tibia", "shin", "knee", "ankle", "hip")
+_ARM_HINTS = ("hand", "arm", "humerus", "radius", "clavicle", "shoulder", "elbow", "wrist", "collar")
+_OTHER_HINTS = ("head", "neck", "tail", "spine")
+
+
+@dataclass(frozen=True)
+class Limb:
+    """One limb: ``kind`` ``"leg"``, ``"arm"`` or ``"other"``; ``side`` ``"left"``, ``"right"``
+    or ``""``; ``effector`` (the hand or foot bone); ``chain`` its bones from the effector up
+    (:func:`limb_chain`); ``mid`` the bone whose rotation bends the limb (shin, forearm: its
+    start is the knee or elbow), or -1; ``junction`` the bone the limb hangs from."""
+
+    kind: str
+    side: str
+    effector: int
+    chain: tuple[int, ...]
+    mid: int
+    junction: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.side} {self.kind}".strip()
+
+
+def junctions(skel: Skeleton) -> np.ndarray:
+    """``(n_bones,)`` bool: the root and every bone with three or more children."""
+    counts = np.bincount(np.asarray(skel.parents[1:], dtype=np.int64), minlength=skel.n_bones)
+    out = counts >= 3
+    out[0] = True
+    return out
+
+
+def limb_chain(skel: Skeleton, bone: int | str) -> np.ndarray:
+    """Bone indices from ``bone`` up to, not including, its nearest ancestor that is a
+    junction (the root, or a bone with three or more children); ``bone`` first. Empty for
+    the root. Dof-less bones in between are included (count those with dofs for
+    ``IKSettings.chain_length``: :func:`chain_length`)."""
+    b = skel.index(bone) if isinstance(bone, str) else int(bone)
+    if b == 0:
+        return np.zeros(0, dtype=np.int64)
+    junc = junctions(skel)
+    out = [b]
+    p = int(skel.parents[b])
+    while p >= 0 and not junc[p]:
+        out.append(p)
+        p = int(skel.parents[p])
+    return np.asarray(out, dtype=np.int64)
+
+
+def chain_length(skel: Skeleton, chain) -> int:
+    """How many bones of ``chain`` have dofs (what ``IKSettings.chain_length`` counts)."""
+    start = skel.layout.start
+    return int(sum(1 for b in chain if start[int(b) + 1] > start[int(b)]))
+
+
+def _subtree_flags(skel: Skeleton, flags: np.ndarray) -> np.ndarray:
+    """For each bone: whether it or any bone below it has the flag (children come after parents)."""
+    out = np.array(flags, dtype=bool)
+    for b in range(skel.n_bones - 1, 0, -1):
+        if out[b]:
+            out[int(skel.parents[b])] = True
+    return out
+
+
+def _main_path(skel: Skeleton, top: int, children: list[list[int]]) -> list[int]:
+    """From ``top`` down, always into the child with the longest way to a leaf."""
+    reach = np.array(skel.lengths, dtype=float)
+    for b in range(skel.n_bones - 1, 0, -1):  # children come after parents: accumulate upwards
+        kids = children[b]
+        if kids:
+            reach[b] = skel.lengths[b] + max(reach[c] for c in kids)
+    path = [top]
+    while children[path[-1]]:
+        path.append(max(children[path[-1]], key=lambda c: reach[c]))
+    return path
+
+
+def _effector_and_mid(skel: Skeleton, path: list[int]) -> tuple[int, int]:
+    """The effector on a branch's main path and the bend bone above it (-1 if none).
+
+    Effector: the bone after the lower of the path's two longest bones (thigh and shin, upper
+    arm and forearm); a bone named like a hand or foot wins a tie. Bend bone: the nearest bone
+    above the effector at least half as long as the longest bone above it."""
+    low = [skel.names[b].lower() for b in path]
+    lengths = [float(skel.lengths[b]) for b in path]
+    hinted = [i for i, n in enumerate(low) if any(h in n for h in _EFFECTOR_HINTS) and not any(x in n for x in _NOT_EFFECTOR)]
+    if hinted:
+        eff_i = hinted[0]
+    else:
+        two = sorted(sorted(range(len(path)), key=lambda i: (lengths[i], i))[-2:])
+        eff_i = min(two[-1] + 1, len(path) - 1)
+    above = lengths[:eff_i]
+    mid_i = -1
+    if above and max(above) > 0:
+        longest = max(above)
+        mid_i = max(i for i in range(eff_i) if lengths[i] >= 0.5 * longest)
+    return path[eff_i], (path[mid_i] if mid_i >= 0 else -1)
+
+
+def _kind_from_names(names: list[str]) -> str:
+    low = " ".join(n.lower() for n in names)
+    score = {k: sum(low.count(h) for h in hints)
+             for k, hints in (("leg", _LEG_HINTS), ("arm", _ARM_HINTS), ("other", _OTHER_HINTS))}
+    best = max(score, key=score.get)
+    return best if score[best] > 0 and list(score.values()).count(score[best]) == 1 else ""
+
+
+def _side_from_name(name: str, names: frozenset) -> str:
+    """``left``/``right`` from a name: ``Left...``/``...Right``, ``_l``/``.R`` suffixes, or an
+    ``l``/``r`` prefix whose mirror exists (``lhand`` and ``rhand``); else ``""``."""
+    n = name.lower()
+    for side, word, suffixes in (("left", "left", ("_l", ".l")), ("right", "right", ("_r", ".r"))):
+        if n.startswith(word) or n.endswith(word) or n.endswith(suffixes):
+            return side
+    if len(n) > 1 and n[0] in "lr" and ("r" if n[0] == "l" else "l") + n[1:] in names:
+        return "left" if n[0] == "l" else "right"
+    return ""
+
+
+def limbs(skel: Skeleton) -> list[Limb]:
+    """Every limb hanging from a junction (see the module docstring), legs first, then arms,
+    then the rest; left before right."""
+    from ikpose.core.fk import forward_kinematics
+
+    junc = junctions(skel)
+    below = _subtree_flags(skel, junc)
+    children: list[list[int]] = [[] for _ in range(skel.n_bones)]
+    for b in range(1, skel.n_bones):
+        children[int(skel.parents[b])].append(b)
+    fk = forward_kinematics(skel, skel.rest_pose())
+    starts, ends = np.asarray(fk.starts), np.asarray(fk.ends)
+    upper = [b for b in range(1, skel.n_bones) if junc[b]]
+    up = np.array([0.0, 1.0, 0.0])
+    if upper:  # the spine: from the root to the highest junction above it
+        top = max(upper, key=lambda b: len(skel.chain(b)))
+        v = starts[top] - starts[0]
+        if np.linalg.norm(v) > 1e-9:
+            up = v / np.linalg.norm(v)
+    lower_names = frozenset(n.lower() for n in skel.names)
+    found = []
+    for j in np.flatnonzero(junc):
+        for c in children[int(j)]:
+            if below[c]:
+                continue  # the trunk goes on through c
+            path = _main_path(skel, c, children)
+            if not any(skel.lengths[b] > 0 for b in path):
+                continue
+            eff, mid = _effector_and_mid(skel, path)
+            chain = tuple(int(b) for b in limb_chain(skel, eff))
+            if chain_length(skel, chain) == 0:
+                continue
+            kind = _kind_from_names([skel.names[b] for b in path])
+            if not kind:
+                v = ends[path[-1]] - starts[c]
+                d = float(v @ up) / max(float(np.linalg.norm(v)), 1e-12)
+                kind = "leg" if d < -0.5 else "other" if d > 0.5 else "arm"
+            side = _side_from_name(skel.names[eff], lower_names) or _side_from_name(skel.names[c], lower_names)
+            if not side and kind != "other":  # CMU convention: the character's left is +x
+                dx = float(ends[eff, 0] - starts[0, 0])
+                side = "left" if dx > 0 else "right" if dx < 0 else ""
+            found.append(Limb(kind, side, int(eff), chain, int(mid), int(j)))
+    order = {"leg": 0, "arm": 1, "other": 2}
+    sides = {"left": 0, "right": 1, "": 2}
+    found.sort(key=lambda m: (order[m.kind], sides[m.side], m.effector))
+    return found

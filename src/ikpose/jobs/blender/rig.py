@@ -1,0 +1,38 @@
+"""``ikpose export SKEL --out RIG.blend``: the rig (see :mod:`.rig_spec`) built and saved by
+Blender headless (``bl_rig``). The file is written beside the output under a temporary name
+and renamed over it only when Blender has finished, so a failed run leaves nothing half-made
+and never replaces anything but a regular file."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.errors import WriteError
+from ikpose.jobs.blender.rig_spec import rig_spec
+from ikpose.jobs.blender.runner import run_script
+
+
+def export_rig(skel: Skeleton, pose: Pose | None, out, *, scale: float = 1.0, blender=None, timeout: float = 300.0) -> dict:
+    """Write the rig of ``skel`` in ``pose`` to ``out`` (.blend). Returns Blender's report
+    (``bones``, ``ik``, ``blender_version``) plus ``seconds`` and the spec's ``warnings``."""
+    out = Path(out)
+    if out.exists() and not out.is_file():
+        raise WriteError(f"cannot write {out}: it exists and is not a regular file")
+    spec = rig_spec(skel, pose, scale=scale)
+    tmp = out.with_name(f".{out.stem}.partial{out.suffix}")
+    try:
+        res = run_script("rig", {"spec": spec, "out": str(tmp.resolve())}, blender=blender, timeout=timeout)
+        if not tmp.is_file():
+            raise WriteError(f"cannot write {out}: Blender did not save the file")
+        os.replace(tmp, out)
+    finally:
+        for leftover in (tmp, tmp.with_name(tmp.name + "1")):  # Blender's backup of an earlier file
+            try:
+                leftover.unlink()
+            except OSError:
+                pass
+    res["seconds"] = res.pop("_seconds")
+    res["warnings"] = spec["warnings"]
+    return res

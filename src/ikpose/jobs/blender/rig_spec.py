@@ -1,0 +1,243 @@
+"""A skeleton and a pose as the armature Blender builds (the JSON spec of ``bl_common``).
+
+* **Rest frames.** Blender's bone Y axis runs head -> tail. Each bone's rest frame ``B`` is its
+  ASF axis frame ``C`` with the axes permuted (and signs flipped, keeping it a rotation) so
+  that ``B``'s Y axis is the ``C`` axis nearest the bone's direction: the bone's local axes
+  are the ASF joint axes, and each ASF rotation dof is a rotation about one Blender axis
+  (:attr:`BoneFrame.axis_of`). The tail is ``head + length * B_y``, so a bone whose direction
+  is not along one of its ``C`` axes points a little off (CMU feet by ~20 degrees); its
+  children's heads are where ikpose puts them all the same (bones are not connected).
+* **Dofs as locks, limits as IK limits.** Blender axes without a dof are locked for IK; an
+  ASF limit becomes the IK limit of its axis (sign-flipped where the axis is), widened to
+  include 0 where it does not (Blender's IK limits run -180..0 and 0..180 degrees).
+* **Pose.** Each bone's basis rotation is ``B^T (C M C^-1) B``; the root's location moves it
+  from the rest position. Lengths are times ``scale``.
+* **IK handles.** A limb (:func:`ikpose.core.limbs.limbs`) gets a locked *tip* bone
+  ``<effector>.ik`` whose tail is the effector's end (the point ikpose moves), carrying the IK
+  constraint; its chain runs up to the limb chain's topmost bone with dofs
+  (:func:`ikpose.core.limbs.limb_chain`). The pole target sits off the knee (elbow) on the
+  side the limb bends to when the bend joint is at the middle of its limits (the preferred
+  angle), else on the side it bends in the pose; a straight, unlimited limb gets no pole.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.limbs import Limb, limb_chain, limbs
+from ikpose.core.rotations import axis_angle_matrix
+from ikpose.core.skeleton import DofKind, Pose, Skeleton
+
+#: a bone shorter than this fraction of the height is drawn this long (Blender drops zero-length bones)
+MIN_BONE = 0.02
+
+
+@dataclass(frozen=True)
+class BoneFrame:
+    """A bone's Blender rest frame ``B (3, 3)`` (columns x, y, z) and, for each ASF axis
+    k = 0, 1, 2 of ``C``, the Blender axis it is and its sign: ``B[:, axis_of[k]] =
+    sign_of[k] * C[:, k]``."""
+
+    B: np.ndarray
+    axis_of: tuple[int, int, int]
+    sign_of: tuple[float, float, float]
+
+
+def bone_frame(C: np.ndarray, direction: np.ndarray) -> BoneFrame:
+    """The permutation of ``C``'s axes whose Y is nearest ``direction`` (see module doc)."""
+    d = np.asarray(direction, float)
+    dots = C.T @ d
+    k = int(np.argmax(np.abs(dots))) if np.linalg.norm(d) > 0 else 1
+    sy = 1.0 if dots[k] >= 0 or np.linalg.norm(d) == 0 else -1.0
+    i, j = [a for a in range(3) if a != k]
+    bx, by = C[:, i], sy * C[:, k]
+    bz = np.cross(bx, by)
+    sz = 1.0 if bz @ C[:, j] > 0 else -1.0
+    B = np.stack([bx, by, sz * C[:, j]], axis=1)
+    axis_of, sign_of = [0, 0, 0], [1.0, 1.0, 1.0]
+    for a, (blender_axis, s) in ((i, (0, 1.0)), (k, (1, sy)), (j, (2, sz))):
+        axis_of[a], sign_of[a] = blender_axis, s
+    return BoneFrame(B, tuple(axis_of), tuple(sign_of))
+
+
+def local_rotations(skel: Skeleton, dofs: np.ndarray) -> np.ndarray:
+    """Each bone's rotation relative to its parent, ``C M C^-1`` ``(n_bones, 3, 3)``."""
+    lay = skel.layout
+    out = np.tile(np.eye(3), (skel.n_bones, 1, 1))
+    for slot in range(3):
+        d = lay.rot_slot_dof[:, slot]
+        has = d >= 0
+        if np.any(has):
+            r = axis_angle_matrix(lay.rot_slot_axis[has, slot], np.asarray(dofs)[d[has]])
+            out[has] = r @ out[has]
+    return out
+
+
+def quaternion(m: np.ndarray) -> list[float]:
+    """``[w, x, y, z]`` of a rotation matrix (Shepperd's method)."""
+    m = np.asarray(m, float)
+    t = np.trace(m)
+    if t > 0:
+        s = math.sqrt(t + 1.0) * 2
+        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = math.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k]) * 2
+        q = [0.0] * 4
+        q[0] = (m[k, j] - m[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (m[j, i] + m[i, j]) / s
+        q[1 + k] = (m[k, i] + m[i, k]) / s
+    return [float(v) for v in q]
+
+
+def rest_geometry(skel: Skeleton):
+    """Bone starts and ends ``(n_bones, 3)`` with every rotation zero (Blender's rest pose):
+    the root at its rest position, unturned."""
+    zero = Pose(np.array(skel.rest.root_translation, float), np.zeros(skel.n_dofs))
+    fk = forward_kinematics(skel, zero)
+    return np.asarray(fk.starts), np.asarray(fk.ends)
+
+
+def frames(skel: Skeleton) -> list[BoneFrame]:
+    return [bone_frame(skel.C[b], skel.directions[b] if skel.lengths[b] > 0 else np.zeros(3)) for b in range(skel.n_bones)]
+
+
+def dof_axes(skel: Skeleton, b: int, frame: BoneFrame) -> list[tuple[int, int, float]]:
+    """``(dof index, Blender axis, sign)`` of each rotation dof of bone ``b``."""
+    sl = skel.dof_slice(b)
+    out = []
+    for d in range(sl.start, sl.stop):
+        k = DofKind(int(skel.layout.kind[d]))
+        if k.is_rotation:
+            out.append((d, frame.axis_of[k.axis], frame.sign_of[k.axis]))
+    return out
+
+
+def _bones(skel: Skeleton, fr: list[BoneFrame], scale: float, warnings: list[str]) -> list[dict]:
+    starts, _ = rest_geometry(skel)
+    out = []
+    min_len = MIN_BONE * skel.height
+    for b in range(skel.n_bones):
+        f = fr[b]
+        length = max(float(skel.lengths[b]), min_len)
+        locks = [True, True, True]
+        limits: list = [None, None, None]
+        for d, axis, sign in dof_axes(skel, b, f):
+            locks[axis] = False
+            lo, hi = sorted((sign * skel.limits[d, 0], sign * skel.limits[d, 1]))
+            if math.isfinite(lo) or math.isfinite(hi):
+                bl_lo, bl_hi = max(min(lo, 0.0), -math.pi), min(max(hi, 0.0), math.pi)
+                if (bl_lo, bl_hi) != (lo, hi):
+                    warnings.append(f"{skel.dof_names()[d]}: limits {math.degrees(lo):.0f}..{math.degrees(hi):.0f} deg "
+                                    f"widened to {math.degrees(bl_lo):.0f}..{math.degrees(bl_hi):.0f} (Blender's IK limits "
+                                    "include 0)")
+                limits[axis] = [bl_lo, bl_hi]
+        head = starts[b] * scale
+        out.append({"name": skel.names[b], "parent": skel.names[int(skel.parents[b])] if b else None,
+                    "head": head.tolist(), "tail": (head + length * scale * f.B[:, 1]).tolist(),
+                    "z_axis": f.B[:, 2].tolist(), "locks": locks, "limits": limits})
+    return out
+
+
+def pose_spec(skel: Skeleton, pose: Pose, fr: list[BoneFrame], scale: float) -> dict:
+    """Blender pose basis for ``pose``: quaternions of ``B^T L B`` and the root's location."""
+    loc = local_rotations(skel, pose.dofs)
+    rot = {skel.names[b]: quaternion(fr[b].B.T @ loc[b] @ fr[b].B)
+           for b in range(skel.n_bones) if skel.layout.start[b + 1] > skel.layout.start[b]}
+    t = (np.asarray(pose.root_translation, float) - skel.rest.root_translation) * scale
+    return {"root_location": (fr[0].B.T @ t).tolist(), "rotations": rot}
+
+
+def blender_chain(skel: Skeleton, limb_bones) -> list[int]:
+    """A limb chain cut after its topmost bone with dofs (what Blender's chain_count counts)."""
+    chain = [int(b) for b in limb_bones]
+    with_dofs = [i for i, b in enumerate(chain) if skel.layout.start[b + 1] > skel.layout.start[b]]
+    return chain[: with_dofs[-1] + 1] if with_dofs else []
+
+
+def _preferred_bend(skel: Skeleton, pose: Pose, limb: Limb, chain: list[int]) -> np.ndarray | None:
+    """Unit direction, perpendicular to the limb, its bend joint points to (see module doc)."""
+    m = limb.mid
+    if m < 0 or m not in chain:
+        return None
+    above = [b for b in chain[chain.index(m) + 1:] if skel.layout.start[b + 1] > skel.layout.start[b]]
+    if not above:
+        return None
+    upper = above[0]
+    sl = skel.dof_slice(m)
+    lo, hi = skel.limits[sl, 0], skel.limits[sl, 1]
+    candidates = []
+    if np.any(np.isfinite(lo) & np.isfinite(hi) & (np.abs(lo + hi) > 1e-6)):
+        bent = pose.copy()
+        mid = np.where(np.isfinite(lo) & np.isfinite(hi), (lo + hi) / 2, bent.dofs[sl])
+        bent.dofs[sl] = mid
+        candidates.append(bent)
+    candidates.append(pose)
+    for p in candidates:
+        fk = forward_kinematics(skel, p)
+        hip, knee, ankle = fk.starts[upper], fk.starts[m], fk.ends[m]
+        axis = ankle - hip
+        n = np.linalg.norm(axis)
+        if n == 0:
+            continue
+        axis = axis / n
+        off = (knee - hip) - ((knee - hip) @ axis) * axis
+        if np.linalg.norm(off) > 1e-3 * skel.height:
+            return off / np.linalg.norm(off)
+    return None
+
+
+def ik_spec(skel: Skeleton, pose: Pose, fr: list[BoneFrame], scale: float, limb_list: list[Limb], *,
+            poles: bool = True) -> tuple[list[dict], list[dict]]:
+    """The tip bones and IK constraints of ``limb_list`` (see module doc)."""
+    fk = forward_kinematics(skel, pose)
+    _, rest_ends = rest_geometry(skel)
+    names = set(skel.names)
+    tips, iks = [], []
+    for limb in limb_list:
+        chain = blender_chain(skel, limb_chain(skel, limb.effector))
+        if not chain:
+            continue
+        e = limb.effector
+        tip = f"{skel.names[e]}.ik"
+        while tip in names:
+            tip += "_"
+        names.add(tip)
+        f = fr[e]
+        tip_len = max(0.25 * float(skel.lengths[e]), 0.5 * MIN_BONE * skel.height) * scale
+        end = rest_ends[e] * scale
+        tips.append({"name": tip, "parent": skel.names[e], "head": (end - tip_len * f.B[:, 1]).tolist(),
+                     "tail": end.tolist(), "z_axis": f.B[:, 2].tolist(), "locks": [True, True, True],
+                     "limits": [None, None, None]})
+        pole = None
+        bend = _preferred_bend(skel, pose, limb, chain) if poles else None
+        if bend is not None:
+            knee = fk.starts[limb.mid]
+            reach = float(sum(skel.lengths[b] for b in chain))
+            pole = ((knee + 0.5 * reach * bend) * scale).tolist()
+        iks.append({"name": limb.name, "limb": limb.kind, "effector": skel.names[e], "bone": tip,
+                    "chain_count": len(chain) + 1, "chain": [skel.names[b] for b in chain],
+                    "target": (fk.ends[e] * scale).tolist(), "pole": pole,
+                    "pole_base": skel.names[chain[-1]], "mid": skel.names[limb.mid] if limb.mid >= 0 else None})
+    return tips, iks
+
+
+def rig_spec(skel: Skeleton, pose: Pose | None = None, *, scale: float = 1.0, limb_list: list[Limb] | None = None,
+             poles: bool = True, name: str | None = None) -> dict:
+    """The armature spec of ``skel`` in ``pose`` (default rest) with IK on ``limb_list``
+    (default: both legs and both arms, :func:`ikpose.core.limbs.limbs`)."""
+    pose = skel.rest_pose() if pose is None else pose
+    if limb_list is None:
+        limb_list = [m for m in limbs(skel) if m.kind in ("leg", "arm")]
+    fr = frames(skel)
+    warnings: list[str] = []
+    bones = _bones(skel, fr, scale, warnings)
+    tips, iks = ik_spec(skel, pose, fr, scale, limb_list, poles=poles)
+    return {"name": name or skel.name or "ikpose", "bones": bones + tips, "pose": pose_spec(skel, pose, fr, scale),
+            "ik": iks, "scale": scale, "height": skel.height * scale, "warnings": warnings}
