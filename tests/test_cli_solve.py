@@ -46,7 +46,11 @@ def test_json_contract(skel_path, solver, jac, tmp_path):
     assert p.returncode == 0, p.stderr
     obj = json.loads(p.stdout)
     assert KEYS <= set(obj)
-    assert obj["solver"] == solver and isinstance(obj["converged"], bool) and isinstance(obj["iterations"], int)
+    from ikpose.solvers.methods import get_method
+
+    key = get_method(solver, jacobian=jac).key  # "solver" is the method key: jacobian + numeric = jacobian-numeric
+    assert obj["solver"] == key and obj["registry"] == solver and isinstance(obj["converged"], bool)
+    assert isinstance(obj["iterations"], int) and obj["jacobian"] == jac
     assert obj["reason"] in {"converged", "max_iterations", "stalled", "unreachable"}
     assert len(obj["effector"]) == 3 and len(obj["history"]) >= 1 and obj["time_ms"] >= 0
     assert set(obj["pose"]) == {"root", "bones"} and len(obj["pose"]["root"]) == 6
@@ -65,6 +69,27 @@ def test_json_contract(skel_path, solver, jac, tmp_path):
         assert len(vals) == len(skel.source.bone(name).dofs)
     assert set(obj["pose"]["bones"]) == {b.name for b in skel.source.bones if b.dofs}
     np.testing.assert_allclose(obj["pose"]["root"][:3], written.root_translation, atol=1e-9)
+
+
+def test_method_keys_say_what_they_are(skel_path):
+    """``--solver jacobian-numeric`` is the same solve as ``--solver jacobian --jacobian numeric``."""
+    from ikpose.solvers.methods import method_keys
+
+    args = ["--effector", "lhand", "--target", 10, 15, 5, "--json"]
+    old = json.loads(run(skel_path, *args, "--solver", "jacobian", "--jacobian", "numeric").stdout)
+    new = json.loads(run(skel_path, *args, "--solver", "jacobian-numeric").stdout)
+    assert old["solver"] == new["solver"] == "jacobian-numeric" and new["jacobian"] == "numeric"
+    assert old["history"] == new["history"] and old["pose"] == new["pose"]
+    analytic = json.loads(run(skel_path, *args, "--solver", "jacobian-analytic").stdout)
+    assert analytic["jacobian"] == "analytic" and analytic["solver"] == "jacobian-analytic"
+    assert json.loads(run(skel_path, *args, "--solver", "jacobian").stdout)["solver"] == "jacobian-analytic"
+    for key in method_keys():
+        p = run(skel_path, "--effector", "lhand", "--target", 10, 15, 5, "--solver", key)
+        assert p.returncode == 0 and f"({key})" in p.stdout, p.stderr
+    bad = run(skel_path, *args, "--solver", "jacobian-analytic", "--jacobian", "numeric")
+    assert bad.returncode == 2 and "contradicts" in bad.stderr
+    bad = run(skel_path, *args, "--solver", "newton")
+    assert bad.returncode == 2 and "jacobian-numeric" in bad.stderr  # the message lists the keys
 
 
 def test_human_readable_and_chain(skel_path):

@@ -1,7 +1,9 @@
 """``ikpose compare``: a report comparing every IK solver on the same problems.
 
 Writes ``report.md``, ``report.html`` (same content), PNG figures and ``results.json``
-(every number, raw) into ``--out DIR/``. See :mod:`ikpose.report` for what is measured.
+(every number, raw) into ``--out DIR/``. See :mod:`ikpose.jobs.report` for what is measured. With
+Blender on PATH (or ``--blender PATH``) the report has a DCC section: Blender's own IK on the
+same problems (:mod:`ikpose.jobs.report.dcc`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-iterations", type=int, default=100, metavar="N", help="iteration cap (default 100)")
     parser.add_argument("--drag-steps", type=int, default=90, metavar="N", help="steps of the drag path (default 90)")
     parser.add_argument("--no-pictures", action="store_true", help="skip the offscreen pictures (no GL needed)")
+    parser.add_argument("--blender", default=None, metavar="PATH",
+                        help="Blender executable for the DCC section (default: blender on PATH, if any)")
+    parser.add_argument("--no-dcc", action="store_true", help="no DCC section (do not run Blender)")
+    parser.add_argument("--dcc-targets", type=int, default=None, metavar="N",
+                        help="targets per DCC problem (default: --targets, at most 50)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("--out", required=True, metavar="DIR/", help="output directory (created)")
 
@@ -44,6 +51,17 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--max-iterations must be >= 1, not {args.max_iterations}")
     if args.drag_steps < 2:
         raise UsageError(f"--drag-steps must be >= 2, not {args.drag_steps}")
+    if args.dcc_targets is not None and not 1 <= args.dcc_targets <= 10000:
+        raise UsageError(f"--dcc-targets must be 1..10000, not {args.dcc_targets}")
+    blender, note = None, ""
+    if args.no_dcc:
+        note = "This run has no DCC comparison (`--no-dcc`)."
+    else:
+        from ikpose.jobs.blender.runner import find_blender
+
+        blender = find_blender(args.blender)  # BlenderError (exit 2) for a --blender that is not there
+        if blender is None:
+            note = "No Blender was found on PATH, so this run has no DCC comparison (`--blender PATH` names one)."
     methods = []
     if args.solvers:
         methods = [n.strip() for n in args.solvers.split(",") if n.strip()]
@@ -64,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
     for e in effectors:
         skel.index(e)
     config = CompareConfig(effectors=effectors, targets=args.targets, seed=args.seed, methods=methods,
-                           max_iterations=args.max_iterations, drag_steps=args.drag_steps)
+                           max_iterations=args.max_iterations, drag_steps=args.drag_steps, blender=blender,
+                           dcc_targets=args.dcc_targets, dcc_note=note)
     bar = None
 
     def progress(done, total, what):

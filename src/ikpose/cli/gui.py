@@ -40,11 +40,13 @@ def run(args: argparse.Namespace) -> int:
     if args.frames is not None and args.frames < 1:
         raise UsageError("--frames must be >= 1")
     from ikpose.app import commands as C
-    from ikpose.solvers.methods import method_keys
+    from ikpose.errors import IkposeError
+    from ikpose.solvers.methods import get_method
 
-    keys = method_keys()
-    if args.solver not in keys:
-        raise UsageError(f"unknown solver {args.solver!r}; choose from {', '.join(keys)}")
+    try:
+        args.solver = get_method(args.solver).key  # a method key, or a registry name such as 'jacobian'
+    except IkposeError as exc:
+        raise UsageError(str(exc)) from None
     try:
         from ikpose.app.gui.main import App, AppOptions
         from ikpose.errors import WindowError

@@ -5,7 +5,8 @@ With ``--effector`` and ``--target``: the solve from the start pose (rest, or ``
 video frame, then ``--hold`` seconds of the result. ``--compare A,B,...`` renders several
 methods side by side, each labelled with its name, iteration and error.
 
-Without ``--effector``: plays the ``--amc`` motion (from ``--frame`` if given) to video.
+Without ``--effector``: plays the ``--amc`` motion, or a ``.bvh`` skeleton's own frames (from
+``--frame`` if given), to video.
 
 Output by suffix: ``.mp4`` (H.264), ``.gif``, or a directory (PNG sequence). A text progress
 bar goes to stderr. Ctrl+C stops early and still leaves a valid file.
@@ -69,8 +70,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="solver iterations per video frame (default 1)")
     parser.add_argument("--hold", type=float, default=1.0, metavar="SECONDS",
                         help="still frames of the result at the end (default 1 s)")
-    parser.add_argument("--motion-fps", type=float, default=120.0,
-                        help="frame rate of the --amc motion when playing it (default 120, as CMU)")
+    parser.add_argument("--motion-fps", type=float, default=None,
+                        help="frame rate of the motion when playing it (default: a BVH's own, else 120 as CMU)")
     parser.add_argument("--preset", default="superfast", help="libx264 preset for .mp4 (default superfast)")
     parser.add_argument("--crf", type=int, default=23, help="H.264 quality, 0-51, lower is better (default 23)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -125,12 +126,13 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= samples <= 16:
         raise UsageError(f"--samples must be 0..16, not {samples}")
     solving = check_target_args(args)
-    if not solving and args.amc is None:
-        raise UsageError("give --effector BONE --target X Y Z to render a solve, or --amc MOTION.amc to play a motion")
     from ikpose.video.recorder import Format
 
     Format.for_path(args.out)  # RecordError (exit 2) for an unknown suffix, before any work
     loaded = load_inputs(args)
+    if not solving and loaded.motion is None:
+        raise UsageError("give --effector BONE --target X Y Z to render a solve, or --amc MOTION.amc (or a .bvh "
+                         "skeleton) to play a motion")
     skel = loaded.skeleton
     quiet = args.quiet
     if solving:
@@ -145,7 +147,11 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{t.method.key}: {t.reasons[-1]} after {t.iterations[-1]} iterations, error {t.errors[-1]:.4g}",
                       file=sys.stderr)
     else:
-        stats = render_motion(skel, loaded.motion, args.out, fps=args.fps, motion_fps=args.motion_fps,
+        motion_fps = args.motion_fps
+        if motion_fps is None:
+            frame_time = getattr(loaded.motion, "frame_time", 0.0)
+            motion_fps = 1.0 / frame_time if frame_time else 120.0
+        stats = render_motion(skel, loaded.motion, args.out, fps=args.fps, motion_fps=motion_fps,
                               start_frame=args.frame, size=size, samples=samples, preset=args.preset,
                               crf=args.crf, progress=not quiet)
     print(f"wrote {args.out}: {stats.frames} frames, {stats.width}x{stats.height} at {stats.fps:g} fps "

@@ -1,8 +1,10 @@
 """``ikpose solve``: inverse kinematics for one effector target, headless.
 
-Targets are raw file units, world frame. ``--json`` prints one object with the keys
-``solver, converged, reason, iterations, error, effector, history, time_ms, pose`` (plus
-``jacobian``, ``errors``, ``goals``, ``tolerance``).
+Targets are raw file units, world frame. ``--solver`` takes a method key of the catalogue
+(``ccd``, ``jacobian-analytic``, ``jacobian-numeric``, ``dls``, ...: :func:`ikpose.get_method`)
+or a registry name (``jacobian`` with ``--jacobian``). ``--json`` prints one object with the
+keys ``solver`` (the method key), ``converged, reason, iterations, error, effector, history,
+time_ms, pose`` (plus ``jacobian``, ``registry``, ``label``, ``errors``, ``goals``, ``tolerance``).
 """
 
 from __future__ import annotations
@@ -20,9 +22,10 @@ from ikpose.cli.common import (
     solve_settings,
 )
 from ikpose.core.fk import forward_kinematics
-from ikpose.errors import UsageError
+from ikpose.errors import IkposeError, UsageError
 from ikpose.formats.amc import pose_json, save_amc
-from ikpose.solvers import SOLVERS, Goal, JacobianKind, get_solver, make_problem, pin
+from ikpose.solvers import Goal, JacobianKind, get_solver, make_problem, pin
+from ikpose.solvers.methods import get_method, method_keys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,9 +33,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--effector", required=True, help="bone whose end (root: its position) should reach the target")
     parser.add_argument("--target", required=True, nargs=3, type=float, metavar=("X", "Y", "Z"),
                         help="target point, raw file units, world frame")
-    parser.add_argument("--solver", choices=list(SOLVERS), default="dls", help="IK method (default: dls)")
-    parser.add_argument("--jacobian", choices=[k.value for k in JacobianKind], default="analytic",
-                        help="Jacobian of the 'jacobian' solver (default: analytic)")
+    parser.add_argument("--solver", default="dls", metavar="METHOD",
+                        help=f"IK method: {', '.join(method_keys())}, or 'jacobian' with --jacobian (default: dls)")
+    parser.add_argument("--jacobian", choices=[k.value for k in JacobianKind], default=None,
+                        help="Jacobian of a plain 'jacobian' solver (default: analytic)")
     add_solve_arguments(parser)
     add_motion_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -46,16 +50,20 @@ def run(args: argparse.Namespace) -> int:
     skel, pose = loaded.skeleton, loaded.pose
     pins = pinned_bones(args)
     goals = [Goal(args.effector, tuple(args.target))] + [pin(skel, pose, _bone(skel, b)) for b in pins]
-    settings = solve_settings(args, jacobian=args.jacobian)
+    spec = method_from_args(args)
+    settings = spec.settings(solve_settings(args, **({"jacobian": args.jacobian} if args.jacobian else {})))
     problem = make_problem(skel, goals, settings)
-    result = get_solver(args.solver).solve(problem, pose)
+    result = get_solver(spec.solver).solve(problem, pose)
     eff = forward_kinematics(skel, result.pose).ends[int(problem.bones[0])]
     if args.out:
-        save_amc(args.out, skel, result.pose, comment=f"ikpose solve --solver {args.solver}: {args.effector} -> {list(args.target)}")
+        save_amc(args.out, skel, result.pose, comment=f"ikpose solve --solver {spec.key}: {args.effector} -> {list(args.target)}")
+    jacobian = getattr(settings.jacobian, "value", settings.jacobian)
     if args.json:
         print_json({
-            "solver": args.solver,
-            "jacobian": args.jacobian,
+            "solver": spec.key,
+            "registry": spec.solver,
+            "label": spec.label,
+            "jacobian": jacobian,
             "converged": result.converged,
             "reason": result.reason.value,
             "iterations": result.iterations,
@@ -70,8 +78,7 @@ def run(args: argparse.Namespace) -> int:
             "pose": pose_json(skel, result.pose),
         })
     else:
-        what = args.solver + (f" ({args.jacobian} Jacobian)" if args.solver == "jacobian" else "")
-        print(f"{what}: {result.reason.value} after {result.iterations} iterations, {result.time_ms:.2f} ms")
+        print(f"{spec.label} ({spec.key}): {result.reason.value} after {result.iterations} iterations, {result.time_ms:.2f} ms")
         print(f"error {result.error:.6g} (tolerance {problem.tolerance:.3g}); {args.effector} at "
               + " ".join(f"{v:.6g}" for v in eff))
         for b, e, p in zip(problem.bones[1:], result.errors[1:], problem.pinned[1:]):
@@ -79,6 +86,18 @@ def run(args: argparse.Namespace) -> int:
         if args.out:
             print(f"wrote {args.out}")
     return 0
+
+
+def method_from_args(args):
+    """The catalogue method of ``--solver`` (and ``--jacobian`` for a plain ``jacobian``)."""
+    try:
+        spec = get_method(args.solver, jacobian=args.jacobian)
+    except IkposeError as exc:
+        raise UsageError(str(exc)) from None
+    wanted = dict(spec.overrides).get("jacobian")
+    if args.jacobian and wanted is not None and getattr(wanted, "value", wanted) != args.jacobian:
+        raise UsageError(f"--solver {args.solver} uses the {wanted} Jacobian; --jacobian {args.jacobian} contradicts it")
+    return spec
 
 
 def _bone(skel, name: str) -> str:

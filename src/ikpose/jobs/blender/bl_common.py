@@ -7,7 +7,7 @@ An armature *spec* (built by ikpose's :mod:`ikpose.jobs.blender.rig_spec`) is a 
                 "locks" [bool x, y, z], "limits" [[lo, hi] or null per axis, radians]}],
      "pose": {"root_location" [3], "rotations": {bone: [w, x, y, z]}},
      "ik": [{"name", "bone" (the tip bone carrying the constraint), "chain_count",
-             "target" [3], "pole" [3] or null, "pole_base": bone}]}
+             "chain" [bone names, effector first], "target" [3], "pole" [3] or null}]}
 
 Vectors are in armature space (ikpose's world frame, Y up, already scaled). A bone's rest
 frame has its Y axis head -> tail and its Z axis ``z_axis``.

@@ -34,5 +34,10 @@ def export_rig(skel: Skeleton, pose: Pose | None, out, *, scale: float = 1.0, bl
             except OSError:
                 pass
     res["seconds"] = res.pop("_seconds")
-    res["warnings"] = spec["warnings"]
+    res["warnings"] = list(spec["warnings"])
+    for name, moved in (res.get("pole_fit") or {}).items():
+        if moved is not None and moved > 1e-4 * spec["height"]:
+            res["warnings"].append(f"{name}: Blender's IK limits (swing-twist, not the ASF's Euler ranges) do not hold "
+                                   f"this pose exactly: at its saved target the limb settles up to {moved:.3g} units "
+                                   f"({100 * moved / spec['height']:.2g}% of the height) away")
     return res

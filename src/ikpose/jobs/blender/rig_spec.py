@@ -161,9 +161,30 @@ def blender_chain(skel: Skeleton, limb_bones) -> list[int]:
     return chain[: with_dofs[-1] + 1] if with_dofs else []
 
 
-def _preferred_bend(skel: Skeleton, pose: Pose, limb: Limb, chain: list[int]) -> np.ndarray | None:
+@dataclass(frozen=True)
+class Handle:
+    """An IK handle: ``name``, the ``effector`` bone, its Blender ``chain`` (bones from the
+    effector up, :func:`blender_chain`) and the ``mid`` (bend) bone or -1."""
+
+    name: str
+    effector: int
+    chain: tuple[int, ...]
+    mid: int = -1
+
+
+def limb_handles(skel: Skeleton, limb_list: list[Limb]) -> list[Handle]:
+    """One handle per limb, its chain the limb chain (:func:`ikpose.core.limbs.limb_chain`)."""
+    out = []
+    for limb in limb_list:
+        chain = blender_chain(skel, limb_chain(skel, limb.effector))
+        if chain:
+            out.append(Handle(limb.name, limb.effector, tuple(chain), limb.mid))
+    return out
+
+
+def _preferred_bend(skel: Skeleton, pose: Pose, h: Handle) -> np.ndarray | None:
     """Unit direction, perpendicular to the limb, its bend joint points to (see module doc)."""
-    m = limb.mid
+    m, chain = h.mid, list(h.chain)
     if m < 0 or m not in chain:
         return None
     above = [b for b in chain[chain.index(m) + 1:] if skel.layout.start[b + 1] > skel.layout.start[b]]
@@ -175,8 +196,7 @@ def _preferred_bend(skel: Skeleton, pose: Pose, limb: Limb, chain: list[int]) ->
     candidates = []
     if np.any(np.isfinite(lo) & np.isfinite(hi) & (np.abs(lo + hi) > 1e-6)):
         bent = pose.copy()
-        mid = np.where(np.isfinite(lo) & np.isfinite(hi), (lo + hi) / 2, bent.dofs[sl])
-        bent.dofs[sl] = mid
+        bent.dofs[sl] = np.where(np.isfinite(lo) & np.isfinite(hi), (lo + hi) / 2, bent.dofs[sl])
         candidates.append(bent)
     candidates.append(pose)
     for p in candidates:
@@ -193,51 +213,66 @@ def _preferred_bend(skel: Skeleton, pose: Pose, limb: Limb, chain: list[int]) ->
     return None
 
 
-def ik_spec(skel: Skeleton, pose: Pose, fr: list[BoneFrame], scale: float, limb_list: list[Limb], *,
-            poles: bool = True) -> tuple[list[dict], list[dict]]:
-    """The tip bones and IK constraints of ``limb_list`` (see module doc)."""
+def _is_straight(skel: Skeleton, fk, h: Handle) -> bool:
+    """Whether the handle's bend joint lies on the line from the chain's top to its end."""
+    if h.mid < 0:
+        return False
+    top, knee, end = fk.starts[h.chain[-1]], fk.starts[h.mid], fk.ends[h.mid]
+    axis = end - top
+    n = float(np.linalg.norm(axis))
+    if n == 0:
+        return False
+    off = (knee - top) - ((knee - top) @ axis / n) * axis / n
+    return float(np.linalg.norm(off)) < 1e-3 * skel.height
+
+
+def ik_spec(skel: Skeleton, pose: Pose, fr: list[BoneFrame], scale: float, handles: list[Handle], *,
+            poles: bool = True, warnings: list[str] | None = None) -> tuple[list[dict], list[dict]]:
+    """The tip bones (one per effector) and IK constraints of ``handles`` (see module doc)."""
     fk = forward_kinematics(skel, pose)
     _, rest_ends = rest_geometry(skel)
     names = set(skel.names)
+    tip_of: dict[int, str] = {}
     tips, iks = [], []
-    for limb in limb_list:
-        chain = blender_chain(skel, limb_chain(skel, limb.effector))
-        if not chain:
-            continue
-        e = limb.effector
-        tip = f"{skel.names[e]}.ik"
-        while tip in names:
-            tip += "_"
-        names.add(tip)
-        f = fr[e]
-        tip_len = max(0.25 * float(skel.lengths[e]), 0.5 * MIN_BONE * skel.height) * scale
-        end = rest_ends[e] * scale
-        tips.append({"name": tip, "parent": skel.names[e], "head": (end - tip_len * f.B[:, 1]).tolist(),
-                     "tail": end.tolist(), "z_axis": f.B[:, 2].tolist(), "locks": [True, True, True],
-                     "limits": [None, None, None]})
+    for h in handles:
+        e = h.effector
+        if e not in tip_of:
+            tip = f"{skel.names[e]}.ik"
+            while tip in names:
+                tip += "_"
+            names.add(tip)
+            tip_of[e] = tip
+            f = fr[e]
+            tip_len = max(0.25 * float(skel.lengths[e]), 0.5 * MIN_BONE * skel.height) * scale
+            end = rest_ends[e] * scale
+            tips.append({"name": tip, "parent": skel.names[e], "head": (end - tip_len * f.B[:, 1]).tolist(),
+                         "tail": end.tolist(), "z_axis": f.B[:, 2].tolist(), "locks": [True, True, True],
+                         "limits": [None, None, None]})
+        if warnings is not None and _is_straight(skel, fk, h):
+            warnings.append(f"{h.name}: {skel.names[h.mid]} is straight in this pose; Blender's IK cannot tell "
+                            "from a straight limb which way it bends (bend it a little before exporting)")
         pole = None
-        bend = _preferred_bend(skel, pose, limb, chain) if poles else None
+        bend = _preferred_bend(skel, pose, h) if poles else None
         if bend is not None:
-            knee = fk.starts[limb.mid]
-            reach = float(sum(skel.lengths[b] for b in chain))
-            pole = ((knee + 0.5 * reach * bend) * scale).tolist()
-        iks.append({"name": limb.name, "limb": limb.kind, "effector": skel.names[e], "bone": tip,
-                    "chain_count": len(chain) + 1, "chain": [skel.names[b] for b in chain],
+            reach = float(sum(skel.lengths[b] for b in h.chain))
+            pole = ((fk.starts[h.mid] + 0.5 * reach * bend) * scale).tolist()
+        iks.append({"name": h.name, "effector": skel.names[e], "bone": tip_of[e],
+                    "chain_count": len(h.chain) + 1, "chain": [skel.names[b] for b in h.chain],
                     "target": (fk.ends[e] * scale).tolist(), "pole": pole,
-                    "pole_base": skel.names[chain[-1]], "mid": skel.names[limb.mid] if limb.mid >= 0 else None})
+                    "mid": skel.names[h.mid] if h.mid >= 0 else None})
     return tips, iks
 
 
-def rig_spec(skel: Skeleton, pose: Pose | None = None, *, scale: float = 1.0, limb_list: list[Limb] | None = None,
+def rig_spec(skel: Skeleton, pose: Pose | None = None, *, scale: float = 1.0, handles: list[Handle] | None = None,
              poles: bool = True, name: str | None = None) -> dict:
-    """The armature spec of ``skel`` in ``pose`` (default rest) with IK on ``limb_list``
-    (default: both legs and both arms, :func:`ikpose.core.limbs.limbs`)."""
+    """The armature spec of ``skel`` in ``pose`` (default rest) with IK ``handles`` (default:
+    both legs and both arms, :func:`ikpose.core.limbs.limbs`)."""
     pose = skel.rest_pose() if pose is None else pose
-    if limb_list is None:
-        limb_list = [m for m in limbs(skel) if m.kind in ("leg", "arm")]
+    if handles is None:
+        handles = limb_handles(skel, [m for m in limbs(skel) if m.kind in ("leg", "arm")])
     fr = frames(skel)
     warnings: list[str] = []
     bones = _bones(skel, fr, scale, warnings)
-    tips, iks = ik_spec(skel, pose, fr, scale, limb_list, poles=poles)
+    tips, iks = ik_spec(skel, pose, fr, scale, handles, poles=poles, warnings=warnings)
     return {"name": name or skel.name or "ikpose", "bones": bones + tips, "pose": pose_spec(skel, pose, fr, scale),
             "ik": iks, "scale": scale, "height": skel.height * scale, "warnings": warnings}

@@ -10,8 +10,10 @@ from pathlib import Path
 
 from ikpose.core.skeleton import Skeleton
 from ikpose.formats.textio import atomic_write_text
+from ikpose.jobs.report.dcc_text import write_dcc
 from ikpose.jobs.report.experiments import CompareConfig
 from ikpose.jobs.report.figures import fig_curves, fig_drag, fig_rotation, fig_singular
+from ikpose.jobs.report.findings import reachable_findings, rotation_findings, singular_findings, unreachable_findings
 from ikpose.jobs.report.pictures import draw_pictures
 
 # ----------------------------------------------------------------------------- writing
@@ -131,12 +133,13 @@ def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pi
                          _fmt(s["iterations_p95"]), _fmt(s["ms_median"]), _fmt(s["ms_p95"]),
                          _fmt(100 * s["final_error_median"] / h)])
     doc.table(head, rows)
+    for line in reachable_findings(res):
+        doc.p(line)
     doc.h(2, "Error against iteration")
     doc.img(figs["curves"], "error against iteration")
     doc.h(2, "How the rotation is distributed along the chain")
     doc.p("Mean |angle change| from the start pose (sum over each joint's dofs, degrees), over the converged solves, "
-          "joints listed from the effector up. CCD turns the joints nearest the effector most; the Jacobian "
-          "methods spread the motion along the chain.")
+          "joints listed from the effector up.")
     doc.img(figs["rotation"], "rotation per joint")
     head = ["effector", "method"] + ["share of rotation in the 2 joints nearest the effector"]
     rows = []
@@ -148,6 +151,8 @@ def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pi
             else:
                 rows.append([e, labels[k], f"{100 * sum(v[:2]) / sum(v):.0f}%"])
     doc.table(head, rows)
+    for line in rotation_findings(res):
+        doc.p(line)
     doc.h(2, "Smoothness during a drag")
     doc.p(f"The target moves along a smooth closed path of {c['drag_steps']} steps (the effector positions of a "
           "loop in joint space, every chain dof swinging through 60% of its range, so every step is reachable); "
@@ -178,6 +183,8 @@ def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pi
                          _fmt(s["inside"]["max_jump_deg"]), _fmt(100 * s["beyond"]["final_error"] / h),
                          s["beyond"]["reason"].replace("_", " "), _fmt(s["beyond"]["max_jump_deg"])])
     doc.table(head, rows)
+    for line in singular_findings(res):
+        doc.p(line)
     doc.img(figs["singular"], "singular")
     doc.h(2, "Unreachable targets")
     doc.p("A target 1.25 x the chain's reach from its pivot. The best possible error is the distance beyond "
@@ -190,6 +197,8 @@ def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pi
             rows.append([e, labels[k], _fmt(100 * u["final_error"] / h), _fmt(100 * u["lower_bound"] / h),
                          u["reason"].replace("_", " "), u["iterations"], _fmt(u["time_ms"])])
     doc.table(head, rows)
+    for line in unreachable_findings(res):
+        doc.p(line)
     if "unreachable" in figs:
         doc.p(f"The final poses for `{effs[0]}` (amber: the target):")
         doc.img(figs["unreachable"], "unreachable poses")
@@ -197,6 +206,7 @@ def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pi
         doc.h(2, "The same solve under each method")
         doc.p(f"`{effs[0]}` to the first random target, from the rest pose: iterations 0, 1, 2, 4, 8 and the last.")
         doc.img(figs["strips"], "picture strips")
+    write_dcc(doc, res)
     doc.h(2, "Regenerate")
     doc.p(f"`ikpose compare {Path(res['skeleton']['path']).name} --targets {c['targets']} --seed {c['seed']} "
           f"--out DIR/` (or `python scripts/make_example_report.py` for the example in docs/).")

@@ -19,7 +19,9 @@ the root's own dofs locked (the body does not tip over), start pose = rest pose:
 * **near singular**: the rest pose of a limb is fully stretched; targets just beyond and
   just inside the reach along the limb: iterations, final error, largest single-iteration
   joint jump;
-* **unreachable**: a target far beyond the reach: final error, reason, and the final pose.
+* **unreachable**: a target far beyond the reach: final error, reason, and the final pose;
+* **DCC** (when ``config.blender`` names a Blender executable): Blender's own IK against
+  every method on an arm, a leg and the arm to the root (:mod:`.dcc`).
 """
 
 from __future__ import annotations
@@ -47,6 +49,9 @@ class CompareConfig:
     max_iterations: int = 100
     drag_steps: int = 90
     strip_size: tuple = (200, 200)
+    blender: str | None = None  # a Blender executable: run the DCC comparison with it
+    dcc_targets: int | None = None  # targets per DCC problem (default: min(targets, 50))
+    dcc_note: str = ""  # why there is no DCC section (shown in the report)
 
 
 # ----------------------------------------------------------------------------- problems
@@ -191,7 +196,7 @@ def run_comparison(skel: Skeleton, config: CompareConfig, *, progress=None) -> d
                    "start_pose": "rest", "chain": "effector up to the root, root dofs locked"},
         "effectors": {},
     }
-    total = len(effectors) * len(specs)
+    total = len(effectors) * len(specs) + (1 + 3 * len(specs) if config.blender else 0)
     done = 0
     for e in effectors:
         targets, target_dofs = sample_targets(skel, e, config.targets, config.seed)
@@ -243,6 +248,20 @@ def run_comparison(skel: Skeleton, config: CompareConfig, *, progress=None) -> d
                 progress(done, total, f"{e} / {spec.key}")
         out["effectors"][e] = eres
     out["height"] = height
+    if config.blender:
+        from ikpose.jobs.report.dcc import run_dcc
+
+        def step(what):
+            nonlocal done
+            done += 1
+            if progress:
+                progress(min(done, total), total, what)
+
+        n = config.dcc_targets or min(int(config.targets), 50)
+        out["dcc"] = run_dcc(skel, [s.key for s in specs], targets=n, seed=config.seed,
+                             max_iterations=config.max_iterations, blender=config.blender, progress=step)
+    elif config.dcc_note:
+        out["dcc_note"] = config.dcc_note
     return out
 
 
@@ -280,19 +299,31 @@ def _singular(skel, e, spec, solver, config) -> dict:
     for name, frac in (("beyond", 1.05), ("inside", 0.9)):
         t = pivot + frac * (reach if name == "beyond" else dist) * d
         problem = p0.with_targets(t[None])
-        res, pose, jumps = None, skel.rest_pose(), []
+        res, pose, jumps, where = None, skel.rest_pose(), [], []
         q_prev = np.asarray(pose.dofs)
         for _ in range(config.max_iterations):
-            res = solver.step(problem, pose, iterations=1, state=res.state if res is not None else None)
+            before = res.state if res is not None else None
+            res = solver.step(problem, pose, iterations=1, state=before)
             pose = res.pose
             q = np.asarray(pose.dofs)
-            jumps.append(float(np.degrees(np.abs(q - q_prev).max())))
+            dq = np.abs(q - q_prev)
+            k = int(np.argmax(dq))
+            jumps.append(float(np.degrees(dq[k])))
+            where.append({"dof": skel.dof_names()[k], "from_deg": float(np.degrees(q_prev[k])),
+                          "to_deg": float(np.degrees(q[k])),
+                          "at_limit": bool(np.isclose(q[k], skel.limits[k, 0], atol=1e-9)
+                                           or np.isclose(q[k], skel.limits[k, 1], atol=1e-9)),
+                          "restart": bool(res.state.restarts > (before.restarts if before else 0)),
+                          "nudge": bool(res.state.nudges > (before.nudges if before else 0))})
             q_prev = q
             if res.done:
                 break
         out[name] = {"target_distance": frac, "relative_to": "reach" if name == "beyond" else "rest distance", "iterations": int(res.state.total_iterations),
                      "converged": bool(res.converged), "reason": res.reason.value, "final_error": float(res.error),
                      "max_jump_deg": float(max(jumps)) if jumps else 0.0, "history": [float(h) for h in res.history]}
+        if jumps:
+            k = int(np.argmax(jumps))
+            out[name]["max_jump"] = dict(where[k], iteration=k + 1)
     return out
 
 

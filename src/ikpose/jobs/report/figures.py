@@ -130,6 +130,12 @@ def fig_singular(res, path):
                 ax.plot(np.arange(len(hh)), hh, color=_rgb(k, i), lw=1.5, ls=_ls(k), label=res["config"]["labels"][k])
             if case == "inside":
                 ax.set_yscale("log")
+            else:  # nearly constant curves: plain tick labels, never an offset such as "1e-14 + 1.79e-2"
+                ax.ticklabel_format(axis="y", style="plain", useOffset=False)
+                lo, hi = ax.get_ylim()
+                mid = (lo + hi) / 2
+                if hi - lo < 0.02 * abs(mid):
+                    ax.set_ylim(mid - 0.01 * abs(mid) - 1e-12, mid + 0.01 * abs(mid) + 1e-12)
             ax.set_title(f"{e}: target {'just inside' if case == 'inside' else 'just beyond'} reach", fontsize=9)
             if row == 1:
                 ax.set_xlabel("iteration")
