@@ -103,3 +103,81 @@ def test_compare_bad_arguments(tmp_path, default_asf, capsys):
     assert main(base + ["--effector", "nobone"]) == 2
     assert "unknown bone" in capsys.readouterr().err
     assert main(["compare", str(default_asf), "--out", str(tmp_path / "no" / "dir")]) == 2
+
+
+# ----------------------------------------------------------------------------- the DCC section (Blender)
+
+
+def test_dcc_section_numbers_come_from_blender_and_ikpose(report, default_asf):
+    """Blender ran (it is found on PATH: scripts/setup.sh installs it); the section tabulates
+    every catalogue method and Blender's solvers on the same problems and targets."""
+    res = json.loads((report / "results.json").read_text())
+    assert "dcc" in res, res.get("dcc_note", "no DCC section: is Blender installed (scripts/setup.sh)?")
+    dcc = res["dcc"]
+    assert dcc["methods"]["ikpose"] == method_keys()
+    assert dcc["methods"]["blender"] == ["blender-standard", "blender-itasc", "blender-itasc-tuned"]
+    assert [p["key"] for p in dcc["problems"]] == ["arm", "leg", "arm-to-root"]
+    skel = load_skeleton(default_asf)
+    from ikpose.jobs.report.dcc import dcc_problems, dcc_targets
+
+    md = (report / "report.md").read_text()
+    assert "## DCC comparison" in md
+    for prob, p in zip(dcc_problems(skel), dcc["problems"]):
+        section = md.split(f"### {p['label']}\n", 1)[1].split("\n#", 1)[0]
+        assert np.allclose(p["targets"], dcc_targets(skel, prob, dcc["targets"], 7))
+        assert p["chain"] == [skel.names[b] for b in prob.chain]
+        for key in dcc["methods"]["ikpose"] + dcc["methods"]["blender"]:
+            r = dcc["results"][p["key"]][key]
+            err = np.asarray(r["error"])
+            assert len(err) == dcc["targets"] and np.all(np.isfinite(err))
+            assert r["success"] == list(err <= dcc["tolerance"])
+            assert r["summary"]["success_rate"] == pytest.approx(np.mean(err <= dcc["tolerance"]))
+            row = next(line for line in section.splitlines() if line.startswith(f"| {dcc['labels'][key]} | "))
+            assert row.split(" | ")[1] == f"{100 * r['summary']['success_rate']:.0f}%"
+        # ikpose's methods move only the ASF dofs, within the limits
+        for key in dcc["methods"]["ikpose"]:
+            s = dcc["results"][p["key"]][key]["summary"]
+            assert s["off_axis_max_deg"] < 1e-3 and s["violation_max_deg"] < 1e-6
+        # Blender solved something: its Standard solver moved the chain toward every target
+        targets = np.asarray(p["targets"])
+        start = np.asarray(__import__("ikpose").forward_kinematics(skel, skel.rest_pose()).ends[skel.index(p["effector"])])
+        std = np.asarray(dcc["results"][p["key"]]["blender-standard"]["error"])
+        assert np.median(std) < np.median(np.linalg.norm(targets - start, axis=1))
+
+
+def test_dcc_text_follows_the_numbers(report):
+    """The sentences are computed: change the numbers and they say something else."""
+    import copy
+
+    from ikpose.jobs.report.dcc_text import findings
+
+    res = json.loads((report / "results.json").read_text())
+    dcc = res["dcc"]
+    labels = dcc["labels"]
+    p = dcc["problems"][0]["key"]
+    text = " ".join(findings(dcc, p))
+    rates = {k: v["summary"]["success_rate"] for k, v in dcc["results"][p].items()}
+    best = max(rates.values())
+    for k, v in rates.items():
+        assert (f"**{labels[k]}**" in text.split("least:")[0]) == (v == best)
+    fake = copy.deepcopy(dcc)
+    for k, v in fake["results"][p].items():
+        v["summary"]["success_rate"] = 1.0 if k == "blender-itasc" else 0.25
+        v["summary"]["violation_max_deg"] = 0.0
+    text = " ".join(findings(fake, p))
+    assert text.startswith(f"Reached most: **{labels['blender-itasc']}** (100%")
+    assert "Every method kept every solve within the ASF joint limits" in text
+
+
+def test_report_explains_its_outliers(report):
+    from ikpose.jobs.report.findings import BIG_JUMP_DEG, singular_findings, unreachable_findings
+
+    res = json.loads((report / "results.json").read_text())
+    md = (report / "report.md").read_text()
+    for line in singular_findings(res) + unreachable_findings(res):
+        assert line in md
+    big = [(m["singular"][c]["max_jump_deg"], k) for er in res["effectors"].values()
+           for k, m in er["methods"].items() for c in ("inside", "beyond")]
+    for deg, key in big:
+        if deg >= BIG_JUMP_DEG:
+            assert f"**{res['config']['labels'][key]}**: its largest single-iteration change is" in md

@@ -4,11 +4,13 @@ The rule (one place, used by the Blender rig export, the report's DCC comparison
 limb handles): a **junction** is the root or a bone with three or more children (the hips,
 the chest). A limb's chain runs from its effector up to, but not including, the nearest
 junction above it (:func:`limb_chain`). The **limbs** are the branches that hang from a
-junction and hold no junction themselves; in each, the effector (hand, foot) is the bone after
-the two longest consecutive bones of the branch's main path (upper arm + forearm, thigh +
-shin); names (CMU ``lhand``/``rfoot``, ``LeftFoot``...) only break ties. Whether a branch is
-a leg, an arm or something else (the head) comes from names where they say so, else from the
-direction the branch points relative to the spine in the rest pose (down: leg, sideways: arm).
+junction and hold no junction themselves. On a branch's main path the *bend* bone (shin,
+forearm) is the first hinge after a ball joint (a bone with one or two rotation dofs after one
+with three), else the lower of the path's two longest bones; the effector (foot, hand) is the
+next bone with dofs after it. Names (CMU ``lhand``/``rfoot``, ``LeftFoot``...) only break
+ties. Whether a branch is a leg, an arm or something else (the head) comes from names where
+they say so, else from the direction the branch points relative to the spine in the rest pose
+(down: leg, sideways: arm).
 
 numpy only; no recursion over the tree.
 """
@@ -34,7 +36,8 @@ class Limb:
     """One limb: ``kind`` ``"leg"``, ``"arm"`` or ``"other"``; ``side`` ``"left"``, ``"right"``
     or ``""``; ``effector`` (the hand or foot bone); ``chain`` its bones from the effector up
     (:func:`limb_chain`); ``mid`` the bone whose rotation bends the limb (shin, forearm: its
-    start is the knee or elbow), or -1; ``junction`` the bone the limb hangs from."""
+    start is the knee or elbow; the effector itself when nothing hangs below it), or -1;
+    ``junction`` the bone the limb hangs from."""
 
     kind: str
     side: str
@@ -101,25 +104,43 @@ def _main_path(skel: Skeleton, top: int, children: list[list[int]]) -> list[int]
     return path
 
 
+def _rotation_count(skel: Skeleton, b: int) -> int:
+    return sum(1 for t in skel.dof_tokens[b] if t.startswith("r"))
+
+
 def _effector_and_mid(skel: Skeleton, path: list[int]) -> tuple[int, int]:
     """The effector on a branch's main path and the bend bone above it (-1 if none).
 
-    Effector: the bone after the lower of the path's two longest bones (thigh and shin, upper
-    arm and forearm); a bone named like a hand or foot wins a tie. Bend bone: the nearest bone
-    above the effector at least half as long as the longest bone above it."""
-    low = [skel.names[b].lower() for b in path]
+    The bend bone (shin, forearm) is the first hinge (a bone with one or two rotation dofs)
+    right after a ball joint (three) on the path; without one, the lower of the path's two
+    longest bones. The effector is the next bone with dofs after it (the foot, the wrist). A
+    bone named like a hand or a foot wins a tie; then the bend bone is the nearest bone above
+    it at least half as long as the longest bone above it."""
+    n = len(path)
     lengths = [float(skel.lengths[b]) for b in path]
-    hinted = [i for i, n in enumerate(low) if any(h in n for h in _EFFECTOR_HINTS) and not any(x in n for x in _NOT_EFFECTOR)]
-    if hinted:
-        eff_i = hinted[0]
-    else:
-        two = sorted(sorted(range(len(path)), key=lambda i: (lengths[i], i))[-2:])
-        eff_i = min(two[-1] + 1, len(path) - 1)
-    above = lengths[:eff_i]
+    rots = [_rotation_count(skel, b) for b in path]
+    moving = [i for i in range(n) if rots[i] > 0]
     mid_i = -1
-    if above and max(above) > 0:
-        longest = max(above)
-        mid_i = max(i for i in range(eff_i) if lengths[i] >= 0.5 * longest)
+    for a, b in zip(moving, moving[1:]):
+        if rots[a] == 3 and 0 < rots[b] < 3:
+            mid_i = b
+            break
+    if mid_i < 0:
+        two = sorted(sorted(range(n), key=lambda i: (lengths[i], i))[-2:])
+        mid_i = two[-1] if len(two) == 2 else -1
+    after = [i for i in moving if i > mid_i] if mid_i >= 0 else []
+    eff_i = after[0] if after else (min(mid_i + 1, n - 1) if mid_i >= 0 else n - 1)
+    low = [skel.names[b].lower() for b in path]
+    hinted = [i for i, name in enumerate(low)
+              if any(h in name for h in _EFFECTOR_HINTS) and not any(x in name for x in _NOT_EFFECTOR)]
+    if hinted and hinted[0] != eff_i:
+        eff_i = hinted[0]
+        above = lengths[:eff_i]
+        mid_i = -1
+        if above and max(above) > 0:
+            mid_i = max(i for i in range(eff_i) if lengths[i] >= 0.5 * max(above))
+    if mid_i > eff_i:
+        mid_i = -1
     return path[eff_i], (path[mid_i] if mid_i >= 0 else -1)
 
 
