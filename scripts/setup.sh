@@ -5,8 +5,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# Mesa EGL/GL for offscreen rendering; Xvfb, xdotool and ImageMagick for the GUI tests.
-APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libglx-mesa0 xvfb xauth xdotool imagemagick x11-apps)
+# Mesa EGL/GL for offscreen rendering; Xvfb, xdotool and ImageMagick for the GUI tests;
+# Debian's blender: the real client of the BVH, rig (.blend) and DCC-comparison tests (run headless).
+APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libglx-mesa0 xvfb xauth xdotool imagemagick x11-apps blender)
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -30,4 +31,11 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[test]"
+if command -v blender >/dev/null 2>&1; then
+  if ! timeout 120 blender -b --factory-startup --python-expr "import bpy" >/dev/null 2>&1; then
+    echo "setup: warning: blender is installed but does not start headless (blender -b); the Blender tests will fail" >&2
+  fi
+else
+  echo "setup: warning: no blender on PATH; the Blender tests (BVH import, rig, DCC comparison) will fail" >&2
+fi
 echo "setup: done. Run the app with .venv/bin/ikpose, the tests with .venv/bin/python -m pytest"

@@ -1,4 +1,5 @@
-"""Opening and saving files from the app: a skeleton, a motion frame, the pose (pure: no GL).
+"""Opening and saving files from the app: a skeleton (ASF, or BVH with its frames), a motion
+frame, the pose, and BVH exports of the pose or the motion (pure: no GL).
 
 Errors go to the window's banner (``state.error``) and leave everything as it was.
 """
@@ -12,18 +13,22 @@ from ikpose.app.compare import compare_stop, sync_compare
 from ikpose.app.state import AppState
 from ikpose.app.view import frame_all
 from ikpose.errors import IkposeError
-from ikpose.formats.amc import load_amc, save_amc
-from ikpose.formats.loading import load_skeleton
+from ikpose.formats.amc import save_amc
+from ikpose.formats.loading import load_motion, load_skeleton
 
 
 def load_skeleton_file(state: AppState, path, now: float = 0.0) -> bool:
-    """Open an ASF. On a malformed file the error (file:line: reason) goes to the banner
-    and nothing else changes."""
+    """Open an ASF, or a BVH (its hierarchy, and its frames as the motion, the first one
+    posed). On a malformed file the error (file:line: reason) goes to the banner and nothing
+    else changes."""
+    from ikpose.formats.bvh_skeleton import own_motion
+
     path = os.path.expanduser(str(path).strip())
     try:
         skel = load_skeleton(path)
         if skel.n_bones == 0:
             raise IkposeError(f"{path}: the skeleton has no bones")
+        motion = own_motion(skel)
     except (IkposeError, OSError) as exc:
         state.error(str(exc), now, kept=True)
         return False
@@ -33,22 +38,27 @@ def load_skeleton_file(state: AppState, path, now: float = 0.0) -> bool:
     state.skeleton, state.skeleton_path = skel, path
     state.motion = state.motion_path = state.frame = None
     state.pose = skel.rest_pose()
+    if motion is not None and len(motion):
+        state.motion, state.motion_path, state.frame = motion, path, int(motion.frame_numbers[0])
+        state.pose = motion.poses[0].copy()
     state.start_pose = state.pose.copy()
     state.goals, state.effector, state.hover, state.drag = [], None, None, None
     state.solve_pending = False
     state.solver_state = None
     frame_all(state)
-    state.info(f"loaded {path} ({skel.n_bones} bones, {skel.n_dofs} dofs)", now)
+    frames = f", {len(state.motion)} frames" if state.motion is not None else ""
+    state.info(f"loaded {path} ({skel.n_bones} bones, {skel.n_dofs} dofs{frames})", now)
     state.touch()
     return True
 
 
 def load_amc_file(state: AppState, path, frame: int | None = None, now: float = 0.0) -> bool:
-    """Open an AMC for the current skeleton and take frame ``frame`` (default its first) as
-    the pose and the "reset to frame" pose. Errors go to the banner; nothing changes."""
+    """Open an AMC (or a BVH of the current BVH skeleton) and take frame ``frame`` (default
+    its first) as the pose and the "reset to frame" pose. Errors go to the banner; nothing
+    changes."""
     path = os.path.expanduser(str(path).strip())
     try:
-        motion = load_amc(path, state.skeleton)
+        motion = load_motion(path, state.skeleton)
         if frame is None:
             frame = int(motion.frame_numbers[0])
         pose = motion.pose_at(frame)
@@ -77,3 +87,38 @@ def save_pose(state: AppState, path, now: float = 0.0) -> bool:
         return False
     state.info(f"saved pose to {path}", now)
     return True
+
+
+def _unused(path: Path) -> Path:
+    """``path``, or ``stem_2.suffix``, ``stem_3...``: a name nothing has yet (never overwrite)."""
+    k, out = 2, path
+    while out.exists():
+        out, k = path.with_name(f"{path.stem}_{k}{path.suffix}"), k + 1
+    return out
+
+
+def export_bvh(state: AppState, path=None, *, motion: bool = False, now: float = 0.0) -> str | None:
+    """Write the current pose (or, with ``motion``, every frame of the loaded motion) as a BVH
+    (:mod:`ikpose.formats.bvh_export`). Without ``path``: ``<skeleton>_pose.bvh`` or
+    ``<motion>.bvh`` in the working folder, under a new name if that one is taken. Returns the
+    path written, or None (the error is in the banner)."""
+    from ikpose.formats.bvh import write_bvh
+    from ikpose.formats.bvh_export import skeleton_to_bvh
+
+    if motion and state.motion is None:
+        state.error("no motion is loaded: export the pose instead", now)
+        return None
+    stem = Path(str(state.motion_path if motion else state.skeleton_path or "pose")).stem
+    target = Path(os.path.expanduser(str(path).strip())) if path else _unused(Path.cwd() / f"{stem}{'' if motion else '_pose'}.bvh")
+    frame_time = getattr(state.motion, "frame_time", 0.0) if motion else 0.0
+    try:
+        if target.exists() and not target.is_file():
+            raise IkposeError(f"{target} exists and is not a regular file")
+        poses = state.motion.poses if motion else state.pose
+        write_bvh(skeleton_to_bvh(state.skeleton, poses, frame_time=frame_time or 1.0 / 120.0), target)
+    except (IkposeError, OSError) as exc:
+        state.error(f"cannot export {target}: {exc}", now)
+        return None
+    what = f"{len(state.motion)} frames" if motion else "the pose"
+    state.info(f"exported {what} as BVH to {target}", now)
+    return str(target)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 from imgui_bundle import imgui
 
 from ikpose.app import commands as C
@@ -21,12 +23,18 @@ def menu_bar(ui: UiState, st: AppState) -> None:
         return
     ui.menu_h = imgui.get_frame_height()
     if imgui.begin_menu("File"):
-        if imgui.menu_item("Open skeleton (ASF)...", "Ctrl+O", False)[0]:
+        if imgui.menu_item("Open skeleton (ASF or BVH)...", "Ctrl+O", False)[0]:
             browse(ui, st, "asf")
         if imgui.menu_item("Open motion frame (AMC)...", "", False)[0]:
             browse(ui, st, "amc")
         if imgui.menu_item("Save pose as AMC...", "Ctrl+S", False)[0]:
             ui.open_save = True
+        if imgui.begin_menu("Export BVH"):
+            if imgui.menu_item("Current pose", "", False)[0]:
+                C.export_bvh(st, now=time.time())
+            if imgui.menu_item("Loaded motion (every frame)", "", False, st.motion is not None)[0]:
+                C.export_bvh(st, motion=True, now=time.time())
+            imgui.end_menu()
         imgui.separator()
         rec = ui.rec
         if imgui.menu_item("Stop recording" if rec.active else "Record view to video", "Ctrl+R", rec.active)[0]:
