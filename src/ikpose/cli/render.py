@@ -74,6 +74,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="frame rate of the motion when playing it (default: a BVH's own, else 120 as CMU)")
     parser.add_argument("--preset", default="superfast", help="libx264 preset for .mp4 (default superfast)")
     parser.add_argument("--crf", type=int, default=23, help="H.264 quality, 0-51, lower is better (default 23)")
+    parser.add_argument("--grid", action="store_true", help="--compare panels in a grid (2 x 2 for four), not in a row")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--out", required=True, metavar="FILE.mp4|FILE.gif|DIR/", help="output video")
 
@@ -141,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
         plan = plan_solve(skel, loaded.pose, args.effector, args.target, specs, settings=solve_settings(args),
                           iterations_per_frame=args.iterations_per_frame, hold=args.hold, fps=args.fps, pins=pins)
         stats = render_solve(plan, args.out, size=size, samples=samples, preset=args.preset, crf=args.crf,
-                             progress=not quiet)
+                             progress=not quiet, grid=args.grid)
         if not quiet:
             for t in plan.tracks:
                 print(f"{t.method.key}: {t.reasons[-1]} after {t.iterations[-1]} iterations, error {t.errors[-1]:.4g}",

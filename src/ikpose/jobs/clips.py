@@ -40,7 +40,7 @@ from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IkposeError
 from ikpose.jobs.progress import Progress
 from ikpose.jobs.solve_plan import SolvePlan
-from ikpose.render.frames import FrameRenderer, Panel, clip_camera, scene_points
+from ikpose.render.frames import FrameRenderer, Panel, clip_camera, panel_viewports, scene_points
 from ikpose.solvers.methods import method_colour
 
 
@@ -68,11 +68,8 @@ def solve_panels(plan: SolvePlan, k: int) -> list[Panel]:
     return out
 
 
-def _camera_for_plan(plan: SolvePlan, width: int, height: int, **kw):
-    from ikpose.render.scene import split_viewports
-
-    n = len(plan.tracks)
-    vp = split_viewports(width, height, n, gap=2 if n > 1 else 0)[0]
+def _camera_for_plan(plan: SolvePlan, width: int, height: int, *, grid: bool = False, **kw):
+    vp = panel_viewports(width, height, len(plan.tracks), grid=grid)[0]
     poses = [p for t in plan.tracks for p in t.poses]
     pts = np.r_[scene_points(plan.skeleton, poses), plan.target[None]]
     return clip_camera(plan.skeleton, pts, vp[2] / vp[3], **kw), pts
@@ -129,27 +126,25 @@ def _record_frames(out, fps, size, n_frames, frame_at: Callable[[int], np.ndarra
 
 def render_solve(plan: SolvePlan, out, *, size=(1280, 720), samples: int = 4, preset: str = "superfast",
                  crf: int = 23, progress: bool = True, renderer: FrameRenderer | None = None,
-                 style=None) -> RenderStats:
+                 style=None, grid: bool = False) -> RenderStats:
     """Render a :class:`SolvePlan` to ``out`` (.mp4, .gif or a directory of PNGs).
-    ``style``: a :class:`~ikpose.render.scene.SceneStyle` (default the GUI's)."""
+    ``style``: a :class:`~ikpose.render.scene.SceneStyle` (default the GUI's); ``grid``: the
+    methods' panels in a grid (2 x 2 for four) instead of side by side."""
     w, h = size
     t0 = time.perf_counter()
     fr = renderer or FrameRenderer(w, h, samples=samples, style=style)
     try:
-        cam, pts = _camera_for_plan(plan, w, h)
+        cam, pts = _camera_for_plan(plan, w, h, grid=grid)
         fr.set_grid(plan.skeleton, pts)
         grid_y = float(scene_points(plan.skeleton, [plan.tracks[0].poses[0]])[:, 1].min())
-        from ikpose.render.scene import split_viewports
-
-        n = len(plan.tracks)
-        vps = split_viewports(w, h, n, gap=2 if n > 1 else 0)
+        vps = panel_viewports(w, h, len(plan.tracks), grid=grid)
 
         last: dict = {}
 
         def frame_at(k: int) -> np.ndarray:
             key = tuple(t.at(k) for t in plan.tracks)
             if last.get("key") != key:  # hold frames and finished solves repeat the previous image
-                last["key"], last["img"] = key, fr.render(solve_panels(plan, k), cam, grid_y=grid_y)
+                last["key"], last["img"] = key, fr.render(solve_panels(plan, k), cam, grid_y=grid_y, grid=grid)
             return last["img"]
 
         written, _ = _record_frames(out, plan.fps, size, plan.n_frames, frame_at, preset=preset, crf=crf,

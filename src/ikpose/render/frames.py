@@ -98,13 +98,14 @@ class FrameRenderer:
         self._grid = _FixedGrid(self.renderer, spacing, centre, max(2.5 * size, 10 * spacing))
 
     def render(self, panels: Sequence[Panel], camera, *, grid_y: float | None = None, gap: int = 2,
-               labels: bool = True) -> np.ndarray:
-        """Draw ``panels`` side by side with one ``camera`` (each panel gets the same view)
-        and return the frame ``(height, width, 3)`` uint8, labels drawn on."""
-        from ikpose.render.scene import draw_skeleton, split_viewports
+               labels: bool = True, grid: bool = False) -> np.ndarray:
+        """Draw ``panels`` side by side (``grid``: in a grid, 2 x 2 for four, see
+        :func:`panel_viewports`) with one ``camera`` (each panel gets the same view) and return
+        the frame ``(height, width, 3)`` uint8, labels drawn on."""
+        from ikpose.render.scene import draw_skeleton
 
         n = len(panels)
-        vps = split_viewports(self.width, self.height, n, gap=gap if n > 1 else 0)
+        vps = panel_viewports(self.width, self.height, n, gap=gap, grid=grid)
         fbo = self.target.fbo
         fbo.use()
         if n > 1:
@@ -209,6 +210,26 @@ class FrameRenderer:
                 self.ctx.release()
             except Exception:
                 pass
+
+
+def panel_viewports(width: int, height: int, n: int, *, gap: int = 2, grid: bool = False) -> list[tuple]:
+    """Viewports ``(x, y, w, h)`` (GL convention, origin bottom-left) of ``n`` panels: side by
+    side, or with ``grid`` in ``ceil(sqrt(n))`` columns filled row by row from the top (2 x 2
+    for four), ``gap`` pixels between them."""
+    from ikpose.render.scene import split_viewports
+
+    if not grid or n <= 2:
+        return split_viewports(width, height, n, gap=gap if n > 1 else 0)
+    cols = int(math.ceil(math.sqrt(n)))
+    rows = int(math.ceil(n / cols))
+    xs = split_viewports(width, 1, cols, gap=gap)
+    ys = split_viewports(height, 1, rows, gap=gap)  # bottom to top
+    out = []
+    for k in range(n):
+        r, c = divmod(k, cols)
+        y = ys[rows - 1 - r]
+        out.append((xs[c][0], y[0], xs[c][2], y[2]))
+    return out
 
 
 def clip_camera(skel: Skeleton, points, aspect: float, *, yaw: float = 0.5, pitch: float = 0.22,
