@@ -131,6 +131,19 @@ def _worst_violation(s: Solve) -> tuple[float, str]:
     return (float(np.degrees(v[k])), s.skel.dof_names()[dofs[k]]) if len(v) else (0.0, "")
 
 
+def _at_limit(s: Solve) -> list[list]:
+    """The chain's dofs that ended within 0.1 degree of a finite limit: ``[name, limit in
+    degrees, start value in degrees]``."""
+    names = s.skel.dof_names()
+    out = []
+    for b in s.problem.chain:
+        for d in range(s.skel.dof_slice(b).start, s.skel.dof_slice(b).stop):
+            for lim in s.skel.limits[d]:
+                if abs(s.dofs[d] - lim) < math.radians(0.1):
+                    out.append([names[d], float(np.degrees(lim)), float(np.degrees(s.start_dofs[d]))])
+    return out
+
+
 def _worst_off_axis(s: Solve) -> tuple[float, str]:
     chain = list(s.problem.chain)
     k = int(np.argmax(s.off_axis[chain]))
@@ -144,6 +157,7 @@ MEASURES: tuple[tuple[str, Callable], ...] = (
     ("angle_change_deg", _angle_change),
     ("violation_deg", _worst_violation),
     ("off_axis_deg", _worst_off_axis),
+    ("at_limit", _at_limit),
     ("ms", lambda s: s.ms),
 )
 
@@ -164,7 +178,16 @@ def measure(solves: list[Solve], tolerance: float) -> dict:
     worst_v = int(np.argmax(viol)) if len(viol) else 0
     worst_o = int(np.argmax(off)) if len(off) else 0
     out["success"] = ok.tolist()
+    stuck: dict = {}
+    for miss, hits in zip(~ok, out["at_limit"]):
+        for name, lim, start in hits if miss else ():
+            n, _, _ = stuck.get((name, lim), (0, lim, start))
+            stuck[(name, lim)] = (n + 1, lim, start)
+    top = max(stuck, key=lambda k: stuck[k][0]) if stuck else None
     out["summary"] = {
+        "misses": int((~ok).sum()), "miss_at_limit_dof": top[0] if top else "",
+        "miss_at_limit_count": int(stuck[top][0]) if top else 0,
+        "miss_at_limit_deg": stuck[top][1] if top else None, "miss_at_limit_start_deg": stuck[top][2] if top else None,
         "success_rate": float(ok.mean()),
         "error_median": float(np.median(err)), "error_max": float(err.max()),
         "angle_change_median_deg": float(np.median(out["angle_change_deg"])),

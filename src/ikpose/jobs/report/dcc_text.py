@@ -72,6 +72,18 @@ def findings(dcc: dict, problem: str) -> list[str]:
     if lower:
         line += (f" {_names(lower, labels)} moved less still, but reached fewer targets.")
     out.append(line)
+    stuck = [k for k in keys if S[k].get("misses") and S[k].get("miss_at_limit_count", 0) >= max(2, S[k]["misses"] / 2)]
+    if stuck:
+        parts = []
+        for k in stuck:
+            lim, start = S[k]["miss_at_limit_deg"], S[k]["miss_at_limit_start_deg"]
+            part = (f"of **{labels[k]}**'s {S[k]['misses']} misses, {S[k]['miss_at_limit_count']} end with "
+                    f"`{S[k]['miss_at_limit_dof']}` at its limit, {_deg(lim)} degrees")
+            if abs(lim - start) <= 10.0:
+                part += (f" (it starts at {_deg(start)}, {_deg(abs(lim - start))} degrees away: the solve turned it into "
+                         "the limit and it stayed there)")
+            parts.append(part)
+        out.append("Stuck against a joint limit: " + "; ".join(parts) + ".")
     inside = [k for k in keys if S[k]["violation_max_deg"] <= 0.01]
     outside = sorted((k for k in keys if S[k]["violation_max_deg"] > 0.01), key=lambda k: -S[k]["violation_max_deg"])
     if outside:
