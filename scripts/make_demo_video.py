@@ -180,7 +180,8 @@ def main() -> int:
                 p = solve_panels(plan, j)[i]
                 p.pose, p.fk = pose, None
                 if j >= len(track.poses) - 1:
-                    p.lines = list(p.lines[:2]) + [f"{track.reasons[-1].replace('_', ' ')} at iteration {track.iterations[-1]}"]
+                    done = f"{track.reasons[-1].replace('_', ' ')} at iteration {track.iterations[-1]}"
+                    p.lines = list(p.lines[:2]) + [done]
                 panels.append(p)
             img = np.concatenate([fr.render(panels, cam, grid_y=grid_y, grid=True), bar], axis=0)
             rec.write(img)
@@ -189,8 +190,9 @@ def main() -> int:
                 next_gif += gif_every
         rows, colours = [], []
         for t in plan.tracks:
-            rows.append([t.method.short, str(t.iterations[-1]), f"{t.errors[-1]:.2g} ({100 * t.errors[-1] / height:.2g}%)",
-                         f"{ms[t.method.key]:.2g} ms", t.reasons[-1].replace("_", " ")])
+            err = f"{t.errors[-1]:.2g} ({100 * t.errors[-1] / height:.2g}%)"
+            rows.append([t.method.short, str(t.iterations[-1]), err, f"{ms[t.method.key]:.2g} ms",
+                         t.reasons[-1].replace("_", " ")])
             colours.append(t.method.colour)
         card = end_card((w, h), "Left hand to the target, from the rest pose", rows, colours,
                         f"error: distance to the target, raw units (% of the {height:.3g}-unit height); tolerance "

@@ -41,7 +41,8 @@ def test_export_bvh_of_the_pose_and_the_motion(st, tmp_path, monkeypatch, defaul
     st.pose.dofs[st.skeleton.dof_index("lfemur.rx")] = -0.7
     first = C.export_bvh(st)
     second = C.export_bvh(st)
-    assert first.endswith("ikpose_humanoid_pose.bvh") and second.endswith("ikpose_humanoid_pose_2.bvh")  # never overwrites
+    # the second export never overwrites the first
+    assert first.endswith("ikpose_humanoid_pose.bvh") and second.endswith("ikpose_humanoid_pose_2.bvh")
     bvh = read_bvh(first)
     assert bvh.n_frames == 1
     fk = forward_kinematics(st.skeleton, st.pose)

@@ -18,6 +18,7 @@ import ikpose
 from conftest import AMC_PAIRS, MOCAP
 from ikpose.cli.main import main
 from ikpose.core.fk import forward_kinematics
+from ikpose.core.skeleton import DofKind
 from ikpose.formats.bvh import write_bvh
 from ikpose.formats.bvh_export import bvh_joint_points, skeleton_to_bvh
 from ikpose.formats.bvh_parse import read_bvh
@@ -52,7 +53,8 @@ def bvh_cases(tmp_path_factory, default_asf, blender):
     skel = ikpose.load_skeleton(default_asf)
     rng = np.random.default_rng(11)
     lo, hi = np.clip(skel.limits[:, 0], -math.pi, math.pi), np.clip(skel.limits[:, 1], -math.pi, math.pi)
-    poses = ikpose.Pose(skel.rest.root_translation + rng.normal(size=(40, 3)), lo + (hi - lo) * rng.uniform(size=(40, skel.n_dofs)))
+    poses = ikpose.Pose(skel.rest.root_translation + rng.normal(size=(40, 3)),
+                        lo + (hi - lo) * rng.uniform(size=(40, skel.n_dofs)))
     for scale in (1.0, skel.metres_per_unit):
         path = tmp / f"bundled_{scale:g}.bvh"
         write_bvh(skeleton_to_bvh(skel, poses, scale=scale), path)
@@ -79,7 +81,8 @@ def test_exported_bvh_imports_into_blender_at_ikpose_positions(bvh_cases):
     # the check can fail: ikpose's positions one frame later are far from Blender's
     label, skel, poses, scale, path = cases[0]
     shifted = ikpose.Pose(np.roll(poses.root_translation, 1, axis=0), np.roll(poses.dofs, 1, axis=0))
-    assert compare_with_ikpose(skel, shifted, read_bvh(path), bvh_joint_points(skel), files[0], scale=scale).relative > 1e-2
+    wrong = compare_with_ikpose(skel, shifted, read_bvh(path), bvh_joint_points(skel), files[0], scale=scale)
+    assert wrong.relative > 1e-2
 
 
 # ----------------------------------------------------------------------------- the rig
@@ -116,8 +119,7 @@ def test_rig_bones_have_the_asf_axes_dofs_as_locks_and_limits(rig):
         assert np.allclose(np.abs(P), np.round(np.abs(P)), atol=1e-5) and np.allclose(np.abs(P).sum(0), 1), name
         assert np.allclose(R, fr[b].B, atol=1e-5)
         sl = skel.dof_slice(b)
-        free = {fr[b].axis_of[ikpose.core.skeleton.DofKind(int(k)).axis] for k in skel.layout.kind[sl]
-                if ikpose.core.skeleton.DofKind(int(k)).is_rotation}
+        free = {fr[b].axis_of[DofKind(int(k)).axis] for k in skel.layout.kind[sl] if DofKind(int(k)).is_rotation}
         assert [not lk for lk in res["locks"][name]] == [a in free for a in range(3)], name
     # the knee: rx -5..150 degrees about the bone's (unflipped) x axis
     knee = res["limits"]["ltibia"][fr[skel.index("ltibia")].axis_of[0]]

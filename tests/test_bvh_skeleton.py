@@ -176,8 +176,8 @@ def test_export_channels_and_offsets(default_asf):
             p = int(skel.parents[b])
             np.testing.assert_allclose(j.offset, skel.lengths[p] * skel.directions[p], atol=1e-12)
     # the rest pose is frame 0 and is the ASF rest pose
-    np.testing.assert_allclose(bvh_fk(bvh)[0], _points(forward_kinematics(skel, skel.rest_pose()), bvh_joint_points(skel))[0],
-                               atol=1e-12)
+    rest = _points(forward_kinematics(skel, skel.rest_pose()), bvh_joint_points(skel))[0]
+    np.testing.assert_allclose(bvh_fk(bvh)[0], rest, atol=1e-12)
 
 
 def test_export_random_poses_metres_and_continuous_curves(default_asf):

@@ -71,7 +71,7 @@ def test_json_contract(skel_path, solver, jac, tmp_path):
     np.testing.assert_allclose(obj["pose"]["root"][:3], written.root_translation, atol=1e-9)
 
 
-def test_method_keys_say_what_they_are(skel_path):
+def test_method_keys_say_what_they_are(skel_path, capsys):
     """``--solver jacobian-numeric`` is the same solve as ``--solver jacobian --jacobian numeric``."""
     from ikpose.solvers.methods import method_keys
 
@@ -83,9 +83,11 @@ def test_method_keys_say_what_they_are(skel_path):
     analytic = json.loads(run(skel_path, *args, "--solver", "jacobian-analytic").stdout)
     assert analytic["jacobian"] == "analytic" and analytic["solver"] == "jacobian-analytic"
     assert json.loads(run(skel_path, *args, "--solver", "jacobian").stdout)["solver"] == "jacobian-analytic"
-    for key in method_keys():
-        p = run(skel_path, "--effector", "lhand", "--target", 10, 15, 5, "--solver", key)
-        assert p.returncode == 0 and f"({key})" in p.stdout, p.stderr
+    from ikpose.cli.main import main
+
+    for key in method_keys():  # in-process: one subprocess per key would cost a second each
+        assert main(["solve", str(skel_path), "--effector", "lhand", "--target", "10", "15", "5", "--solver", key]) == 0
+        assert f"({key})" in capsys.readouterr().out
     bad = run(skel_path, *args, "--solver", "jacobian-analytic", "--jacobian", "numeric")
     assert bad.returncode == 2 and "contradicts" in bad.stderr
     bad = run(skel_path, *args, "--solver", "newton")

@@ -140,7 +140,9 @@ def test_dcc_section_numbers_come_from_blender_and_ikpose(report, default_asf):
             assert s["off_axis_max_deg"] < 1e-3 and s["violation_max_deg"] < 1e-6
         # Blender solved something: its Standard solver moved the chain toward every target
         targets = np.asarray(p["targets"])
-        start = np.asarray(__import__("ikpose").forward_kinematics(skel, skel.rest_pose()).ends[skel.index(p["effector"])])
+        from ikpose.core.fk import forward_kinematics
+
+        start = np.asarray(forward_kinematics(skel, skel.rest_pose()).ends[skel.index(p["effector"])])
         std = np.asarray(dcc["results"][p["key"]]["blender-standard"]["error"])
         assert np.median(std) < np.median(np.linalg.norm(targets - start, axis=1))
 

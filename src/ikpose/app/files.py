@@ -109,7 +109,10 @@ def export_bvh(state: AppState, path=None, *, motion: bool = False, now: float =
         state.error("no motion is loaded: export the pose instead", now)
         return None
     stem = Path(str(state.motion_path if motion else state.skeleton_path or "pose")).stem
-    target = Path(os.path.expanduser(str(path).strip())) if path else _unused(Path.cwd() / f"{stem}{'' if motion else '_pose'}.bvh")
+    if path:
+        target = Path(os.path.expanduser(str(path).strip()))
+    else:
+        target = _unused(Path.cwd() / f"{stem}{'' if motion else '_pose'}.bvh")
     frame_time = getattr(state.motion, "frame_time", 0.0) if motion else 0.0
     try:
         if target.exists() and not target.is_file():

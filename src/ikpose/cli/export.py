@@ -33,7 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="lengths in the skeleton file's units (default) or metres")
     parser.add_argument("--fps", type=float, default=None,
                         help="BVH frame rate (default: a BVH skeleton's own, else 120 as CMU)")
-    parser.add_argument("--blender", default=None, metavar="PATH", help="Blender executable for .blend (default: on PATH)")
+    parser.add_argument("--blender", default=None, metavar="PATH",
+                        help="Blender executable for .blend (default: on PATH)")
     parser.add_argument("--out", required=True, metavar="FILE.bvh|FILE.blend", help="output file")
 
 
@@ -67,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
 
         whole = args.pose is None and args.frame is None and loaded.motion is not None
         poses = loaded.motion.poses if whole else pose
-        fps = args.fps or (1.0 / loaded.motion.frame_time if whole and getattr(loaded.motion, "frame_time", 0) else 120.0)
+        own = getattr(loaded.motion, "frame_time", 0.0) if whole else 0.0
+        fps = args.fps or (1.0 / own if own else 120.0)
         bvh = skeleton_to_bvh(skel, poses, frame_time=1.0 / fps, scale=scale)
         write_bvh(bvh, out)
         print(f"wrote {out}: {bvh.n_joints} joints, {bvh.n_frames} frame{'s' if bvh.n_frames != 1 else ''} "

@@ -56,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
     result = get_solver(spec.solver).solve(problem, pose)
     eff = forward_kinematics(skel, result.pose).ends[int(problem.bones[0])]
     if args.out:
-        save_amc(args.out, skel, result.pose, comment=f"ikpose solve --solver {spec.key}: {args.effector} -> {list(args.target)}")
+        save_amc(args.out, skel, result.pose,
+                 comment=f"ikpose solve --solver {spec.key}: {args.effector} -> {list(args.target)}")
     jacobian = getattr(settings.jacobian, "value", settings.jacobian)
     if args.json:
         print_json({
@@ -78,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
             "pose": pose_json(skel, result.pose),
         })
     else:
-        print(f"{spec.label} ({spec.key}): {result.reason.value} after {result.iterations} iterations, {result.time_ms:.2f} ms")
+        print(f"{spec.label} ({spec.key}): {result.reason.value} after {result.iterations} iterations, "
+              f"{result.time_ms:.2f} ms")
         print(f"error {result.error:.6g} (tolerance {problem.tolerance:.3g}); {args.effector} at "
               + " ".join(f"{v:.6g}" for v in eff))
         for b, e, p in zip(problem.bones[1:], result.errors[1:], problem.pinned[1:]):
@@ -96,7 +98,8 @@ def method_from_args(args):
         raise UsageError(str(exc)) from None
     wanted = dict(spec.overrides).get("jacobian")
     if args.jacobian and wanted is not None and getattr(wanted, "value", wanted) != args.jacobian:
-        raise UsageError(f"--solver {args.solver} uses the {wanted} Jacobian; --jacobian {args.jacobian} contradicts it")
+        raise UsageError(f"--solver {args.solver} uses the {wanted} Jacobian; "
+                         f"--jacobian {args.jacobian} contradicts it")
     return spec
 
 

@@ -127,7 +127,10 @@ def _convert(skel: Skeleton, poses: Pose | None, frame_time: float, scale: float
                 t = root_t
             else:
                 parent_len = skel.lengths[p] + (dofs[:, int(length_dof[p])] if stretch_parent else 0.0)
-                t = parent_len[..., None] * skel.directions[p] if stretch_parent else np.tile(rest_offset, (n_frames, 1))
+                if stretch_parent:
+                    t = parent_len[..., None] * skel.directions[p]
+                else:
+                    t = np.tile(rest_offset, (n_frames, 1))
                 for d, k in zip(range(sl.start, sl.stop), kinds):
                     if k in (DofKind.TX, DofKind.TY, DofKind.TZ):
                         t = t + dofs[:, d, None] * skel.C[b][:, k.axis]

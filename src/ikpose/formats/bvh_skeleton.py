@@ -158,7 +158,8 @@ def bvh_poses(skel: Skeleton, bvh: Bvh) -> Pose:
     src = skel.source
     if not isinstance(src, BvhSource):
         raise BvhError(getattr(bvh, "path", "<bvh>"), None,
-                       f"a BVH motion needs a skeleton read from BVH; {skel.path!r} is not one (open the BVH as the skeleton)")
+                       f"a BVH motion needs a skeleton read from BVH; {skel.path!r} is not one "
+                       "(open the BVH as the skeleton)")
     ref = src.bvh
     if ref.names != bvh.names or [j.channels for j in ref.joints] != [j.channels for j in bvh.joints]:
         raise BvhError(src.path, None, "the BVH motion's joints or channels differ from the skeleton's")

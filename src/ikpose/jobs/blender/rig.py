@@ -14,7 +14,8 @@ from ikpose.jobs.blender.rig_spec import rig_spec
 from ikpose.jobs.blender.runner import run_script
 
 
-def export_rig(skel: Skeleton, pose: Pose | None, out, *, scale: float = 1.0, blender=None, timeout: float = 300.0) -> dict:
+def export_rig(skel: Skeleton, pose: Pose | None, out, *, scale: float = 1.0, blender=None,
+               timeout: float = 300.0) -> dict:
     """Write the rig of ``skel`` in ``pose`` to ``out`` (.blend). Returns Blender's report
     (``bones``, ``ik``, ``blender_version``) plus ``seconds`` and the spec's ``warnings``."""
     out = Path(out)

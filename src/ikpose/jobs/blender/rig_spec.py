@@ -105,7 +105,9 @@ def rest_geometry(skel: Skeleton):
 
 
 def frames(skel: Skeleton) -> list[BoneFrame]:
-    return [bone_frame(skel.C[b], skel.directions[b] if skel.lengths[b] > 0 else np.zeros(3)) for b in range(skel.n_bones)]
+    """Every bone's :class:`BoneFrame`."""
+    return [bone_frame(skel.C[b], skel.directions[b] if skel.lengths[b] > 0 else np.zeros(3))
+            for b in range(skel.n_bones)]
 
 
 def dof_axes(skel: Skeleton, b: int, frame: BoneFrame) -> list[tuple[int, int, float]]:
@@ -134,9 +136,9 @@ def _bones(skel: Skeleton, fr: list[BoneFrame], scale: float, warnings: list[str
             if math.isfinite(lo) or math.isfinite(hi):
                 bl_lo, bl_hi = max(min(lo, 0.0), -math.pi), min(max(hi, 0.0), math.pi)
                 if (bl_lo, bl_hi) != (lo, hi):
-                    warnings.append(f"{skel.dof_names()[d]}: limits {math.degrees(lo):.0f}..{math.degrees(hi):.0f} deg "
-                                    f"widened to {math.degrees(bl_lo):.0f}..{math.degrees(bl_hi):.0f} (Blender's IK limits "
-                                    "include 0)")
+                    warnings.append(f"{skel.dof_names()[d]}: limits {math.degrees(lo):.0f}..{math.degrees(hi):.0f} "
+                                    f"deg widened to {math.degrees(bl_lo):.0f}..{math.degrees(bl_hi):.0f} (Blender's "
+                                    "IK limits include 0)")
                 limits[axis] = [bl_lo, bl_hi]
         head = starts[b] * scale
         out.append({"name": skel.names[b], "parent": skel.names[int(skel.parents[b])] if b else None,

@@ -72,7 +72,8 @@ def run_script(script: str, payload: dict, *, blender: str | os.PathLike | None 
     with tempfile.TemporaryDirectory(prefix="ikpose-blender-") as tmp:
         src, dst = Path(tmp) / "in.json", Path(tmp) / "out.json"
         src.write_text(json.dumps(payload), encoding="utf-8")
-        cmd = [exe, "-b", "--factory-startup", "--python-exit-code", "1", "--python", str(path), "--", str(src), str(dst)]
+        cmd = [exe, "-b", "--factory-startup", "--python-exit-code", "1", "--python", str(path), "--",
+               str(src), str(dst)]
         t0 = time.perf_counter()
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,

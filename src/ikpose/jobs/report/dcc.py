@@ -91,7 +91,8 @@ def dcc_targets(skel: Skeleton, problem: DccProblem, n: int, seed: int) -> np.nd
     rest = skel.rest_pose()
     q = np.tile(rest.dofs, (n, 1))
     q[:, dofs] = lo + (hi - lo) * rng.uniform(size=(n, len(dofs)))
-    return np.asarray(forward_kinematics(skel, Pose(np.tile(rest.root_translation, (n, 1)), q)).ends[:, problem.effector])
+    fk = forward_kinematics(skel, Pose(np.tile(rest.root_translation, (n, 1)), q))
+    return np.asarray(fk.ends[:, problem.effector])
 
 
 # ----------------------------------------------------------------------------- measuring
@@ -252,8 +253,8 @@ def run_dcc(skel: Skeleton, methods: list[str], *, targets: int, seed: int, max_
     for m in BLENDER_METHODS:
         labels[m.key] = m.label
         for p in problems:
-            raw[p.key][m.key] = [(np.asarray(r["tip"]), world_from_blender(skel, fr, r["matrices"]), 1000.0 * r["seconds"])
-                                 for r in bl["runs"][m.key][p.key]]
+            raw[p.key][m.key] = [(np.asarray(r["tip"]), world_from_blender(skel, fr, r["matrices"]),
+                                  1000.0 * r["seconds"]) for r in bl["runs"][m.key][p.key]]
     for p in problems:
         for key, solves in raw[p.key].items():
             results[p.key][key] = measure([Solve(skel, p, start_local, start.dofs, t, pt, w, ms)

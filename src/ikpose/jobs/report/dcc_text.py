@@ -24,6 +24,14 @@ def _names(keys, labels) -> str:
     return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
 
 
+def _where(deg: float, where: str) -> str:
+    return _deg(deg) + (f" (`{where}`)" if deg > 0.01 else "")
+
+
+def _up_to(label: str, deg: float, where: str) -> str:
+    return f"**{label}** up to {_deg(deg)} degrees (`{where}`)"
+
+
 def table_rows(dcc: dict, problem: str, height: float) -> list[list[str]]:
     labels = dcc["labels"]
     rows = []
@@ -32,8 +40,8 @@ def table_rows(dcc: dict, problem: str, height: float) -> list[list[str]]:
         rows.append([labels[key], _pct(s["success_rate"]), f"{100 * s['error_median'] / height:.2g}",
                      f"{100 * s['error_max'] / height:.2g}", _deg(s["angle_change_median_deg"]),
                      _pct(s["violating_share"]),
-                     f"{_deg(s['violation_max_deg'])}" + (f" (`{s['violation_max_where']}`)" if s["violation_max_deg"] > 0.01 else ""),
-                     f"{_deg(s['off_axis_max_deg'])}" + (f" (`{s['off_axis_max_where']}`)" if s["off_axis_max_deg"] > 0.01 else ""),
+                     _where(s["violation_max_deg"], s["violation_max_where"]),
+                     _where(s["off_axis_max_deg"], s["off_axis_max_where"]),
                      _ms(s["ms_median"])])
     return rows
 
@@ -80,8 +88,8 @@ def findings(dcc: dict, problem: str) -> list[str]:
             part = (f"of **{labels[k]}**'s {S[k]['misses']} misses, {S[k]['miss_at_limit_count']} end with "
                     f"`{S[k]['miss_at_limit_dof']}` at its limit, {_deg(lim)} degrees")
             if abs(lim - start) <= 10.0:
-                part += (f" (it starts at {_deg(start)}, {_deg(abs(lim - start))} degrees away: the solve turned it into "
-                         "the limit and it stayed there)")
+                part += (f" (it starts at {_deg(start)}, {_deg(abs(lim - start))} degrees away: the solve turned it "
+                         "into the limit and it stayed there)")
             parts.append(part)
         out.append("Stuck against a joint limit: " + "; ".join(parts) + ".")
     inside = [k for k in keys if S[k]["violation_max_deg"] <= 0.01]
@@ -98,8 +106,7 @@ def findings(dcc: dict, problem: str) -> list[str]:
         out.append("Rotation about axes the ASF joint does not have (Blender's IK locks the missing axes, but it turns "
                    "a joint with two free axes by a swing about one axis in their plane, which differs from the "
                    "ASF's two Euler angles by a twist): " + "; ".join(
-                       f"**{labels[k]}** up to {_deg(S[k]['off_axis_max_deg'])} degrees (`{S[k]['off_axis_max_where']}`)"
-                       for k in off) + ".")
+                       _up_to(labels[k], S[k]["off_axis_max_deg"], S[k]["off_axis_max_where"]) for k in off) + ".")
     fastest = min(keys, key=lambda k: S[k]["ms_median"])
     std = bl[0] if bl else None
     if std is not None and ik:

@@ -65,8 +65,9 @@ def singular_findings(res: dict) -> list[str]:
                    + (": " + "; ".join(why) if why else "") + ".")
     small = [labels[k] for k, v in worst.items() if v[0] < BIG_JUMP_DEG]
     if out and small and cap is not None:
-        out.append(f"{', '.join(small)} never changed a dof by more than {_num(max(worst[k][0] for k, v in worst.items() if v[0] < BIG_JUMP_DEG))} degrees "
-                   f"in one iteration here (their steps are capped at `max_dtheta` = {cap:.1f} degrees per dof).")
+        most = max(worst[k][0] for k, v in worst.items() if v[0] < BIG_JUMP_DEG)
+        out.append(f"{', '.join(small)} never changed a dof by more than {_num(most)} degrees in one iteration "
+                   f"here (their steps are capped at `max_dtheta` = {cap:.1f} degrees per dof).")
     return out
 
 
@@ -81,7 +82,9 @@ def unreachable_findings(res: dict) -> list[str]:
             if not u["iterations"]:
                 continue
             per_it = u["time_ms"] / u["iterations"]
-            reach_per_it = (s["ms_median"] / s["iterations_median"]) if s["ms_median"] and s["iterations_median"] else None
+            reach_per_it = None
+            if s["ms_median"] and s["iterations_median"]:
+                reach_per_it = s["ms_median"] / s["iterations_median"]
             rows.append((key, u, per_it, reach_per_it))
         if len(rows) < 2:
             continue
