@@ -196,3 +196,20 @@ def test_blender_failures_are_clear_typed_errors(tmp_path, default_asf, capsys):
     assert err.count("\n") == 1 and "not found" in err and not out.exists()
     assert main(["export", str(default_asf), "--out", str(out), "--blender", _fake(tmp_path, "exit 1")]) == 2
     assert not out.exists() and not list(tmp_path.glob(".rig.partial*"))
+
+
+def test_finding_blender_and_the_report_without_it(tmp_path, default_asf, monkeypatch, capsys):
+    fake = _fake(tmp_path, "exit 0")
+    monkeypatch.setenv("IKPOSE_BLENDER", fake)
+    assert find_blender() == fake
+    monkeypatch.setenv("IKPOSE_BLENDER", str(tmp_path / "gone"))
+    with pytest.raises(BlenderError, match="IKPOSE_BLENDER"):
+        find_blender()
+    monkeypatch.delenv("IKPOSE_BLENDER")
+    base = ["compare", str(default_asf), "--effector", "lfoot", "--targets", "1", "--max-iterations", "5",
+            "--drag-steps", "2", "--no-pictures", "--quiet"]
+    assert main(base + ["--blender", str(tmp_path / "gone"), "--out", str(tmp_path / "r1")]) == 2
+    assert "not found" in capsys.readouterr().err
+    assert main(base + ["--no-dcc", "--out", str(tmp_path / "r2")]) == 0
+    md = (tmp_path / "r2" / "report.md").read_text()
+    assert "## DCC comparison" in md and "no DCC comparison (`--no-dcc`)" in md

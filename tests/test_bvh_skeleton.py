@@ -272,3 +272,54 @@ def test_info_fk_solve_accept_a_bvh(capsys):
     assert res["converged"] and np.linalg.norm(np.subtract(res["effector"], [10, 100, -140])) <= res["tolerance"]
     assert main(["fk", str(SHARED_BVH), "--frame", "472"]) == 2
     assert "frames run 1..471" in capsys.readouterr().err
+
+
+def test_export_command_bvh(tmp_path, default_asf, capsys):
+    from ikpose.cli.main import main
+    from ikpose.formats.bvh_parse import read_bvh
+
+    skel = ikpose.load_skeleton(default_asf)
+    poses = _random_poses(skel, 6, 9)
+    amc = tmp_path / "m.amc"
+    ikpose.save_motion(amc, skel, poses)
+    out = tmp_path / "all.bvh"
+    assert main(["export", str(default_asf), "--amc", str(amc), "--out", str(out), "--fps", "30"]) == 0
+    bvh = read_bvh(out)
+    assert bvh.n_frames == 6 and bvh.frame_time == pytest.approx(1 / 30)
+    ours = _points(forward_kinematics(skel, ikpose.load_motion(amc, skel).poses), bvh_joint_points(skel))
+    assert np.abs(bvh_fk(bvh) - ours).max() <= 1e-9 * skel.height  # AMC's 15 digits, then BVH's repr
+    one = tmp_path / "one.bvh"
+    assert main(["export", str(default_asf), "--amc", str(amc), "--frame", "3", "--out", str(one), "--scale", "m"]) == 0
+    b1 = read_bvh(one)
+    assert b1.n_frames == 1 and b1.frame_time == pytest.approx(1 / 120)
+    np.testing.assert_allclose(bvh_fk(b1)[0], ours[2] * skel.metres_per_unit, atol=1e-9)
+    pose = tmp_path / "pose.bvh"
+    assert main(["export", str(default_asf), "--pose", str(amc), "--out", str(pose)]) == 0
+    np.testing.assert_allclose(bvh_fk(read_bvh(pose))[0], ours[0], atol=1e-9)  # a pose file's first frame
+    capsys.readouterr()
+    for args, needle in [(["--pose", str(amc), "--amc", str(amc)], "--pose excludes"),
+                         (["--out", str(tmp_path / "x.fbx")], "must end in .bvh or .blend"),
+                         (["--out", str(tmp_path / "no" / "x.bvh")], "does not exist"),
+                         (["--fps", "0"], "--fps must be")]:
+        argv = ["export", str(default_asf)] + (["--out", str(out)] if "--out" not in args else []) + args
+        assert main(argv) == 2
+        assert needle in capsys.readouterr().err
+    (tmp_path / "d.bvh").mkdir()
+    assert main(["export", str(default_asf), "--out", str(tmp_path / "d.bvh")]) == 2
+    assert "not a regular file" in capsys.readouterr().err
+
+
+def test_export_command_reexports_a_bvh_at_its_own_rate(tmp_path):
+    need_mocap()
+    from ikpose.cli.main import main
+    from ikpose.formats.bvh_parse import read_bvh
+
+    out = tmp_path / "again.bvh"
+    assert main(["export", str(SHARED_BVH), "--out", str(out)]) == 0
+    again, orig = read_bvh(out), read_bvh(SHARED_BVH)
+    assert again.n_frames == orig.n_frames and again.frame_time == pytest.approx(orig.frame_time)
+    skel = ikpose.load_skeleton(SHARED_BVH)
+    ours = _points(forward_kinematics(skel, ikpose.load_motion(SHARED_BVH, skel).poses), bvh_joint_points(skel))
+    assert np.abs(bvh_fk(again) - ours).max() <= 1e-9 * skel.height
+    assert np.abs(bvh_fk(again)[:, [again.joint_index(n) for n in ("lhand", "rfoot")]]
+                  - bvh_fk(orig)[:, [orig.joint_index(n) for n in ("lhand", "rfoot")]]).max() <= 1e-9 * skel.height

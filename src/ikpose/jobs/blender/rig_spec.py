@@ -195,10 +195,12 @@ def _preferred_bend(skel: Skeleton, pose: Pose, h: Handle) -> np.ndarray | None:
     upper = above[0]
     sl = skel.dof_slice(m)
     lo, hi = skel.limits[sl, 0], skel.limits[sl, 1]
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    middle = np.where(finite, (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)) / 2, 0.0)
     candidates = []
-    if np.any(np.isfinite(lo) & np.isfinite(hi) & (np.abs(lo + hi) > 1e-6)):
+    if np.any(finite & (np.abs(middle) > 1e-6)):
         bent = pose.copy()
-        bent.dofs[sl] = np.where(np.isfinite(lo) & np.isfinite(hi), (lo + hi) / 2, bent.dofs[sl])
+        bent.dofs[sl] = np.where(finite, middle, bent.dofs[sl])
         candidates.append(bent)
     candidates.append(pose)
     for p in candidates:
