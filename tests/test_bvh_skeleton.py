@@ -323,3 +323,21 @@ def test_export_command_reexports_a_bvh_at_its_own_rate(tmp_path):
     assert np.abs(bvh_fk(again) - ours).max() <= 1e-9 * skel.height
     assert np.abs(bvh_fk(again)[:, [again.joint_index(n) for n in ("lhand", "rfoot")]]
                   - bvh_fk(orig)[:, [orig.joint_index(n) for n in ("lhand", "rfoot")]]).max() <= 1e-9 * skel.height
+
+
+def test_render_and_screenshot_play_a_bvh(tmp_path, capsys):
+    need_mocap()
+    from conftest import gl_error
+
+    if gl_error():
+        pytest.skip(gl_error())
+    from ikpose.cli.main import main
+
+    out = tmp_path / "frames"
+    assert main(["render", str(SHARED_BVH), "--frame", "400", "--fps", "10", "--size", "64x48", "--quiet",
+                 "--out", str(out)]) == 0
+    # frames 400..471 at the file's 120 fps, sampled at 10 fps: 0.59 s of video
+    assert len(list(out.glob("*.png"))) == int((471 - 400) / 120 * 10) + 1
+    shot = tmp_path / "shot.png"
+    assert main(["screenshot", str(SHARED_BVH), "--frame", "10", "--size", "64x48", "--out", str(shot)]) == 0
+    assert shot.is_file()

@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
         title = spec.short
         lines = [f"{t.reasons[-1].replace('_', ' ')} after {t.iterations[-1]} iterations", f"error {t.errors[-1]:.3g}"]
     elif loaded.motion is not None:
-        title, lines = Path(str(args.amc)).name, [f"frame {loaded.frame}"]
+        title, lines = Path(str(loaded.motion.path)).name, [f"frame {loaded.frame}"]
     fr = FrameRenderer(*size, samples=samples)
     try:
         img, _ = render_pose_image(skel, pose, size=size, effector=effector, target=target, chain=chain,

@@ -118,7 +118,8 @@ def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pi
           f"effectors {', '.join(f'`{e}`' for e in effs)}; {c['targets']} random reachable targets per effector "
           f"(seed {c['seed']}); iteration cap {c['max_iterations']}; start pose: rest; chain: the effector up to the "
           f"root, root dofs locked; tolerance 1e-4 x height. Every number below was computed by this run "
-          f"(raw numbers in `results.json`).")
+          f"(raw numbers in `results.json`)" + (", Blender's included (the DCC section at the end)." if "dcc" in res
+                                                 else "."))
     doc.p("Methods: " + ", ".join(f"**{labels[k]}** (`{k}`)" for k in keys) + ".")
     doc.h(2, "Reachable targets: success, iterations, time")
     doc.p("Targets are the effector positions of random poses with every chain dof uniform within its joint "
