@@ -20,7 +20,7 @@ import math
 import sys
 
 import bpy
-from mathutils import Matrix, Quaternion, Vector
+from mathutils import Quaternion, Vector
 
 
 def io_paths():
@@ -201,6 +201,3 @@ def rest_frames(ob):
     return {b.name: {"matrix": [list(r) for r in b.matrix_local.to_3x3()], "head": list(b.head_local)}
             for b in ob.data.bones}
 
-
-def matrix_rows(m):
-    return [list(r) for r in Matrix(m)]
