@@ -11,9 +11,10 @@ import pytest
 from conftest import gl_error
 from ikpose.cli.main import main
 from ikpose.render.frames import panel_viewports
-from ikpose.solvers.methods import get_method, method_keys
+from ikpose.solvers.methods import get_method
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
+FOUR = ["ccd", "jacobian-analytic", "jacobian-numeric", "dls"]  # the assignment's methods: a 2 x 2 grid
 
 
 def test_grid_viewports_tile_the_frame_top_left_first():
@@ -28,14 +29,14 @@ def test_grid_viewports_tile_the_frame_top_left_first():
 @pytest.mark.skipif(gl_error() is not None, reason=str(gl_error()))
 def test_render_compare_grid(tmp_path, default_asf):
     out = tmp_path / "frames"
-    assert main(["render", str(default_asf), "--effector", "lhand", "--target", "12", "17", "5", "--compare", "all",
+    assert main(["render", str(default_asf), "--effector", "lhand", "--target", "12", "17", "5", "--compare", ",".join(FOUR),
                  "--grid", "--size", "320x180", "--hold", "0", "--max-iterations", "3", "--quiet", "--out",
                  str(out)]) == 0
     from PIL import Image
 
     img = np.asarray(Image.open(sorted(out.glob("*.png"))[0]).convert("RGB")).astype(int)
     # each method's accent bar sits at the top left of its own quadrant, in catalogue order
-    for key, (x, y) in zip(method_keys(), [(0, 0), (161, 0), (0, 91), (161, 91)]):
+    for key, (x, y) in zip(FOUR, [(0, 0), (161, 0), (0, 91), (161, 91)]):
         col = np.asarray(get_method(key).colour)
         bar = img[y + 8:y + 30, x + 3:x + 12].reshape(-1, 3)
         assert np.min(np.abs(bar - col).sum(axis=1)) < 40, key

@@ -34,6 +34,20 @@ class SolveState:
     kernel: np.ndarray = field(default_factory=lambda: np.zeros(0))
     best: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
+    @property
+    def restarts(self) -> int:
+        """Restarts from a perturbed pose so far."""
+        from ikpose.solvers.kernels.layout import S_RESTARTS
+
+        return int(self.kernel[S_RESTARTS]) if len(self.kernel) else 0
+
+    @property
+    def nudges(self) -> int:
+        """Singular-pose nudges so far."""
+        from ikpose.solvers.kernels.layout import S_NUDGES
+
+        return int(self.kernel[S_NUDGES]) if len(self.kernel) else 0
+
 
 @dataclass(frozen=True, eq=False)
 class SolveResult:
