@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import math
 
+import numpy as np
+
 from ikpose.cli.common import (
     add_motion_arguments,
     add_skeleton_argument,
@@ -22,9 +24,10 @@ from ikpose.cli.common import (
     solve_settings,
 )
 from ikpose.core.fk import forward_kinematics
+from ikpose.core.rotations import euler_to_matrix, matrix_to_euler
 from ikpose.errors import IkposeError, UsageError
 from ikpose.formats.amc import pose_json, save_amc
-from ikpose.solvers import Goal, JacobianKind, get_solver, make_problem, pin
+from ikpose.solvers import Aim, Goal, JacobianKind, Orientation, get_solver, make_problem, pin
 from ikpose.solvers.methods import get_method, method_keys
 
 
@@ -37,6 +40,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"IK method: {', '.join(method_keys())}, or 'jacobian' with --jacobian (default: dls)")
     parser.add_argument("--jacobian", choices=[k.value for k in JacobianKind], default=None,
                         help="Jacobian of a plain 'jacobian' solver (default: analytic)")
+    parser.add_argument("--orient", action="append", default=[], nargs=4, metavar=("BONE", "RX", "RY", "RZ"),
+                        help="hold BONE's world frame at this orientation: XYZ Euler angles in degrees about "
+                             "the world axes (x applied first); repeatable")
+    parser.add_argument("--aim", action="append", default=[], nargs=4, metavar=("BONE", "X", "Y", "Z"),
+                        help="turn BONE so its direction points from its start at the point; repeatable")
     add_solve_arguments(parser)
     add_motion_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -50,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
     skel, pose = loaded.skeleton, loaded.pose
     pins = pinned_bones(args)
     goals = [Goal(args.effector, tuple(args.target))] + [pin(skel, pose, _bone(skel, b)) for b in pins]
+    goals += orientation_goals(skel, args.orient) + aim_goals(skel, args.aim)
     spec = method_from_args(args)
     settings = spec.settings(solve_settings(args, **({"jacobian": args.jacobian} if args.jacobian else {})))
     problem = make_problem(skel, goals, settings)
@@ -72,8 +81,7 @@ def run(args: argparse.Namespace) -> int:
             "errors": [float(e) for e in result.errors],
             "tolerance": problem.tolerance,
             "effector": [float(v) for v in eff],
-            "goals": [{"bone": skel.names[b], "target": [float(v) for v in t], "pinned": bool(p)}
-                      for b, t, p in zip(problem.bones, problem.targets, problem.pinned)],
+            "goals": [goal_json(skel, g) for g in problem.terms],
             "history": [float(h) for h in result.history],
             "time_ms": result.time_ms,
             "pose": pose_json(skel, result.pose),
@@ -83,8 +91,12 @@ def run(args: argparse.Namespace) -> int:
               f"{result.time_ms:.2f} ms")
         print(f"error {result.error:.6g} (tolerance {problem.tolerance:.3g}); {args.effector} at "
               + " ".join(f"{v:.6g}" for v in eff))
-        for b, e, p in zip(problem.bones[1:], result.errors[1:], problem.pinned[1:]):
-            print(f"  pin {skel.names[b]}: off by {e:.3g}")
+        for g, e in zip(problem.terms[1:], result.errors[1:]):
+            name = skel.names[skel.index(g.bone) if isinstance(g.bone, str) else int(g.bone)]
+            if isinstance(g, Goal):
+                print(f"  pin {name}: off by {e:.3g}")
+            else:
+                print(f"  {type(g).__name__.lower()} {name}: off by {math.degrees(e):.3g} degrees")
         if args.out:
             print(f"wrote {args.out}")
     return 0
@@ -101,6 +113,44 @@ def method_from_args(args):
         raise UsageError(f"--solver {args.solver} uses the {wanted} Jacobian; "
                          f"--jacobian {args.jacobian} contradicts it")
     return spec
+
+
+def _numbers(values, option: str, bone: str) -> tuple[float, float, float]:
+    try:
+        out = tuple(float(v) for v in values)
+    except ValueError:
+        raise UsageError(f"{option} {bone}: expected three numbers, not {' '.join(values)}") from None
+    if not all(math.isfinite(v) for v in out):
+        raise UsageError(f"{option} {bone}: the numbers must be finite, not {' '.join(values)}")
+    return out
+
+
+def orientation_goals(skel, items) -> list:
+    """``--orient BONE RX RY RZ``: Orientation goals (XYZ world Euler angles, degrees)."""
+    out = []
+    for bone, *vals in items:
+        rx, ry, rz = _numbers(vals, "--orient", bone)
+        rot = euler_to_matrix(np.radians([rx, ry, rz]), "xyz")
+        out.append(Orientation(_bone(skel, bone), tuple(map(tuple, rot))))
+    return out
+
+
+def aim_goals(skel, items) -> list:
+    """``--aim BONE X Y Z``: Aim goals (the bone's direction at the point)."""
+    return [Aim(_bone(skel, bone), _numbers(vals, "--aim", bone)) for bone, *vals in items]
+
+
+def goal_json(skel, g) -> dict:
+    """One goal of the JSON output: its kind, bone and what it asks for."""
+    name = skel.names[skel.index(g.bone) if isinstance(g.bone, str) else int(g.bone)]
+    out = {"kind": type(g).__name__.lower(), "bone": name, "pinned": bool(g.pinned)}
+    if isinstance(g, Goal):
+        out["target"] = [float(v) for v in g.target]
+    elif isinstance(g, Orientation):
+        out["rotation_deg"] = [float(v) for v in np.degrees(matrix_to_euler(np.asarray(g.rotation, float), "xyz"))]
+    elif isinstance(g, Aim):
+        out["point"] = [float(v) for v in g.point]
+    return out
 
 
 def _bone(skel, name: str) -> str:

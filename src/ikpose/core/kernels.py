@@ -31,7 +31,7 @@ F_LENGTH, F_DIR, F_SLOT_AXES, F_TRANS_AXES = 0, 1, 4, 13
 N_INTS, N_FLOATS = 8, 22
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rotate_frame(F, ux, uy, uz, angle, out):
     """``out = F @ R(u, angle)`` (Rodrigues) for 3x3 ``F``; ``out`` may not alias ``F``."""
     c = np.cos(angle)
@@ -54,11 +54,13 @@ def rotate_frame(F, ux, uy, uz, angle, out):
 
 
 @njit(cache=True)
-def fk_bones(ints, floats, order, q, n_dofs, R, S, E, axes, pivots, want_axes):
+def fk_bones(ints, floats, order, q, n_dofs, R, S, E, axes, pivots):
     """FK of the bones in ``order`` (a topological list, parents first) for one state
     ``q (n_dofs + 3,)`` = [dofs, root translation]: fills ``R (n_bones, 3, 3)``, starts
-    ``S``, ends ``E (n_bones, 3)`` and, with ``want_axes``, for every dof of those bones
-    ``axes`` and ``pivots`` ``(n_dofs + 3, 3)``. Bones not in ``order`` are left as they are."""
+    ``S``, ends ``E (n_bones, 3)`` and, unless ``axes`` is empty, for every dof of those
+    bones ``axes`` and ``pivots`` ``(n_dofs + 3, 3)``. Bones not in ``order`` are left as they
+    are. (Flags are array shapes, not arguments: numba compiles a version per constant.)"""
+    want_axes = axes.shape[0] > 0
     F = np.empty((3, 3))
     G = np.empty((3, 3))
     for ii in range(order.shape[0]):
@@ -123,7 +125,7 @@ def fk_pose(ints, floats, q, n_dofs, R, SE, AP):
     """FK of every bone for one state: ``R (n_bones, 3, 3)``, ``SE (2, n_bones, 3)`` starts
     and ends, ``AP (2, n_dofs + 3, 3)`` dof axes and pivots."""
     order = np.arange(ints.shape[0])
-    fk_bones(ints, floats, order, q, n_dofs, R, SE[0], SE[1], AP[0], AP[1], True)
+    fk_bones(ints, floats, order, q, n_dofs, R, SE[0], SE[1], AP[0], AP[1])
 
 
 @njit(cache=True, parallel=True)
@@ -133,4 +135,4 @@ def fk_many(ints, floats, Q, n_dofs, R, S, E):
     order = np.arange(ints.shape[0])
     none = np.empty((0, 3))
     for f in prange(Q.shape[0]):
-        fk_bones(ints, floats, order, Q[f], n_dofs, R[f], S[f], E[f], none, none, False)
+        fk_bones(ints, floats, order, Q[f], n_dofs, R[f], S[f], E[f], none, none)

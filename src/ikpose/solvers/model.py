@@ -175,7 +175,7 @@ class ChainModel:
         J = np.zeros((m, len(self.unknowns))) if want_J else np.zeros((0, 0))
         errs = np.zeros(self.n_terms)
         E = np.zeros((self.skel.n_bones, 3))
-        evaluate_entry(self.ib, self.fb, t_f, q, r, J, want_J, errs, E)
+        evaluate_entry(self.ib, self.fb, t_f, q, r, J, errs, E)
         return r, J, errs, E
 
     def residual(self, q) -> np.ndarray:

@@ -29,7 +29,7 @@ from ikpose.solvers.kernels.hinge import (
     rotate_frame_left,
 )
 from ikpose.solvers.kernels.layout import C_LIMITS, C_MAX_ANGLE, ORIENTATION, POSITION, TF_L_ORIENT, U_ROOT, U_ROT
-from ikpose.solvers.kernels.terms import moves_point
+from ikpose.solvers.kernels.terms import moves_end
 
 
 @njit(cache=True)
@@ -38,7 +38,7 @@ def ccd_sweep(P, t_f, cfg, q, buf, ccd_order):
     sk_i, sk_f, order, anc, n_dofs, unk, unk_bone, unk_kind, uscale, lo, hi = P[:11]
     t_i, t_w = P[11], P[12]
     R, S, E, AX, PV = buf
-    fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV, True)
+    fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV)
     nt = t_i.shape[0]
     ep = np.empty((nt, 3))
     Rc = np.empty((nt, 3, 3))
@@ -66,7 +66,7 @@ def ccd_sweep(P, t_f, cfg, q, buf, ccd_order):
             num = 0.0
             den = 0.0
             for t in range(nt):
-                if t_i[t, 0] == POSITION and moves_point(j, t_i[t, 1], False, unk_bone, unk_kind, anc):
+                if t_i[t, 0] == POSITION and moves_end(j, t_i[t, 1], unk_bone, unk_kind, anc):
                     num += W[t] * (a0 * (t_f[t, 0] - ep[t, 0]) + a1 * (t_f[t, 1] - ep[t, 1]) + a2 * (t_f[t, 2] - ep[t, 2]))
                     den += W[t]
             if den == 0.0:
@@ -77,7 +77,7 @@ def ccd_sweep(P, t_f, cfg, q, buf, ccd_order):
             dl = new - q[qi]
             q[qi] = new
             for t in range(nt):
-                if t_i[t, 0] == POSITION and moves_point(j, t_i[t, 1], False, unk_bone, unk_kind, anc):
+                if t_i[t, 0] == POSITION and moves_end(j, t_i[t, 1], unk_bone, unk_kind, anc):
                     ep[t, 0] += dl * a0
                     ep[t, 1] += dl * a1
                     ep[t, 2] += dl * a2

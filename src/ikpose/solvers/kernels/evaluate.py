@@ -43,8 +43,8 @@ def n_rows(P):
 
 
 @njit(cache=True)
-def evaluate(P, t_f, q, buf, r, J, want_J, errs, huber):
-    """FK of ``q`` into ``buf``, residuals into ``r`` (and ``J``), term errors into
+def evaluate(P, t_f, q, buf, r, J, errs, huber):
+    """FK of ``q`` into ``buf``, residuals into ``r`` (and ``J`` unless it is empty), term errors into
     ``errs``; returns the objective: per term the Huber loss of its (weighted) error with
     threshold ``huber`` (times the term's ``sqrt(weight)``; ``inf``: plain squares), plus the
     posture's squares. Quadratic up to the threshold and linear beyond, it is the merit
@@ -53,9 +53,9 @@ def evaluate(P, t_f, q, buf, r, J, want_J, errs, huber):
     sk_i, sk_f, order, anc, n_dofs, unk, unk_bone, unk_kind, uscale = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8]
     t_i, t_w, t_row, p_w, p_ref = P[11], P[12], P[13], P[17], P[18]
     R, S, E, AX, PV = buf
-    fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV, True)
+    fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV)
     eval_terms(t_i, t_f, t_w, t_row, unk.shape[0], unk, unk_bone, unk_kind, uscale, anc, R, S, E, AX, PV,
-               r, J, want_J, errs)
+               r, J, errs)
     f = 0.0
     for t in range(t_i.shape[0]):
         x2 = 0.0
@@ -80,7 +80,7 @@ def jacobian_at(P, t_f, q, buf, r, J, errs):
     t_i, t_w, t_row = P[11], P[12], P[13]
     R, S, E, AX, PV = buf
     eval_terms(t_i, t_f, t_w, t_row, unk.shape[0], unk, unk_bone, unk_kind, uscale, anc, R, S, E, AX, PV,
-               r, J, True, errs)
+               r, J, errs)
 
 
 @njit(cache=True)
@@ -96,7 +96,7 @@ def numeric_jacobian(P, t_f, q, r, J, delta, scratch):
     for j in range(unk.shape[0]):
         qi = unk[j]
         qp[qi] = q[qi] + delta * uscale[j]
-        evaluate(P, t_f, qp, scratch, rp, dummy, False, errs, np.inf)
+        evaluate(P, t_f, qp, scratch, rp, dummy, errs, np.inf)
         for i in range(m):
             J[i, j] = (rp[i] - r[i]) / delta
         qp[qi] = q[qi]

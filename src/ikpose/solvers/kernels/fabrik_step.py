@@ -30,7 +30,7 @@ from ikpose.solvers.kernels.hinge import axis_rotation, frame_terms, point_terms
 from ikpose.solvers.kernels.layout import C_LIMITS, ORIENTATION, TF_L_ORIENT, U_ROOT
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _unit_towards(a, b, out):
     """out = unit(b - a) (zero if they coincide)."""
     d0, d1, d2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
@@ -53,13 +53,14 @@ def _point(node_bone, node_term, t_i, S, E, k, out):
 
 
 @njit(cache=True)
-def _realize(sk_i, sk_f, b, R, theta, slot_j, lo, hi, limits, vecs, wts, nv, orient, ow):
+def _realize(sk_i, sk_f, b, R, theta, slot_j, lo, hi, limits, vecs, wts, orient, ow):
     """Turn bone ``b``'s rotation slots (angles ``theta (3,)``, updated; ``slot_j[k]`` the
     unknown of slot k or -1 for a fixed one) so the vectors ``vecs[i, 0:3]`` (from the
     bone's start, current) move toward ``vecs[i, 3:6]`` (wanted), weights ``wts``, and its
     frame toward ``orient`` (weight ``ow``, 0: none); the parent's frame is ``R[parent]``.
     Closed-form hinge angles, innermost slot first, two passes, clamped to the limits; the
     vectors are turned along."""
+    nv = vecs.shape[0]
     p = sk_i[b, I_PARENT]
     F = np.empty((3, 3))
     Fn = np.empty((3, 3))
@@ -134,7 +135,7 @@ def fabrik_iterate(P, t_f, cfg, q, buf, node_bone, node_term, node_parent, node_
     dof_j = -np.ones(q.shape[0], dtype=np.int64)  # dof -> unknown
     for j in range(unk.shape[0]):
         dof_j[unk[j]] = j
-    fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV, True)
+    fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV)
     X = np.empty((N, 3))
     for k in range(N):
         _point(node_bone, node_term, t_i, S, E, k, X[k])
@@ -149,6 +150,7 @@ def fabrik_iterate(P, t_f, cfg, q, buf, node_bone, node_term, node_parent, node_
     wts = np.ones(N)
     noor = np.zeros((3, 3))
     zero3 = np.zeros(3)
+    zero_w = cfg[C_LIMITS] * 0.0  # a weight of 0 that numba does not see as a constant
     u = np.empty(3)
     cur = np.empty(3)
     # 1. forward reaching (deepest first)
@@ -190,7 +192,7 @@ def fabrik_iterate(P, t_f, cfg, q, buf, node_bone, node_term, node_parent, node_
             vecs[0, 3 + i] = Xn[k, i] - X[p, i]
         bp = node_bone[p]
         _bone_slots(sk_i, bp, q, dof_j, theta, slot_j)
-        _realize(sk_i, sk_f, bp, R, theta, slot_j, lo, hi, limits, vecs, wts, 1, noor, 0.0)
+        _realize(sk_i, sk_f, bp, R, theta, slot_j, lo, hi, limits, vecs[:1], wts[:1], noor, zero_w)
         if not _unit_towards(zero3, vecs[0, 0:3], u):
             _unit_towards(X[p], X[k], u)
         w = node_w[k]
@@ -223,7 +225,7 @@ def fabrik_iterate(P, t_f, cfg, q, buf, node_bone, node_term, node_parent, node_
         b = node_bone[k]
         if b < 0 or node_term[k] >= 0:
             continue
-        fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV, True)
+        fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV)
         nv = 0
         for c in range(N):  # each child, at its segment length from this pivot toward the forward pass's point
             if node_parent[c] != k:
@@ -266,7 +268,7 @@ def fabrik_iterate(P, t_f, cfg, q, buf, node_bone, node_term, node_parent, node_
                         v += t_f[t, 3 * i + a] * rel
                     orient[i, m] = v
         _bone_slots(sk_i, b, q, dof_j, theta, slot_j)
-        _realize(sk_i, sk_f, b, R, theta, slot_j, lo, hi, limits, vecs, wts, nv, orient, ow)
+        _realize(sk_i, sk_f, b, R, theta, slot_j, lo, hi, limits, vecs[:nv], wts[:nv], orient, ow)
         for kslot in range(3):
             if slot_j[kslot] >= 0:
                 q[sk_i[b, I_SLOT + kslot]] = theta[kslot]

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def point_terms(a0, a1, a2, rx, ry, rz, tx, ty, tz):
     """``(num, den)`` of turning the point ``r`` toward ``t`` about ``a`` (weight 1)."""
     ar = a0 * rx + a1 * ry + a2 * rz
@@ -24,7 +24,7 @@ def point_terms(a0, a1, a2, rx, ry, rz, tx, ty, tz):
     return num, den
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def frame_terms(a0, a1, a2, X):
     """``(num, den)`` of turning a frame toward its target about ``a``: ``X = A T^T``."""
     s1 = a0 * (X[1, 2] - X[2, 1]) + a1 * (X[2, 0] - X[0, 2]) + a2 * (X[0, 1] - X[1, 0])
@@ -51,7 +51,7 @@ def axis_rotation(a0, a1, a2, phi, G):
     G[2, 2] = c + c1 * a2 * a2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rotate_about(G, p0, p1, p2, v):
     """``v = p + G (v - p)`` in place (a point turned about a pivot)."""
     x, y, z = v[0] - p0, v[1] - p1, v[2] - p2

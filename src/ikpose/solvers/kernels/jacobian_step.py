@@ -290,7 +290,7 @@ def _prioritized(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
     null space of the pins' (damped) Jacobian and added."""
     t_row, t_pin = P[13], P[16]
     nt = t_row.shape[0] - 1
-    n1 = 0
+    n1 = t_row[0] - t_row[0]  # 0, not a constant to numba (it compiles a version per constant)
     for t in range(nt):
         if t_pin[t]:
             n1 += t_row[t + 1] - t_row[t]
@@ -478,7 +478,7 @@ def jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_
             if cfg[C_LIMITS] > 0:
                 v = min(max(v, lo[j]), hi[j])
             qn[unk[j]] = v * uscale[j]
-        f_new = evaluate(P, t_f, qn, trial, r_t, dummy, False, errs_t, cfg[C_MAX_DELTA])
+        f_new = evaluate(P, t_f, qn, trial, r_t, dummy, errs_t, cfg[C_MAX_DELTA])
         if f_new <= f_cur and np.isfinite(f_new):
             if adaptive:
                 st[S_LAMBDA] = max(lam / 3.0, cfg[C_DAMPING_MIN] * cfg[C_HEIGHT])

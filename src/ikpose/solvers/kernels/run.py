@@ -215,7 +215,7 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
     root_free = cfg[C_ROOT_TRANS] > 0
     window = int(cfg[C_STALL_WINDOW])
     rtol = cfg[C_STALL_RTOL]
-    f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+    f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
     err = error_measure(P, cfg, errs)
     if st[S_STARTED] == 0:
         st[S_STARTED] = 1
@@ -227,17 +227,17 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
     reason = int(st[S_REASON])
     if reason != R_RUNNING:
         return 0
-    j_valid = False
+    j_valid = budget < 0  # False, not a constant to numba (it compiles a version per constant)
     done = 0
     while reason == R_RUNNING and done < budget:
         f_prev = f
         if method == M_CCD:
             ccd_sweep(P, t_f, cfg, q, scratch, ccd_order)
-            f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+            f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
             j_valid = False
         elif method == M_FABRIK:
             fabrik_iterate(P, t_f, cfg, q, scratch, fab[0], fab[1], fab[2], fab[3], fab[4], fab[5], fab[6])
-            f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+            f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
             j_valid = False
         else:
             f, accepted = jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f,
@@ -281,10 +281,10 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
             st[S_NUDGES] += 1  # a singular pose: every step is zero; move off it and go on
             _nudge(P, q, int(st[S_NUDGES]), 0.1)
             _reset_method(cfg, st)
-            f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+            f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
             j_valid = False
             st[S_SINCE] = st[S_NOBJ]
-        elif st[S_NOBJ] - st[S_SINCE] > window and _obj(st, 0) > _obj(st, window) * (1.0 - rtol):
+        elif st[S_NOBJ] - st[S_SINCE] > window and _obj(st, window - window) > _obj(st, window) * (1.0 - rtol):
             if st[S_RESTARTS] < cfg[C_RESTARTS] and not out_of_reach(P, t_f, cfg, cur, errs, root_free):
                 if err < st[S_BEST_ERR]:
                     st[S_BEST_ERR] = err
@@ -292,14 +292,14 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
                 st[S_RESTARTS] += 1
                 _perturb(P, cfg, q, int(st[S_RESTARTS]))
                 _reset_method(cfg, st)
-                f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+                f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
                 j_valid = False
                 st[S_SINCE] = st[S_NOBJ]
                 continue
             reason = R_STALLED
     if reason != R_RUNNING and st[S_BEST_ERR] < err:
         q[:] = best_q
-        f = evaluate(P, t_f, q, cur, r, dummy, False, errs, cfg[C_MAX_DELTA])
+        f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
         err = error_measure(P, cfg, errs)
         hist[done] = err  # the returned pose's error
     if reason == R_STALLED or reason == R_MAX_ITERATIONS:
@@ -329,12 +329,12 @@ def run_many(ib, fb, t_f_all, cfg, Q, budget, errs_all, iters, reasons):
 
 
 @njit(cache=True)
-def evaluate_entry(ib, fb, t_f, q, r, J, want_J, errs, E):
+def evaluate_entry(ib, fb, t_f, q, r, J, errs, E):
     """Residuals (and Jacobian), term errors and every bone's end ``E (n_bones, 3)`` at ``q``
     (for tests and tools); returns the objective."""
     P, _, _ = unpack(ib, fb)
     buf = new_buf(P)
-    f = evaluate(P, t_f, q, buf, r, J, want_J, errs, np.inf)
+    f = evaluate(P, t_f, q, buf, r, J, errs, np.inf)
     E[...] = buf[2]
     return f
 

@@ -41,21 +41,25 @@ from ikpose.solvers.kernels.layout import (
 )
 
 
-@njit(cache=True, inline="always")
-def moves_point(j, b, start, unk_bone, unk_kind, anc):
-    """Does unknown ``j`` move the end (``start=False``) or the start of bone ``b``?"""
+@njit(cache=True)
+def moves_end(j, b, unk_bone, unk_kind, anc):
+    """Does unknown ``j`` move the end of bone ``b``?"""
+    return unk_kind[j] == U_ROOT or anc[b, unk_bone[j]] != 0
+
+
+@njit(cache=True)
+def moves_start(j, b, unk_bone, unk_kind, anc):
+    """Does unknown ``j`` move the start of bone ``b`` (not the bone's own rotations or stretch)?"""
     k = unk_kind[j]
     if k == U_ROOT:
         return True
     ub = unk_bone[j]
     if anc[b, ub] == 0:
         return False
-    if start and ub == b and (k == U_ROT or k == U_LEN):
-        return False
-    return True
+    return not (ub == b and (k == U_ROT or k == U_LEN))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def point_col(j, x0, x1, x2, qi, unk_kind, uscale, AX, PV, out):
     """``out = d point / d unknown j`` (the caller checked that ``j`` moves the point)."""
     a0, a1, a2 = AX[qi, 0], AX[qi, 1], AX[qi, 2]
@@ -129,14 +133,14 @@ def jl_inverse(e, th, Jinv):
     Jinv[2, 1] = -0.5 * e0 + k * e1 * e2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _unit_eps(x, eps, u):
     k = np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + eps * eps)
     u[0], u[1], u[2] = x[0] / k, x[1] / k, x[2] / k
     return k
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _d_unit_eps(x, k, dx, out):
     xd = (x[0] * dx[0] + x[1] * dx[1] + x[2] * dx[2]) / (k * k * k)
     out[0] = dx[0] / k - x[0] * xd
@@ -144,14 +148,14 @@ def _d_unit_eps(x, k, dx, out):
     out[2] = dx[2] / k - x[2] * xd
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _perp(v, nh, out):
     d = v[0] * nh[0] + v[1] * nh[1] + v[2] * nh[2]
     out[0], out[1], out[2] = v[0] - d * nh[0], v[1] - d * nh[1], v[2] - d * nh[2]
     return d
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _d_perp(v, dv, nh, dnh, vn, out):
     """d(v - (v.nh) nh) for changes dv, dnh (vn = v.nh)."""
     dd = dv[0] * nh[0] + dv[1] * nh[1] + dv[2] * nh[2] + v[0] * dnh[0] + v[1] * dnh[1] + v[2] * dnh[2]
@@ -161,10 +165,11 @@ def _d_perp(v, dv, nh, dnh, vn, out):
 
 @njit(cache=True)
 def eval_terms(t_i, t_f, t_w, t_row, n_unk, unk, unk_bone, unk_kind, uscale, anc, R, S, E, AX, PV,
-               r, J, want_J, errs):
-    """Residuals ``r (m,)`` and, with ``want_J``, the Jacobian ``J (m, n_unk)`` of every term
+               r, J, errs):
+    """Residuals ``r (m,)`` and, unless ``J`` is empty, the Jacobian ``J (m, n_unk)`` of every term
     at the FK ``R, S, E, AX, PV`` (see :func:`ikpose.core.kernels.fk_bones`); ``errs (T,)``
     each term's error in its own unit (distance, or radians)."""
+    want_J = J.shape[0] > 0
     col = np.empty(3)
     c2 = np.empty(3)
     c3 = np.empty(3)
@@ -187,7 +192,7 @@ def eval_terms(t_i, t_f, t_w, t_row, n_unk, unk, unk_bone, unk_kind, uscale, anc
             errs[t] = np.sqrt(d2)
             if want_J:
                 for j in range(n_unk):
-                    if moves_point(j, b, False, unk_bone, unk_kind, anc):
+                    if moves_end(j, b, unk_bone, unk_kind, anc):
                         point_col(j, E[b, 0], E[b, 1], E[b, 2], unk[j], unk_kind, uscale, AX, PV, col)
                         for i in range(3):
                             J[row + i, j] = w * col[i]
@@ -238,7 +243,7 @@ def eval_terms(t_i, t_f, t_w, t_row, n_unk, unk, unk_bone, unk_kind, uscale, anc
                         s = uscale[j]
                         dv0, dv1, dv2 = (a1 * v2 - a2 * v1) * s, (a2 * v0 - a0 * v2) * s, (a0 * v1 - a1 * v0) * s
                     dh0 = dh1 = dh2 = 0.0
-                    if moves_point(j, b, True, unk_bone, unk_kind, anc):
+                    if moves_start(j, b, unk_bone, unk_kind, anc):
                         point_col(j, S[b, 0], S[b, 1], S[b, 2], qi, unk_kind, uscale, AX, PV, col)
                         # h = (p - o)/|p - o|: dh = -(I - h h^T) do / dist
                         hd = h0 * col[0] + h1 * col[1] + h2 * col[2]
@@ -295,13 +300,13 @@ def eval_terms(t_i, t_f, t_w, t_row, n_unk, unk, unk_bone, unk_kind, uscale, anc
                         Jm[i] = 0.0
                         Je[i] = 0.0
                     any_ = False
-                    if moves_point(j, bt, True, unk_bone, unk_kind, anc):
+                    if moves_start(j, bt, unk_bone, unk_kind, anc):
                         point_col(j, S[bt, 0], S[bt, 1], S[bt, 2], qi, unk_kind, uscale, AX, PV, Js)
                         any_ = True
-                    if moves_point(j, bm, False, unk_bone, unk_kind, anc):
+                    if moves_end(j, bm, unk_bone, unk_kind, anc):
                         point_col(j, E[bm, 0], E[bm, 1], E[bm, 2], qi, unk_kind, uscale, AX, PV, Jm)
                         any_ = True
-                    if moves_point(j, be, False, unk_bone, unk_kind, anc):
+                    if moves_end(j, be, unk_bone, unk_kind, anc):
                         point_col(j, E[be, 0], E[be, 1], E[be, 2], qi, unk_kind, uscale, AX, PV, Je)
                         any_ = True
                     if not any_:

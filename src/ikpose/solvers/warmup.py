@@ -1,0 +1,122 @@
+"""Compile (or load from numba's disk cache) every kernel before it is needed.
+
+numba compiles a kernel the first time it is called: about half a minute for the solver
+kernels on a cold cache, a fraction of a second once they are cached on disk. ``setup.sh``
+runs ``python -m ikpose.solvers.warmup`` after installing, so the cache is warm before
+first use; the GUI calls :func:`start_in_background` and shows "compiling solvers (first
+run)" until :func:`ready` (it never calls a kernel that is still compiling, so the window
+does not freeze).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+_READY = threading.Event()
+_LOCK = threading.Lock()
+_ERROR: list[BaseException] = []
+
+
+def _tiny_skeleton():
+    from ikpose.formats.asf import parse_asf
+    from ikpose.formats.asf_skeleton import compile_skeleton
+
+    text = """:version 1.10
+:name warmup
+:units
+  length 1
+  angle deg
+:root
+  order TX TY TZ RX RY RZ
+  axis XYZ
+  position 0 0 0
+  orientation 0 0 0
+:bonedata
+  begin
+    name a
+    direction 0 1 0
+    length 1
+    axis 0 0 0 XYZ
+    dof rx ry rz
+    limits (-90 90) (-90 90) (-90 90)
+  end
+  begin
+    name b
+    direction 0 1 0
+    length 1
+    axis 0 0 0 XYZ
+    dof rx
+    limits (0 150)
+  end
+:hierarchy
+  begin
+    root a
+    a b
+  end
+"""
+    return compile_skeleton(parse_asf(text, path="<warmup>"))
+
+
+def warm_up() -> float:
+    """Run every kernel once on a tiny problem; returns the seconds it took."""
+    from ikpose.core.fk import forward_kinematics
+    from ikpose.core.skeleton import Pose
+    from ikpose.solvers import Aim, Goal, IKProblem, IKSettings, Orientation, Pole, Posture, solve_batch
+    from ikpose.solvers.methods import method_solver, methods
+
+    t0 = time.perf_counter()
+    with _LOCK:
+        skel = _tiny_skeleton()
+        pose = skel.rest_pose()
+        forward_kinematics(skel, pose)
+        forward_kinematics(skel, Pose(np.zeros((2, 3)), np.zeros((2, skel.n_dofs))))
+        goals = [Goal("b", (0.5, 1.5, 0.2)), Orientation("b", tuple(map(tuple, np.eye(3)))),
+                 Aim("a", (0.0, 3.0, 1.0)), Pole("b", (0.0, 1.0, 2.0)), Posture()]
+        prob = IKProblem.build(skel, goals, IKSettings(max_iterations=3))
+        simple = IKProblem.build(skel, goals[:2], IKSettings(max_iterations=3))
+        for m in methods():
+            solver = method_solver(m.key)
+            p = prob if all(isinstance(g, solver.supports) for g in prob.goals) else simple
+            solver.solve(p, pose)
+        prob.model.jacobian(prob.state(pose))
+        prob.model.numeric_jacobian(prob.state(pose), 1e-6)
+        solve_batch(simple, np.zeros((2, 1, 3)), pose)
+    _READY.set()
+    return time.perf_counter() - t0
+
+
+def ready() -> bool:
+    """Every kernel is compiled (or loaded) in this process."""
+    return _READY.is_set()
+
+
+def failed() -> BaseException | None:
+    """The error of a background warm-up that failed, if any."""
+    return _ERROR[0] if _ERROR else None
+
+
+def start_in_background() -> threading.Thread:
+    """Warm up on a daemon thread (the GUI's first frames need no solver)."""
+    def work():
+        try:
+            warm_up()
+        except BaseException as exc:  # reported by the app, never raised in a thread
+            _ERROR.append(exc)
+            _READY.set()
+
+    t = threading.Thread(target=work, name="ikpose-warmup", daemon=True)
+    t.start()
+    return t
+
+
+def main() -> int:
+    print("ikpose: compiling the solver kernels (cached on disk after the first time)...", flush=True)
+    print(f"ikpose: kernels ready in {warm_up():.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
