@@ -14,8 +14,10 @@ from ikpose.formats.asf_skeleton import compile_skeleton
 from ikpose.formats.loading import load_skeleton
 from test_asf import GOOD
 
+# 07_12.amc (the USC mocapPlayer copy) is cut short in its frame 245, which lists 28 of the 29
+# bones: that frame is left out with a warning (issue 12, item 9)
 FRAME_COUNTS = {
-    "01_09.amc": 200, "02_01.amc": 343, "03_01.amc": 432, "07_12.amc": 245, "09_06.amc": 141,
+    "01_09.amc": 200, "02_01.amc": 343, "03_01.amc": 432, "07_12.amc": 244, "09_06.amc": 141,
     "16_15.amc": 471, "blade_trial1.amc": 1283, "endorphin_walking.amc": 1741,
     "pyasfamc_test.amc": 300, "vicon_fullbody5_B0035_S02_T01.amc": 529,
 }

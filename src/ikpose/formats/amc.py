@@ -1,10 +1,13 @@
 """Acclaim AMC (motion file) <-> :class:`Motion`, against a compiled :class:`Skeleton`.
 
-Reading: ``:FULLY-SPECIFIED``, ``:DEGREES``/``:RADIANS`` (default: the ASF's angle unit),
-``#`` header lines, bones in any order within a frame, CRLF and tabs, exponents such as
-``1.9e-014``. A bone missing from a frame keeps zero dofs; a missing root keeps the ASF
-``position``/``orientation``. Bones that the ASF lists but whose hierarchy leaves out are
-ignored with a warning. Frame numbers must count up by one from the first.
+Reading (:mod:`ikpose.formats.amc_parse`: the grammar, into preallocated arrays, the file
+read a piece at a time): ``:FULLY-SPECIFIED``, ``:DEGREES``/``:RADIANS`` (default: the
+ASF's angle unit), ``#`` header lines, bones in any order within a frame, CRLF and tabs,
+exponents such as ``1.9e-014``, a UTF-8 BOM. A bone missing from a frame keeps zero dofs; a
+missing root keeps the ASF ``position``/``orientation``. Bones that the ASF lists but whose
+hierarchy leaves out are ignored with a warning. Frame numbers must count up by one from
+the first; numbers are ASCII and bounded; a file cut short in its last frame is refused.
+:func:`load_amc_frame` reads only as far as the frame asked for.
 
 Writing produces ``#!OML:ASF`` + ``:FULLY-SPECIFIED`` + ``:DEGREES``, then per frame the
 root in its ``order`` and every bone with dofs in ASF file order, with values printed to
@@ -21,8 +24,8 @@ import numpy as np
 
 from ikpose.core.skeleton import DofKind, Pose, Skeleton
 from ikpose.errors import AmcError
-from ikpose.formats.asf import AsfSkeleton
-from ikpose.formats.textio import atomic_write_text, decode_text, read_text
+from ikpose.formats.amc_parse import AmcReader
+from ikpose.formats.textio import atomic_write_text, decode_text, feed_text
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,131 +58,40 @@ def _angle_mask(skel: Skeleton, sl: slice) -> np.ndarray:
     return skel.layout.kind[sl] <= int(DofKind.RZ)
 
 
-def _angle_unit_and_names(skel: Skeleton) -> tuple[bool, set[str]]:
-    """Whether the skeleton file's angles are degrees, and every bone name it lists (also
-    those its hierarchy leaves out). Skeletons from other formats: degrees, their bones."""
-    src = skel.source
-    if isinstance(src, AsfSkeleton):
-        return src.units.degrees, {b.name for b in src.bones}
-    return True, set(skel.names[1:])
-
-
 def load_amc(path: str | os.PathLike, skel: Skeleton) -> Motion:
-    """Read an AMC file for ``skel``. Raises :class:`AmcError`."""
-    return parse_amc(read_text(path, AmcError), skel, path=str(path))
+    """Read an AMC file for ``skel``, a piece at a time (memory: the frames' arrays, not the
+    text). Raises :class:`AmcError`."""
+    reader, _ = feed_text(path, AmcError, lambda size: AmcReader(skel, str(path), size_hint=size))
+    return _motion(reader)
+
+
+def load_amc_frame(path: str | os.PathLike, skel: Skeleton, frame: int | None = None) -> tuple[Motion, Pose, int]:
+    """Read an AMC only as far as frame number ``frame`` (default: the first frame): the
+    frames up to it (a :class:`Motion`, possibly not the whole file), its pose and number.
+    A frame the file does not have is an :class:`IndexError` naming the frames it does have
+    (the whole file is read to say so)."""
+    def reader(size: int) -> AmcReader:
+        return AmcReader(skel, str(path), size_hint=size, stop_after=None if frame is None else int(frame),
+                         first_only=frame is None)
+
+    r, _ = feed_text(path, AmcError, reader)
+    motion = _motion(r)
+    number = int(motion.frame_numbers[0]) if frame is None else int(frame)
+    return motion, motion.pose_at(number), number
 
 
 def parse_amc(text: str | bytes, skel: Skeleton, *, path: str = "<string>") -> Motion:
     """Parse AMC text (or bytes) for ``skel``. Raises :class:`AmcError` naming the line."""
     if isinstance(text, bytes):
         text = decode_text(text, path, AmcError)
-    lines = text.splitlines()
-    degrees, asf_names = _angle_unit_and_names(skel)
-    header: list[str] = []
-    warnings: list[str] = []
-    warned: set[str] = set()
-    root_cols = skel.root_columns()
-    slices = {skel.names[b]: skel.dof_slice(b) for b in range(1, skel.n_bones)}
-    n_dofs = skel.n_dofs
-    frame_numbers: list[int] = []
-    roots: list[np.ndarray] = []
-    dof_rows: list[np.ndarray] = []
-    root = dofs = None
-    seen: set[str] = set()
-    frame_line = 0
-    to_rad = math.pi / 180.0
-
-    def finish_frame() -> None:
-        if root is not None:
-            roots.append(root)
-            dof_rows.append(dofs)
-
-    for ln, raw in enumerate(lines, start=1):
-        hash_at = raw.find("#")
-        if hash_at >= 0:
-            if not frame_numbers and raw.lstrip().startswith("#"):
-                header.append(raw.strip())
-            raw = raw[:hash_at]
-        toks = raw.split()
-        if not toks:
-            continue
-        head = toks[0]
-        if head.startswith(":"):
-            if frame_numbers:
-                raise AmcError(path, ln, f"keyword {head!r} after the first frame")
-            key = head.upper()
-            if key == ":DEGREES":
-                degrees = True
-            elif key == ":RADIANS":
-                degrees = False
-            elif key != ":FULLY-SPECIFIED":
-                warnings.append(f"{path}:{ln}: unknown keyword {head!r} ignored")
-            continue
-        if len(toks) == 1 and (head.isdigit() or (head[0] in "+-" and head[1:].isdigit())):
-            number = int(head)
-            if frame_numbers and number != frame_numbers[-1] + 1:
-                raise AmcError(path, ln, f"frame {number} out of sequence (expected {frame_numbers[-1] + 1})")
-            finish_frame()
-            frame_numbers.append(number)
-            root = np.array(skel.rest.root_translation, dtype=float)
-            dofs = np.zeros(n_dofs)
-            dofs[: len(skel.dof_tokens[0])] = skel.rest.dofs[: len(skel.dof_tokens[0])]
-            seen = set()
-            frame_line = ln
-            continue
-        if root is None:
-            raise AmcError(path, ln, f"expected a frame number before {head!r}")
-        name = head
-        if name in seen:
-            raise AmcError(path, ln, f"bone {name!r} given twice in the frame that starts on line {frame_line}")
-        seen.add(name)
-        values = toks[1:]
-        try:
-            nums = [float(v) for v in values]
-        except ValueError:
-            bad = next(v for v in values if not _is_float(v))
-            raise AmcError(path, ln, f"bone {name!r}: {bad!r} is not a number") from None
-        if not all(math.isfinite(v) for v in nums):
-            raise AmcError(path, ln, f"bone {name!r}: non-finite value")
-        if name == "root":
-            if len(nums) != len(root_cols):
-                raise AmcError(path, ln, f"root has {len(root_cols)} values ({' '.join(skel.root_order)}), got {len(nums)}")
-            for v, (is_t, k) in zip(nums, root_cols):
-                if is_t:
-                    root[k] = v
-                else:
-                    dofs[k] = v * to_rad if degrees else v
-            continue
-        sl = slices.get(name)
-        if sl is None:
-            if name in asf_names:
-                if name not in warned:
-                    warned.add(name)
-                    warnings.append(f"{path}:{ln}: bone {name!r} is not in the skeleton's hierarchy; ignored")
-                continue
-            raise AmcError(path, ln, f"bone {name!r} is not in skeleton {skel.name or skel.path!r}")
-        count = sl.stop - sl.start
-        if len(nums) != count:
-            tokens = " ".join(skel.dof_tokens[skel.index(name)]) or "none"
-            raise AmcError(path, ln, f"bone {name!r} has {count} dofs ({tokens}), got {len(nums)} values")
-        if count:
-            vals = np.asarray(nums)
-            if degrees:
-                vals = np.where(_angle_mask(skel, sl), vals * to_rad, vals)
-            dofs[sl] = vals
-    finish_frame()
-    if not frame_numbers:
-        raise AmcError(path, None, "no frames (empty or truncated AMC file)")
-    poses = Pose(np.asarray(roots).reshape(-1, 3), np.asarray(dof_rows).reshape(-1, n_dofs))
-    return Motion(path, np.asarray(frame_numbers, dtype=np.int64), poses, degrees, tuple(header), tuple(warnings))
+    reader = AmcReader(skel, path, size_hint=len(text))
+    reader.feed(text.removeprefix("\ufeff"))
+    return _motion(reader)
 
 
-def _is_float(v: str) -> bool:
-    try:
-        float(v)
-        return True
-    except ValueError:
-        return False
+def _motion(reader: AmcReader) -> Motion:
+    numbers, root, dofs = reader.finish()
+    return Motion(reader.path, numbers, Pose(root, dofs), reader.degrees, tuple(reader.header), tuple(reader.warnings))
 
 
 def pose_values(skel: Skeleton, pose: Pose) -> tuple[list[float], dict[str, list[float]]]:

@@ -12,6 +12,11 @@ Decisions (documented in the README too):
 * ``direction`` is normalised; a bone's offset is ``length * unit(direction)``. (One real
   exporter writes ``direction`` with magnitude ``length``; the spec calls it a direction.)
   A zero ``direction`` gives a zero offset and a warning when ``length`` is not zero.
+  Normalising divides by the largest component first, so ``direction 1e200 0 0`` is +x.
+* Lines are counted at ``\\n`` only (``\\x0b``, ``\\x0c``, ``\\x85``, ``\\u2028`` are whitespace
+  inside a line); a UTF-8 byte-order mark is dropped; numbers are ASCII (``1_000`` and
+  non-ASCII digits are not numbers). Lengths and the root position are bounded (see
+  :mod:`ikpose.formats.bounds`; the skeleton compiler checks them).
 * Numbers are kept raw: ``:units length`` is recorded, not applied (see ``skeleton``).
   Angles stay in the file's ``:units angle`` here; the skeleton compiler makes radians.
 * Bones listed in ``:bonedata`` but not reachable from the root in ``:hierarchy`` are kept
@@ -28,12 +33,15 @@ from dataclasses import dataclass, field
 
 from ikpose.core.rotations import parse_axis_order
 from ikpose.errors import AsfError
-from ikpose.formats.textio import decode_text, parse_float, read_text
+from ikpose.formats.textio import ASCII_NUMBER, decode_text, parse_float, parse_int, read_text, split_lines
 
 ROOT_NAME = "root"
 ROTATION_DOFS = ("rx", "ry", "rz")
 TRANSLATION_DOFS = ("tx", "ty", "tz")
 DOF_TOKENS = ROTATION_DOFS + TRANSLATION_DOFS + ("l",)
+#: ``:units mass`` and ``length`` outside this range are read as 1.0, with a warning (a length
+#: unit of 1e-320 would make a raw unit infinitely many metres)
+UNIT_RANGE = (1e-9, 1e9)
 
 
 @dataclass(frozen=True)
@@ -53,6 +61,7 @@ class AsfRoot:
     axis: str = "XYZ"  # order of the orientation angles
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     orientation: tuple[float, float, float] = (0.0, 0.0, 0.0)  # file angle units
+    line: int | None = None  # line of ``position`` (None: not given)
 
 
 @dataclass(frozen=True)
@@ -102,6 +111,22 @@ def parse_asf(text: str | bytes, *, path: str = "<string>") -> AsfSkeleton:
     return _AsfParser(text, path).parse()
 
 
+def _unit(v: tuple[float, float, float]) -> tuple[float, float, float] | None:
+    """``v / |v|`` without overflow or underflow (beyond 1e+-150, scaled by its largest
+    component first); None when ``|v|`` is 1e-12 or less (a zero direction)."""
+    norm = sum(c * c for c in v) ** 0.5
+    if 1e-150 < norm < 1e150:
+        return tuple(c / norm for c in v) if norm > 1e-12 else None
+    big = max(abs(c) for c in v)
+    if big == 0.0:
+        return None
+    scaled = [c / big for c in v]
+    norm = sum(c * c for c in scaled) ** 0.5
+    if norm * big <= 1e-12:
+        return None
+    return tuple(c / norm for c in scaled)
+
+
 def _tokens(line: str) -> list[str]:
     """Split a line: ``#`` starts a comment; parentheses and commas are whitespace."""
     hash_at = line.find("#")
@@ -113,7 +138,7 @@ def _tokens(line: str) -> list[str]:
 class _AsfParser:
     def __init__(self, text: str, path: str):
         self.path = path
-        self.lines = text.splitlines()
+        self.lines = split_lines(text)
         self.warnings: list[str] = []
         self.version = ""
         self.name = ""
@@ -226,13 +251,10 @@ class _AsfParser:
             if len(toks) < 2:
                 raise self.err(ln, f"unit {toks[0]!r} has no value")
             if key in ("mass", "length"):
-                try:
-                    value = float(toks[1])
-                    ok = value > 0 and value != float("inf")
-                except ValueError:
-                    ok = False
-                if not ok:
-                    self.warn(ln, f"non-numeric or non-positive {key} unit {toks[1]!r}; using 1.0")
+                value = float(toks[1]) if ASCII_NUMBER.fullmatch(toks[1]) else 0.0
+                if not UNIT_RANGE[0] <= value <= UNIT_RANGE[1]:
+                    self.warn(ln, f"non-numeric, non-positive or absurd {key} unit {toks[1][:40]!r} (not within "
+                                  f"{UNIT_RANGE[0]:g}..{UNIT_RANGE[1]:g}); using 1.0")
                     value = 1.0
                 if key == "mass":
                     mass = value
@@ -253,6 +275,7 @@ class _AsfParser:
     def _sec_root(self, i: int, rest: list[str], end: int) -> None:
         order, axis = AsfRoot.order, AsfRoot.axis
         position, orientation = AsfRoot.position, AsfRoot.orientation
+        position_line = None
         for ln, toks in self._body(i + 1, end):
             key, args = toks[0].lower(), toks[1:]
             if key == "order":
@@ -264,12 +287,12 @@ class _AsfParser:
                     raise self.err(ln, "root axis needs one order token such as XYZ")
                 axis = self._axis_order(args[0], ln)
             elif key == "position":
-                position = self.vec3(args, ln, "root position")
+                position, position_line = self.vec3(args, ln, "root position"), ln
             elif key == "orientation":
                 orientation = self.vec3(args, ln, "root orientation")
             else:
                 self.warn(ln, f"unknown root field {toks[0]!r} ignored")
-        self.root = AsfRoot(order=order, axis=axis, position=position, orientation=orientation)
+        self.root = AsfRoot(order=order, axis=axis, position=position, orientation=orientation, line=position_line)
 
     def _axis_order(self, token: str, ln: int) -> str:
         try:
@@ -330,10 +353,7 @@ class _AsfParser:
             if key == "id":
                 if len(args) != 1:
                     raise self.err(ln, "id needs one integer")
-                try:
-                    f["id"] = int(args[0])
-                except ValueError:
-                    raise self.err(ln, f"id {args[0]!r} is not an integer") from None
+                f["id"] = parse_int(args[0], self.path, ln, AsfError, "id")
             elif key == "name":
                 if len(args) != 1:
                     raise self.err(ln, "name needs exactly one word")
@@ -388,11 +408,8 @@ class _AsfParser:
                 raise self.err(limits_line, f"bone {name!r}: lower limit {lo} is above upper limit {hi}")
         if not pairs:
             pairs = [(-float("inf"), float("inf"))] * len(dofs)
-        direction = f["direction"]
-        norm = sum(c * c for c in direction) ** 0.5
-        if norm > 1e-12:
-            direction = tuple(c / norm for c in direction)
-        else:
+        direction = _unit(f["direction"])
+        if direction is None:
             direction = (0.0, 0.0, 0.0)
             if f["length"] > 0:
                 self.warn(f["direction_line"], f"bone {name!r} has a zero direction; its offset is zero")

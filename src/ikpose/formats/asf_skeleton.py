@@ -1,7 +1,9 @@
 """Compile a parsed Acclaim ASF (:class:`~ikpose.formats.asf.AsfSkeleton`) into the core
 :class:`~ikpose.core.skeleton.Skeleton`: bones breadth-first from the root, axis matrices,
 dof tables (through :func:`~ikpose.core.skeleton.dof_layout`), limits in radians, the rest
-pose from the root's ``position``/``orientation``, and metres by the CMU rule.
+pose from the root's ``position``/``orientation``, and metres by the CMU rule. Refuses
+skeletons whose sizes are out of :mod:`~ikpose.formats.bounds` (a bone 1e51 long, a root
+at 1e308), naming the line.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from ikpose.core.rotations import axis_values_matrix, matrix_to_euler
 from ikpose.core.skeleton import Pose, Skeleton, dof_layout
 from ikpose.errors import AsfError
 from ikpose.formats.asf import ROOT_NAME, AsfSkeleton, load_asf
+from ikpose.formats.bounds import MAX_COORDINATE, MIN_EXTENT, out_of_range, range_message
 
 #: CMU's rule: raw values are inches times the ``:units length`` value
 INCH_IN_METRES = 0.0254
@@ -43,6 +46,8 @@ def compile_skeleton(asf: AsfSkeleton) -> Skeleton:
     limits: list[tuple[float, float]] = [(-math.inf, math.inf)] * len(root_rot_tokens)
     for i in range(1, n):
         b = by_name[names[i]]
+        if out_of_range(b.length):
+            raise AsfError(asf.path, b.line, range_message(f"bone {b.name!r}: length", b.length))
         directions[i] = b.direction
         lengths[i] = b.length
         C[i] = axis_values_matrix([to_rad(a) for a in b.axis], b.axis_order)
@@ -52,6 +57,7 @@ def compile_skeleton(asf: AsfSkeleton) -> Skeleton:
                 limits.append((to_rad(lo_) if math.isfinite(lo_) else lo_, to_rad(hi_) if math.isfinite(hi_) else hi_))
             else:
                 limits.append((lo_, hi_))
+    _check_extent(asf, lengths)
     layout = dof_layout(dof_tokens, C)
     C_inv = np.transpose(C, (0, 2, 1)).copy()
     rest_dofs = np.zeros(len(layout.bone))
@@ -87,6 +93,21 @@ def compile_skeleton(asf: AsfSkeleton) -> Skeleton:
         metres_per_unit=INCH_IN_METRES / asf.units.length,
         source=asf,
     )
+
+
+def _check_extent(asf: AsfSkeleton, lengths: np.ndarray) -> None:
+    """The root position and the sum of the bone lengths (the farthest any bone end can be from
+    the root) within :mod:`~ikpose.formats.bounds`."""
+    for c in asf.root.position:
+        if out_of_range(c):
+            raise AsfError(asf.path, asf.root.line, range_message("root position", c))
+    total = float(np.sum(lengths))
+    if out_of_range(total):
+        raise AsfError(asf.path, None, f"the bones are {total:g} long end to end: out of range "
+                                       f"(at most {MAX_COORDINATE:g} raw units; see the README's bounds)")
+    if 0.0 < total < MIN_EXTENT:
+        raise AsfError(asf.path, None, f"the bones are only {total:g} long end to end: too small "
+                                       f"(at least {MIN_EXTENT:g} raw units, or all zero; see the README's bounds)")
 
 
 def load_asf_skeleton(path) -> Skeleton:

@@ -10,7 +10,8 @@ import numpy as np
 
 from ikpose.errors import BvhError
 from ikpose.formats.bvh import _CHANNEL_CANON, MAX_BVH_BYTES, Bvh, BvhJoint
-from ikpose.formats.textio import parse_float
+from ikpose.formats.bounds import MAX_COORDINATE, out_of_range, range_message
+from ikpose.formats.textio import check_regular_file, parse_float
 
 # ---------------------------------------------------------------------------
 # Parsing
@@ -161,6 +162,8 @@ def _parse_hierarchy(tk: _Tokens, path: str) -> list[_Pending]:
                 if l2 != line:
                     raise BvhError(path, line, f"OFFSET needs 3 values on its line, found {k}")
                 vals.append(_parse_float(t, path, l2, "OFFSET"))
+                if out_of_range(vals[-1]):
+                    raise BvhError(path, l2, range_message("OFFSET value", vals[-1]))
             if not tk.line_done():
                 t = tk.toks[tk.ti]
                 raise BvhError(path, line, f"OFFSET needs 3 values, found more ({t[:40]!r})")
@@ -296,12 +299,13 @@ def parse_bvh(text: str, *, path: str | os.PathLike = "<string>") -> Bvh:
             raise BvhError(path, k + 1, f"more motion lines than 'Frames: {n_frames}'")
         if len(toks) != n_channels:
             raise BvhError(path, k + 1, f"motion line has {len(toks)} values, expected {n_channels} (one per channel)")
-        try:
-            rows.append([float(t) for t in toks])
-        except ValueError:
-            for t in toks:
-                _parse_float(t, path, k + 1, "motion value")
-            raise BvhError(path, k + 1, "bad motion value")  # pragma: no cover
+        row = None
+        if lines[k].isascii() and "_" not in lines[k]:  # float() also takes 1_000 and non-ASCII digits
+            try:
+                row = [float(t) for t in toks]
+            except ValueError:
+                pass
+        rows.append(row if row is not None else [_parse_float(t, path, k + 1, "motion value") for t in toks])
         row_lines.append(k + 1)
     if len(rows) != n_frames and not (n_channels == 0 and not rows):
         raise BvhError(
@@ -313,6 +317,10 @@ def parse_bvh(text: str, *, path: str | os.PathLike = "<string>") -> Bvh:
     if bad.any():
         r = int(np.argwhere(bad)[0][0])
         raise BvhError(path, row_lines[r], "non-finite motion value")
+    far = np.abs(motion) > MAX_COORDINATE
+    if far.any():
+        r, c = (int(v) for v in np.argwhere(far)[0])
+        raise BvhError(path, row_lines[r], range_message("motion value", float(motion[r, c])))
 
     joints = tuple(
         BvhJoint(p.name, p.parent, np.array(p.offset, dtype=np.float64), p.channels, p.is_end) for p in pend
@@ -327,6 +335,7 @@ def read_bvh(path: str | os.PathLike) -> Bvh:
     """Read a BVH file.  Malformed content raises :class:`BvhError`;
     a missing/unreadable file raises the usual ``OSError``."""
     path = os.fspath(path)
+    check_regular_file(path, BvhError, MAX_BVH_BYTES)  # a fifo or a device would never end
     with open(path, "rb") as f:
         data = f.read(MAX_BVH_BYTES + 1)
     if len(data) > MAX_BVH_BYTES:

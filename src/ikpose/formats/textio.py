@@ -1,14 +1,20 @@
-"""Shared text-file plumbing for the parsers: typed errors, size cap, decoding, atomic writes."""
+"""Shared text-file plumbing for the parsers: typed errors, size cap, decoding, line splitting,
+ASCII numbers, and the one atomic writer (text or bytes) that never replaces what is not a
+regular file."""
 
 from __future__ import annotations
 
+import codecs
+import io
 import json
 import math
 import os
 import re
 import stat
 import tempfile
+import time
 from pathlib import Path
+from typing import Callable
 
 from ikpose.errors import ParseError, UsageError, WriteError
 
@@ -46,16 +52,24 @@ def _json_safe(obj):
     return obj
 
 
+def check_regular_file(p: str | os.PathLike, error: type[ParseError], limit: int = MAX_FILE_BYTES) -> int:
+    """The size of the regular file ``p``; ``error`` for anything else (a device or a pipe
+    would never end) or a file over ``limit`` bytes. A missing file is an ``OSError``."""
+    p = Path(p)
+    st = p.stat()
+    if not stat.S_ISREG(st.st_mode):
+        raise error(p, None, "not a regular file")
+    if st.st_size > limit:
+        raise error(p, None, f"file is {st.st_size} bytes; the limit is {limit} bytes")
+    return st.st_size
+
+
 def read_text(path: str | os.PathLike, error: type[ParseError]) -> str:
     """Read a text file for a parser, raising ``error`` for missing, huge, binary or
     non-regular files (a device or a pipe would never end)."""
     p = Path(path)
     try:
-        st = p.stat()
-        if not stat.S_ISREG(st.st_mode):
-            raise error(p, None, "not a regular file")
-        if st.st_size > MAX_FILE_BYTES:
-            raise error(p, None, f"file is {st.st_size} bytes; the limit is {MAX_FILE_BYTES} bytes")
+        check_regular_file(p, error)
         with open(p, "rb") as f:
             data = f.read(MAX_FILE_BYTES + 1)  # the file may grow while we read it
     except OSError as exc:
@@ -63,19 +77,115 @@ def read_text(path: str | os.PathLike, error: type[ParseError]) -> str:
     return decode_text(data, p, error)
 
 
+def feed_text(path: str | os.PathLike, error: type[ParseError], make_consumer: Callable[[int], object], *,
+              chunk_bytes: int = 1 << 22) -> tuple[object, bool]:
+    """Hand the text of a file to a consumer piece by piece, without holding the whole file:
+    ``consumer = make_consumer(file_size)``, then ``consumer.feed(piece)`` for pieces of about
+    ``chunk_bytes`` that end at a line break (the last one may not); ``feed`` returns True to
+    stop reading (it has what it needs). Returns ``(consumer, reached_the_end)``.
+
+    The text is what :func:`read_text` would give: UTF-8 (BOM dropped), else the whole file as
+    Latin-1 (a fresh consumer is then fed from the start), control bytes refused with their
+    line, non-regular and oversized files refused. A consumer that stops early or raises
+    after reading only ASCII saw exactly that text whatever the rest holds."""
+    p = Path(path)
+    try:
+        size = check_regular_file(p, error)
+        for encoding in ("utf-8", "latin-1"):
+            feed = _Feed(p, error, chunk_bytes, encoding)
+            consumer = make_consumer(size)
+            try:
+                done = feed.run(consumer)
+            except UnicodeDecodeError:
+                continue
+            except ParseError:
+                if encoding == "utf-8" and feed.non_ascii and not feed.rest_is_utf8():
+                    continue
+                raise
+            if not done and encoding == "utf-8" and feed.non_ascii and not feed.rest_is_utf8():
+                continue
+            return consumer, done
+    except OSError as exc:
+        raise error(p, None, f"cannot read file: {exc.strerror or exc}") from None
+    raise AssertionError("unreachable: Latin-1 decodes every byte")  # pragma: no cover
+
+
+class _Feed:
+    """One pass of :func:`feed_text` in one encoding."""
+
+    def __init__(self, p: Path, error, chunk_bytes: int, encoding: str):
+        self.p, self.error, self.chunk_bytes, self.encoding = p, error, chunk_bytes, encoding
+        self.non_ascii = False
+
+    def run(self, consumer) -> bool:
+        """True when the whole file was fed; False when the consumer stopped early."""
+        lines_before, total, pending, first = 0, 0, "", True
+        dec = codecs.getincrementaldecoder(self.encoding)()
+        with open(self.p, "rb") as f:
+            while True:
+                block = f.read(self.chunk_bytes)
+                total += len(block)
+                if total > MAX_FILE_BYTES:
+                    raise self.error(self.p, None, f"file grew over the limit of {MAX_FILE_BYTES} bytes")
+                text = pending + dec.decode(block, final=not block)
+                if first:
+                    text, first = text.removeprefix("\ufeff"), False
+                cut = text.rfind("\n") + 1 if block else len(text)
+                piece, pending = text[:cut], text[cut:]
+                bad = _first_control_char(piece)
+                if bad is not None:
+                    line = lines_before + piece.count("\n", 0, bad) + 1
+                    raise self.error(self.p, line, f"binary data (control byte 0x{ord(piece[bad]):02x}); not a text file")
+                lines_before += piece.count("\n")
+                self.non_ascii = self.non_ascii or not piece.isascii()
+                if piece and consumer.feed(piece):
+                    return False
+                if not block:
+                    return True
+
+    def rest_is_utf8(self) -> bool:
+        """Whether the whole file decodes as UTF-8 (read again, without keeping it)."""
+        dec = codecs.getincrementaldecoder("utf-8")()
+        try:
+            with open(self.p, "rb") as f:
+                for block in iter(lambda: f.read(self.chunk_bytes), b""):
+                    dec.decode(block)
+            dec.decode(b"", final=True)
+        except UnicodeDecodeError:
+            return False
+        return True
+
+
 def decode_text(data: bytes, path: str | os.PathLike, error: type[ParseError]) -> str:
-    """Bytes -> str; UTF-8, else Latin-1. Rejects NUL and other control bytes (binary data)."""
+    """Bytes -> str; UTF-8 (a leading byte-order mark dropped), else Latin-1. Rejects NUL and
+    other control bytes (binary data)."""
     if len(data) > MAX_FILE_BYTES:
         raise error(path, None, f"input is {len(data)} bytes; the limit is {MAX_FILE_BYTES} bytes")
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError:
         text = data.decode("latin-1")
+    check_text(text, path, error)
+    return text
+
+
+def check_text(text: str, path, error: type[ParseError]) -> None:
+    """``error`` naming the line of the first control character (binary data) in ``text``."""
     bad = _first_control_char(text)
     if bad is not None:
         line = text.count("\n", 0, bad) + 1
         raise error(path, line, f"binary data (control byte 0x{ord(text[bad]):02x}); not a text file")
-    return text
+
+
+def split_lines(text: str) -> list[str]:
+    """The lines of ``text`` as an editor numbers them: split at ``\\n`` only (a ``\\r`` before
+    it dropped). ``str.splitlines`` also splits at ``\\x0b``, ``\\x0c``, ``\\x85``, ``\\u2028``...,
+    which would put reported line numbers out of step with the file; those stay inside a line
+    (whitespace between tokens). A BOM at the start is dropped."""
+    lines = text.removeprefix("\ufeff").split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    return [ln[:-1] if ln.endswith("\r") else ln for ln in lines]
 
 
 _CONTROL = re.compile(r"[\x00-\x08\x0e-\x1f\x7f]")
@@ -86,42 +196,141 @@ def _first_control_char(text: str) -> int | None:
     return m.start() if m else None
 
 
+#: a number as files write it: ASCII digits, optional sign, point and exponent. ``float()``
+#: also takes ``1_000``, ``nan``, Arabic-Indic or full-width digits; files do not.
+ASCII_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+ASCII_INTEGER = re.compile(r"[+-]?[0-9]+")
+_NON_FINITE = re.compile(r"[+-]?(?:inf|infinity|nan)", re.IGNORECASE)
+
+
 def parse_float(token: str, path, line: int, error: type[ParseError], what: str, *, allow_inf: bool = False) -> float:
-    """A finite float (or +-inf when ``allow_inf``), else ``error`` naming ``what``."""
+    """A finite float written in ASCII (or +-inf when ``allow_inf``), else ``error`` naming ``what``."""
     t = token.lower()
     if allow_inf and t in ("inf", "+inf", "infinity", "+infinity"):
         return math.inf
     if allow_inf and t in ("-inf", "-infinity"):
         return -math.inf
-    try:
-        value = float(token)
-    except ValueError:
-        raise error(path, line, f"{what}: {token!r} is not a number") from None
+    if _NON_FINITE.fullmatch(token):
+        raise error(path, line, f"{what}: {token[:40]!r} is not a finite number")
+    if not ASCII_NUMBER.fullmatch(token):
+        raise error(path, line, f"{what}: {token[:40]!r} is not a number")
+    value = float(token)
     if not math.isfinite(value):
-        raise error(path, line, f"{what}: {token!r} is not a finite number")
+        raise error(path, line, f"{what}: {token[:40]!r} is not a finite number")
     return value
 
 
-def atomic_write_text(path: str | os.PathLike, text: str, *, fsync: bool = True) -> None:
-    """Write ``text`` to a temporary file beside ``path``, flush (and fsync), then rename it
-    over ``path``: readers see the old file or the new one, never half of one. The file
-    gets the usual permissions (``0666`` less the umask), not the temporary file's 0600."""
+def parse_int(token: str, path, line: int, error: type[ParseError], what: str) -> int:
+    """An integer written in ASCII digits (``12``, ``-3``), else ``error`` naming ``what``."""
+    if not ASCII_INTEGER.fullmatch(token):
+        raise error(path, line, f"{what}: {token[:40]!r} is not an integer")
+    return int(token)
+
+
+#: temporary files of ours untouched for this long are leftovers of a killed run: the next
+#: write to the same target removes them
+STALE_SECONDS = 60.0
+
+
+def replaceable_target(path: str | os.PathLike, error: type[Exception] = WriteError) -> Path:
+    """Where a write to ``path`` goes: ``path`` itself, or for a symlink the file it points
+    to (the link stays). ``error`` (a :class:`~ikpose.errors.WriteError` by default) when
+    that exists and is not a regular file (a device such as ``/dev/null``, a fifo, a socket,
+    a directory): renaming a new file over it would destroy it."""
     p = Path(path)
+    target = Path(os.path.realpath(p)) if p.is_symlink() else p
     try:
-        _write_replace(p, text, fsync)
+        st = target.stat()
+    except FileNotFoundError:
+        return target
+    except OSError as exc:
+        raise error(f"cannot write {p}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = _file_kind(st.st_mode)
+        shown = f"{p} ({kind} {target})" if target != p else f"{p} ({kind})"
+        raise error(f"cannot write {shown}: it exists and is not a regular file; ikpose replaces only regular files")
+    return target
+
+
+def _file_kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a fifo"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def remove_stale(folder: Path, pattern: re.Pattern, *, older_than: float = STALE_SECONDS) -> list[Path]:
+    """Remove the regular files in ``folder`` whose whole name matches ``pattern`` (our own
+    temporary-file names) and that nothing has written to for ``older_than`` seconds: what
+    a killed run left. Symlinks and anything else are left alone; errors are ignored."""
+    removed = []
+    now = time.time()
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for e in entries:
+        if not pattern.fullmatch(e.name):
+            continue
+        try:
+            st = e.stat(follow_symlinks=False)
+            if stat.S_ISREG(st.st_mode) and now - st.st_mtime > older_than:
+                os.unlink(e.path)
+                removed.append(Path(e.path))
+        except OSError:
+            pass
+    return removed
+
+
+def _temp_pattern(name: str) -> re.Pattern:
+    """The names :func:`atomic_write` gives its temporary files for a target called ``name``."""
+    return re.compile(re.escape(f".{name}.") + r"[a-z0-9_]{8}\.tmp")
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[io.BufferedWriter], None], *, fsync: bool = True) -> None:
+    """Call ``write(f)`` on a binary file beside ``path``, flush (and fsync), then rename it over
+    ``path``: readers see the old file or the new one, never half of one, and a failure (a
+    full disk, a read-only folder) leaves no temporary file. The file gets the usual
+    permissions (``0666`` less the umask), not the temporary file's 0600. Raises
+    :class:`~ikpose.errors.WriteError`, also when ``path`` exists and is not a regular file
+    (see :func:`replaceable_target`). Temporary files of an earlier, killed write to the same
+    target older than :data:`STALE_SECONDS` are removed."""
+    p = Path(path)
+    target = replaceable_target(p)
+    try:
+        _write_replace(target, write, fsync)
     except OSError as exc:
         raise WriteError(f"cannot write {p}: {exc.strerror or exc}") from None
 
 
-def _write_replace(p: Path, text: str, fsync: bool) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
+def atomic_write_text(path: str | os.PathLike, text: str, *, fsync: bool = True) -> None:
+    """:func:`atomic_write` of ``text`` as UTF-8 with ``\\n`` line ends."""
+    atomic_write(path, lambda f: f.write(text.encode("utf-8")), fsync=fsync)
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = True) -> None:
+    """:func:`atomic_write` of ``data``."""
+    atomic_write(path, lambda f: f.write(data), fsync=fsync)
+
+
+_swept: set[tuple[str, str]] = set()  # (folder, name): leftovers looked for once per process
+
+
+def _write_replace(p: Path, write, fsync: bool) -> None:
+    folder = p.parent if str(p.parent) else Path(".")
+    if (str(folder), p.name) not in _swept:
+        _swept.add((str(folder), p.name))
+        remove_stale(folder, _temp_pattern(p.name))
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=folder)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
+        with os.fdopen(fd, "wb") as f:
+            write(f)
             f.flush()
             if fsync:
                 os.fsync(f.fileno())
         os.chmod(tmp, NEW_FILE_MODE)
+        replaceable_target(p)  # it may have become a fifo or a device meanwhile
         os.replace(tmp, p)
     except BaseException:
         try:
