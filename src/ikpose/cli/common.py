@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import UsageError
-from ikpose.formats.amc import Motion, load_amc
+from ikpose.formats.amc import Motion, load_amc, load_amc_frame
 from ikpose.formats.loading import load_skeleton
 from ikpose.formats.resources import default_skeleton_path
 from ikpose.formats.textio import json_dumps
@@ -76,8 +76,12 @@ class Loaded:
     frame: int | None
 
 
-def load_inputs(args: argparse.Namespace) -> Loaded:
-    """Skeleton (the bundled one when ``args.skeleton`` is None), motion, start pose."""
+def load_inputs(args: argparse.Namespace, *, whole_motion: bool = True) -> Loaded:
+    """Skeleton (the bundled one when ``args.skeleton`` is None), motion, start pose.
+    ``whole_motion=False``: read the AMC only as far as the start frame (``motion`` then holds
+    the frames up to it). The motion's warnings (a frame left out) are kept in
+    ``args.warnings``: the command prints them on stderr once it has succeeded (an error
+    stays the one line on stderr)."""
     path = args.skeleton if getattr(args, "skeleton", None) is not None else default_skeleton_path()
     skel = load_skeleton(path)
     motion = None
@@ -87,13 +91,16 @@ def load_inputs(args: argparse.Namespace) -> Loaded:
         raise UsageError("--frame needs --amc")
     pose = skel.rest_pose()
     if amc is not None:
-        motion = load_amc(amc, skel)
-        if frame is None:
-            frame = int(motion.frame_numbers[0])
         try:
-            pose = motion.pose_at(frame)
+            if whole_motion:
+                motion = load_amc(amc, skel)
+                frame = int(motion.frame_numbers[0]) if frame is None else frame
+                pose = motion.pose_at(frame)
+            else:
+                motion, pose, frame = load_amc_frame(amc, skel, frame)
         except IndexError as exc:
             raise UsageError(str(exc)) from None
+        args.warnings = list(motion.warnings)
     return Loaded(skel, motion, pose, frame)
 
 
@@ -101,3 +108,10 @@ def print_json(obj) -> None:
     """One line of strict JSON on stdout (non-finite numbers, e.g. unlimited joint limits,
     are ``null``)."""
     sys.stdout.write(json_dumps(obj) + "\n")
+
+
+def check_out(value, option: str = "--out") -> None:
+    """:class:`UsageError` for an empty output path (``--out ""`` would write nothing, or into
+    the current folder)."""
+    if value is not None and not str(value).strip():
+        raise UsageError(f"{option} needs a path, not an empty string")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ikpose.cli.common import add_skeleton_argument, load_inputs
+from ikpose.cli.common import add_skeleton_argument, check_out, load_inputs
 from ikpose.errors import UsageError
 from ikpose.jobs.progress import Progress
 from ikpose.solvers.methods import method_keys
@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(str(exc)) from None
         if len(set(methods)) != len(methods):
             raise UsageError(f"--solvers names a method twice: {args.solvers}")
+    check_out(args.out)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {args.out!r} exists and is not a directory")

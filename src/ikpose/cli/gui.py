@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ikpose.cli.common import add_motion_arguments, add_skeleton_argument, load_inputs
+from ikpose.cli.common import add_motion_arguments, add_skeleton_argument, check_out, load_inputs
 from ikpose.errors import UsageError
 from ikpose.formats.textio import parse_size
 
@@ -36,6 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_out(args.state_out, "--state-out")
+    check_out(args.screenshot, "--screenshot")
     loaded = load_inputs(args)
     if args.frames is not None and args.frames < 1:
         raise UsageError("--frames must be >= 1")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from ikpose.errors import IkposeError
@@ -24,6 +25,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+#: what argparse must read as a negative number, not an option: ``--target -1e1 5 -2.5e-3``
+NEGATIVE_NUMBER = re.compile(r"^-(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$")
+
+
 def _load(name: str):
     return importlib.import_module(f"ikpose.cli.{COMMANDS[name][0]}")
 
@@ -36,6 +41,7 @@ def build_parser(available: dict[str, object]) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, module in available.items():
         p = sub.add_parser(name, help=COMMANDS[name][1], description=COMMANDS[name][1])
+        p._negative_number_matcher = NEGATIVE_NUMBER  # argparse's own takes -10 and -.5 but not -1e1
         module.add_arguments(p)
     return parser
 
@@ -55,7 +61,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(available[args.command].run(args) or 0)
+        rc = int(available[args.command].run(args) or 0)
+        for w in getattr(args, "warnings", ()):
+            print(f"ikpose {args.command}: warning: {w}", file=sys.stderr)
+        return rc
     except IkposeError as exc:
         print(f"ikpose {args.command}: error: {exc}", file=sys.stderr)
         return 2

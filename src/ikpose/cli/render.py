@@ -21,6 +21,7 @@ from ikpose.cli.common import (
     add_motion_arguments,
     add_skeleton_argument,
     add_solve_arguments,
+    check_out,
     load_inputs,
     pinned_bones,
     solve_settings,
@@ -129,8 +130,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("give --effector BONE --target X Y Z to render a solve, or --amc MOTION.amc to play a motion")
     from ikpose.video.recorder import Format
 
+    check_out(args.out)
     Format.for_path(args.out)  # RecordError (exit 2) for an unknown suffix, before any work
-    loaded = load_inputs(args)
+    loaded = load_inputs(args, whole_motion=not solving)
     skel = loaded.skeleton
     quiet = args.quiet
     if solving:

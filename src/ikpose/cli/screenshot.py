@@ -9,9 +9,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ikpose.cli.common import add_skeleton_argument, load_inputs, pinned_bones, solve_settings
+from ikpose.cli.common import add_skeleton_argument, check_out, load_inputs, pinned_bones, solve_settings
 from ikpose.cli.render import add_target_arguments, check_target_args, methods_from_args, parse_size
 from ikpose.errors import UsageError
+from ikpose.formats.textio import atomic_write
 from ikpose.jobs.clips import render_pose_image
 from ikpose.jobs.solve_plan import plan_solve
 from ikpose.render.frames import FrameRenderer
@@ -25,6 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     size = parse_size(args.size)
+    check_out(args.out)
     out = Path(args.out)
     if out.suffix.lower() != ".png":
         raise UsageError(f"--out must end in .png, not {args.out!r}")
@@ -34,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= samples <= 16:
         raise UsageError(f"--samples must be 0..16, not {samples}")
     solving = check_target_args(args)
-    loaded = load_inputs(args)
+    loaded = load_inputs(args, whole_motion=False)
     skel, pose = loaded.skeleton, loaded.pose
     title, lines, target, chain, effector = "", [], None, (), None
     if solving:
@@ -56,12 +58,6 @@ def run(args: argparse.Namespace) -> int:
         fr.release()
     from PIL import Image
 
-    tmp = out.with_name(f".{out.name}.partial")
-    try:
-        Image.fromarray(img).save(tmp, format="PNG")
-        tmp.replace(out)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise UsageError(f"cannot write {args.out!r}: {exc.strerror or exc}") from None
+    atomic_write(out, lambda f: Image.fromarray(img).save(f, format="PNG"))  # WriteError: exit 2
     print(f"wrote {args.out}: {size[0]}x{size[1]}")
     return 0

@@ -14,6 +14,7 @@ from ikpose.cli.common import (
     add_motion_arguments,
     add_skeleton_argument,
     add_solve_arguments,
+    check_out,
     load_inputs,
     pinned_bones,
     print_json,
@@ -42,7 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if not all(math.isfinite(v) for v in args.target):
         raise UsageError(f"--target must be three finite numbers, not {args.target}")
-    loaded = load_inputs(args)
+    check_out(args.out)
+    loaded = load_inputs(args, whole_motion=False)
     skel, pose = loaded.skeleton, loaded.pose
     pins = pinned_bones(args)
     goals = [Goal(args.effector, tuple(args.target))] + [pin(skel, pose, _bone(skel, b)) for b in pins]
@@ -50,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     problem = make_problem(skel, goals, settings)
     result = get_solver(args.solver).solve(problem, pose)
     eff = forward_kinematics(skel, result.pose).ends[int(problem.bones[0])]
-    if args.out:
+    if args.out is not None:
         save_amc(args.out, skel, result.pose, comment=f"ikpose solve --solver {args.solver}: {args.effector} -> {list(args.target)}")
     if args.json:
         print_json({
@@ -76,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
               + " ".join(f"{v:.6g}" for v in eff))
         for b, e, p in zip(problem.bones[1:], result.errors[1:], problem.pinned[1:]):
             print(f"  pin {skel.names[b]}: off by {e:.3g}")
-        if args.out:
+        if args.out is not None:
             print(f"wrote {args.out}")
     return 0
 
