@@ -28,7 +28,10 @@ Methods are the catalogue's (:mod:`ikpose.solvers.methods`), the same keys as th
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -104,17 +107,18 @@ class RenderStats:
 def _record_frames(out, fps, size, n_frames, frame_at: Callable[[int], np.ndarray], *, preset: str,
                    crf: int, progress: bool, label: str) -> tuple[int, bool]:
     """Write frames 0..n-1 from ``frame_at`` to a recorder; the file is finished even on
-    Ctrl+C (KeyboardInterrupt is re-raised after the file is closed)."""
+    Ctrl+C or SIGTERM (KeyboardInterrupt is re-raised after the file is closed)."""
     from ikpose.video.recorder import open_recorder
 
     bar = Progress(n_frames, label, enabled=progress)
     rec = open_recorder(out, fps=fps, preset=preset, crf=crf)
     written = 0
     try:
-        for k in range(n_frames):
-            rec.write(frame_at(k))
-            written += 1
-            bar.update(written)
+        with sigterm_as_interrupt():
+            for k in range(n_frames):
+                rec.write(frame_at(k))
+                written += 1
+                bar.update(written)
     except KeyboardInterrupt:
         bar.finish(f"{label}: interrupted after {written} frames; finishing {out}")
         rec.close()
@@ -125,6 +129,25 @@ def _record_frames(out, fps, size, n_frames, frame_at: Callable[[int], np.ndarra
     rec.close()
     bar.finish()
     return written, False
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """While inside, SIGTERM (``kill``, a service manager, a closing terminal session) raises
+    KeyboardInterrupt like Ctrl+C does, so a render finishes a valid file instead of dying
+    with its temporary file. Only in the main thread (where Python runs signal handlers)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    old = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def render_solve(plan: SolvePlan, out, *, size=(1280, 720), samples: int = 4, preset: str = "superfast",

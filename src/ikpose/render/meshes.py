@@ -9,6 +9,9 @@ import numpy as np
 BONE_WIDEST = 0.12
 """Where along its length (fraction) the unit bone is widest."""
 
+MAX_GRID_LINES = 10000
+"""The most lines :func:`grid_lines` draws each way (a grid of 1e308 would never end)."""
+
 
 def _flat(tris: np.ndarray):
     """Flat-shaded (positions, normals) for triangles (t, 3, 3), outward CCW."""
@@ -65,10 +68,13 @@ def uv_sphere(segments: int = 20, rings: int = 12, indexed: bool = False):
 
 def grid_lines(extent: float, spacing: float, y: float = 0.0, centre=(0.0, 0.0)) -> np.ndarray:
     """Lines (k, 3) of a square grid in the plane ``y``, half-size ``extent`` around
-    ``centre`` (x, z), one line every ``spacing`` (aligned to world multiples)."""
+    ``centre`` (x, z), one line every ``spacing`` (aligned to world multiples); at most
+    :data:`MAX_GRID_LINES` lines each way (none for sizes that are not finite)."""
     if spacing <= 0 or extent <= 0:
         raise ValueError("extent and spacing must be positive")
     cx, cz = centre
+    if not np.all(np.isfinite([extent, spacing, y, cx, cz])) or 2 * extent / spacing > MAX_GRID_LINES:
+        return np.zeros((0, 3), np.float32)
     i0 = np.ceil((cx - extent) / spacing)
     i1 = np.floor((cx + extent) / spacing)
     j0 = np.ceil((cz - extent) / spacing)

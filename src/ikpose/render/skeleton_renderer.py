@@ -417,7 +417,8 @@ class SkeletonRenderer:
             ctx.disable(moderngl.CULL_FACE)
             ctx.enable(moderngl.BLEND)
             fbo.depth_mask = False
-            self.grid_vao.render(moderngl.LINES, vertices=self._grid_count)
+            if self._grid_count:
+                self.grid_vao.render(moderngl.LINES, vertices=self._grid_count)
             ctx.enable(moderngl.CULL_FACE)
 
         # ---- transparent skeleton
@@ -449,8 +450,12 @@ class SkeletonRenderer:
     GRID_Z_AXIS = (0.32, 0.48, 0.85, 0.85)  # the line x = 0, along world z
 
     def _update_grid(self, y: float, extent: float, spacing: float, centre) -> None:
-        """(Re)build the grid lines only when their parameters change."""
-        while extent / spacing > 200:  # keep the line count bounded
+        """(Re)build the grid lines only when their parameters change (no grid for sizes that
+        are not finite positive numbers)."""
+        if not all(np.isfinite([y, extent, spacing, centre[0], centre[1]])) or not (extent > 0 and spacing > 0):
+            self._grid_key, self._grid_count = None, 0
+            return
+        while extent / spacing > 200 and np.isfinite(spacing * 5.0):  # keep the line count bounded
             spacing *= 5.0
         key = (y, extent, spacing, float(centre[0]), float(centre[1]))
         if key == self._grid_key:

@@ -7,6 +7,7 @@ drives one from its encoder thread.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import tempfile
@@ -16,14 +17,21 @@ from pathlib import Path
 import numpy as np
 
 from ikpose.errors import RecordError
-from ikpose.formats.textio import NEW_FILE_MODE
+from ikpose.formats.textio import NEW_FILE_MODE, remove_stale, replaceable_target
+
+
+def partial_pattern(target: Path) -> re.Pattern:
+    """The names of this module's temporary files for ``target``: ``<stem>.partial-XXXXXXXX<suffix>``."""
+    return re.compile(re.escape(f"{target.stem}.partial-") + r"[a-z0-9_]{8}" + re.escape(target.suffix))
 
 
 def _partial_name(target: Path) -> Path:
-    """A fresh temporary path next to ``target``; checks that the directory is writable."""
+    """A fresh temporary path next to ``target``; checks that the directory is writable.
+    Leftovers of a killed recording to the same target (untouched for a minute) go first."""
     parent = target.parent
     if not parent.is_dir():
         raise RecordError(f"cannot record to {str(target)!r}: directory {str(parent)!r} does not exist")
+    remove_stale(parent, partial_pattern(target))
     try:
         fd, name = tempfile.mkstemp(
             prefix=f"{target.stem}.partial-", suffix=target.suffix, dir=parent
@@ -66,11 +74,11 @@ class Mp4Sink(Sink):
     FINISH_TIMEOUT = 120.0
 
     def __init__(self, target: Path, fps: float, crf: int, preset: str) -> None:
-        super().__init__(target)
+        super().__init__(replaceable_target(target, RecordError))  # a symlink: the file it points to
         self.fps = fps
         self.crf = crf
         self.preset = preset
-        self.tmp = _partial_name(target)
+        self.tmp = _partial_name(self.target)
         # The probe file is removed until ffmpeg creates it on the first frame, so a
         # recording that never got a frame leaves nothing behind.
         self.tmp.unlink()
@@ -233,8 +241,9 @@ class GifSink(Sink):
                 f"cannot record {str(target)!r} at {fps:g} fps: GIF frame delays are whole "
                 f"centiseconds and players clamp delays below 2 cs; use fps <= {self.MAX_FPS:g}"
             )
+        self.target = replaceable_target(target, RecordError)  # a symlink: the file it points to
         self.fps = fps
-        self.tmp = _partial_name(target)
+        self.tmp = _partial_name(self.target)
         self.fp = None
         self.prev: np.ndarray | None = None
         self.k = 0
@@ -290,13 +299,18 @@ class GifSink(Sink):
         os.fsync(self.fp.fileno())
         self.fp.close()
         self.fp = None
+        replaceable_target(self.target, RecordError)  # it may have become a fifo or a device meanwhile
         os.replace(self.tmp, self.target)
 
     def discard(self) -> None:
-        if self.fp is not None:
-            self.fp.close()
-            self.fp = None
-        self._remove_tmp()
+        fp, self.fp = self.fp, None
+        try:
+            if fp is not None:
+                fp.close()  # flushes: on a full disk this raises too
+        except OSError:
+            pass
+        finally:
+            self._remove_tmp()
 
     def _remove_tmp(self) -> None:
         try:
@@ -309,6 +323,7 @@ class PngSequenceSink(Sink):
     """``frame_000000.png`` ... in a directory; each frame written atomically."""
 
     PATTERN = "frame_{:06d}.png"
+    PARTIAL = re.compile(r"\.frame_[0-9]{6,}\.png\.partial")  # a frame being written
 
     def __init__(self, target: Path) -> None:
         super().__init__(target)
@@ -321,6 +336,7 @@ class PngSequenceSink(Sink):
                 f"cannot record to {str(target)!r}: the directory already holds frame_*.png files "
                 "(choose an empty or new directory)"
             )
+        remove_stale(target, self.PARTIAL)
         probe = _partial_name(target / "probe.png")  # writability check
         probe.unlink()
         self.k = 0
@@ -338,8 +354,15 @@ class PngSequenceSink(Sink):
 
         final = self.target / self.PATTERN.format(self.k)
         tmp = self.target / f".{final.name}.partial"
-        Image.fromarray(frame, "RGB").save(tmp, format="PNG", compress_level=1)
-        os.replace(tmp, final)
+        try:
+            Image.fromarray(frame, "RGB").save(tmp, format="PNG", compress_level=1)
+            os.replace(tmp, final)
+        except BaseException:
+            try:
+                os.unlink(tmp)  # a full disk must not leave a half-written frame
+            except OSError:
+                pass
+            raise
         self.k += 1
 
 

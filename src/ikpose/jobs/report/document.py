@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from ikpose.core.skeleton import Skeleton
+from ikpose.errors import WriteError
 from ikpose.formats.textio import atomic_write_text
 from ikpose.jobs.report.experiments import CompareConfig
 from ikpose.jobs.report.figures import fig_curves, fig_drag, fig_rotation, fig_singular
@@ -95,7 +96,10 @@ class _Doc:
 def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pictures: bool = True) -> dict:
     """Write figures, ``report.md``, ``report.html`` and ``results.json`` into ``outdir``."""
     outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise WriteError(f"cannot create {outdir}: {exc.strerror or exc}") from None
     keys = res["config"]["methods"]
     labels = res["config"]["labels"]
     effs = list(res["effectors"])

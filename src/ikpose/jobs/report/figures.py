@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ikpose.errors import IkposeError
+from ikpose.formats.textio import atomic_write
 from ikpose.solvers.methods import method_colour
 
 
@@ -32,20 +33,25 @@ def _ls(key):
 
 
 def _save(fig, path):
-    fig.savefig(path, dpi=90, bbox_inches="tight")
+    """The figure as a palette PNG at ``path``, written atomically (a full disk leaves no file)."""
+    import io
+
     import matplotlib.pyplot as plt
 
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
     plt.close(fig)
-    _shrink_png(path)
+    buf.seek(0)
+    q = _shrink_png(buf)
+    atomic_write(path, lambda f: q.save(f, format="PNG", optimize=True))
 
 
-def _shrink_png(path, colors=256):
+def _shrink_png(src, colors=256):
     """Plots are flat colours: a 256-colour palette PNG is a third of the size, unchanged to the eye."""
     from PIL import Image
 
-    with Image.open(path) as im:
-        q = im.convert("RGB").quantize(colors=colors, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
-    q.save(path, optimize=True)
+    with Image.open(src) as im:
+        return im.convert("RGB").quantize(colors=colors, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
 
 
 def fig_curves(res, path):

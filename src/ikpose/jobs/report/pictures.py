@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ikpose.core.fk import forward_kinematics
+from ikpose.formats.textio import atomic_write
 from ikpose.jobs.report.experiments import CompareConfig, base_settings
 from ikpose.solvers.methods import get_method, method_colour
 
@@ -43,7 +44,7 @@ def draw_pictures(skel, res, outdir: Path, config: CompareConfig) -> dict:
         fr.set_grid(skel, pts)
         img = fr.render(solve_panels(plan, plan.solve_frames - 1), cam,
                         grid_y=float(forward_kinematics(skel, skel.rest_pose()).ends[:, 1].min()))
-        Image.fromarray(img).save(outdir / "unreachable.png", optimize=True)
+        atomic_write(outdir / "unreachable.png", lambda f: Image.fromarray(img).save(f, format="PNG", optimize=True))
         files["unreachable"] = "unreachable.png"
     finally:
         fr.release()
@@ -84,7 +85,7 @@ def draw_pictures(skel, res, outdir: Path, config: CompareConfig) -> dict:
         for i, k in enumerate(keys):
             d.rectangle([6, i * sh + sh // 2 - 14, 11, i * sh + sh // 2 + 14], fill=method_colour(k, i))
             d.text((18, i * sh + sh // 2 - 10), labels[k], font=f, fill=(30, 30, 30))
-        im.save(outdir / "strips.png", optimize=True)
+        atomic_write(outdir / "strips.png", lambda f: im.save(f, format="PNG", optimize=True))
         files["strips"] = "strips.png"
     finally:
         fr.release()
