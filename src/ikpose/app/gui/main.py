@@ -19,6 +19,7 @@ import collections
 import ctypes
 import math
 import signal
+import sys
 import time
 from dataclasses import dataclass
 
@@ -38,7 +39,8 @@ from ikpose.app.recording import RecordingController
 from ikpose.app.state import AppState
 from ikpose.app.statefile import write_state
 from ikpose.core.fk import forward_kinematics
-from ikpose.errors import WindowError
+from ikpose.errors import IkposeError, WindowError, WriteError
+from ikpose.formats.textio import atomic_write
 from ikpose.render import SkeletonRenderer, scene
 
 
@@ -77,6 +79,9 @@ class App:
         self._quit = False
         self._written_sig = None
         self._last_write = 0.0
+        self.state_error: str | None = None  # why the last --state-out write failed
+        self._state_reported: str | None = None
+        self.screenshot_error: str | None = None
         self.istate = I.InputState()
         self.rec = RecordingController()
         self._rec_reported = None
@@ -285,8 +290,16 @@ class App:
             hook(self)
         last = self._quit or (self.opt.frames is not None and self.frame_count + 1 >= self.opt.frames)
         if self.opt.screenshot and last:
-            self.save_screenshot(self.opt.screenshot)
+            try:
+                self.save_screenshot(self.opt.screenshot)
+            except IkposeError as exc:
+                self.screenshot_error = str(exc)
+                st.error(f"screenshot: {exc}", time.time())
         self._maybe_write(time.perf_counter())
+        if self.opt.headless:
+            # the null platform's swap does not wait for the frame: without this, Mesa keeps every
+            # frame's queued commands and the buffers they read (+0.6 MB a frame, 2.5 GB in 3000)
+            self.ctx.finish()
         glfw.swap_buffers(self.window)
         self.frame_count += 1
         dt = time.perf_counter() - t0
@@ -313,9 +326,15 @@ class App:
         return np.frombuffer(raw, np.uint8).reshape(fh, fw, 3)[::-1].copy()
 
     def save_screenshot(self, path: str) -> None:
+        """The frame drawn so far to ``path`` (format by suffix, PNG if unknown), atomically;
+        :class:`~ikpose.errors.WriteError` when it cannot be written."""
+        from pathlib import Path
+
         from PIL import Image
 
-        Image.fromarray(self.read_frame()).save(path)
+        frame = self.read_frame()
+        fmt = Image.registered_extensions().get(Path(path).suffix.lower(), "PNG")
+        atomic_write(path, lambda f: Image.fromarray(frame).save(f, format=fmt))
 
     def _target(self, fw: int, fh: int):
         if self.msaa <= 0:
@@ -377,9 +396,17 @@ class App:
                 return
             if sig == self._written_sig and now - self._last_write < 0.5:  # heartbeat twice a second
                 return
-        write_state(self.opt.state_out, self.state, frame_count=self.frame_count)
-        self._written_sig = sig
         self._last_write = now
+        try:
+            write_state(self.opt.state_out, self.state, frame_count=self.frame_count)
+        except IkposeError as exc:  # a full disk, a removed folder: say so once, keep running
+            self.state_error = f"state file: {exc}"
+            if self.state_error != self._state_reported:
+                self.state.error(self.state_error, time.time())
+                self._state_reported = self.state_error
+            return
+        self.state_error = self._state_reported = None
+        self._written_sig = sig
 
     def run(self) -> int:
         old = signal.getsignal(signal.SIGTERM)
@@ -398,6 +425,10 @@ class App:
                 self._maybe_write(time.perf_counter(), force=True)
             finally:
                 self.close()
+        if self.state_error:
+            print(f"ikpose gui: warning: {self.state_error}", file=sys.stderr)
+        if self.screenshot_error:
+            raise WriteError(self.screenshot_error)
         return 0
 
     def close(self) -> None:
