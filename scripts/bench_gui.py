@@ -85,8 +85,8 @@ def main(argv=None) -> int:
     C.frame_all(state)
     t_init = time.perf_counter() - T_PROCESS
     app.run()
-    ft = np.array(app.frame_times[5:])  # skip warm-up frames (shader compile, font atlas)
-    sm = np.array(app.solver_ms[5:])
+    ft = np.array(list(app.frame_times)[5:])  # skip warm-up frames (shader compile, font atlas)
+    sm = np.array(list(app.solver_ms)[5:])
     first = (app.t_start - T_PROCESS) + (app.first_frame_s or 0.0)
     fk = forward_kinematics(skel, state.pose)
     out = {
