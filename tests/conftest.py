@@ -111,3 +111,94 @@ def st(skel):
     s.viewport = (250, 23, 680, 697)
     C.frame_all(s)
     return s
+
+
+# -- full disks and read-only folders (issue 12) -------------------------------------------
+def _mount(*args: str) -> bool:
+    import subprocess
+
+    try:
+        return subprocess.run(["mount", *args], capture_output=True, timeout=10).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+
+
+def _umount(path) -> None:
+    import subprocess
+
+    subprocess.run(["umount", "-l", str(path)], capture_output=True, timeout=10)
+
+
+class FullDisk:
+    """A folder on a full disk, for commands run with :meth:`run` (a subprocess).
+
+    Where this process may mount (root): a 64 KiB tmpfs filled to its last block, so every
+    write fails with ENOSPC, the real thing. Elsewhere: the command runs with its file-size
+    limit (RLIMIT_FSIZE) at 0 and SIGXFSZ ignored, so every write to a file fails (EFBIG),
+    which takes the same paths through the code. ``mode`` says which."""
+
+    def __init__(self, tmp_path: Path):
+        self.dir = tmp_path / "full"
+        self.dir.mkdir()
+        self.mounted = _mount("-t", "tmpfs", "-o", "size=64k", "tmpfs", str(self.dir))
+        self.mode = "tmpfs ENOSPC" if self.mounted else "RLIMIT_FSIZE EFBIG"
+        if self.mounted:
+            filler = self.dir / "filler"
+            try:
+                with open(filler, "wb") as f:
+                    while True:
+                        f.write(b"\0" * 4096)
+                        f.flush()
+            except OSError:
+                pass
+            self.filler = filler
+
+    def free(self) -> None:
+        if self.mounted:
+            (self.dir / "filler").unlink(missing_ok=True)
+
+    def run(self, cmd, **kwargs):
+        import resource
+        import signal
+        import subprocess
+
+        def limit():
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+            resource.setrlimit(resource.RLIMIT_FSIZE, (0, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
+
+        env = dict(os.environ, PYTHONPATH=str(SRC), PYTHONDONTWRITEBYTECODE="1")
+        kwargs.setdefault("timeout", 180)
+        return subprocess.run([str(c) for c in cmd], capture_output=True, text=True, env=env,
+                              preexec_fn=None if self.mounted else limit, **kwargs)
+
+    def files(self) -> list[str]:
+        """What is in the folder now (the filler left out)."""
+        return sorted(p.name for p in self.dir.iterdir() if p.name != "filler")
+
+    def close(self) -> None:
+        if self.mounted:
+            _umount(self.dir)
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    disk = FullDisk(tmp_path)
+    yield disk
+    disk.close()
+
+
+@pytest.fixture
+def readonly_dir(tmp_path):
+    """A folder nobody may write to: chmod 0o555 for an ordinary user; for root (whom modes do
+    not stop) a read-only bind mount of it, skipped where mounting is not permitted."""
+    d = tmp_path / "ro"
+    d.mkdir()
+    if os.geteuid() != 0:
+        d.chmod(0o555)
+        yield d
+        d.chmod(0o755)
+        return
+    if not _mount("--bind", "-o", "ro", str(d), str(d)):
+        pytest.skip("root, and a read-only bind mount is not permitted here")
+    yield d
+    _umount(d)

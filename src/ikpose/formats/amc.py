@@ -61,22 +61,24 @@ def _angle_mask(skel: Skeleton, sl: slice) -> np.ndarray:
 def load_amc(path: str | os.PathLike, skel: Skeleton) -> Motion:
     """Read an AMC file for ``skel``, a piece at a time (memory: the frames' arrays, not the
     text). Raises :class:`AmcError`."""
-    reader, _ = feed_text(path, AmcError, lambda size: AmcReader(skel, str(path), size_hint=size))
-    return _motion(reader)
+    reader, at_end = feed_text(path, AmcError, lambda size: AmcReader(skel, str(path), size_hint=size))
+    return _motion(reader, at_end)
 
 
 def load_amc_frame(path: str | os.PathLike, skel: Skeleton, frame: int | None = None) -> tuple[Motion, Pose, int]:
-    """Read an AMC only as far as frame number ``frame`` (default: the first frame): the
-    frames up to it (a :class:`Motion`, possibly not the whole file), its pose and number.
-    A frame the file does not have is an :class:`IndexError` naming the frames it does have
-    (the whole file is read to say so)."""
+    """Read an AMC only as far as frame number ``frame`` (default: the first frame), keeping
+    no frame before it: ``(motion, pose, number)``, where ``motion`` holds that frame (and
+    maybe a few after it), not the whole file. A frame the file does not have is an
+    :class:`IndexError` naming the frames it does have (the whole file is read to say so)."""
     def reader(size: int) -> AmcReader:
         return AmcReader(skel, str(path), size_hint=size, stop_after=None if frame is None else int(frame),
                          first_only=frame is None)
 
-    r, _ = feed_text(path, AmcError, reader)
-    motion = _motion(r)
-    number = int(motion.frame_numbers[0]) if frame is None else int(frame)
+    r, at_end = feed_text(path, AmcError, reader)
+    motion = _motion(r, at_end)
+    number = r.first_number if frame is None else int(frame)
+    if not (len(motion) and motion.frame_numbers[0] <= number <= motion.frame_numbers[-1]):
+        raise IndexError(f"{path}: no frame {number}; frames run {r.first_number}..{r.last_number}")
     return motion, motion.pose_at(number), number
 
 
@@ -89,8 +91,8 @@ def parse_amc(text: str | bytes, skel: Skeleton, *, path: str = "<string>") -> M
     return _motion(reader)
 
 
-def _motion(reader: AmcReader) -> Motion:
-    numbers, root, dofs = reader.finish()
+def _motion(reader: AmcReader, at_end: bool = True) -> Motion:
+    numbers, root, dofs = reader.finish(at_end)
     return Motion(reader.path, numbers, Pose(root, dofs), reader.degrees, tuple(reader.header), tuple(reader.warnings))
 
 

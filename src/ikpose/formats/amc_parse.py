@@ -81,6 +81,13 @@ class _Rows:
         self.n += k
         return r
 
+    def drop_front(self, k: int) -> None:
+        """Forget the first ``k`` rows."""
+        n = self.n - k
+        self.root[:n] = self.root[k: self.n]
+        self.dofs[:n] = self.dofs[k: self.n]
+        self.n = n
+
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """The rows so far (copied when the arrays are much larger than that)."""
         root, dofs = self.root[: self.n], self.dofs[: self.n]
@@ -134,7 +141,8 @@ class _Template:
 class AmcReader:
     """Reads AMC text fed piece by piece (:meth:`feed`, each piece whole lines but maybe the
     last) into arrays; :meth:`finish` checks the end and returns them. ``stop_after``: stop
-    once frame ``stop_after`` is complete (when the file has it), ignoring the rest;
+    once frame ``stop_after`` is complete (when the file has it), ignoring the rest, and keep
+    no frame before it (memory stays that of one block whichever frame is asked for);
     ``first_only``: stop after the first frame."""
 
     def __init__(self, skel: Skeleton, path: str, *, size_hint: int = 0, stop_after: int | None = None,
@@ -154,7 +162,8 @@ class AmcReader:
         self.buffer = ""  # text not read yet; starts at the start of line self.line
         self.line = 1
         self.consumed = 0  # characters read so far
-        self.first_number: int | None = None
+        self.first_number: int | None = None  # of the file's first frame
+        self.first_kept: int | None = None  # of rows[0]
         self.last_number: int | None = None  # of the newest frame (open or closed)
         self.open = False  # a frame is being read by the line path
         self.frame_line = 0
@@ -171,22 +180,24 @@ class AmcReader:
         self._process(final=False)
         return self.done
 
-    def finish(self) -> tuple[list[int] | np.ndarray, np.ndarray, np.ndarray]:
-        """``(frame numbers (F,), root translations (F, 3), dofs (F, n_dofs))``."""
+    def finish(self, at_end: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(frame numbers (F,), root translations (F, 3), dofs (F, n_dofs))``. ``at_end``:
+        the whole text was fed (False when :meth:`feed` asked to stop)."""
         if not self.done:
             self._process(final=True)
-        if not self.done and self.open and self.last_closed is not None:
+        if at_end and self.open and self.last_closed is not None:
             before = self.last_closed[0]
             now = tuple(self.frame_names)
             if len(now) < len(before) and before[: len(now)] == now:  # cut short: not a pose anyone wrote
-                self.rows.n -= 1
                 self.warnings.append(f"{self.path}:{self.frame_line}: the file ends in frame {self.last_number}, after "
                                      f"{len(now)} of the {len(before)} bones the frame before it lists (cut short?); "
                                      f"that frame is left out")
+                self.rows.n -= 1
+                self.last_number -= 1
         if self.first_number is None:
             raise AmcError(self.path, None, "no frames (empty or truncated AMC file)")
         root, dofs = self.rows.arrays()
-        numbers = np.arange(self.first_number, self.first_number + self.rows.n, dtype=np.int64)
+        numbers = np.arange(self.first_kept, self.first_kept + self.rows.n, dtype=np.int64)
         return numbers, root, dofs
 
     def _process(self, final: bool) -> None:
@@ -200,8 +211,13 @@ class AmcReader:
             self.buffer = self.buffer[cut:]
             self.line += block.count("\n")
             self.consumed += len(block)
-            if self._complete(self.last_number):
-                self.done = True
+            if self.last_number is not None and self._complete(self.last_number + whole_frames):
+                self.done = True  # (a block of whole frames ends with a complete frame)
+            if self.stop_after is not None and self.rows.n > 1:  # frames before the one asked for
+                drop = min(self.rows.n - 1, self.stop_after - self.first_kept)
+                if drop > 0:
+                    self.rows.drop_front(drop)
+                    self.first_kept += drop
 
     def _complete(self, newest: int | None) -> bool:
         """Whether the frame to stop after is complete once frame ``newest`` has begun."""
@@ -348,7 +364,7 @@ class AmcReader:
             return
         self._close_frame()
         if self.first_number is None:
-            self.first_number = number
+            self.first_number = self.first_kept = number
         self.last_number = number
         self.rows.add(1)
         self.open = True
