@@ -15,12 +15,12 @@ from conftest import MOCAP, need_mocap
 from ikpose.errors import AmcError, AsfError, BvhError
 from ikpose.formats import amc_parse
 from ikpose.formats.amc import format_amc, load_amc, load_amc_frame, parse_amc
+from ikpose.formats.amc_parse import AmcReader
 from ikpose.formats.asf import parse_asf
 from ikpose.formats.asf_skeleton import compile_skeleton
 from ikpose.formats.bounds import MAX_COORDINATE
 from ikpose.formats.bvh_parse import parse_bvh, read_bvh
 from ikpose.formats.loading import load_skeleton
-from ikpose.formats.amc_parse import AmcReader
 from ikpose.formats.textio import feed_text, split_lines
 from ikpose.render.meshes import grid_lines
 from test_asf import GOOD

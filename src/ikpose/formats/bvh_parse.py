@@ -9,8 +9,8 @@ import re
 import numpy as np
 
 from ikpose.errors import BvhError
-from ikpose.formats.bvh import _CHANNEL_CANON, MAX_BVH_BYTES, Bvh, BvhJoint
 from ikpose.formats.bounds import MAX_COORDINATE, out_of_range, range_message
+from ikpose.formats.bvh import _CHANNEL_CANON, MAX_BVH_BYTES, Bvh, BvhJoint
 from ikpose.formats.textio import check_regular_file, parse_float
 
 # ---------------------------------------------------------------------------
