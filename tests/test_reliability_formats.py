@@ -164,7 +164,7 @@ def test_bvh_from_a_fifo_is_refused_not_a_hang(tmp_path):
 
 
 # -- item 7: directions normalise without overflow ---------------------------------------------
-@pytest.mark.parametrize("direction,unit", [("1.3e154 0 0", (1, 0, 0)), ("1e308 1e308 0", (0.5**0.5, 0.5**0.5, 0)),
+@pytest.mark.parametrize("direction,unit", [("1.4e154 0 0", (1, 0, 0)), ("1e308 1e308 0", (0.5**0.5, 0.5**0.5, 0)),
                                             ("0 -1e200 0", (0, -1, 0)), ("3e-200 4e-200 0", None)])
 def test_directions_normalise_without_overflow(direction, unit):
     asf = parse_asf(GOOD.replace("direction 1 0 0", f"direction {direction}"), path="d.asf")

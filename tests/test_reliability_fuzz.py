@@ -1,0 +1,210 @@
+"""Issue 12: the attack, kept in the suite. Seeded, grammar-aware mutants of the shared ASF and
+AMC files (:mod:`mutants`) go through ``ikpose info``, ``fk`` and ``solve`` (in-process, through
+``ikpose.cli.main.main``), and mutants of the shared BVH through its reader and FK. Every run
+must exit 0 with finite output (strict JSON, no ``null`` where a number is promised), or 2 with
+exactly one line on stderr naming the file (and, where it names a line, one the file has);
+never a traceback, a numpy overflow warning or a hang (``signal.alarm`` per run). About
+half a minute in all."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import random
+import re
+import signal
+import warnings
+
+import numpy as np
+import pytest
+
+from conftest import AMC_PAIRS, ASF_FILES, MOCAP, need_mocap
+from ikpose.cli.main import main
+from ikpose.errors import BvhError
+from mutants import mutate
+
+#: mutants per seed group; groups are separate tests so that a failure names its seed
+MUTANTS_PER_GROUP = 90
+GROUPS = range(6)
+RUN_SECONDS = 20  # a run taking longer is a hang
+#: JSON keys whose null is the documented "none" (an unlimited side of a joint limit, the
+#: root's parent), not a number gone missing
+NULL_ALLOWED = {"limits_deg", "parent", "warnings"}
+
+
+class Hang(Exception):
+    pass
+
+
+def _alarm(signum, frame):
+    raise Hang()
+
+
+def run_cli(argv: list[str]) -> tuple[object, str, str]:
+    """(exit status | "hang" | "traceback", stdout, stderr) of one in-process run."""
+    out, err = io.StringIO(), io.StringIO()
+    old = signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(RUN_SECONDS)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)  # an overflow is a bug, not a warning
+            try:
+                rc = main(argv)
+            except SystemExit as exc:
+                rc = exc.code
+    except Hang:
+        return "hang", out.getvalue(), err.getvalue()
+    except BaseException as exc:  # noqa: BLE001 - exactly what must never happen
+        import traceback
+
+        return "traceback", out.getvalue(), "".join(traceback.format_exception(exc))
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    return rc, out.getvalue(), err.getvalue()
+
+
+def _strict(text: str):
+    def refuse(name):
+        raise ValueError(f"non-finite JSON constant {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def missing_numbers(obj, key=None) -> list[str]:
+    """Where a JSON value that should be a number is null or not finite."""
+    if key in NULL_ALLOWED:
+        return []
+    if obj is None:
+        return [str(key)]
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return [str(key)]
+    if isinstance(obj, dict):
+        return [m for k, v in obj.items() for m in missing_numbers(v, k)]
+    if isinstance(obj, list):
+        return [m for v in obj for m in missing_numbers(v, key)]
+    return []
+
+
+def check_run(argv, rc, out, err, mutated, n_lines, effector) -> str | None:
+    """Why this run breaks the contract, or None."""
+    if rc in ("hang", "traceback"):
+        return f"{rc}: {err.strip()[-800:]}"
+    if rc == 0:
+        if "--json" in argv:
+            try:
+                bad = missing_numbers(_strict(out))
+            except ValueError as exc:
+                return f"exit 0 with bad JSON: {exc}"
+            if bad:
+                return f"exit 0 with null / non-finite numbers at {sorted(set(bad))[:5]}"
+        elif re.search(r"\bnan\b", out):
+            return "exit 0 with nan in the text"
+        return None
+    if rc != 2:
+        return f"exit {rc}: {err.strip()[-300:]}"
+    lines = err.strip().splitlines()
+    if len(lines) != 1:
+        return f"exit 2 with {len(lines)} lines on stderr: {err.strip()[-500:]}"
+    line = lines[0]
+    if str(mutated) not in line and f"'{effector}'" not in line:
+        return f"exit 2 without naming the file: {line}"
+    m = re.search(re.escape(str(mutated)) + r":(\d+):", line)
+    if m and not 1 <= int(m.group(1)) <= n_lines + 1:
+        return f"exit 2 naming line {m.group(1)} of a {n_lines}-line file: {line}"
+    return None
+
+
+def short_amc(path, frames: int = 10) -> str:
+    """The header and the first ``frames`` frames of an AMC (mutants stay quick to solve)."""
+    text = path.read_bytes().decode("utf-8", "replace")
+    lines = text.split("\n")
+    starts = [i for i, line in enumerate(lines) if line.strip().isdigit()]
+    end = starts[frames] if len(starts) > frames else len(lines)
+    return "\n".join(lines[:end]) + "\n"
+
+
+@pytest.mark.parametrize("group", GROUPS)
+def test_asf_and_amc_mutants_through_info_fk_and_solve(group, tmp_path, capfd):
+    need_mocap()
+    rng = random.Random(1200 + group)
+    pairs = [(MOCAP / a, MOCAP / m) for a, m in AMC_PAIRS]
+    failures = []
+    for k in range(MUTANTS_PER_GROUP):
+        if rng.random() < 0.45:
+            asf, amc = rng.choice(pairs)
+            asf_text, amc_text = None, short_amc(amc)
+            amc_text, what = mutate(amc_text, rng)
+        else:
+            asf = rng.choice(ASF_FILES)
+            asf_text, what = mutate(asf.read_bytes().decode("utf-8", "replace"), rng)
+            amc, amc_text = None, None
+        asf_path = tmp_path / f"m{k}.asf"
+        if asf_text is None:
+            asf_path = asf
+        else:
+            asf_path.write_bytes(asf_text.encode("utf-8", "surrogatepass"))
+        effector = "lhand" if rng.random() < 0.8 else "root"
+        target = [str(rng.choice([-1e1, 5.0, 12.5, -3e0, 0.0])) for _ in range(3)]
+        if amc_text is not None:
+            amc_path = tmp_path / f"m{k}.amc"
+            amc_path.write_bytes(amc_text.encode("utf-8", "surrogatepass"))
+            mutated, n_lines = amc_path, amc_text.count("\n") + 1
+            runs = [["fk", str(asf_path), "--amc", str(amc_path), "--all-frames", "--json"],
+                    ["fk", str(asf_path), "--amc", str(amc_path), "--frame", "3", "--json"],
+                    ["solve", str(asf_path), "--amc", str(amc_path), "--effector", effector, "--target", *target,
+                     "--json", "--max-iterations", "30"]]
+        else:
+            mutated, n_lines = asf_path, asf_text.count("\n") + 1
+            runs = [["info", str(asf_path), "--json"], ["info", str(asf_path)], ["fk", str(asf_path), "--json"],
+                    ["solve", str(asf_path), "--effector", effector, "--target", *target, "--json",
+                     "--solver", rng.choice(["dls", "ccd", "jacobian"]), "--max-iterations", "30"]]
+        for argv in runs:
+            rc, out, err = run_cli(argv)
+            why = check_run(argv, rc, out, err, mutated, n_lines, effector)
+            if why:
+                failures.append(f"seed {1200 + group} mutant {k} ({what}) {' '.join(argv[:1])}: {why}")
+    lapack = [line for line in capfd.readouterr().err.splitlines() if "illegal value" in line]
+    assert not failures, "\n".join(failures[:10])
+    assert not lapack, lapack[:3]  # LAPACK complaining of NaN inputs (written past Python's stderr)
+
+
+def short_bvh(text: str, frames: int = 20) -> str:
+    """The hierarchy and the first ``frames`` motion lines, with the frame count to match."""
+    head, motion = text.split("MOTION", 1)
+    lines = motion.lstrip("\r\n").splitlines()
+    rows = [line for line in lines[2:] if line.strip()][:frames]
+    return head + "MOTION\nFrames: %d\n%s\n" % (len(rows), lines[1]) + "\n".join(rows) + "\n"
+
+
+def test_bvh_mutants_through_the_reader_and_its_fk(tmp_path):
+    m = need_mocap()
+    from ikpose.formats.bvh_fk import bvh_fk
+    from ikpose.formats.bvh_parse import read_bvh
+
+    base = short_bvh((m / "bvh/imusim_16_15.bvh").read_bytes().decode("utf-8", "replace"))
+    rng = random.Random(1212)
+    failures = []
+    for k in range(120):
+        text, what = mutate(base, rng)
+        path = tmp_path / f"m{k}.bvh"
+        path.write_bytes(text.encode("utf-8", "surrogatepass"))
+        old = signal.signal(signal.SIGALRM, _alarm)
+        signal.alarm(RUN_SECONDS)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", RuntimeWarning)
+                bvh = read_bvh(path)
+                pos = np.asarray(bvh_fk(bvh))
+                if not np.isfinite(pos).all():
+                    failures.append(f"mutant {k} ({what}): non-finite positions")
+        except BvhError as exc:
+            if not str(exc).startswith(str(path)):
+                failures.append(f"mutant {k} ({what}): error without the file: {exc}")
+        except BaseException as exc:  # noqa: BLE001
+            failures.append(f"mutant {k} ({what}): {type(exc).__name__}: {exc}")
+        finally:
+            signal.alarm(0)
+            signal.signal(signal.SIGALRM, old)
+    assert not failures, "\n".join(failures[:10])
