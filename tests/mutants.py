@@ -30,10 +30,11 @@ def _numbers(text: str) -> list[re.Match]:
     return list(_NUMBER.finditer(text))
 
 
-def mutate(text: str, rng: random.Random) -> tuple[str, str]:
-    """One mutant of ``text`` and a short description of the edit."""
-    kind = rng.choice(MUTATIONS)
-    return kind(text, rng)
+def mutate(text: str, rng: random.Random, kind: int | None = None) -> tuple[str, str]:
+    """One mutant of ``text`` and a short description of the edit; ``kind`` picks the edit
+    (an index into :data:`MUTATIONS`, taken modulo its length), else a random one."""
+    edit = rng.choice(MUTATIONS) if kind is None else MUTATIONS[kind % len(MUTATIONS)]
+    return edit(text, rng)
 
 
 def _replace_number(text, rng):
@@ -58,9 +59,17 @@ def _scale_numbers(text, rng):
 
 
 def _all_lengths(text, rng):
-    """Every ``length`` (ASF) / every number of a keyword set to one extreme."""
-    word = rng.choice(("length", "direction", "position", "axis", "limits", "root"))
-    value = rng.choice(("1e308", "1e154", "1e51", "1e-320", "0", "1e9", "1e10"))
+    """Every ``length`` (ASF bones and units) set to one extreme."""
+    return _every(text, "length", rng.choice(("1e308", "1e154", "1e51", "1e-320", "0", "1e9", "1e10")))
+
+
+def _all_of_keyword(text, rng):
+    """Every number of a keyword's lines (ASF ``direction``, ``position``...; AMC ``root``) set to one extreme."""
+    word = rng.choice(("direction", "position", "axis", "limits", "root", "orientation"))
+    return _every(text, word, rng.choice(("1e308", "1.4e154", "1e200", "1e-320", "0", "-1e308")))
+
+
+def _every(text, word, value):
     pat = re.compile(rf"(?im)^(\s*{word}\b)([^\n#]*)")
 
     def sub(m):
@@ -184,7 +193,8 @@ def _frame_number(text, rng):
 
 
 MUTATIONS = (
-    _replace_number, _replace_number, _replace_number, _scale_numbers, _all_lengths, _delete_token, _duplicate_token,
+    _replace_number, _replace_number, _replace_number, _scale_numbers, _all_lengths, _all_of_keyword, _delete_token,
+    _duplicate_token,
     _swap_tokens, _delete_line, _duplicate_line, _move_line, _cut, _cut_at_line, _odd_break, _odd_break_in_name,
     _bom, _crlf, _stray_char, _case, _frame_number,
 )

@@ -108,7 +108,7 @@ def check_run(argv, rc, out, err, mutated, n_lines, effector) -> str | None:
     if len(lines) != 1:
         return f"exit 2 with {len(lines)} lines on stderr: {err.strip()[-500:]}"
     line = lines[0]
-    if str(mutated) not in line and f"'{effector}'" not in line:
+    if str(mutated) not in line and effector not in line:  # or an error about the effector or its target
         return f"exit 2 without naming the file: {line}"
     m = re.search(re.escape(str(mutated)) + r":(\d+):", line)
     if m and not 1 <= int(m.group(1)) <= n_lines + 1:
@@ -135,10 +135,10 @@ def test_asf_and_amc_mutants_through_info_fk_and_solve(group, tmp_path, capfd):
         if rng.random() < 0.45:
             asf, amc = rng.choice(pairs)
             asf_text, amc_text = None, short_amc(amc)
-            amc_text, what = mutate(amc_text, rng)
+            amc_text, what = mutate(amc_text, rng, k)  # every kind of edit in every group
         else:
             asf = rng.choice(ASF_FILES)
-            asf_text, what = mutate(asf.read_bytes().decode("utf-8", "replace"), rng)
+            asf_text, what = mutate(asf.read_bytes().decode("utf-8", "replace"), rng, k)
             amc, amc_text = None, None
         asf_path = tmp_path / f"m{k}.asf"
         if asf_text is None:
@@ -157,9 +157,9 @@ def test_asf_and_amc_mutants_through_info_fk_and_solve(group, tmp_path, capfd):
                      "--json", "--max-iterations", "30"]]
         else:
             mutated, n_lines = asf_path, asf_text.count("\n") + 1
-            runs = [["info", str(asf_path), "--json"], ["info", str(asf_path)], ["fk", str(asf_path), "--json"],
-                    ["solve", str(asf_path), "--effector", effector, "--target", *target, "--json",
-                     "--solver", rng.choice(["dls", "ccd", "jacobian"]), "--max-iterations", "30"]]
+            runs = [["info", str(asf_path), "--json"], ["info", str(asf_path)], ["fk", str(asf_path), "--json"]]
+            runs += [["solve", str(asf_path), "--effector", effector, "--target", *target, "--json", "--solver", solver,
+                      "--max-iterations", "30"] for solver in ("dls", rng.choice(["ccd", "jacobian"]))]
         for argv in runs:
             rc, out, err = run_cli(argv)
             why = check_run(argv, rc, out, err, mutated, n_lines, effector)
@@ -187,7 +187,7 @@ def test_bvh_mutants_through_the_reader_and_its_fk(tmp_path):
     rng = random.Random(1212)
     failures = []
     for k in range(120):
-        text, what = mutate(base, rng)
+        text, what = mutate(base, rng, k)
         path = tmp_path / f"m{k}.bvh"
         path.write_bytes(text.encode("utf-8", "surrogatepass"))
         old = signal.signal(signal.SIGALRM, _alarm)
