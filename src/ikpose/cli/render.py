@@ -8,7 +8,7 @@ methods side by side, each labelled with its name, iteration and error.
 Without ``--effector``: plays the ``--amc`` motion (from ``--frame`` if given) to video.
 
 Output by suffix: ``.mp4`` (H.264), ``.gif``, or a directory (PNG sequence). A text progress
-bar goes to stderr. Ctrl+C stops early and still leaves a valid file.
+bar goes to stderr. Ctrl+C or SIGTERM stops early and still leaves a valid file.
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ from ikpose.cli.common import (
     solve_settings,
 )
 from ikpose.core.fk import forward_kinematics
-from ikpose.errors import UsageError
+from ikpose.errors import IkposeError, UsageError
 from ikpose.formats.amc import pose_json, save_amc
 from ikpose.solvers import SOLVERS, Goal, JacobianKind, get_solver, make_problem, pin
 
@@ -52,6 +52,9 @@ def run(args: argparse.Namespace) -> int:
     problem = make_problem(skel, goals, settings)
     result = get_solver(args.solver).solve(problem, pose)
     eff = forward_kinematics(skel, result.pose).ends[int(problem.bones[0])]
+    numbers = [result.error, *result.errors, *result.history, *eff, *result.pose.dofs, *result.pose.root_translation]
+    if not all(math.isfinite(float(v)) for v in numbers):  # never print null for a number, never save it
+        raise IkposeError(f"{skel.path}: the {args.solver} solve gave a non-finite result (please report this file)")
     if args.out is not None:
         save_amc(args.out, skel, result.pose, comment=f"ikpose solve --solver {args.solver}: {args.effector} -> {list(args.target)}")
     if args.json:

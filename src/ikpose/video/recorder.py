@@ -74,7 +74,12 @@ Atomicity and interruption (what is guaranteed):
   (frames still in this process's queue are lost).  On Windows the valid file
   stays at the temporary name.  A hard-killed GIF recording leaves its
   temporary file, which decodes up to its last complete frame, but it is not
-  renamed.
+  renamed; the next recording to the same target removes such leftovers once
+  nothing has written to them for a minute (only ``<stem>.partial-XXXXXXXX<suffix>``
+  files, only in the target's folder).
+* A target that exists and is not a regular file (a device such as
+  ``/dev/null``, a fifo, a socket) is refused with a :class:`RecordError`, never
+  replaced; a symlink is followed (the file it points to gets the recording).
 """
 
 from __future__ import annotations

@@ -33,14 +33,13 @@ from ikpose.app import commands as C
 from ikpose.app import input as I
 from ikpose.app import solving
 from ikpose.app.gui.layout import draw_ui, run_action, view_rect
+from ikpose.app.gui.outputs import StateFileWriter, save_picture
 from ikpose.app.gui.panels.record import next_record_path
 from ikpose.app.gui.ui import FRAME_TIMES_KEPT, UiState
 from ikpose.app.recording import RecordingController
 from ikpose.app.state import AppState
-from ikpose.app.statefile import write_state
 from ikpose.core.fk import forward_kinematics
 from ikpose.errors import IkposeError, WindowError, WriteError
-from ikpose.formats.textio import atomic_write
 from ikpose.render import SkeletonRenderer, scene
 
 
@@ -77,10 +76,7 @@ class App:
         self.first_frame_s: float | None = None
         self.t_start = time.perf_counter()
         self._quit = False
-        self._written_sig = None
-        self._last_write = 0.0
-        self.state_error: str | None = None  # why the last --state-out write failed
-        self._state_reported: str | None = None
+        self.state_file = StateFileWriter(options.state_out)
         self.screenshot_error: str | None = None
         self.istate = I.InputState()
         self.rec = RecordingController()
@@ -326,15 +322,8 @@ class App:
         return np.frombuffer(raw, np.uint8).reshape(fh, fw, 3)[::-1].copy()
 
     def save_screenshot(self, path: str) -> None:
-        """The frame drawn so far to ``path`` (format by suffix, PNG if unknown), atomically;
-        :class:`~ikpose.errors.WriteError` when it cannot be written."""
-        from pathlib import Path
-
-        from PIL import Image
-
-        frame = self.read_frame()
-        fmt = Image.registered_extensions().get(Path(path).suffix.lower(), "PNG")
-        atomic_write(path, lambda f: Image.fromarray(frame).save(f, format=fmt))
+        """The frame drawn so far to ``path`` (:func:`~ikpose.app.gui.outputs.save_picture`)."""
+        save_picture(self.read_frame(), path)
 
     def _target(self, fw: int, fh: int):
         if self.msaa <= 0:
@@ -388,25 +377,8 @@ class App:
                 st.drag is not None)
 
     def _maybe_write(self, now: float, force: bool = False) -> None:
-        if not self.opt.state_out:
-            return
-        sig = self._signature()
-        if not force:
-            if now - self._last_write < 1 / 30:
-                return
-            if sig == self._written_sig and now - self._last_write < 0.5:  # heartbeat twice a second
-                return
-        self._last_write = now
-        try:
-            write_state(self.opt.state_out, self.state, frame_count=self.frame_count)
-        except IkposeError as exc:  # a full disk, a removed folder: say so once, keep running
-            self.state_error = f"state file: {exc}"
-            if self.state_error != self._state_reported:
-                self.state.error(self.state_error, time.time())
-                self._state_reported = self.state_error
-            return
-        self.state_error = self._state_reported = None
-        self._written_sig = sig
+        if self.opt.state_out:
+            self.state_file.maybe_write(self.state, self._signature(), self.frame_count, now, force)
 
     def run(self) -> int:
         old = signal.getsignal(signal.SIGTERM)
@@ -425,8 +397,8 @@ class App:
                 self._maybe_write(time.perf_counter(), force=True)
             finally:
                 self.close()
-        if self.state_error:
-            print(f"ikpose gui: warning: {self.state_error}", file=sys.stderr)
+        if self.state_file.error:
+            print(f"ikpose gui: warning: {self.state_file.error}", file=sys.stderr)
         if self.screenshot_error:
             raise WriteError(self.screenshot_error)
         return 0
