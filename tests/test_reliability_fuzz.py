@@ -165,7 +165,8 @@ def test_asf_and_amc_mutants_through_info_fk_and_solve(group, tmp_path, capfd):
             why = check_run(argv, rc, out, err, mutated, n_lines, effector)
             if why:
                 failures.append(f"seed {1200 + group} mutant {k} ({what}) {' '.join(argv[:1])}: {why}")
-    lapack = [line for line in capfd.readouterr().err.splitlines() if "illegal value" in line]
+    captured = capfd.readouterr()
+    lapack = [line for line in (captured.out + captured.err).splitlines() if "illegal value" in line]
     assert not failures, "\n".join(failures[:10])
     assert not lapack, lapack[:3]  # LAPACK complaining of NaN inputs (written past Python's stderr)
 

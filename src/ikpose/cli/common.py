@@ -79,7 +79,7 @@ class Loaded:
 def load_inputs(args: argparse.Namespace, *, whole_motion: bool = True) -> Loaded:
     """Skeleton (the bundled one when ``args.skeleton`` is None), motion, start pose.
     ``whole_motion=False``: read the AMC only as far as the start frame (``motion`` then holds
-    the frames up to it). The motion's warnings (a frame left out) are kept in
+    that frame and maybe a few after it, not the whole file). The motion's warnings (a frame left out) are kept in
     ``args.warnings``: the command prints them on stderr once it has succeeded (an error
     stays the one line on stderr)."""
     path = args.skeleton if getattr(args, "skeleton", None) is not None else default_skeleton_path()
