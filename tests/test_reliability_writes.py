@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import SRC, need_gl
+from conftest import SRC, need_gl, need_mocap
 from ikpose.errors import RecordError, WriteError
 from ikpose.formats.textio import STALE_SECONDS, atomic_write_bytes, atomic_write_text
 
@@ -164,13 +164,14 @@ def test_the_atomic_writer_on_a_full_disk_leaves_the_old_file_and_no_temporary(f
 
 
 # -- item 13: SIGTERM finishes a render; stale partials are swept ---------------------------
-def test_sigterm_during_a_gif_render_finishes_a_valid_file(tmp_path, default_asf):
+def test_sigterm_during_a_gif_render_finishes_a_valid_file(tmp_path):
+    """A motion played to GIF (535 frames that all differ, about 5 s): SIGTERM part-way."""
     need_gl()
+    m = need_mocap()
     out = tmp_path / "v.gif"
     env = dict(os.environ, PYTHONPATH=str(SRC))
-    cmd = [sys.executable, "-m", "ikpose", "render", default_asf, "--effector", "lhand", "--target", -10, 5, 12,
-           "--solver", "ccd", "--iterations-per-frame", 1, "--max-iterations", 1000, "--hold", 30, "--fps", 20,
-           "--size", "96x64", "--out", out]
+    cmd = [sys.executable, "-m", "ikpose", "render", m / "other/blade_trial1.asf", "--amc", m / "other/blade_trial1.amc",
+           "--fps", 50, "--size", "160x120", "--out", out]
     proc = subprocess.Popen([str(c) for c in cmd],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
@@ -185,7 +186,7 @@ def test_sigterm_during_a_gif_render_finishes_a_valid_file(tmp_path, default_asf
             proc.kill()
     assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
     with Image.open(out) as im:
-        assert im.n_frames > 1
+        assert 1 < im.n_frames < 535
     assert out.read_bytes().endswith(b";")
     assert [p.name for p in tmp_path.iterdir()] == ["v.gif"]
 
