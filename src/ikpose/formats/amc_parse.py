@@ -1,5 +1,7 @@
 """The AMC grammar, read incrementally into preallocated arrays (no Python object per frame).
 
+(A little over 400 lines: one grammar and the two paths that must agree on it, side by side.)
+
 :class:`AmcReader` takes the text in pieces (:func:`~ikpose.formats.textio.feed_text` hands
 them over as the file is read) and keeps only two growing arrays, the root translations
 ``(F, 3)`` and the dof vectors ``(F, n_dofs)``. Two paths read the same grammar:
