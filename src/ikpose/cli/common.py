@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import UsageError
-from ikpose.formats.amc import Motion
+from ikpose.formats.amc import Motion, load_amc_frame
 from ikpose.formats.loading import load_motion, load_skeleton
 from ikpose.formats.resources import default_skeleton_path
 from ikpose.formats.textio import json_dumps
@@ -78,24 +78,39 @@ class Loaded:
     frame: int | None
 
 
-def load_inputs(args: argparse.Namespace) -> Loaded:
+def load_inputs(args: argparse.Namespace, *, whole_motion: bool = True) -> Loaded:
     """Skeleton (the bundled one when ``args.skeleton`` is None), motion, start pose. A BVH
-    skeleton's motion is its own frames (``--amc`` replaces them)."""
+    skeleton's motion is its own frames (``--amc`` replaces them). ``whole_motion=False``:
+    read an AMC only as far as the start frame (``motion`` then holds that frame and maybe a
+    few after it, not the whole file). The motion's warnings (a frame left out) are kept in
+    ``args.warnings``: the command prints them on stderr once it has succeeded (an error stays
+    the one line on stderr)."""
     from ikpose.formats.bvh_skeleton import own_motion
 
     path = args.skeleton if getattr(args, "skeleton", None) is not None else default_skeleton_path()
     skel = load_skeleton(path)
     frame = getattr(args, "frame", None)
     amc = getattr(args, "amc", None)
-    motion = load_motion(amc, skel) if amc is not None else own_motion(skel)
-    if motion is not None and len(motion) == 0 and amc is None:
+    pose = skel.rest_pose()
+    if amc is not None:
+        try:
+            if whole_motion or not str(amc).lower().endswith(".amc"):
+                motion = load_motion(amc, skel)
+                frame = int(motion.frame_numbers[0]) if frame is None else frame
+                pose = motion.pose_at(frame)
+            else:
+                motion, pose, frame = load_amc_frame(amc, skel, frame)
+        except IndexError as exc:
+            raise UsageError(str(exc)) from None
+        args.warnings = list(getattr(motion, "warnings", ()))
+        return Loaded(skel, motion, pose, frame)
+    motion = own_motion(skel)
+    if motion is not None and len(motion) == 0:
         motion = None  # a BVH without frames: its rest pose
     if motion is None and frame is not None:
         raise UsageError("--frame needs --amc (or a .bvh skeleton with frames)")
-    pose = skel.rest_pose()
     if motion is not None:
-        if frame is None:
-            frame = int(motion.frame_numbers[0])
+        frame = int(motion.frame_numbers[0]) if frame is None else frame
         try:
             pose = motion.pose_at(frame)
         except IndexError as exc:
@@ -107,3 +122,10 @@ def print_json(obj) -> None:
     """One line of strict JSON on stdout (non-finite numbers, e.g. unlimited joint limits,
     are ``null``)."""
     sys.stdout.write(json_dumps(obj) + "\n")
+
+
+def check_out(value, option: str = "--out") -> None:
+    """:class:`UsageError` for an empty output path (``--out ""`` would write nothing, or into
+    the current folder)."""
+    if value is not None and not str(value).strip():
+        raise UsageError(f"{option} needs a path, not an empty string")

@@ -9,7 +9,7 @@ Without ``--effector``: plays the ``--amc`` motion, or a ``.bvh`` skeleton's own
 ``--frame`` if given), to video.
 
 Output by suffix: ``.mp4`` (H.264), ``.gif``, or a directory (PNG sequence). A text progress
-bar goes to stderr. Ctrl+C stops early and still leaves a valid file.
+bar goes to stderr. Ctrl+C or SIGTERM stops early and still leaves a valid file.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from ikpose.cli.common import (
     add_motion_arguments,
     add_skeleton_argument,
     add_solve_arguments,
+    check_out,
     load_inputs,
     pinned_bones,
     solve_settings,
@@ -129,8 +130,9 @@ def run(args: argparse.Namespace) -> int:
     solving = check_target_args(args)
     from ikpose.video.recorder import Format
 
+    check_out(args.out)
     Format.for_path(args.out)  # RecordError (exit 2) for an unknown suffix, before any work
-    loaded = load_inputs(args)
+    loaded = load_inputs(args, whole_motion=not solving)
     if not solving and loaded.motion is None:
         raise UsageError("give --effector BONE --target X Y Z to render a solve, or --amc MOTION.amc (or a .bvh "
                          "skeleton) to play a motion")

@@ -18,6 +18,7 @@ from ikpose.cli.common import (
     add_motion_arguments,
     add_skeleton_argument,
     add_solve_arguments,
+    check_out,
     load_inputs,
     pinned_bones,
     print_json,
@@ -54,7 +55,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if not all(math.isfinite(v) for v in args.target):
         raise UsageError(f"--target must be three finite numbers, not {args.target}")
-    loaded = load_inputs(args)
+    check_out(args.out)
+    loaded = load_inputs(args, whole_motion=False)
     skel, pose = loaded.skeleton, loaded.pose
     pins = pinned_bones(args)
     goals = [Goal(args.effector, tuple(args.target))] + [pin(skel, pose, _bone(skel, b)) for b in pins]
@@ -64,7 +66,10 @@ def run(args: argparse.Namespace) -> int:
     problem = make_problem(skel, goals, settings)
     result = get_solver(spec.solver).solve(problem, pose)
     eff = forward_kinematics(skel, result.pose).ends[int(problem.bones[0])]
-    if args.out:
+    numbers = [result.error, *result.errors, *result.history, *eff, *result.pose.dofs, *result.pose.root_translation]
+    if not all(math.isfinite(float(v)) for v in numbers):  # never print null for a number, never save it
+        raise IkposeError(f"{skel.path}: the {spec.key} solve gave a non-finite result (please report this file)")
+    if args.out is not None:
         save_amc(args.out, skel, result.pose,
                  comment=f"ikpose solve --solver {spec.key}: {args.effector} -> {list(args.target)}")
     jacobian = getattr(settings.jacobian, "value", settings.jacobian)
@@ -97,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"  pin {name}: off by {e:.3g}")
             else:
                 print(f"  {type(g).__name__.lower()} {name}: off by {math.degrees(e):.3g} degrees")
-        if args.out:
+        if args.out is not None:
             print(f"wrote {args.out}")
     return 0
 

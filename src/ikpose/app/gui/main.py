@@ -19,6 +19,7 @@ import collections
 import ctypes
 import math
 import signal
+import sys
 import time
 from dataclasses import dataclass
 
@@ -32,13 +33,13 @@ from ikpose.app import commands as C
 from ikpose.app import input as I
 from ikpose.app import solving
 from ikpose.app.gui.layout import draw_ui, run_action, view_rect
+from ikpose.app.gui.outputs import StateFileWriter, save_picture
 from ikpose.app.gui.panels.record import next_record_path
 from ikpose.app.gui.ui import FRAME_TIMES_KEPT, UiState
 from ikpose.app.recording import RecordingController
 from ikpose.app.state import AppState
-from ikpose.app.statefile import write_state
 from ikpose.core.fk import forward_kinematics
-from ikpose.errors import WindowError
+from ikpose.errors import IkposeError, WindowError, WriteError
 from ikpose.render import SkeletonRenderer, scene
 
 
@@ -75,8 +76,8 @@ class App:
         self.first_frame_s: float | None = None
         self.t_start = time.perf_counter()
         self._quit = False
-        self._written_sig = None
-        self._last_write = 0.0
+        self.state_file = StateFileWriter(options.state_out)
+        self.screenshot_error: str | None = None
         self.istate = I.InputState()
         self.rec = RecordingController()
         self._rec_reported = None
@@ -285,8 +286,16 @@ class App:
             hook(self)
         last = self._quit or (self.opt.frames is not None and self.frame_count + 1 >= self.opt.frames)
         if self.opt.screenshot and last:
-            self.save_screenshot(self.opt.screenshot)
+            try:
+                self.save_screenshot(self.opt.screenshot)
+            except IkposeError as exc:
+                self.screenshot_error = str(exc)
+                st.error(f"screenshot: {exc}", time.time())
         self._maybe_write(time.perf_counter())
+        if self.opt.headless:
+            # the null platform's swap does not wait for the frame: without this, Mesa keeps every
+            # frame's queued commands and the buffers they read (+0.6 MB a frame, 2.5 GB in 3000)
+            self.ctx.finish()
         glfw.swap_buffers(self.window)
         self.frame_count += 1
         dt = time.perf_counter() - t0
@@ -313,9 +322,8 @@ class App:
         return np.frombuffer(raw, np.uint8).reshape(fh, fw, 3)[::-1].copy()
 
     def save_screenshot(self, path: str) -> None:
-        from PIL import Image
-
-        Image.fromarray(self.read_frame()).save(path)
+        """The frame drawn so far to ``path`` (:func:`~ikpose.app.gui.outputs.save_picture`)."""
+        save_picture(self.read_frame(), path)
 
     def _target(self, fw: int, fh: int):
         if self.msaa <= 0:
@@ -369,17 +377,8 @@ class App:
                 st.drag is not None)
 
     def _maybe_write(self, now: float, force: bool = False) -> None:
-        if not self.opt.state_out:
-            return
-        sig = self._signature()
-        if not force:
-            if now - self._last_write < 1 / 30:
-                return
-            if sig == self._written_sig and now - self._last_write < 0.5:  # heartbeat twice a second
-                return
-        write_state(self.opt.state_out, self.state, frame_count=self.frame_count)
-        self._written_sig = sig
-        self._last_write = now
+        if self.opt.state_out:
+            self.state_file.maybe_write(self.state, self._signature(), self.frame_count, now, force)
 
     def run(self) -> int:
         old = signal.getsignal(signal.SIGTERM)
@@ -398,6 +397,10 @@ class App:
                 self._maybe_write(time.perf_counter(), force=True)
             finally:
                 self.close()
+        if self.state_file.error:
+            print(f"ikpose gui: warning: {self.state_file.error}", file=sys.stderr)
+        if self.screenshot_error:
+            raise WriteError(self.screenshot_error)
         return 0
 
     def close(self) -> None:
