@@ -31,6 +31,8 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[test]"
+# compile the solver kernels once (numba caches them on disk: later starts load them in a blink)
+.venv/bin/python -m ikpose.solvers.warmup
 if command -v blender >/dev/null 2>&1; then
   if ! timeout 120 blender -b --factory-startup --python-expr "import bpy" >/dev/null 2>&1; then
     echo "setup: warning: blender is installed but does not start headless (blender -b); the Blender tests will fail" >&2

@@ -16,7 +16,7 @@ import numpy as np
 
 from ikpose.app.state import AppState, Mode, SolveStats
 from ikpose.errors import IkposeError
-from ikpose.solvers import IKProblem, IKSettings, get_solver
+from ikpose.solvers import IKProblem, IKSettings, get_solver, warmup
 from ikpose.solvers.methods import Method, get_method
 
 _SOLVER_CACHE: dict = {}
@@ -104,6 +104,8 @@ def advance(state: AppState, now: float = 0.0, *, budget_ms: float | None = None
 
     ``budget_ms`` overrides ``state.budget_ms`` for converge mode; while recording the app
     passes ``inf`` so each frame's work is set by iterations, not by machine speed."""
+    if not warmup.ready():
+        return False  # the kernels are still compiling (first run): solve once they are ready
     if state.compare.enabled:
         return _advance_compare(state, now, budget_ms=budget_ms)
     if not state.solve_pending or not state.goals:

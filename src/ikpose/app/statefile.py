@@ -33,6 +33,7 @@ from ikpose.app.view import bone_pixels, view_rects
 from ikpose.errors import IkposeError
 from ikpose.formats.amc import pose_json
 from ikpose.formats.textio import atomic_write_text, json_dumps
+from ikpose.solvers import warmup
 from ikpose.solvers.methods import get_method
 
 
@@ -94,6 +95,7 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
         "frame": state.frame,
         "messages": [m.text for m in state.messages[-5:]],
         "fps": _plain(state.fps),
+        "solvers_ready": warmup.ready(),
         "frame_count": int(frame_count),
         "version": int(state.version),
     }

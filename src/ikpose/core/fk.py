@@ -16,6 +16,8 @@ solvers run): one pose in a few microseconds, a motion's frames in parallel.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
@@ -23,8 +25,12 @@ import numpy as np
 from ikpose.core import kernels as K
 from ikpose.core.skeleton import DofKind, Pose, Skeleton
 
-#: frames per call of the parallel kernel (bounds the temporary memory of huge motions)
+#: frames per call of the kernel
 CHUNK = 65536
+try:
+    _THREADS = max(1, len(os.sched_getaffinity(0)))
+except (AttributeError, OSError):
+    _THREADS = max(1, os.cpu_count() or 1)
 
 
 class FKResult(NamedTuple):
@@ -70,9 +76,17 @@ def forward_kinematics(skel: Skeleton, pose: Pose) -> FKResult:
     R = np.empty((n, nb, 3, 3))
     S = np.empty((n, nb, 3))
     E = np.empty((n, nb, 3))
-    for a in range(0, n, CHUNK):
-        b = min(n, a + CHUNK)
-        K.fk_many(ints, floats, Q[a:b], skel.n_dofs, R[a:b], S[a:b], E[a:b])
+    cuts = list(range(0, n, CHUNK)) + [n]
+    jobs = [(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
+    if n >= 4 * _THREADS and _THREADS > 1:  # the kernel releases the GIL: one slice per core
+        step = -(-n // _THREADS)
+        jobs = [(a, min(n, a + step)) for a in range(0, n, step)]
+        with ThreadPoolExecutor(_THREADS) as pool:
+            list(pool.map(lambda ab: K.fk_many(ints, floats, Q[ab[0]:ab[1]], skel.n_dofs, R[ab[0]:ab[1]],
+                                                S[ab[0]:ab[1]], E[ab[0]:ab[1]]), jobs))
+    else:
+        for a, b in jobs:
+            K.fk_many(ints, floats, Q[a:b], skel.n_dofs, R[a:b], S[a:b], E[a:b])
     return FKResult(R.reshape(batch + (nb, 3, 3)), S.reshape(batch + (nb, 3)), E.reshape(batch + (nb, 3)))
 
 

@@ -23,7 +23,7 @@ is not a dof; its three "axes" are the world axes (entries ``n_dofs .. n_dofs + 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 #: column layout of the packed arrays
 I_PARENT, I_SLOT, I_TRANS, I_LEN = 0, 1, 4, 7
@@ -128,11 +128,12 @@ def fk_pose(ints, floats, q, n_dofs, R, SE, AP):
     fk_bones(ints, floats, order, q, n_dofs, R, SE[0], SE[1], AP[0], AP[1])
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def fk_many(ints, floats, Q, n_dofs, R, S, E):
-    """FK of every bone for many states ``Q (B, n_dofs + 3)`` in parallel:
-    ``R (B, n_bones, 3, 3)``, ``S``, ``E (B, n_bones, 3)`` (a motion's frames, a batch)."""
+    """FK of every bone for many states ``Q (B, n_dofs + 3)``: ``R (B, n_bones, 3, 3)``,
+    ``S``, ``E (B, n_bones, 3)`` (a motion's frames, a batch). It releases the GIL, so
+    threads run slices in parallel (:func:`ikpose.core.fk.forward_kinematics`)."""
     order = np.arange(ints.shape[0])
     none = np.empty((0, 3))
-    for f in prange(Q.shape[0]):
+    for f in range(Q.shape[0]):
         fk_bones(ints, floats, order, Q[f], n_dofs, R[f], S[f], E[f], none, none)

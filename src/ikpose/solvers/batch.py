@@ -1,10 +1,12 @@
 """Solve many independent targets at once: the same compiled kernel as :meth:`Solver.solve`,
-run over the batch in parallel (numba ``prange``), so a batch gives exactly the poses the
-serial solver gives item by item."""
+run over slices of the batch on one thread per core (the kernel releases the GIL), so a
+batch gives exactly the poses the serial solver gives item by item."""
 
 from __future__ import annotations
 
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
@@ -13,6 +15,14 @@ from ikpose.core.skeleton import Pose
 from ikpose.errors import IKInputError
 from ikpose.solvers.kernels import layout as L
 from ikpose.solvers.problem import IKProblem
+
+
+def threads() -> int:
+    """Threads a batch uses: the cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
 
 
 class BatchResult(NamedTuple):
@@ -61,8 +71,19 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     errs = np.zeros((B, model.n_terms))
     iters = np.zeros(B, dtype=np.int64)
     reasons = np.zeros(B, dtype=np.int64)
-    run_many(model.ib, model.fb, t_f, solver.config(problem), Q, int(problem.settings.max_iterations), errs, iters,
-             reasons)
+    cfg = solver.config(problem)
+    budget = int(problem.settings.max_iterations)
+    n_threads = min(threads(), max(1, B // 8))
+
+    def part(a: int, b: int) -> None:
+        run_many(model.ib, model.fb, t_f[a:b], cfg, Q[a:b], budget, errs[a:b], iters[a:b], reasons[a:b])
+
+    if n_threads <= 1:
+        part(0, B)
+    else:  # the kernel releases the GIL: one slice per core
+        cuts = np.linspace(0, B, n_threads + 1).astype(int)
+        with ThreadPoolExecutor(n_threads) as pool:
+            list(pool.map(lambda ab: part(*ab), zip(cuts[:-1], cuts[1:])))
     d = errs[:, problem.position_terms]
     err = d.max(axis=1) if g else np.zeros(B)
     nd = problem.skeleton.n_dofs

@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 _READY = threading.Event()
+_STARTED: list = []
 _LOCK = threading.Lock()
 _ERROR: list[BaseException] = []
 
@@ -61,7 +62,8 @@ def _tiny_skeleton():
 
 
 def warm_up() -> float:
-    """Run every kernel once on a tiny problem; returns the seconds it took."""
+    """Run every kernel a solve, a batch or FK uses once, on a tiny problem; returns the
+    seconds it took. (The evaluation entry points for tests and tools compile on first use.)"""
     from ikpose.core.fk import forward_kinematics
     from ikpose.core.skeleton import Pose
     from ikpose.solvers import Aim, Goal, IKProblem, IKSettings, Orientation, Pole, Posture, solve_batch
@@ -81,16 +83,16 @@ def warm_up() -> float:
             solver = method_solver(m.key)
             p = prob if all(isinstance(g, solver.supports) for g in prob.goals) else simple
             solver.solve(p, pose)
-        prob.model.jacobian(prob.state(pose))
-        prob.model.numeric_jacobian(prob.state(pose), 1e-6)
         solve_batch(simple, np.zeros((2, 1, 3)), pose)
     _READY.set()
     return time.perf_counter() - t0
 
 
 def ready() -> bool:
-    """Every kernel is compiled (or loaded) in this process."""
-    return _READY.is_set()
+    """No background warm-up is still compiling (False only between
+    :func:`start_in_background` and the end of its work; a caller that never started one
+    compiles on first use)."""
+    return not _STARTED or _READY.is_set()
 
 
 def failed() -> BaseException | None:
@@ -107,6 +109,7 @@ def start_in_background() -> threading.Thread:
             _ERROR.append(exc)
             _READY.set()
 
+    _STARTED.append(True)
     t = threading.Thread(target=work, name="ikpose-warmup", daemon=True)
     t.start()
     return t

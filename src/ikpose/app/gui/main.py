@@ -41,6 +41,7 @@ from ikpose.app.state import AppState
 from ikpose.core.fk import forward_kinematics
 from ikpose.errors import IkposeError, WindowError, WriteError
 from ikpose.render import SkeletonRenderer, scene
+from ikpose.solvers import warmup
 
 
 @dataclass
@@ -82,6 +83,9 @@ class App:
         self.rec = RecordingController()
         self._rec_reported = None
         self._init_window()
+        # the solver kernels load from numba's cache in a fraction of a second, or compile
+        # (about half a minute, first run only) on a thread while the window shows a notice
+        warmup.start_in_background().join(timeout=3.0)
         self.ui = UiState.for_state(state, self.rec)
         self.ui.font_bold = self.font_bold
         self.ui.frame_ms = self.frame_times

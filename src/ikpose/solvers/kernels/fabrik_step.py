@@ -238,10 +238,25 @@ def fabrik_iterate(P, t_f, cfg, q, buf, node_bone, node_term, node_parent, node_
                 vecs[nv, 3 + i] = seg[c] * u[i]
             wts[nv] = node_w[c]
             nv += 1
+        n_children = nv
+        # the grandchildren too, at half weight and their current distance: that is what sets
+        # this joint's twist, the plane a hinge below it (a knee, an elbow) bends in
+        for c in range(N):
+            if node_parent[c] < 0 or node_parent[node_parent[c]] != k or node_parent[c] == k:
+                continue
+            _point(node_bone, node_term, t_i, S, E, c, cur)
+            dist = np.sqrt((cur[0] - S[b, 0]) ** 2 + (cur[1] - S[b, 1]) ** 2 + (cur[2] - S[b, 2]) ** 2)
+            if not _unit_towards(S[b], Xn[c], u):
+                continue
+            for i in range(3):
+                vecs[nv, i] = cur[i] - S[b, i]
+                vecs[nv, 3 + i] = dist * u[i]
+            wts[nv] = 0.5 * node_w[c]
+            nv += 1
         ow = 0.0
         # a pivot whose dofs only twist its segment (every axis along it: a wrist's twist) cannot
         # be set by positions; it turns for the orientation goals below it
-        twist = nv == 1
+        twist = n_children == 1
         if twist:
             sl = np.sqrt(vecs[0, 0] ** 2 + vecs[0, 1] ** 2 + vecs[0, 2] ** 2)
             for kslot in range(3):

@@ -20,7 +20,7 @@ a stall when the pose is a stationary point of the objective.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ikpose.solvers.kernels.bundle import unpack
 from ikpose.solvers.kernels.ccd_step import ccd_sweep
@@ -134,15 +134,16 @@ def _nudge(P, q, seed, angle):
 
 @njit(cache=True)
 def _perturb(P, cfg, q, seed):
-    """A restart point: every unknown halfway toward a seeded random value in its range
-    (+-0.5 rad, or +-0.05 height for the root translation, where unlimited)."""
+    """A restart point: every limited unknown at a seeded random value in its range (a fresh
+    start, not a small shake: a stall short of a reachable target is a local minimum among
+    the limits), unlimited ones moved by up to +-0.5 rad (+-0.05 height for the root)."""
     unk, unk_kind, uscale, lo, hi = P[5], P[7], P[8], P[9], P[10]
     s = np.uint64(seed) * _GOLDEN
     for j in range(unk.shape[0]):
         s, u = _uniform(s)
         x = q[unk[j]] / uscale[j]
         if np.isfinite(lo[j]) and np.isfinite(hi[j]):
-            xn = x + 0.5 * (lo[j] + u * (hi[j] - lo[j]) - x)
+            xn = lo[j] + u * (hi[j] - lo[j])
         else:
             span = 0.05 * cfg[C_HEIGHT] / uscale[j] if unk_kind[j] == U_ROOT else 0.5
             xn = x + span * (2.0 * u - 1.0)
@@ -314,13 +315,14 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
     return done
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def run_many(ib, fb, t_f_all, cfg, Q, budget, errs_all, iters, reasons):
-    """:func:`run` for many independent problems in parallel: item ``k`` solves ``t_f_all[k]``
-    from ``Q[k]`` (updated in place) with a fresh state; term errors, iterations and stop
-    reasons come back per item."""
+    """:func:`run` for many independent problems: item ``k`` solves ``t_f_all[k]`` from
+    ``Q[k]`` (updated in place) with a fresh state; term errors, iterations and stop reasons
+    come back per item. It releases the GIL, so threads run slices of a batch in parallel
+    (:func:`ikpose.solvers.batch.solve_batch`)."""
     P, ccd_order, fab = unpack(ib, fb)
-    for k in prange(Q.shape[0]):
+    for k in range(Q.shape[0]):
         st = np.zeros(N_ST)
         best = Q[k].copy()
         hist = np.empty(budget + 1)

@@ -12,6 +12,7 @@ from ikpose.app.gui.ui import UiState
 from ikpose.app.gui.widgets import STATUS_SECONDS, fmt_err, fmt_ms, heading, method_label, u32
 from ikpose.app.state import AppState, Mode
 from ikpose.render.scene import DEFAULT_STYLE
+from ikpose.solvers import warmup
 
 _BOX = (0.06, 0.065, 0.075)
 
@@ -52,7 +53,7 @@ def _compare_labels(st: AppState, dl) -> None:
 def _status_line(ui: UiState, st: AppState, dl) -> None:
     """The line at the bottom of the view: effector and chain, pins, method, hover, notices."""
     x, y, w, h = st.viewport
-    parts = []
+    parts = [] if warmup.ready() else ["compiling solvers (first run, about half a minute)..."]
     if st.effector:
         cl = st.settings.chain_length
         parts.append(f"effector {st.effector}  |  chain {'to root' if cl is None else cl}")
