@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ikpose.core.memo import per_skeleton
 from ikpose.core.skeleton import Skeleton
 
 #: name hints, lower case; only a tie-breaker when the tree alone is ambiguous
@@ -76,10 +77,70 @@ def limb_chain(skel: Skeleton, bone: int | str) -> np.ndarray:
     return np.asarray(out, dtype=np.int64)
 
 
+#: the chain specs a goal or a handle can name besides a bone count
+CHAIN_SPECS = ("limb", "root")
+
+
+def check_chain_spec(chain, what: str = "chain"):
+    """``chain`` if it is ``"limb"``, ``"root"``, None (the default) or a positive integer
+    (bones with dofs); else ValueError naming ``what``."""
+    if chain is None or (isinstance(chain, str) and chain in CHAIN_SPECS):
+        return chain
+    if isinstance(chain, (int, np.integer)) and not isinstance(chain, bool) and chain >= 1:
+        return int(chain)
+    raise ValueError(f"{what} must be 'limb', 'root' or a bone count >= 1, not {chain!r}")
+
+
+def chain_bones(skel: Skeleton, bone: int | str, chain) -> np.ndarray:
+    """The bones a goal on ``bone`` moves, ``bone`` first: ``"limb"`` its :func:`limb_chain`
+    (the root: itself), ``"root"`` or None every bone up to the root, an integer that many
+    bones with dofs counted from ``bone`` (dof-less bones between them included)."""
+    b = skel.index(bone) if isinstance(bone, str) else int(bone)
+    if chain == "limb":
+        out = limb_chain(skel, b)
+        return out if len(out) else np.asarray([b], dtype=np.int64)
+    path = np.asarray(skel.chain(b), dtype=np.int64)
+    if chain is None or chain == "root":
+        return path
+    start = skel.layout.start
+    has = start[path + 1] > start[path]
+    keep = np.concatenate([[True], np.cumsum(has)[:-1] < int(chain)])
+    return path[keep]
+
+
 def chain_length(skel: Skeleton, chain) -> int:
     """How many bones of ``chain`` have dofs (what ``IKSettings.chain_length`` counts)."""
     start = skel.layout.start
     return int(sum(1 for b in chain if start[int(b) + 1] > start[int(b)]))
+
+
+def limb_segments(skel: Skeleton, limb: Limb) -> tuple[int, int] | None:
+    """``(upper, lower)`` bones of a limb's two segments: ``lower`` is the bend bone
+    (:attr:`Limb.mid`: shin, forearm; its start is the knee or elbow, its end the ankle or
+    wrist), ``upper`` the nearest bone above it with rotation dofs and a length of at least a
+    tenth of ``lower``'s (thigh, upper arm; its start is the hip or shoulder). None when the
+    limb has no such pair (a head, a one-segment branch)."""
+    mid = limb.mid
+    if mid < 0 or mid == limb.effector and skel.lengths[mid] <= 0:
+        return None
+    chain = list(limb.chain)
+    if mid not in chain:
+        return None
+    for b in chain[chain.index(mid) + 1:]:
+        if _rotation_count(skel, b) > 0 and skel.lengths[b] >= 0.1 * skel.lengths[mid]:
+            return int(b), int(mid)
+    return None
+
+
+def limb_of(skel: Skeleton, bone: int | str) -> Limb | None:
+    """The limb whose chain holds ``bone`` at or below its bend bone (a hand, a wrist, a
+    finger, the forearm itself), or None (a bone of the trunk, the upper arm)."""
+    b = skel.index(bone) if isinstance(bone, str) else int(bone)
+    path = set(int(x) for x in skel.chain(b))
+    for limb in _limbs(skel):
+        if limb.mid >= 0 and limb.mid in path and limb.junction in path and limb.junction != b:
+            return limb
+    return None
 
 
 def _subtree_flags(skel: Skeleton, flags: np.ndarray) -> np.ndarray:
@@ -166,7 +227,12 @@ def _side_from_name(name: str, names: frozenset) -> str:
 
 def limbs(skel: Skeleton) -> list[Limb]:
     """Every limb hanging from a junction (see the module docstring), legs first, then arms,
-    then the rest; left before right."""
+    then the rest; left before right (computed once per skeleton: do not modify)."""
+    return list(_limbs(skel))
+
+
+@per_skeleton
+def _limbs(skel: Skeleton) -> tuple[Limb, ...]:
     from ikpose.core.fk import forward_kinematics
 
     junc = junctions(skel)
@@ -209,4 +275,4 @@ def limbs(skel: Skeleton) -> list[Limb]:
     order = {"leg": 0, "arm": 1, "other": 2}
     sides = {"left": 0, "right": 1, "": 2}
     found.sort(key=lambda m: (order[m.kind], sides[m.side], m.effector))
-    return found
+    return tuple(found)

@@ -117,3 +117,9 @@ def matrix_to_euler(r: np.ndarray, order: str | tuple[int, ...]) -> np.ndarray:
         alpha = np.where(locked, alpha_locked, alpha)
         gamma = np.where(locked, 0.0, gamma)
     return np.stack([alpha, beta, gamma], axis=-1)
+
+
+def rotation_angle(r: np.ndarray) -> float:
+    """The angle (radians, 0..pi) of rotation matrix ``r (3, 3)``."""
+    c = (float(np.trace(r)) - 1.0) / 2.0
+    return float(np.arccos(min(1.0, max(-1.0, c))))

@@ -86,18 +86,20 @@ class Solver:
         self.check(problem)
         q = _start_state(problem, pose)
         cont = state is not None and state.problem is problem and state.solver == self.name
+        model = problem.model
         if cont:
             st = state.kernel.copy()
             best = state.best.copy()
             history = list(state.history)
+            fb = state.fb if state.fb is not None else model.fb
         else:
             st = np.zeros(L.N_ST)
             best = q.copy()
             history = []
-        model = problem.model
+            fb = model.posture_ref_fb(q) if problem.posture_follows_start else model.fb
         hist = np.empty(budget + 1)
         errs = np.empty(model.n_terms)
-        done = run(model.ib, model.fb, model.t_f, self.config(problem), st, q, best, budget, hist, errs)
+        done = run(model.ib, fb, model.t_f, self.config(problem), st, q, best, budget, hist, errs)
         if done < 0:
             raise IKInputError("the start pose has NaN or infinite values")
         if cont:
@@ -108,7 +110,8 @@ class Solver:
             history = hist[:done + 1].tolist()
         error = float(hist[done])
         reason = _REASONS[int(st[L.S_REASON])]
-        new_state = SolveState(problem, self.name, q, history, int(st[L.S_TOTAL]), st, best)
+        new_state = SolveState(problem, self.name, q, history, int(st[L.S_TOTAL]), st, best,
+                               fb if fb is not model.fb else None)
         return SolveResult(
             pose=problem.pose(q),
             converged=reason is StopReason.CONVERGED or error <= problem.tolerance,

@@ -218,6 +218,15 @@ class ChainModel:
         t = self.term_index(term)
         return self.jacobian(q)[self.t_row[t]:self.t_row[t + 1]]
 
+    def posture_ref_fb(self, q: np.ndarray) -> np.ndarray:
+        """A copy of the float blob whose posture reference is the state ``q (n_dofs + 3,)``
+        (the unknowns' values there, in the solver's scaled units)."""
+        n, T, nb = len(self.unknowns), self.n_terms, self.skel.n_bones
+        start = nb * 22 + 4 * n + 2 * T  # sk_f, uscale, lo, hi, t_w, t_tol, p_w: see kernels.bundle
+        fb = self.fb.copy()
+        fb[start:start + n] = np.asarray(q, dtype=float)[self.unknowns] / self.uscale
+        return fb
+
     def with_terms(self, terms: tuple, t_f: np.ndarray) -> "ChainModel":
         """A view of this model with other term data (the same compilation)."""
         view = copy.copy(self)

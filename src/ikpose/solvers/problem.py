@@ -17,6 +17,7 @@ from enum import Enum
 import numpy as np
 
 from ikpose.core.fk import forward_kinematics
+from ikpose.core.limbs import check_chain_spec
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IKInputError, IkposeError
 from ikpose.solvers.goals import PIN_WEIGHT, Goal, GoalTerm, Position, Posture, pin  # noqa: F401  (re-exported)
@@ -39,8 +40,10 @@ class IKSettings:
     Problem (all methods):
       ``max_iterations`` cap for :meth:`Solver.solve`; ``tolerance`` on the distance of every
       position goal (None: ``1e-4 *`` the skeleton's height); ``angle_tolerance`` on every
-      orientation and aim goal (radians); ``chain_length`` bones with dofs per goal, counted
-      from the goal bone (None: to the root); ``root_rotation`` lets the root's own rotation
+      orientation and aim goal (radians); ``chain_length`` the bones each goal moves unless
+      the goal names its own ``chain``: a count of bones with dofs from the goal bone up,
+      ``"limb"`` (up to the nearest junction: :func:`ikpose.core.limbs.limb_chain`) or
+      ``"root"``/None (to the root); ``root_rotation`` lets the root's own rotation
       dofs move (off by default: the root is the character's placement); ``root_translation``
       adds the root position as 3 unknowns (a goal on the root itself turns it on);
       ``locked`` dofs that never move (dof indices, ``"bone.rx"`` names or bone names);
@@ -48,7 +51,9 @@ class IKSettings:
       stalled when the objective has not dropped by more than ``stall_rtol`` (relative) over
       that many iterations; ``restarts``: when a solve stalls short of a target within reach,
       restart up to this many times from a seeded perturbation (the best pose is returned);
-      ``priority``: pins first, the other goals in their null space (Jacobian methods).
+      ``priority``: pins first, the other goals in their null space (Jacobian methods);
+      ``bounds`` ``((dof, low, high), ...)`` narrower ranges for some dofs (index or
+      ``"bone.rx"``, radians), inside the ASF limits (posing keeps knees from hyperextending).
     Jacobian methods:
       ``step`` (alpha) scales each update; ``max_delta`` clamps each goal's error to this
       length (Buss & Kim; None: ``0.25 *`` height); ``max_dtheta`` caps the largest
@@ -62,7 +67,7 @@ class IKSettings:
 
     max_iterations: int = 100
     tolerance: float | None = None
-    chain_length: int | None = None
+    chain_length: int | str | None = None
     root_rotation: bool = False
     root_translation: bool = False
     locked: tuple = ()
@@ -81,6 +86,7 @@ class IKSettings:
     max_angle: float | None = None
     angle_tolerance: float = 1e-3
     priority: bool = False
+    bounds: tuple = ()
 
     def validated(self) -> "IKSettings":
         """Check every value; IKInputError naming the bad one."""
@@ -100,8 +106,10 @@ class IKSettings:
                 bad(f"{name} must be a positive finite number, not {v!r}")
         if not (math.isfinite(self.step) and 0 < self.step <= 1):
             bad(f"step must be in (0, 1], not {self.step!r}")
-        if self.chain_length is not None and (not isinstance(self.chain_length, (int, np.integer)) or self.chain_length < 1):
-            bad(f"chain_length must be an integer >= 1 or None, not {self.chain_length!r}")
+        try:
+            check_chain_spec(self.chain_length, "chain_length")
+        except ValueError as exc:
+            bad(str(exc))
         if not isinstance(self.restarts, (int, np.integer)) or self.restarts < 0:
             bad(f"restarts must be an integer >= 0, not {self.restarts!r}")
         if not isinstance(self.stall_window, (int, np.integer)) or not 2 <= self.stall_window <= L.OBJ_RING - 2:
@@ -134,6 +142,29 @@ def _resolve_locked(skel: Skeleton, locked) -> np.ndarray:
         else:
             raise IKInputError(f"locked: cannot read {item!r} as a dof")
     return np.asarray(sorted(set(out)), dtype=np.int64)
+
+
+def _narrow(skel: Skeleton, lim: np.ndarray, unknowns: np.ndarray, bounds) -> None:
+    """Intersect the ``(n, 2)`` limits of ``unknowns`` with ``bounds`` (see IKSettings)."""
+    where = {int(u): j for j, u in enumerate(unknowns)}
+    for item in bounds:
+        try:
+            dof, lo, hi = item
+            lo, hi = float(lo), float(hi)
+        except (TypeError, ValueError):
+            raise IKInputError(f"bounds: expected (dof, low, high), not {item!r}") from None
+        d = dof if isinstance(dof, (int, np.integer)) else skel.dof_index(str(dof))
+        if d is None or not 0 <= int(d) < skel.n_dofs:
+            raise IKInputError(f"bounds: {dof!r} is not a dof of the skeleton")
+        if not lo <= hi:
+            raise IKInputError(f"bounds of {dof}: low {lo} is above high {hi}")
+        j = where.get(int(d))
+        if j is None:
+            continue
+        a, b = max(lim[j, 0], lo), min(lim[j, 1], hi)
+        if a > b:  # outside the file's range: keep the nearest end of it
+            a = b = lim[j, 0] if lo < lim[j, 0] else lim[j, 1]
+        lim[j] = (a, b)
 
 
 def _bone_index(skel: Skeleton, bone, n: int, what: str) -> int:
@@ -217,6 +248,7 @@ class IKProblem:
             bones = tuple(_bone_index(skel, b, n, "bone") for b in g.bones())
             name = skel.names[bones[0]]
             g.check_weight(f"goal {n} ({name})")
+            g.check_chain(f"goal {n} ({name})")
             if g.target_point() is not None:
                 _check_point(g.target_point(), height, f"target of {name}")
             terms.append(g)
@@ -235,14 +267,9 @@ class IKProblem:
         # the unknowns: every term's chain, minus the locked dofs
         chosen: set[int] = set()
         for g, bones in zip(terms, term_bones):
-            if hasattr(g, "chain"):
-                for b in g.chain(skel, bones):
-                    sl = skel.dof_slice(b)
-                    chosen.update(range(sl.start, sl.stop))
-                if settings.chain_length is None:
-                    chosen.update(int(d) for d in skel.chain_dofs(bones[0]))
-            else:
-                chosen.update(int(d) for d in skel.chain_dofs(bones[0], length=settings.chain_length))
+            for b in g.moving_bones(skel, bones, settings.chain_length):
+                sl = skel.dof_slice(int(b))
+                chosen.update(range(sl.start, sl.stop))
         locked = set(_resolve_locked(skel, settings.locked).tolist())
         if not settings.root_rotation:
             locked.update(range(skel.dof_slice(0).start, skel.dof_slice(0).stop))
@@ -290,6 +317,8 @@ class IKProblem:
         lim = np.concatenate([skel.limits, np.full((3, 2), [-math.inf, math.inf])])[unknowns]
         if not settings.limits:
             lim = np.full_like(lim, math.inf) * np.array([-1.0, 1.0])
+        else:
+            _narrow(skel, lim, unknowns, settings.bounds)
         tol = settings.tolerance if settings.tolerance is not None else 1e-4 * height
         t_tol = [settings.angle_tolerance if g.angular else tol for g in terms]
         rows = []
@@ -311,6 +340,10 @@ class IKProblem:
                            posture_w=p_w, posture_ref=p_ref, reach=reach, inner=inner, top=top, pairs=pairs,
                            pair_len=pair_len)
         model.terms = tuple(terms)
+        if posture is not None and posture.reference is not None:
+            ref = posture.reference
+            model.fb = model.posture_ref_fb(np.concatenate([np.asarray(ref.dofs, float).reshape(nd),
+                                                            np.asarray(ref.root_translation, float).reshape(3)]))
         cfg = _cfg(settings, tol, height, rt, soft=posture is not None or any(not g.hard for g in terms))
         for a in (lim,):
             a.setflags(write=False)
@@ -328,6 +361,11 @@ class IKProblem:
         )
 
     # -- derived ---------------------------------------------------------------------------
+    @property
+    def posture_follows_start(self) -> bool:
+        """Whether the posture term pulls toward each solve's start pose (its reference is None)."""
+        return self.posture is not None and self.posture.reference is None
+
     def memo(self, key: str, build):
         """What ``build()`` returns, computed once per compiled problem (shared by the
         :meth:`with_targets` copies of a drag): a method's precomputed plan."""

@@ -33,6 +33,7 @@ class SolveState:
     total_iterations: int
     kernel: np.ndarray = field(default_factory=lambda: np.zeros(0))
     best: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    fb: np.ndarray | None = None  # the problem's float blob with this solve's posture reference, if its own
 
     @property
     def restarts(self) -> int:

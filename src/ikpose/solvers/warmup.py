@@ -5,11 +5,14 @@ kernels on a cold cache, a fraction of a second once they are cached on disk. ``
 runs ``python -m ikpose.solvers.warmup`` after installing, so the cache is warm before
 first use; the GUI calls :func:`start_in_background` and shows "compiling solvers (first
 run)" until :func:`ready` (it never calls a kernel that is still compiling, so the window
-does not freeze).
+does not freeze). A cold compile runs in a child process: LLVM compiling in the GUI's
+process, beside the software OpenGL driver's own LLVM, can abort the process.
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import threading
 import time
 
@@ -84,6 +87,9 @@ def warm_up() -> float:
             p = prob if all(isinstance(g, solver.supports) for g in prob.goals) else simple
             solver.solve(p, pose)
         solve_batch(simple, np.zeros((2, 1, 3)), pose)
+    from ikpose.solvers.kernels import mark_warm
+
+    mark_warm()
     _READY.set()
     return time.perf_counter() - t0
 
@@ -101,9 +107,18 @@ def failed() -> BaseException | None:
 
 
 def start_in_background() -> threading.Thread:
-    """Warm up on a daemon thread (the GUI's first frames need no solver)."""
+    """Warm up on a daemon thread (the GUI's first frames need no solver): a cold cache is
+    filled by a child ``python -m ikpose.solvers.warmup`` first, then the kernels load."""
     def work():
         try:
+            from ikpose.solvers.kernels import cache_is_warm
+
+            if not cache_is_warm():
+                try:
+                    subprocess.run([sys.executable, "-m", "ikpose.solvers.warmup"], stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL, timeout=900, check=False)
+                except (OSError, subprocess.SubprocessError):
+                    pass  # compile here, then
             warm_up()
         except BaseException as exc:  # reported by the app, never raised in a thread
             _ERROR.append(exc)

@@ -84,7 +84,7 @@ class App:
         self._rec_reported = None
         self._init_window()
         # the solver kernels load from numba's cache in a fraction of a second, or compile
-        # (about half a minute, first run only) on a thread while the window shows a notice
+        # (about half a minute, first run only) in a child process while the window shows a notice
         warmup.start_in_background().join(timeout=3.0)
         self.ui = UiState.for_state(state, self.rec)
         self.ui.font_bold = self.font_bold

@@ -24,6 +24,7 @@ class Aim(GoalTerm):
     weight: float = 1.0
     pinned: bool = False
     scale: float | None = None
+    chain: int | str | None = None
 
     kind = AIM
     angular = True

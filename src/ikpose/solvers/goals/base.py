@@ -52,6 +52,23 @@ class GoalTerm:
         """The bones (names or indices) the term reads; the first is its own."""
         return (self.bone,)
 
+    def moving_bones(self, skel, bones: tuple[int, ...], default_chain) -> np.ndarray:
+        """The bones whose dofs this term moves: its ``chain`` (``"limb"``, ``"root"``, a
+        count of bones with dofs; None: ``default_chain``, the settings' ``chain_length``)
+        from its own bone up (:func:`ikpose.core.limbs.chain_bones`)."""
+        from ikpose.core.limbs import chain_bones
+
+        chain = getattr(self, "chain", None)
+        return chain_bones(skel, bones[0], default_chain if chain is None else chain)
+
+    def check_chain(self, name: str) -> None:
+        from ikpose.core.limbs import check_chain_spec
+
+        try:
+            check_chain_spec(getattr(self, "chain", None))
+        except ValueError as exc:
+            raise IKInputError(f"{name}: {exc}") from None
+
     def pack(self, skel, bones: tuple[int, ...], height: float) -> tuple[list[int], list[float]]:
         """The term's row of the kernels' ``t_i``/``t_f`` arrays (see kernels.layout)."""
         raise NotImplementedError

@@ -40,6 +40,7 @@ class Orientation(GoalTerm):
     weight: float = 1.0
     pinned: bool = False
     scale: float | None = None
+    chain: int | str | None = None
 
     kind = ORIENTATION
     angular = True

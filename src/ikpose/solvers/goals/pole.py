@@ -20,8 +20,10 @@ class Pole(GoalTerm):
 
     The residual compares the unit directions, perpendicular to that line, of the middle
     joint and of the pole (times ``scale``, default the limb's length), so it pulls the
-    limb's plane round without asking it to bend more or less. A soft term: it does not
-    gate convergence. The error is the angle between the limb's plane and the pole's.
+    limb's plane round without asking it to bend more or less; the pole's part fades out as
+    the limb straightens (a straight limb has no plane, and a pole never bends it: the
+    preferred angle decides how it starts to fold). A soft term: it does not gate
+    convergence. The error is the angle between the limb's plane and the pole's.
     """
 
     bone: str | int
@@ -44,7 +46,10 @@ class Pole(GoalTerm):
     def with_target_point(self, point) -> "Pole":
         return replace(self, point=as_point(point, "pole point"))
 
-    def chain(self, skel, bones) -> list[int]:
+    def moving_bones(self, skel, bones, default_chain) -> list[int]:
+        return self.limb_bones(skel, bones)
+
+    def limb_bones(self, skel, bones) -> list[int]:
         """Bones from the effector bone up to ``top``, effector first."""
         b = bones[0]
         top = int(skel.parents[b]) if len(bones) < 2 else bones[1]
@@ -55,7 +60,7 @@ class Pole(GoalTerm):
         return path[: path.index(top) + 1]
 
     def pack(self, skel, bones, height):
-        chain = self.chain(skel, bones)  # effector ... top
+        chain = self.limb_bones(skel, bones)  # effector ... top
         top = chain[-1]
         middle = chain[len(chain) // 2] if len(chain) > 2 else top
         length = float(sum(skel.lengths[c] for c in chain))

@@ -14,12 +14,14 @@ from ikpose.solvers.kernels.layout import N_TF, POSITION
 class Position(GoalTerm):
     """Bring the effector point of ``bone`` (its end; the root's: the root position) to
     ``target (3,)`` (raw units, world frame), with least-squares ``weight``. ``pinned`` marks
-    a goal that holds a bone where it is (see :func:`pin`)."""
+    a goal that holds a bone where it is (see :func:`pin`). ``chain`` the bones it moves
+    (``"limb"``, ``"root"`` or a count of bones with dofs; None: ``IKSettings.chain_length``)."""
 
     bone: str | int
     target: tuple[float, float, float]
     weight: float = 1.0
     pinned: bool = False
+    chain: int | str | None = None
 
     kind = POSITION
 

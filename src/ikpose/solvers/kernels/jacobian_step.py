@@ -3,9 +3,14 @@ damping), the truncated-SVD pseudoinverse, and selectively damped least squares 
 2005), with the shared limits model and step control.
 
 The system: rows ``Jw (m, n)`` and residual ``rw (m,)`` of the goal terms (weighted), each
-term's error clamped to ``max_delta`` first (Buss & Kim); a posture term adds the rows
-``sqrt(p_w) (x - ref)`` (identity columns), so every method sees one stacked least-squares
-problem ``min |J dx + r|^2``.
+term's error clamped to ``max_delta`` first (Buss & Kim): every method solves
+``min |J dx + r|^2`` for its primary step. The primary step
+solves the hard terms' rows only. Soft terms (poles) and the posture are secondary
+(Liegeois' gradient projection): the poles' rows are solved in the null space of the hard
+rows, then the posture's step toward its reference pose, weighted by the stiffness, in the
+null space of both, so neither keeps a goal from being reached. A trial is accepted when the
+hard terms' loss drops, or when the hard goals stay met (within their tolerance) and the
+rest of the objective drops.
 
 Limits (one model for every method): unknowns sitting at a bound whose step pushes outward
 are frozen (their column taken out) and the step solved again, once; then every unknown is
@@ -36,21 +41,30 @@ from ikpose.solvers.kernels.layout import (
     M_DLS,
     M_PINV,
     S_LAMBDA,
+    S_MOVE,
     U_ROT,
 )
 from ikpose.solvers.kernels.linalg import eigh_jacobi, solve_spd
 
 GAMMA_MAX = np.pi / 4.0  # SDLS: largest change of any joint in one step
+#: the least damping (x the skeleton height) of the secondary steps' solves: the rows of a
+#: pole, or of a limb near straight, are rank-deficient, and the undamped pseudoinverse has none
+SECONDARY_DAMPING = 1e-3
 
 
 @njit(cache=True)
-def stacked(P, cfg, q, r, J, errs, Js, rs):
-    """Fill ``Js (m + n_post, n)`` and ``rs`` with the clamped goal rows and the posture
-    rows; returns the number of rows used."""
-    t_row, t_w, p_w, p_ref, unk, uscale = P[13], P[12], P[17], P[18], P[5], P[8]
+def split_rows(P, cfg, r, J, Jh, rh, blk, bpin, Jo, ro):
+    """The goal rows, each term's error clamped to ``max_delta``: the hard terms' into
+    ``Jh``/``rh`` (block ``k`` of them is rows ``blk[k]:blk[k + 1]``, ``bpin[k]`` whether it
+    is a pin), the soft terms' (poles) into ``Jo``/``ro``. Returns ``(m_hard, m_soft,
+    n_blocks)``."""
+    t_row, t_w, t_hard, t_pin, unk = P[13], P[12], P[14], P[16], P[5]
     n = unk.shape[0]
     md = cfg[C_MAX_DELTA]
-    m = 0
+    mh = 0
+    mo = 0
+    nb = 0
+    blk[0] = 0
     for t in range(t_row.shape[0] - 1):
         a, b = t_row[t], t_row[t + 1]
         nrm = 0.0
@@ -59,18 +73,180 @@ def stacked(P, cfg, q, r, J, errs, Js, rs):
         nrm = np.sqrt(nrm) / max(t_w[t], 1e-300)  # the unweighted error
         f = 1.0 if nrm <= md else md / nrm
         for i in range(a, b):
-            rs[m] = r[i] * f
-            for j in range(n):
-                Js[m, j] = J[i, j]
-            m += 1
-    for j in range(n):
+            if t_hard[t]:
+                rh[mh] = r[i] * f
+                for j in range(n):
+                    Jh[mh, j] = J[i, j]
+                mh += 1
+            else:
+                ro[mo] = r[i] * f
+                for j in range(n):
+                    Jo[mo, j] = J[i, j]
+                mo += 1
+        if t_hard[t]:
+            bpin[nb] = t_pin[t] != 0
+            nb += 1
+            blk[nb] = mh
+    return mh, mo, nb
+
+
+@njit(cache=True)
+def hard_loss(P, r, huber):
+    """The hard terms' part of :func:`~.evaluate.evaluate`'s objective at residual ``r``."""
+    t_row, t_w, t_hard = P[13], P[12], P[14]
+    f = 0.0
+    for t in range(t_row.shape[0] - 1):
+        if not t_hard[t]:
+            continue
+        x2 = 0.0
+        for i in range(t_row[t], t_row[t + 1]):
+            x2 += r[i] * r[i]
+        d = huber * t_w[t]
+        f += x2 if x2 <= d * d else 2.0 * d * np.sqrt(x2) - d * d
+    return f
+
+
+@njit(cache=True)
+def has_posture(P):
+    p_w = P[17]
+    for j in range(p_w.shape[0]):
         if p_w[j] > 0.0:
-            s = np.sqrt(p_w[j])
-            rs[m] = s * (q[unk[j]] / uscale[j] - p_ref[j])
-            for k in range(n):
-                Js[m, k] = s if k == j else 0.0
-            m += 1
-    return m
+            return True
+    return False
+
+
+@njit(cache=True)
+def _secondary_step(P, cfg, Jh, mh, Jo, ro, mo, n, x, dx1, lam, dx2):
+    """What the soft terms and the posture add to the primary step ``dx1`` without
+    disturbing the hard goals to first order (:func:`_secondary_once`); unknowns it would
+    carry past a bound are left out and it is solved again, once."""
+    lo, hi = P[9], P[10]
+    free = np.ones(n, dtype=np.bool_)
+    _secondary_once(P, cfg, Jh, mh, Jo, ro, mo, n, x, dx1, lam, dx2, free)
+    if cfg[C_LIMITS] <= 0:
+        return
+    again = False
+    for j in range(n):
+        v = x[j] + dx1[j] + dx2[j]
+        if v < lo[j] or v > hi[j]:
+            free[j] = False
+            again = True
+    if again:
+        _secondary_once(P, cfg, Jh, mh, Jo, ro, mo, n, x, dx1, lam, dx2, free)
+
+
+@njit(cache=True)
+def _secondary_once(P, cfg, Jh, mh, Jo, ro, mo, n, x, dx1, lam, dx2, free):
+    """The soft rows solved (damped) in the null space of the hard rows ``Jh[:mh]``, then
+    the posture's step in the null space of both, over the ``free`` unknowns."""
+    lam2 = max(lam, SECONDARY_DAMPING * cfg[C_HEIGHT]) ** 2
+    for j in range(n):
+        dx2[j] = 0.0
+    Jc = np.empty((mh + mo, n))  # the rows the posture must not disturb
+    for i in range(mh):
+        for j in range(n):
+            Jc[i, j] = Jh[i, j] if free[j] else 0.0
+    if mo > 0:
+        JoN = np.empty((mo, n))
+        rr = np.empty(mo)
+        K = np.empty((mh, mh))
+        for i in range(mh):
+            for k in range(i, mh):
+                s = 0.0
+                for j in range(n):
+                    s += Jc[i, j] * Jc[k, j]
+                K[i, k] = s
+                K[k, i] = s
+            K[i, i] += lam2
+        b = np.empty(mh)
+        y = np.zeros(mh)
+        for i in range(mo):
+            for k in range(mh):
+                s = 0.0
+                for j in range(n):
+                    s += Jc[k, j] * Jo[i, j]
+                b[k] = s
+            if mh > 0 and not solve_spd(K, b, mh, y):
+                y[:] = 0.0
+            s = ro[i]
+            for j in range(n):
+                v = Jo[i, j] if free[j] else 0.0
+                for k in range(mh):
+                    v -= y[k] * Jc[k, j]
+                JoN[i, j] = v
+                s += Jo[i, j] * dx1[j]
+            rr[i] = s
+        frozen = np.zeros(n, dtype=np.bool_)
+        for j in range(n):
+            frozen[j] = not free[j]
+        _dls(JoN, rr, mo, n, frozen, max(lam, SECONDARY_DAMPING * cfg[C_HEIGHT]), dx2)
+        for i in range(mo):
+            for j in range(n):
+                Jc[mh + i, j] = Jo[i, j] if free[j] else 0.0
+    if has_posture(P):
+        step = np.zeros(n)
+        both = np.empty(n)
+        for j in range(n):
+            both[j] = dx1[j] + dx2[j]
+        if _posture_step(P, cfg, Jc, mh + mo, n, x, both, lam, step, free):
+            for j in range(n):
+                dx2[j] += step[j]
+
+
+@njit(cache=True)
+def _posture_step(P, cfg, Js, m, n, x, dx1, lam, dx2, free):
+    """The posture's step in the null space of the rows ``Js[:m]`` after the step ``dx1``:
+    ``d = -e + W^-1 J^T (J W^-1 J^T + l^2)^-1 J e`` with ``e = x + dx1 - ref`` (zero where
+    the posture has no weight), ``W`` the stiffness (normalised; weightless unknowns nearly
+    free) and the unknowns not ``free`` left out. Returns False when there is no posture."""
+    p_w, p_ref = P[17], P[18]
+    wmax = 0.0
+    for j in range(n):
+        if p_w[j] > wmax:
+            wmax = p_w[j]
+    if wmax <= 0.0:
+        return False
+    winv = np.zeros(n)
+    e = np.zeros(n)
+    for j in range(n):
+        if not free[j]:
+            continue  # it would go past a bound: the posture does not move it
+        winv[j] = wmax / (p_w[j] + 1e-3 * wmax)
+        if p_w[j] > 0.0:
+            e[j] = x[j] + dx1[j] - p_ref[j]
+    A = np.empty((m, m))
+    b = np.empty(m)
+    for i in range(m):
+        for k in range(i, m):
+            s = 0.0
+            for j in range(n):
+                s += Js[i, j] * winv[j] * Js[k, j]
+            A[i, k] = s
+            A[k, i] = s
+        A[i, i] += max(lam, SECONDARY_DAMPING * cfg[C_HEIGHT]) ** 2
+        s = 0.0
+        for j in range(n):
+            s += Js[i, j] * e[j]
+        b[i] = s
+    mu = np.zeros(m)
+    if m > 0 and not solve_spd(A, b, m, mu):
+        return False
+    for j in range(n):
+        s = 0.0
+        for i in range(m):
+            s += Js[i, j] * mu[i]
+        dx2[j] = -e[j] + winv[j] * s
+    return True
+
+
+@njit(cache=True)
+def _goals_met(P, errs, frac):
+    """Every hard term within ``frac`` of its tolerance."""
+    t_hard, t_tol = P[14], P[15]
+    for t in range(errs.shape[0]):
+        if t_hard[t] and errs[t] > frac * t_tol[t]:
+            return False
+    return True
 
 
 @njit(cache=True)
@@ -216,15 +392,12 @@ def _clamp_max_abs(v, n, d):
 
 
 @njit(cache=True)
-def _sdls(P, Js, rs, m, n, frozen, dx):
+def _sdls(blk, nblk, Js, rs, m, n, frozen, dx):
     """Selectively damped least squares (Buss & Kim 2005): each singular direction's step is
     clamped by ``gamma_i = gamma_max min(1, N_i / M_i)``, where ``N_i`` sums the norms of
     ``u_i``'s blocks (one block per goal term; one per posture row) and ``M_i`` estimates the
     end-effector motion that direction's joint change causes; then the whole step by
-    ``gamma_max``."""
-    t_row = P[13]
-    n_goal_rows = t_row[-1]
-    nt = t_row.shape[0] - 1
+    ``gamma_max``. Blocks: rows ``blk[k]:blk[k + 1]``, ``k < nblk``."""
     kmax = min(m, n)
     sig = np.empty(kmax)
     U = np.empty((m, kmax))
@@ -236,13 +409,11 @@ def _sdls(P, Js, rs, m, n, frozen, dx):
         if frozen[j]:
             continue
         s = 0.0
-        for t in range(nt):
+        for t in range(nblk):
             b2 = 0.0
-            for i in range(t_row[t], t_row[t + 1]):
+            for i in range(blk[t], blk[t + 1]):
                 b2 += Js[i, j] * Js[i, j]
             s += np.sqrt(b2)
-        for i in range(n_goal_rows, m):
-            s += abs(Js[i, j])
         rho[j] = s
     phi = np.empty(n)
     for j in range(n):
@@ -254,13 +425,11 @@ def _sdls(P, Js, rs, m, n, frozen, dx):
         for i in range(m):
             alpha -= U[i, c] * rs[i]
         N = 0.0
-        for t in range(nt):
+        for t in range(nblk):
             b2 = 0.0
-            for i in range(t_row[t], t_row[t + 1]):
+            for i in range(blk[t], blk[t + 1]):
                 b2 += U[i, c] * U[i, c]
             N += np.sqrt(b2)
-        for i in range(n_goal_rows, m):
-            N += abs(U[i, c])
         M = 0.0
         for j in range(n):
             M += abs(V[j, c]) * rho[j]
@@ -275,27 +444,28 @@ def _sdls(P, Js, rs, m, n, frozen, dx):
 
 
 @njit(cache=True)
-def _direction(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
-    if method == M_DLS:
+def _direction(blk, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
+    if m == 0:
+        for j in range(n):
+            dx[j] = 0.0
+    elif method == M_DLS:
         _dls(Js, rs, m, n, frozen, lam, dx)
     elif method == M_PINV:
         _pinv(Js, rs, m, n, frozen, sig2_max, cfg[C_SVD_RCOND], dx)
     else:
-        _sdls(P, Js, rs, m, n, frozen, dx)
+        _sdls(blk, nblk, Js, rs, m, n, frozen, dx)
 
 
 @njit(cache=True)
-def _prioritized(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
-    """Pins first: ``dx1`` solves the pinned terms' rows; the other rows are solved in the
+def _prioritized(blk, bpin, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
+    """Pins first: ``dx1`` solves the pinned blocks' rows; the other rows are solved in the
     null space of the pins' (damped) Jacobian and added."""
-    t_row, t_pin = P[13], P[16]
-    nt = t_row.shape[0] - 1
-    n1 = t_row[0] - t_row[0]  # 0, not a constant to numba (it compiles a version per constant)
-    for t in range(nt):
-        if t_pin[t]:
-            n1 += t_row[t + 1] - t_row[t]
+    n1 = blk[0] - blk[0]  # 0, not a constant to numba (it compiles a version per constant)
+    for t in range(nblk):
+        if bpin[t]:
+            n1 += blk[t + 1] - blk[t]
     if n1 == 0 or n1 == m:
-        _direction(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
+        _direction(blk, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
         return
     J1 = np.zeros((n1, n))
     r1 = np.zeros(n1)
@@ -303,9 +473,9 @@ def _prioritized(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
     r2 = np.zeros(m - n1)
     a = 0
     c = 0
-    for t in range(nt):
-        for i in range(t_row[t], t_row[t + 1]):
-            if t_pin[t]:
+    for t in range(nblk):
+        for i in range(blk[t], blk[t + 1]):
+            if bpin[t]:
                 J1[a] = Js[i]
                 r1[a] = rs[i]
                 a += 1
@@ -313,10 +483,6 @@ def _prioritized(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
                 J2[c] = Js[i]
                 r2[c] = rs[i]
                 c += 1
-    for i in range(t_row[nt], m):  # posture rows: secondary
-        J2[c] = Js[i]
-        r2[c] = rs[i]
-        c += 1
     dx1 = np.zeros(n)
     _dls(J1, r1, n1, n, frozen, max(lam, 1e-6 * cfg[C_HEIGHT]), dx1)
     # projector onto the pins' row space: P1 = J1^T (J1 J1^T + lam^2)^-1 J1 (column by column)
@@ -344,28 +510,30 @@ def _prioritized(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
             s += J2[i, k] * dx1[k]
         r2[i] = s
     dx2 = np.zeros(n)
-    _direction(P, cfg, method, J2N, r2, m - n1, n, frozen, lam, sig2_max, dx2)
+    blk2 = np.zeros(2, dtype=np.int64)
+    blk2[1] = m - n1  # the secondary rows as one block
+    _direction(blk2, 1, cfg, method, J2N, r2, m - n1, n, frozen, lam, sig2_max, dx2)
     for j in range(n):
         dx[j] = dx1[j] + dx2[j]
 
 
 @njit(cache=True)
-def _solve_free(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
+def _solve_free(blk, bpin, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
     if cfg[C_PRIORITY] > 0:
-        _prioritized(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
+        _prioritized(blk, bpin, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
     else:
-        _direction(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
+        _direction(blk, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
 
 
 @njit(cache=True)
-def _limited_direction(P, cfg, method, Js, rs, m, n, x, lam, sig2_max, dx):
+def _limited_direction(P, blk, bpin, nblk, cfg, method, Js, rs, m, n, x, lam, sig2_max, dx):
     """The step within the limits (the active set): unknowns the step would carry past a
     bound are fixed at that bound (those already there and pushing outward stay put), and
     the other unknowns' step is solved again for the error that remains, up to 3 rounds."""
     lo, hi = P[9], P[10]
     frozen = np.zeros(n, dtype=np.bool_)
     fixed = np.zeros(n)
-    _solve_free(P, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
+    _solve_free(blk, bpin, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
     if cfg[C_LIMITS] <= 0:
         return
     r2 = np.empty(m)
@@ -387,7 +555,7 @@ def _limited_direction(P, cfg, method, Js, rs, m, n, x, lam, sig2_max, dx):
                 if frozen[j]:
                     s += Js[i, j] * fixed[j]
             r2[i] = s
-        _solve_free(P, cfg, method, Js, r2, m, n, frozen, lam, sig2_max, dx)
+        _solve_free(blk, bpin, nblk, cfg, method, Js, r2, m, n, frozen, lam, sig2_max, dx)
         for j in range(n):
             if frozen[j]:
                 dx[j] = fixed[j]
@@ -430,9 +598,17 @@ def jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_
         else:
             jacobian_at(P, t_f, q, cur, r, J, errs)
     m_goal = r.shape[0]
-    Js = np.empty((m_goal + n, n))
-    rs = np.empty(m_goal + n)
-    m = stacked(P, cfg, q, r, J, errs, Js, rs)
+    Js = np.empty((m_goal, n))
+    rs = np.empty(m_goal)
+    Jo = np.empty((m_goal, n))
+    ro = np.empty(m_goal)
+    blk = np.empty(P[13].shape[0], dtype=np.int64)
+    bpin = np.empty(P[13].shape[0], dtype=np.bool_)
+    m, mo, nblk = split_rows(P, cfg, r, J, Js, rs, blk, bpin, Jo, ro)
+    fh_cur = hard_loss(P, r, cfg[C_MAX_DELTA])
+    f2_cur = f_cur - fh_cur  # the soft terms' and the posture's part
+    dx2 = np.zeros(n)
+    secondary = mo > 0 or has_posture(P)
     sig2_max = 0.0
     for i in range(m):
         for j in range(n):
@@ -459,7 +635,11 @@ def jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_
                     if (x[j] <= lo[j] + eps and dx[j] < 0) or (x[j] >= hi[j] - eps and dx[j] > 0):
                         dx[j] = 0.0
         else:
-            _limited_direction(P, cfg, method, Js, rs, m, n, x, lam, sig2_max, dx)
+            _limited_direction(P, blk, bpin, nblk, cfg, method, Js, rs, m, n, x, lam, sig2_max, dx)
+            if secondary:
+                _secondary_step(P, cfg, Js, m, Jo, ro, mo, n, x, dx, lam, dx2)
+                for j in range(n):
+                    dx[j] += dx2[j]
         f = cfg[C_STEP] * scale
         for j in range(n):
             dx[j] *= f
@@ -479,11 +659,23 @@ def jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_
                 v = min(max(v, lo[j]), hi[j])
             qn[unk[j]] = v * uscale[j]
         f_new = evaluate(P, t_f, qn, trial, r_t, dummy, errs_t, cfg[C_MAX_DELTA])
-        if f_new <= f_cur and np.isfinite(f_new):
+        fh_new = hard_loss(P, r_t, cfg[C_MAX_DELTA])
+        better = fh_new <= fh_cur or (f_new - fh_new < f2_cur and _goals_met(P, errs_t, 1.0))
+        if better and np.isfinite(f_new):
             if adaptive:
                 st[S_LAMBDA] = max(lam / 3.0, cfg[C_DAMPING_MIN] * cfg[C_HEIGHT])
+            mv = 0.0
+            for j in range(n):
+                d = abs(qn[unk[j]] - q[unk[j]]) / uscale[j]
+                if d > mv:
+                    mv = d
+            st[S_MOVE] = mv
             q[:] = qn
             return f_new, True
+        if secondary:
+            secondary = False  # try the primary step alone before damping it
+            tries -= 1
+            continue
         if adaptive:
             lam = min(lam * 4.0, 1e3 * cfg[C_HEIGHT])
             st[S_LAMBDA] = lam

@@ -63,6 +63,7 @@ S_BEST_ERR = 5  # error of the best pose kept before a restart (inf: none)
 S_REASON = 6
 S_STARTED = 7
 S_NOBJ = 8  # number of objective values recorded
+S_MOVE = 9  # largest change of a (scaled) unknown in the last accepted Jacobian step
 S_OBJ = 16  # objective ring buffer starts here
 OBJ_RING = 64
 N_ST = S_OBJ + OBJ_RING

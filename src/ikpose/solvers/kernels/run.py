@@ -53,6 +53,7 @@ from ikpose.solvers.kernels.layout import (
     M_FABRIK,
     N_ST,
     OBJ_RING,
+    POLE,
     R_CONVERGED,
     R_MAX_ITERATIONS,
     R_RUNNING,
@@ -60,6 +61,7 @@ from ikpose.solvers.kernels.layout import (
     R_UNREACHABLE,
     S_BEST_ERR,
     S_LAMBDA,
+    S_MOVE,
     S_NOBJ,
     S_NUDGES,
     S_OBJ,
@@ -71,6 +73,7 @@ from ikpose.solvers.kernels.layout import (
     U_ROOT,
     U_ROT,
 )
+from ikpose.solvers.kernels.terms import moves_end
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -107,16 +110,51 @@ def _obj(st, back):
     return st[S_OBJ + k % OBJ_RING]
 
 
+#: radians: a step of the soft terms still moving a joint by more than this is not settled
+SETTLE_MOVE = 1e-3
+
+
 @njit(cache=True)
-def _nudge(P, q, seed, angle):
-    """Turn every rotation unknown by ``angle * u`` (u in [0.5, 1], seeded) toward the middle
-    of its range (a random sign where unlimited), at most a quarter of its range."""
+def _restart_mask(P, errs, mask):
+    """``mask[j]``: unknown ``j`` moves a hard term that is not met and no pinned term that
+    is (a restart leaves what holds alone); if no unknown is so, every one that moves an
+    unmet hard term."""
+    unk_bone, unk_kind, anc, t_i, t_hard, t_tol, t_pin = P[6], P[7], P[3], P[11], P[14], P[15], P[16]
+    n = unk_bone.shape[0]
+    found = False
+    for rnd in range(2):
+        for j in range(n):
+            unmet = False
+            holds = False
+            for t in range(t_i.shape[0]):
+                if not t_hard[t]:
+                    continue
+                b = t_i[t, 3] if t_i[t, 0] == POLE else t_i[t, 1]
+                if not moves_end(j, b, unk_bone, unk_kind, anc):
+                    continue
+                if errs[t] > t_tol[t]:
+                    unmet = True
+                elif t_pin[t]:
+                    holds = True
+            mask[j] = unmet and (rnd == 1 or not holds)
+            found = found or mask[j]
+        if found:
+            return
+
+
+@njit(cache=True)
+def _nudge(P, q, seed, angle, errs):
+    """Turn every rotation unknown of the unmet goals (:func:`_restart_mask`) by ``angle *
+    u`` (u in [0.5, 1], seeded) toward the middle of its range (a random sign where
+    unlimited), at most a quarter of its range."""
     unk, unk_kind, lo, hi = P[5], P[7], P[9], P[10]
+    mask = np.zeros(unk.shape[0], dtype=np.bool_)
+    _restart_mask(P, errs, mask)
     s = np.uint64(10000 + seed) * _GOLDEN
     for j in range(unk.shape[0]):
         s, u = _uniform(s)
         s, v = _uniform(s)
-        if unk_kind[j] != U_ROT:
+        if unk_kind[j] != U_ROT or not mask[j]:
             continue
         x = q[unk[j]]
         u = 0.5 + 0.5 * u
@@ -133,14 +171,19 @@ def _nudge(P, q, seed, angle):
 
 
 @njit(cache=True)
-def _perturb(P, cfg, q, seed):
-    """A restart point: every limited unknown at a seeded random value in its range (a fresh
-    start, not a small shake: a stall short of a reachable target is a local minimum among
-    the limits), unlimited ones moved by up to +-0.5 rad (+-0.05 height for the root)."""
+def _perturb(P, cfg, q, seed, errs):
+    """A restart point: every limited unknown of the unmet goals (:func:`_restart_mask`) at
+    a seeded random value in its range (a fresh start, not a small shake: a stall short of a
+    reachable target is a local minimum among the limits), unlimited ones moved by up to
+    +-0.5 rad (+-0.05 height for the root)."""
     unk, unk_kind, uscale, lo, hi = P[5], P[7], P[8], P[9], P[10]
+    mask = np.zeros(unk.shape[0], dtype=np.bool_)
+    _restart_mask(P, errs, mask)
     s = np.uint64(seed) * _GOLDEN
     for j in range(unk.shape[0]):
         s, u = _uniform(s)
+        if not mask[j]:
+            continue
         x = q[unk[j]] / uscale[j]
         if np.isfinite(lo[j]) and np.isfinite(hi[j]):
             xn = lo[j] + u * (hi[j] - lo[j])
@@ -152,27 +195,30 @@ def _perturb(P, cfg, q, seed):
 
 @njit(cache=True)
 def _stationary(P, cfg, q, J, r, rtol):
-    """No small move of the free unknowns lowers the objective: the projected gradient
-    ``J^T r`` (+ posture) is below ``rtol |J|_F |r|``."""
-    unk, uscale, lo, hi, p_w, p_ref = P[5], P[8], P[9], P[10], P[17], P[18]
+    """No small move of the free unknowns lowers the goals' loss: the projected gradient
+    ``J^T r`` of the hard terms' rows is below ``rtol |J|_F |r|`` (poles and the posture are
+    secondary: they do not count)."""
+    unk, uscale, lo, hi = P[5], P[8], P[9], P[10]
     n = unk.shape[0]
     m = r.shape[0]
     g2 = 0.0
     jf = 0.0
     rn = 0.0
+    t_row, t_hard = P[13], P[14]
+    hard_row = np.zeros(m, dtype=np.bool_)
+    for t in range(t_row.shape[0] - 1):
+        for i in range(t_row[t], t_row[t + 1]):
+            hard_row[i] = t_hard[t] != 0
     for i in range(m):
-        rn += r[i] * r[i]
+        if hard_row[i]:
+            rn += r[i] * r[i]
     for j in range(n):
         x = q[unk[j]] / uscale[j]
         g = 0.0
         for i in range(m):
-            g += J[i, j] * r[i]
-            jf += J[i, j] * J[i, j]
-        if p_w[j] > 0:
-            d = x - p_ref[j]
-            g += p_w[j] * d
-            rn += p_w[j] * d * d
-            jf += p_w[j]
+            if hard_row[i]:
+                g += J[i, j] * r[i]
+                jf += J[i, j] * J[i, j]
         if cfg[C_LIMITS] > 0:
             span = hi[j] - lo[j]
             eps = 1e-9 * (span if np.isfinite(span) else 1.0)
@@ -223,7 +269,8 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
         _reset_method(cfg, st)
         st[S_BEST_ERR] = np.inf
         _push_obj(st, f)
-        st[S_REASON] = R_CONVERGED if err <= tol else R_RUNNING
+        # soft terms (poles, a posture) settle even from a pose that meets the goals
+        st[S_REASON] = R_CONVERGED if err <= tol and cfg[C_SETTLE] <= 0 else R_RUNNING
     hist[0] = err
     reason = int(st[S_REASON])
     if reason != R_RUNNING:
@@ -261,7 +308,9 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
         stuck = f >= f_prev * (1.0 - (1e-4 if method == M_CCD or method == M_FABRIK else 1e-9))
         _push_obj(st, f)
         hist[done] = err
-        settling = cfg[C_SETTLE] > 0 and f_prev - f > rtol * f_prev
+        # soft terms settle while the objective drops by rtol, or drops at all with steps that
+        # still move a joint by more than SETTLE_MOVE (a pole's plane turning under a posture)
+        settling = cfg[C_SETTLE] > 0 and (f_prev - f > rtol * f_prev or (f < f_prev and st[S_MOVE] > SETTLE_MOVE))
         converged = err <= tol and not settling
         capped = st[S_TOTAL] >= cfg[C_MAX_ITER]
         singular = False
@@ -280,7 +329,7 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
             reason = R_MAX_ITERATIONS
         elif singular:
             st[S_NUDGES] += 1  # a singular pose: every step is zero; move off it and go on
-            _nudge(P, q, int(st[S_NUDGES]), 0.1)
+            _nudge(P, q, int(st[S_NUDGES]), 0.1, errs)
             _reset_method(cfg, st)
             f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
             j_valid = False
@@ -291,7 +340,7 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
                     st[S_BEST_ERR] = err
                     best_q[:] = q
                 st[S_RESTARTS] += 1
-                _perturb(P, cfg, q, int(st[S_RESTARTS]))
+                _perturb(P, cfg, q, int(st[S_RESTARTS]), errs)
                 _reset_method(cfg, st)
                 f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
                 j_valid = False

@@ -40,6 +40,10 @@ from ikpose.solvers.kernels.layout import (
     U_ROT,
 )
 
+#: a pole's pull fades out over the first few degrees of bend: at a middle-joint offset from
+#: the limb's line of this fraction of its length, it pulls at half strength
+POLE_FADE = 0.03
+
 
 @njit(cache=True)
 def moves_end(j, b, unk_bone, unk_kind, anc):
@@ -277,8 +281,13 @@ def eval_terms(t_i, t_f, t_w, t_row, n_unk, unk, unk_bone, unk_kind, uscale, anc
             up = np.empty(3)
             km = _unit_eps(mperp, eps, um)
             kp = _unit_eps(pperp, eps, up)
+            # the pull fades out as the limb straightens (g: 0 straight, 1 bent a few degrees):
+            # a straight limb has no plane to turn, and must not be bent by its pole
+            m2 = mperp[0] * mperp[0] + mperp[1] * mperp[1] + mperp[2] * mperp[2]
+            e2 = (POLE_FADE * L) ** 2
+            g = m2 / (m2 + e2)
             for i in range(3):
-                r[row + i] = w * L * (um[i] - up[i])
+                r[row + i] = w * L * (um[i] - g * up[i])
             mm = np.sqrt(mperp[0] ** 2 + mperp[1] ** 2 + mperp[2] ** 2)
             pp = np.sqrt(pperp[0] ** 2 + pperp[1] ** 2 + pperp[2] ** 2)
             if mm > 1e-12 and pp > 1e-12:
@@ -324,5 +333,6 @@ def eval_terms(t_i, t_f, t_w, t_row, n_unk, unk, unk_bone, unk_kind, uscale, anc
                     _d_unit_eps(mperp, km, col, c2)
                     _d_perp(qv, dqv, nh, dnh, qn_, tmp2)
                     _d_unit_eps(pperp, kp, tmp2, c3)
+                    dg = 2.0 * e2 * (mperp[0] * col[0] + mperp[1] * col[1] + mperp[2] * col[2]) / ((m2 + e2) ** 2)
                     for i in range(3):
-                        J[row + i, j] = w * L * (c2[i] - c3[i])
+                        J[row + i, j] = w * L * (c2[i] - g * c3[i] - dg * up[i])
