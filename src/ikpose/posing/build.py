@@ -1,0 +1,236 @@
+"""A :class:`~ikpose.posing.handles.Task` turned into a solve: goal terms, settings and the
+start pose, with the posing aids or without them.
+
+The **posing aids** (on by default; the bare methods of the assignment are what is left
+with ``aids=False``):
+
+- *preferred angles*: a straight or backward-bent knee or elbow that has to fold starts at
+  its preferred bend (:func:`ikpose.posing.preferred.seed_bends`), and a knee or elbow with
+  a one-sided range never bends past straight (:func:`no_hyperextension`);
+- *poles*: every leg and arm handle gets a pole where the limb bends now
+  (:func:`ikpose.posing.poles.auto_pole`) unless it has one;
+- *posture*: a pull of every moving dof toward the start pose (the pose when a drag
+  started), weighted by the per-bone stiffness, so what need not move stays put and a drag
+  loop returns the pose to where it began.
+
+A pole the user placed is a control, not an aid: it is used with or without the aids. A
+method that cannot solve a kind of term (CCD and FABRIK: poles and posture) does without
+it, and :attr:`Built.notes` says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.limbs import chain_bones
+from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.errors import IKInputError, IkposeError
+from ikpose.posing.handles import Task
+from ikpose.posing.poles import auto_pole, twisted_pole
+from ikpose.posing.preferred import bend_for, bends, seed_bends
+from ikpose.posing.stiffness import stiffness_per_dof
+from ikpose.solvers.goals import Orientation, Pole, Position, Posture
+from ikpose.solvers.methods import get_method, method_solver
+from ikpose.solvers.problem import IKProblem, IKSettings
+
+
+@dataclass(frozen=True, eq=False)
+class Built:
+    """A task ready to solve: ``problem``, the ``start`` pose (seeded), the ``poles``
+    ``{bone: point (3,)}`` in use (after twist), which bends were ``seeded`` (lower bone
+    names) and ``notes`` (what the method could not use)."""
+
+    problem: IKProblem
+    start: Pose
+    poles: dict
+    seeded: tuple
+    notes: tuple
+    aids: bool
+
+
+def preferred_pose(skel: Skeleton, task: Task) -> Pose | None:
+    """The task's preferred pose: the default one with its ``preferred`` dofs on top (None:
+    the default, nothing set)."""
+    if not task.preferred:
+        return None
+    from ikpose.posing.preferred import default_preferred_pose
+
+    pose = default_preferred_pose(skel)
+    for name, value in task.preferred.items():
+        d = skel.dof_index(name)
+        if d is None:
+            raise IKInputError(f"preferred angle: {name!r} is not a dof of the skeleton (bone.rx ...)")
+        pose.dofs[d] = float(value)
+    return pose
+
+
+def _bone(skel: Skeleton, name: str) -> int:
+    try:
+        return skel.index(name)
+    except IkposeError as exc:
+        raise IKInputError(f"handle {name}: {exc}") from None
+
+
+def no_hyperextension(skel: Skeleton) -> tuple:
+    """IKSettings ``bounds`` that keep every one-sided knee and elbow dof on its bending
+    side (straight at most: never into the few degrees of hyperextension a file allows)."""
+    out = []
+    for bd in bends(skel):
+        if bd.one_sided:
+            for d, v in zip(bd.dofs, bd.preferred):
+                if v > 0:
+                    out.append((int(d), 0.0, float(skel.limits[d, 1])))
+                elif v < 0:
+                    out.append((int(d), float(skel.limits[d, 0]), 0.0))
+    return tuple(out)
+
+
+def task_settings(task: Task, method_key: str, base: IKSettings | None = None, skel: Skeleton | None = None,
+                  *, aids: bool = False) -> IKSettings:
+    """The solve settings of a task: ``base`` with the task's default chain and root motion
+    and the method's own overrides; with the ``aids``, knees and elbows that do not
+    hyperextend (:func:`no_hyperextension`)."""
+    base = base or IKSettings()
+    s = replace(base, chain_length=task.chain, root_translation=task.root.translation,
+                root_rotation=task.root.rotation)
+    if aids and skel is not None:
+        s = replace(s, bounds=tuple(base.bounds) + no_hyperextension(skel))
+    return get_method(method_key).settings(s)
+
+
+def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", *, aids: bool = True,
+               reference: Pose | None = None, base: IKSettings | None = None) -> Built:
+    """Goal terms, settings and start pose of ``task`` from ``pose`` for method
+    ``method_key``; ``reference`` the pose the posture pulls toward (default ``pose``)."""
+    if not task.handles:
+        raise IKInputError("a task needs at least one handle")
+    supports = method_solver(method_key).supports
+    settings = task_settings(task, method_key, base, skel, aids=aids)
+    preferred = preferred_pose(skel, task)
+    goals, poles, notes = [], {}, []
+    pole_bends = {}
+    hips = next((h for h in task.handles if h.target is not None and _bone(skel, h.bone) == 0), None)
+    if hips is not None:
+        # the hips are placed, not solved for (Maya's and Blender's hips control): the root
+        # goes where it is dragged and the other handles solve from there
+        pose = pose.copy()
+        pose.root_translation[:] = hips.target
+        settings = replace(settings, root_translation=False)
+    for h in task.handles:
+        b = _bone(skel, h.bone)
+        chain = h.chain if h.chain is not None else task.chain
+        if h is hips:
+            if h.orientation is not None:
+                goals.append(Orientation(h.bone, h.orientation, h.effective_weight, h.pinned, chain=chain))
+                settings = replace(settings, root_rotation=True)
+            continue
+        if h.target is not None:
+            goals.append(Position(h.bone, h.target, h.effective_weight, h.pinned, chain))
+        if h.orientation is not None:
+            goals.append(Orientation(h.bone, h.orientation, h.effective_weight, h.pinned, chain=chain))
+        bend = bend_for(skel, b)
+        moving = set(int(x) for x in chain_bones(skel, b, chain))
+        if bend is None or not {bend.upper, bend.lower} <= moving:
+            continue
+        point = h.pole
+        if point is None and aids:
+            point = auto_pole(skel, pose, b, preferred)
+        if point is None:
+            continue
+        if Pole not in supports:
+            notes.append(f"{method_key} cannot use poles: the pole of {h.bone} is not used")
+            continue
+        point = twisted_pole(skel, pose, bend, point, h.twist, h.target)
+        poles[h.bone] = point
+        pole_bends[bend.lower] = point
+        goals.append(Pole(skel.names[bend.lower], tuple(float(x) for x in point), skel.names[bend.upper]))
+    if aids and task.posture > 0:
+        if Posture in supports:
+            ref = reference if reference is not None else pose
+            goals.append(Posture(reference=ref, stiffness=stiffness_per_dof(skel, task.stiffness),
+                                 weight=float(task.posture)))
+        else:
+            notes.append(f"{method_key} cannot use a posture pull: bones outside the handles' needs may drift")
+    if not goals:
+        goals.append(Position(skel.names[0], tuple(float(x) for x in pose.root_translation), 1.0, True))
+    problem = IKProblem.build(skel, goals, settings)
+    start, seeded = pose, ()
+    if aids:
+        start, seeded = _seed(skel, pose, problem, preferred, pole_bends)
+    return Built(problem, start, poles, seeded, tuple(dict.fromkeys(notes)), aids)
+
+
+def place_poles(skel: Skeleton, pose: Pose, task: Task) -> Task:
+    """``task`` with every leg and arm handle that has no pole given its default pole
+    (:func:`~ikpose.posing.poles.auto_pole` from ``pose``): placed once, so the poles stay
+    put while the handles move (what the GUI does when a handle is made)."""
+    preferred = preferred_pose(skel, task)
+    out = task
+    for h in task.handles:
+        if h.pole is None:
+            b = _bone(skel, h.bone)
+            chain = h.chain if h.chain is not None else task.chain
+            bend = bend_for(skel, b)
+            if bend is not None and {bend.upper, bend.lower} <= set(int(x) for x in chain_bones(skel, b, chain)):
+                point = auto_pole(skel, pose, b, preferred)
+                if point is not None:
+                    out = out.with_handle(replace(h, pole=tuple(float(x) for x in point)))
+    return out
+
+
+def _seed(skel: Skeleton, pose: Pose, problem: IKProblem, preferred, pole_bends: dict) -> tuple[Pose, tuple]:
+    """Seed the bends that may have to fold: a limb whose lower bone moves, when a goal on
+    it is not met yet, or when the root moves and any goal is not met (hips dragged down
+    with the feet pinned)."""
+    q = problem.state(pose)
+    errs = problem.model.errors(q)
+    tol = problem.tolerance
+    unmet = [t for t, g in enumerate(problem.terms) if isinstance(g, Position) and errs[t] > tol]
+    if not unmet:
+        return pose, ()
+    active = set(int(d) for d in problem.active)
+    root_moves = problem.n_unknowns > len(problem.active) or any(int(skel.layout.bone[d]) == 0 for d in active)
+    unmet_chains = set()
+    for t in unmet:
+        unmet_chains.update(int(x) for x in skel.chain(int(problem.model.term_bones[t][0])))
+    fold = [bd for bd in bends(skel) if set(bd.dofs) & active and (root_moves or bd.lower in unmet_chains)]
+    if not fold:
+        return pose, ()
+    fk = forward_kinematics(skel, pose)
+    sides = {}
+    for lower, point in pole_bends.items():
+        bd = next(b for b in bends(skel) if b.lower == lower)
+        top, end = fk.starts[bd.upper], fk.ends[bd.lower]
+        u = end - top
+        n = float(np.linalg.norm(u))
+        if n > 1e-12:
+            u = u / n
+            off = (np.asarray(point) - top) - ((np.asarray(point) - top) @ u) * u
+            if np.linalg.norm(off) > 1e-9:
+                sides[lower] = off / np.linalg.norm(off)
+    seeded, changed = seed_bends(skel, pose, fold, preferred, sides)
+    return seeded, tuple(skel.names[b] for b in changed)
+
+
+def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", *, aids: bool = True,
+               reference: Pose | None = None, base: IKSettings | None = None):
+    """Build and solve ``task`` from ``pose``: ``(SolveResult, Built)``."""
+    built = build_task(skel, pose, task, method_key, aids=aids, reference=reference, base=base)
+    return method_solver(method_key).solve(built.problem, built.start), built
+
+
+def drag_solve(skel: Skeleton, start: Pose, previous: Pose | None, task: Task, method_key: str = "dls", *,
+               aids: bool = True, base: IKSettings | None = None):
+    """One frame of a drag: ``task`` solved from ``start`` (the pose when the drag began),
+    with the posture pulling toward it, so the pose is a function of where the handles are
+    and a drag that comes back to where it began gives back the pose it began with (nothing
+    drifts, whatever the path). Where that solve falls short, the solve from ``previous``
+    (the last frame's pose) is used if it gets nearer. Returns ``(SolveResult, Built)``."""
+    res, built = solve_task(skel, start, task, method_key, aids=aids, reference=start, base=base)
+    if res.converged or previous is None:
+        return res, built
+    res2, built2 = solve_task(skel, previous, task, method_key, aids=aids, reference=start, base=base)
+    return (res2, built2) if res2.error < res.error else (res, built)
