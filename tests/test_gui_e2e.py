@@ -83,12 +83,28 @@ def settle(path: Path, frames: int = 6, timeout=10.0):
     return read_state(path)
 
 
-def test_drag_switch_undo_screenshot(display, tmp_path):
+def start_app(display, tmp_path, *args):
     env = dict(os.environ, DISPLAY=display, PYTHONPATH=str(ROOT / "src"))
     state_file = tmp_path / "S.json"
     log = open(tmp_path / "app.log", "w")
-    app = subprocess.Popen([sys.executable, "-m", "ikpose", "gui", "--state-out", str(state_file), "--msaa", "0"],
+    app = subprocess.Popen([sys.executable, "-m", "ikpose", "gui", "--state-out", str(state_file), "--msaa", "0", *args],
                            env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT)
+    log.close()
+    return app, env, state_file
+
+
+def stop_app(app, tmp_path):
+    app.terminate()
+    try:
+        rc = app.wait(15)
+    except subprocess.TimeoutExpired:
+        app.kill()
+        rc = None
+    assert rc == 0, (tmp_path / "app.log").read_text()[-3000:]
+
+
+def test_drag_switch_undo_screenshot(display, tmp_path):
+    app, env, state_file = start_app(display, tmp_path)
     try:
         s = read_state(state_file, cond=lambda s: s["frame_count"] >= 0, timeout=30)
         assert s["window"] == [1280, 720]
@@ -154,14 +170,7 @@ def test_drag_switch_undo_screenshot(display, tmp_path):
         assert shot.stat().st_size > 10_000
 
     finally:
-        app.terminate()
-        try:
-            rc = app.wait(15)
-        except subprocess.TimeoutExpired:
-            app.kill()
-            rc = None
-        log.close()
-    assert rc == 0, (tmp_path / "app.log").read_text()[-3000:]
+        stop_app(app, tmp_path)
     # the state file is written on exit too
     assert json.loads(state_file.read_text())["window"] == [1280, 720]
 
@@ -200,3 +209,88 @@ def test_ctrl_r_records_and_ctrl_c_in_the_terminal_leaves_a_valid_video(display,
     assert len(videos) == 1 and not list(tmp_path.glob("*.partial-*")), list(tmp_path.iterdir())
     frames = list(iio.imiter(videos[0]))
     assert len(frames) > 10 and frames[0].shape[0] > 100
+
+
+def test_tab_changes_the_method_and_never_moves_focus_into_a_field(display, tmp_path):
+    """Issue 10: after using the Solver panel, Tab (next solver) then "3" (side view) typed
+    "3" into max iterations. Tab must not reach imgui, and every field keeps its value."""
+    from ikpose.solvers.methods import method_keys
+
+    app, env, state_file = start_app(display, tmp_path)
+    try:
+        s0 = read_state(state_file, cond=lambda s: s["frame_count"] >= 0 and "ui" in s, timeout=30)
+        # pick a solver in the Solver panel as a user does: open the method list and close it
+        # again (the Inspector now has imgui's keyboard focus, on the combo)
+        xdo(env, "mousemove", 1100, 70)
+        time.sleep(0.3)
+        xdo(env, "click", 1)
+        time.sleep(0.4)
+        xdo(env, "click", 1)
+        time.sleep(0.4)
+        vx, vy, vw, vh = s0["viewport"]
+        xdo(env, "mousemove", vx + vw // 2, vy + vh - 60)  # over the view, off the skeleton
+        time.sleep(0.3)
+        xdo(env, "key", "Tab")
+        time.sleep(0.4)
+        xdo(env, "key", "3")
+        time.sleep(0.3)
+        xdo(env, "key", "Return")  # what commits a field being typed into
+        time.sleep(0.4)
+        keys = method_keys()
+        after = keys[(keys.index(s0["method"]) + 1) % len(keys)]
+        read_state(state_file, cond=lambda s: s["method"] == after)
+        time.sleep(0.5)  # a field that took the "3" shows it by now, and the side view is on
+        s = read_state(state_file)
+        assert s["settings"] == s0["settings"]  # max iterations, restarts, tolerance, chain, ...
+        assert s["ui"] == s0["ui"]  # steps per frame, frame number, record fps / iterations / hold, paths
+        assert s["method"] == after and s["goals"] == s0["goals"] == []
+        assert s["bones"]["lhand"]["pixel"] != s0["bones"]["lhand"]["pixel"]  # "3" was the side-view hotkey
+    finally:
+        stop_app(app, tmp_path)
+
+
+def test_click_on_the_hand_from_the_front_then_again_cycles_then_drag(display, tmp_path):
+    """Issue 10: from the front the thumb covered the hand. A click on the hand's middle picks
+    the hand; clicking again at the same spot steps through the bones under it and back; a
+    press there and a drag moves the bone that is selected."""
+    from ikpose.formats.loading import load_skeleton
+    from ikpose.formats.resources import default_skeleton_path
+
+    skel = load_skeleton(default_skeleton_path())
+    parent = skel.names[int(skel.parents[skel.index("lhand")])]
+    app, env, state_file = start_app(display, tmp_path)
+    try:
+        s = read_state(state_file, cond=lambda s: s["frame_count"] >= 0, timeout=30)
+        vx, vy, vw, vh = s["viewport"]
+        xdo(env, "mousemove", vx + vw // 2, vy + vh - 60)
+        time.sleep(0.3)
+        xdo(env, "key", "1")  # front view
+        s = read_state(state_file, cond=lambda t: t["bones"]["lhand"]["pixel"] != s["bones"]["lhand"]["pixel"])
+        mid = (np.array(s["bones"][parent]["pixel"]) + np.array(s["bones"]["lhand"]["pixel"])) / 2
+        x, y = int(round(mid[0])), int(round(mid[1]))
+        xdo(env, "mousemove", x, y)
+        time.sleep(0.3)
+        picked = []
+        for _ in range(6):
+            xdo(env, "click", 1)
+            n = len(picked)
+            s = read_state(state_file, cond=lambda t: t["effector"] is not None and (n == 0 or t["effector"] != picked[-1])
+                           and not t["dragging"])
+            picked.append(s["effector"])
+            if n and picked[-1] == "lhand":
+                break
+        assert picked[0] == "lhand", picked
+        assert picked[1] != "lhand" and picked[-1] == "lhand" and len(picked) > 2, picked  # round and back
+        assert s["goals"] == [] and s["undo"]["undo"] == 0  # clicks change nothing but the selection
+        # press at the same spot and drag: the selected hand moves, no other bone is taken
+        xdo(env, "mousedown", 1)
+        time.sleep(0.2)
+        for k in range(1, 9):
+            xdo(env, "mousemove", x + 5 * k, y - 6 * k)
+            time.sleep(0.05)
+        time.sleep(0.3)
+        xdo(env, "mouseup", 1)
+        s = read_state(state_file, cond=lambda t: not t["dragging"] and t["goals"])
+        assert s["effector"] == "lhand" and [g["bone"] for g in s["goals"]] == ["lhand"]
+    finally:
+        stop_app(app, tmp_path)

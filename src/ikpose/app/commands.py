@@ -17,6 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ikpose.app.clicks import bone_after_click, press_bone
 from ikpose.app.compare import (
     add_run,
     compare_restart,
@@ -221,14 +222,25 @@ def end_drag(state: AppState) -> None:
 
 
 def click(state: AppState, px: float, py: float) -> str | None:
-    """A left click in the viewport: begin a drag on the bone under the cursor (selecting
-    it), or deselect on empty space. Returns the bone."""
-    b = pick(state, px, py)
+    """A left press in the viewport: begin a drag on the bone it grabs (selecting it; the
+    selected bone's goal marker always grabs that bone, see :mod:`ikpose.app.clicks`), or
+    deselect on empty space. Returns the bone."""
+    b = press_bone(state, px, py)
     if b is None:
         select(state, None)
     else:
         begin_drag(state, b, px, py)
     return b
+
+
+def release_click(state: AppState) -> None:
+    """The left button came up: end the drag; a repeated click (released without moving
+    at the spot of the previous one) selects the next bone under the cursor."""
+    moved = state.drag is not None and state.drag.moved
+    end_drag(state)
+    nxt = None if moved else bone_after_click(state)
+    if nxt is not None:
+        select(state, nxt)
 
 
 def toggle_pin(state: AppState, bone: str | None = None) -> bool | None:

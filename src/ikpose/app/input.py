@@ -102,7 +102,7 @@ def _mouse(state: AppState, inp: InputFrame, ist: InputState) -> None:
         if inp.wheel:
             C.drag_depth(state, -inp.wheel * 25.0)
         if inp.released[LEFT] or not inp.down[LEFT]:
-            C.end_drag(state)
+            C.release_click(state)
         return
     # --- an active camera gesture owns it until its buttons are up
     if ist.camera_drag is not None:

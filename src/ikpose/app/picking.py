@@ -2,6 +2,12 @@
 
 Rays are ``origin + t * direction`` with ``t >= 0``; ``direction`` need not be unit
 (it is normalised, so returned ray parameters are world distances from the origin).
+
+Which bone a click means (:func:`rank_capsule_hits`): among the capsules the ray passes
+through near the first one it enters, the one whose *axis* the ray passes nearest, not the
+one whose surface is nearest the camera (a thumb in front of a hand, a fat shin around the
+top of a foot); at a joint the bone that ends there. A repeated click steps through that
+order (:func:`cycle_next`).
 """
 
 from __future__ import annotations
@@ -136,6 +142,69 @@ def pick_capsule(origin, direction, starts, ends, radii) -> int | None:
     if t.size == 0 or not np.isfinite(t).any():
         return None
     return int(np.argmin(t))
+
+
+def ray_capsule_exit(origin, direction, starts, ends, radii):
+    """Ray parameter (n,) where the ray leaves each capsule (inf = miss): the entry of the
+    reversed ray from a point beyond every capsule, exact as :func:`ray_capsule_entry`."""
+    o, d = _ray(origin, direction)
+    s0 = np.asarray(starts, dtype=float).reshape(-1, 3)
+    s1 = np.asarray(ends, dtype=float).reshape(-1, 3)
+    if len(s0) == 0:
+        return np.zeros(0)
+    r = np.broadcast_to(np.asarray(radii, dtype=float), (len(s0),))
+    far = float(np.max(np.linalg.norm(np.r_[s0, s1] - o, axis=1))) + 2.0 * float(r.max()) + 1.0
+    back = ray_capsule_entry(o + far * d, -d, s0, s1, r)
+    return np.where(np.isfinite(back), far - back, np.inf)
+
+
+#: at a joint (two axes equally near the ray) the bone that ends there wins by this
+#: fraction of its radius: clicking a hand's end picks the hand, not the fingers
+JOINT_PREFERENCE = 0.25
+
+
+def rank_capsule_hits(origin, direction, starts, ends, radii) -> list[int]:
+    """Indices of every capsule (segments (n, 3) -> (n, 3), radii (n,) or scalar) the ray
+    enters, in the order a click should pick them; empty on a miss.
+
+    The *front group* is the capsule entered first and every capsule the ray enters before
+    it has gone past that one by more than the two radii (bones touching or overlapping
+    there: a thumb in front of its hand, the shin around the top of the foot). The group
+    comes first, ordered by how near the ray passes each bone's axis (plus
+    :data:`JOINT_PREFERENCE` x radius x (1 - s), s in [0, 1] the point of the axis nearest
+    the ray, so at a shared joint the bone ending there comes before the one starting
+    there); the capsules behind it (a face behind a hand) follow, nearest first."""
+    o, d = _ray(origin, direction)
+    s0 = np.asarray(starts, dtype=float).reshape(-1, 3)
+    s1 = np.asarray(ends, dtype=float).reshape(-1, 3)
+    r = np.broadcast_to(np.asarray(radii, dtype=float), (len(s0),))
+    t_in = ray_capsule_entry(o, d, s0, s1, r)
+    hits = np.flatnonzero(np.isfinite(t_in))
+    if hits.size == 0:
+        return []
+    first = int(hits[np.argmin(t_in[hits])])
+    t_out = ray_capsule_exit(o, d, s0[[first]], s1[[first]], r[[first]])[0]
+    front = hits[t_in[hits] <= t_out + r[first] + r[hits]]
+    behind = np.setdiff1d(hits, front)
+    dist, t_ray = ray_segment_distance(o, d, s0[front], s1[front])
+    a = s1[front] - s0[front]
+    aa = np.einsum("ij,ij->i", a, a)
+    p = o + t_ray[:, None] * d
+    s = np.where(aa > _EPS, np.clip(np.einsum("ij,ij->i", p - s0[front], a) / np.where(aa > _EPS, aa, 1.0), 0, 1), 1.0)
+    score = dist + JOINT_PREFERENCE * r[front] * (1.0 - s)
+    ordered = front[np.lexsort((t_in[front], score))]
+    return [int(i) for i in ordered] + [int(i) for i in behind[np.argsort(t_in[behind], kind="stable")]]
+
+
+def cycle_next(ranked, current):
+    """The pick after ``current`` in ``ranked`` (a repeated click at the same spot), wrapping
+    round; the first when ``current`` is not in it; None when ``ranked`` is empty."""
+    ranked = list(ranked)
+    if not ranked:
+        return None
+    if current not in ranked:
+        return ranked[0]
+    return ranked[(ranked.index(current) + 1) % len(ranked)]
 
 
 def pick_point(origin, direction, points, radius) -> int | None:

@@ -93,6 +93,7 @@ class AppState:
     goals: list = field(default_factory=list)  # [ikpose.solvers.Goal]; at most one unpinned (the effector's)
     effector: str | None = None
     hover: str | None = None
+    click_memory: object = None  # ikpose.app.clicks.ClickMemory: the last press in the view (repeat clicks cycle)
     method: str = "dls"
     settings: object = None  # ikpose.solvers.IKSettings
     mode: Mode = Mode.CONVERGE

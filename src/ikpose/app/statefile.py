@@ -15,7 +15,8 @@ read it)::
      "stats": {"iterations", "total_iterations", "error", "reason", "time_ms", "converged"},
      "compare": {"enabled": bool, "runs": [{"method", "iterations", "error", "time_ms"}]},
      "undo": {"undo": n, "redo": n}, "skeleton": path, "motion": path or null, "frame": n or null,
-     "messages": [last few error / info texts], "fps": f, "frame_count": n, "version": n}
+     "messages": [last few error / info texts], "fps": f, "frame_count": n, "version": n,
+     "ui": {the GUI panels' own fields: record fps, paths, ...}}   # written by the GUI (app/gui/outputs.py)
 
 It is written atomically: a temporary file in the same directory, then ``os.replace``.
 """

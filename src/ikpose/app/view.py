@@ -10,10 +10,11 @@ import math
 
 import numpy as np
 
-from ikpose.app.picking import pick_point, ray_capsule_entry
+from ikpose.app.picking import pick_point, rank_capsule_hits
 from ikpose.app.state import AppState
 from ikpose.core.fk import forward_kinematics
 from ikpose.render.camera import fit_camera
+from ikpose.render.scene import marker_arrays
 from ikpose.render.viewgeom import pick_radii, split_viewports
 
 
@@ -50,36 +51,48 @@ def fk_for_view(state: AppState, i: int):
     return state.fk()
 
 
-def pick(state: AppState, px: float, py: float) -> str | None:
-    """Bone (name) whose capsule the ray through window pixel (px, py) enters first."""
+def _view_ray(state: AppState, px: float, py: float):
+    """(view index, ray origin (3,), direction (3,)) through window pixel (px, py), or None."""
     i = rect_at(state, px, py)
     if i is None:
         return None
     x, y, w, h = view_rects(state)[i]
-    fk = fk_for_view(state, i)
     o, d = state.camera.ray_from_pixel(px - x, py - y, w, h)
-    b = pick_bone(o, d, fk.starts, fk.ends, pick_radii(state.skeleton))
-    return None if b is None else state.skeleton.names[b]
+    return i, o, d
 
 
-def pick_bone(origin, direction, starts, ends, radii) -> int | None:
-    """Bone hit by the ray: its capsule is entered first; but a hit on a joint sphere at a
-    bone's *end* (the tip a user grabs) picks the bone ending there, not the child that
-    starts at the same point."""
-    t = ray_capsule_entry(origin, direction, starts, ends, radii)
-    if t.size == 0 or not np.isfinite(t).any():
-        return None
-    best = int(np.argmin(t))
-    r = np.broadcast_to(np.asarray(radii, dtype=float), (len(t),))
-    tip = pick_point(origin, direction, ends, 0.9 * r)
-    if tip is not None:
-        # the joint's nearest approach must be about as near as the first surface hit
-        o = np.asarray(origin, float)
-        dd = np.asarray(direction, float) / np.linalg.norm(direction)
-        t_tip = float((ends[tip] - o) @ dd)
-        if t_tip <= t[best] + 2.0 * r[tip] and np.isfinite(t[tip]):
-            return int(tip)
-    return best
+def pick_candidates(state: AppState, px: float, py: float) -> list[str]:
+    """Every bone under window pixel (px, py), in the order a click picks them
+    (:func:`ikpose.app.picking.rank_capsule_hits`); empty off the skeleton."""
+    ray = _view_ray(state, px, py)
+    if ray is None:
+        return []
+    i, o, d = ray
+    fk = fk_for_view(state, i)
+    names = state.skeleton.names
+    return [names[b] for b in rank_capsule_hits(o, d, fk.starts, fk.ends, pick_radii(state.skeleton))]
+
+
+def pick(state: AppState, px: float, py: float) -> str | None:
+    """The bone a click at window pixel (px, py) picks first (None: empty space)."""
+    cands = pick_candidates(state, px, py)
+    return cands[0] if cands else None
+
+
+#: a goal marker is grabbed within this many times its drawn radius
+MARKER_GRAB = 1.5
+
+
+def marker_under(state: AppState, px: float, py: float, bone: str | None) -> bool:
+    """True if ``bone``'s goal marker (its target sphere, as drawn) is under window pixel (px, py)."""
+    g = state.goal_for(bone) if bone else None
+    ray = _view_ray(state, px, py) if g is not None else None
+    if ray is None:
+        return False
+    _, o, d = ray
+    kind = "pin" if g.pinned else "target"
+    _, _, radius = marker_arrays([(g.target, kind)], state.skeleton.height)
+    return pick_point(o, d, np.asarray(g.target, float)[None], MARKER_GRAB * radius) is not None
 
 
 def bone_pixels(state: AppState, view: int = 0):

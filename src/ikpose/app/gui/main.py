@@ -123,7 +123,8 @@ class App:
         implot.create_context()
         io = imgui.get_io()
         io.set_ini_filename("")
-        io.config_flags |= imgui.ConfigFlags_.nav_enable_keyboard.value * 0
+        # keys are the app's hotkeys: no keyboard navigation between widgets (see on_key for Tab)
+        io.config_flags &= ~imgui.ConfigFlags_.nav_enable_keyboard.value
         self._fonts(io)
         self._style()
         addr = ctypes.cast(win, ctypes.c_void_p).value
@@ -134,7 +135,11 @@ class App:
         self._presses: list[I.KeyPress] = []
 
         def on_key(window, key, scancode, action, mods):
-            imgui.backends.glfw_key_callback(addr, key, scancode, action, mods)
+            # Tab is the next-solver hotkey and never reaches imgui: imgui tabs between input
+            # widgets even without keyboard navigation, and tabbing onto a slider turns it into
+            # a text field that the next hotkey ("3") would type into
+            if key != glfw.KEY_TAB:
+                imgui.backends.glfw_key_callback(addr, key, scancode, action, mods)
             name = self._key_names.get(key)
             if name is not None and action in (glfw.PRESS, glfw.REPEAT):
                 self._presses.append(I.KeyPress(name, bool(mods & glfw.MOD_CONTROL), bool(mods & glfw.MOD_SHIFT),
@@ -374,15 +379,16 @@ class App:
                                 effector=st.effector, chain=chain, pinned=pinned, hover=st.hover, targets=targets,
                                 framebuffer=fbo)
 
-    def _signature(self):
+    def _signature(self, fields):
         st = self.state
         cam = st.camera
         return (st.version, st.window, st.viewport, cam.yaw, cam.pitch, cam.distance, tuple(cam.target), st.hover,
-                st.drag is not None)
+                st.drag is not None, tuple(fields.values()))
 
     def _maybe_write(self, now: float, force: bool = False) -> None:
         if self.opt.state_out:
-            self.state_file.maybe_write(self.state, self._signature(), self.frame_count, now, force)
+            fields = self.ui.fields(self.state)
+            self.state_file.maybe_write(self.state, self._signature(fields), self.frame_count, now, force, fields)
 
     def run(self) -> int:
         old = signal.getsignal(signal.SIGTERM)

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ikpose.app.state import AppState
-from ikpose.app.statefile import write_state
+from ikpose.app.statefile import state_dict, write_atomic
 from ikpose.errors import IkposeError
 from ikpose.formats.textio import atomic_write
 
@@ -27,7 +27,9 @@ class StateFileWriter:
         self._written_sig = None
         self._last_write = 0.0
 
-    def maybe_write(self, state: AppState, signature, frame_count: int, now: float, force: bool = False) -> None:
+    def maybe_write(self, state: AppState, signature, frame_count: int, now: float, force: bool = False,
+                    ui_fields: dict | None = None) -> None:
+        """``ui_fields`` go into the file as its ``ui`` object (the panels' own fields)."""
         if not self.path:
             return
         if not force:
@@ -37,7 +39,10 @@ class StateFileWriter:
                 return
         self._last_write = now
         try:
-            write_state(self.path, state, frame_count=frame_count)
+            data = state_dict(state, frame_count=frame_count)
+            if ui_fields is not None:
+                data["ui"] = ui_fields
+            write_atomic(self.path, data)
         except IkposeError as exc:  # say so once, keep running, try again at the next change or heartbeat
             self.error = f"state file: {exc}"
             if self.error != self._reported:

@@ -53,6 +53,14 @@ class UiState:
     frame_ms: collections.deque = field(default_factory=lambda: collections.deque(maxlen=FRAME_TIMES_KEPT))
     quit_requested: bool = False
 
+    def fields(self, state: AppState) -> dict:
+        """The values of the panels' number and text fields that are not solver settings
+        (the ``ui`` part of the ``--state-out`` file: a test sees that no hotkey typed into one)."""
+        return {"iterations_per_frame": int(state.iterations_per_frame), "amc_frame": int(self.amc_frame),
+                "record_fps": int(self.rec_fps), "record_iterations_per_frame": int(self.rec_ipf),
+                "record_hold": float(self.rec_hold), "record_size": self.rec_size, "record_path": self.rec_path,
+                "save_path": self.save_path, "asf_path": self.asf_path, "amc_path": self.amc_path}
+
     @classmethod
     def for_state(cls, state: AppState, rec: RecordingController) -> "UiState":
         return cls(rec=rec, asf_path=state.skeleton_path, amc_path=state.motion_path or "",
