@@ -102,3 +102,53 @@ def hook(app, frame):
     assert r.returncode == 0, r.stderr[-2000:]
     line = next(l for l in r.stdout.splitlines() if l.startswith("ACTIVE"))
     assert line.startswith("ACTIVE False") and "recording" in line and "x.mp4" in line
+
+
+def test_solve_and_record_after_a_drag_plays_the_solve_from_where_the_drag_started(tmp_path):
+    """Issue 10: outside compare mode "solve and record" recorded identical frames of the
+    solved pose. It plays the solve from the drag's first pose: the frames differ from each
+    other, the first shows the start pose and the last the solved pose (pixels of the view)."""
+    out = tmp_path / "frames"
+    script = f"""
+import numpy as np
+from PIL import Image
+def grab(app):
+    if getattr(app, "_grab", None):
+        Image.fromarray(app._record_frame()).save(app._grab)
+        app._grab = None
+def hook(app, frame):
+    st = app.state
+    if frame == 1:  # a real drag of the hand, solved live (converge mode)
+        app.frame_hooks.append(grab)
+        app._xy = C.bone_pixels(st)[0][st.skeleton.index("lhand")]
+        C.click(st, *app._xy)
+        app._grab = {str(tmp_path / "start.png")!r}  # the hand selected, not moved yet
+    if frame == 2:
+        C.move_drag(st, app._xy[0] - 60, app._xy[1] - 90)
+        C.release_click(st)
+    if frame == 25 and not st.solve_pending:
+        app._grab = {str(tmp_path / "solved.png")!r}
+        print("SOLVED", st.stats.reason, flush=True)
+    if frame == 26:
+        from ikpose.app.gui.panels.record import solve_and_record
+        p = app.ui
+        p.rec_path, p.rec_fps, p.rec_ipf, p.rec_hold = {str(out) + "/"!r}, 10, 1, 0.3
+        solve_and_record(app.ui, st)
+        assert app.rec.active, app.rec.error
+    if frame > 26 and not app.rec.active and not getattr(app, "_done", False):
+        app._done = True
+        print("FRAMES", app.rec.last_frames, flush=True)
+"""
+    r = run_app_script(tmp_path, script, 90)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "SOLVED converged" in r.stdout, r.stdout[-2000:]
+    n = int(next(line for line in r.stdout.splitlines() if line.startswith("FRAMES")).split()[1])
+    frames = [iio.imread(p) for p in sorted(out.glob("*.png"))]
+    assert len(frames) == n > 3 + 3  # the start, at least a few solver steps, 3 hold frames
+    frames = np.stack(frames).astype(int)
+    start, solved = iio.imread(tmp_path / "start.png").astype(int), iio.imread(tmp_path / "solved.png").astype(int)
+    moving = [np.abs(frames[k + 1] - frames[k]).mean() for k in range(len(frames) - 4)]
+    assert min(moving) > 0.0 and max(moving) > 0.3, moving  # every solve frame shows a new pose
+    assert np.abs(frames[-1] - frames[0]).mean() > 1.0
+    assert np.abs(frames[0] - start).mean() < 0.2 * np.abs(solved - start).mean()  # (the goal marker differs)
+    assert np.abs(frames[-1] - solved).mean() < 0.05, np.abs(frames[-1] - solved).mean()

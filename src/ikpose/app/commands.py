@@ -145,6 +145,7 @@ def begin_drag(state: AppState, bone: str, px: float, py: float) -> None:
     _push(state, f"drag {bone}")
     if state.effector != bone:
         select(state, bone)
+    state.solve_start = state.pose.copy()
     g = state.goal_for(bone)
     if g is None:
         anchor = end_position(state, bone)

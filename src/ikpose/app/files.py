@@ -43,6 +43,7 @@ def load_skeleton_file(state: AppState, path, now: float = 0.0) -> bool:
         state.pose = motion.poses[0].copy()
     state.start_pose = state.pose.copy()
     state.goals, state.effector, state.hover, state.drag = [], None, None, None
+    state.solve_start = None
     state.solve_pending = False
     state.solver_state = None
     frame_all(state)

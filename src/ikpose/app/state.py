@@ -105,6 +105,7 @@ class AppState:
     stats: SolveStats = field(default_factory=SolveStats)
     solve_pending: bool = False  # goals changed since the last finished solve
     solver_state: object = None  # SolveState carried between incremental steps
+    solve_start: Pose | None = None  # the pose the goals' solve started from (a drag's first pose): "solve and record" plays from it
     resolve_before: object = None  # Snapshot before a solver / settings change, kept as an undo step if the re-solve moves the pose
     compare: CompareState = field(default_factory=CompareState)
     messages: list = field(default_factory=list)  # [Message] newest last

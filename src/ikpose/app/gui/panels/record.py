@@ -54,16 +54,27 @@ def can_solve_and_record(ui: UiState, st: AppState) -> bool:
     return bool(C.solve_goals(st)) and not ui.rec.active
 
 
+def solve_start(st: AppState):
+    """Where "solve and record" starts: the pose the current solve started from (the first
+    pose of the drag; in compare mode the race's common start), else the current pose."""
+    c = st.compare
+    if c.enabled and c.start_pose is not None:
+        return c.start_pose
+    s = st.solve_start
+    return s if s is not None and len(s.dofs) == st.skeleton.n_dofs else st.pose
+
+
 def solve_and_record(ui: UiState, st: AppState) -> None:
-    """Record the solve from the current pose to the current target, one solver step
-    (``rec_ipf`` iterations) per video frame; in compare mode every method side by side."""
+    """Record the solve from where it started (:func:`solve_start`) to the current target,
+    one solver step (``rec_ipf`` iterations) per video frame; in compare mode every method
+    side by side."""
     goals = C.solve_goals(st)
     if not goals or ui.rec.active:
         st.error("solve and record: select a bone and drag its target first", time.time())
         return
     c = st.compare
     methods = [r.method for r in c.runs] if c.enabled and c.runs else [st.method]
-    start = c.start_pose if c.enabled and c.start_pose is not None else st.pose
+    start = solve_start(st)
     try:
         size = record_size(ui)
         driver = SolveDriver(st.skeleton, start.copy(), methods, goals=goals, settings=st.settings,
