@@ -30,7 +30,7 @@ from ikpose.app.compare import (
     sync_compare,
     toggle_compare,
 )
-from ikpose.app.files import export_bvh, load_amc_file, load_skeleton_file, save_pose
+from ikpose.app.files import export_bvh, load_amc_file, load_skeleton_file, save_pose, show_motion_frame
 from ikpose.app.state import AppState, Drag, Mode
 from ikpose.app.view import bone_pixels, frame_all, pick, rect_at, set_view, view_rects
 from ikpose.core.skeleton import Pose
@@ -43,7 +43,7 @@ __all__ = [  # the re-exported commands and queries, besides the ones defined he
     "add_run", "bone_pixels", "compare_restart", "compare_start", "compare_stop", "export_bvh", "frame_all",
     "load_amc_file",
     "load_skeleton_file", "pick", "rect_at", "remove_run", "run_colour", "save_pose", "set_overlay", "set_run_method",
-    "set_view", "sync_compare", "toggle_compare", "view_rects",
+    "set_view", "show_motion_frame", "sync_compare", "toggle_compare", "view_rects",
 ]
 
 # ---------------------------------------------------------------------------------------------

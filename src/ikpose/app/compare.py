@@ -67,9 +67,10 @@ def compare_restart(state: AppState, pose=None) -> None:
 
 def sync_compare(state: AppState) -> None:
     """After the app's pose changed by hand (a reset, undo, a loaded frame): a solve starts
-    from it ("solve and record" too); in compare mode every run starts over from it, and
+    from it ("solve and record" too), the Stats panel is cleared; in compare mode every run starts over from it, and
     nothing chases until the next drag."""
     state.solve_start = state.pose.copy()
+    state.stats = SolveStats()  # the last solve's figures belong to the pose that is gone
     if state.compare.enabled:
         compare_restart(state, state.pose)
         state.solve_pending = False

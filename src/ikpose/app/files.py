@@ -10,8 +10,8 @@ import os
 from pathlib import Path
 
 from ikpose.app.compare import compare_stop, sync_compare
-from ikpose.app.state import AppState
-from ikpose.app.view import frame_all
+from ikpose.app.state import AppState, SolveStats
+from ikpose.app.view import frame_all, frame_if_outside
 from ikpose.errors import IkposeError
 from ikpose.formats.amc import save_amc
 from ikpose.formats.loading import load_motion, load_skeleton
@@ -44,6 +44,7 @@ def load_skeleton_file(state: AppState, path, now: float = 0.0) -> bool:
     state.start_pose = state.pose.copy()
     state.goals, state.effector, state.hover, state.drag = [], None, None, None
     state.solve_start = None
+    state.stats = SolveStats()
     state.solve_pending = False
     state.solver_state = None
     frame_all(state)
@@ -68,25 +69,61 @@ def load_amc_file(state: AppState, path, frame: int | None = None, now: float = 
         return False
     state.push_undo(f"load {Path(path).name}")
     state.motion, state.motion_path, state.frame = motion, path, int(frame)
-    state.pose = pose.copy()
-    state.start_pose = pose.copy()
-    state.goals = [g for g in state.goals if False]
-    state.solve_pending = False
-    state.solver_state = None
-    sync_compare(state)
+    _show_frame(state, pose)
     state.info(f"loaded {path} frame {frame}", now)
-    state.touch()
     return True
 
 
-def save_pose(state: AppState, path, now: float = 0.0) -> bool:
-    path = os.path.expanduser(str(path).strip())
+def _show_frame(state: AppState, pose) -> None:
+    """A motion frame becomes the pose and the reset-to-frame pose; the goals go; the camera
+    frames the character again if the frame took it out of the view."""
+    state.pose = pose.copy()
+    state.start_pose = pose.copy()
+    state.goals = []
+    state.solve_pending = False
+    state.solver_state = None
+    sync_compare(state)
+    frame_if_outside(state)
+    state.touch()
+
+
+def show_motion_frame(state: AppState, frame: int, now: float = 0.0) -> bool:
+    """Step to frame ``frame`` (as numbered in the file) of the motion already loaded, without
+    reading the file again (one undo step). False, with the reason in the banner, for a frame
+    it does not have or when no motion is loaded."""
+    if state.motion is None:
+        state.error("no motion is loaded: load an AMC first", now)
+        return False
     try:
-        save_amc(path, state.skeleton, state.pose, comment="posed with ikpose")
+        pose = state.motion.pose_at(int(frame))
+    except (IkposeError, IndexError, ValueError) as exc:
+        state.error(str(exc), now, kept=True)
+        return False
+    state.push_undo(f"frame {frame}")
+    state.frame = int(frame)
+    _show_frame(state, pose)
+    return True
+
+
+def save_pose(state: AppState, path, now: float = 0.0, *, run: int | None = None) -> bool:
+    """Write the pose as a one-frame AMC. In compare mode the pose of compare run ``run``
+    (default the first, the app's method), and the message names that method."""
+    from ikpose.solvers.methods import get_method
+
+    path = os.path.expanduser(str(path).strip())
+    runs = state.compare.runs if state.compare.enabled else []
+    if runs and run is None:
+        run = 0
+    if runs and not 0 <= run < len(runs):
+        state.error(f"cannot save: there is no compared solver {run + 1}", now)
+        return False
+    pose, whose = (runs[run].pose, f"the {get_method(runs[run].method).label} pose") if runs else (state.pose, "pose")
+    try:
+        save_amc(path, state.skeleton, pose, comment=f"posed with ikpose ({whose})" if runs else "posed with ikpose")
     except (IkposeError, OSError) as exc:
         state.error(f"cannot save {path}: {exc}", now)
         return False
-    state.info(f"saved pose to {path}", now)
+    state.info(f"saved {whose} to {path}", now)
     return True
 
 

@@ -110,6 +110,25 @@ def frame_all(state: AppState) -> None:
     state.touch()
 
 
+def character_in_view(state: AppState, margin: float = 0.0) -> bool:
+    """True if every bone's start and end is in front of the camera and inside the first
+    3D view, ``margin`` pixels in from its edges."""
+    fk = state.fk()
+    x, y, w, h = view_rects(state)[0]
+    px, depth = state.camera.project(np.r_[fk.starts, fk.ends], w, h)
+    near, _ = state.camera.near_far()
+    inside = (px[:, 0] >= margin) & (px[:, 0] <= w - margin) & (px[:, 1] >= margin) & (px[:, 1] <= h - margin)
+    return bool(np.all(depth > near) and np.all(inside))
+
+
+def frame_if_outside(state: AppState) -> bool:
+    """Frame the skeleton (:func:`frame_all`) if part of it is out of the view; True if it did."""
+    if character_in_view(state):
+        return False
+    frame_all(state)
+    return True
+
+
 def set_view(state: AppState, name: str) -> None:
     state.camera.set_view(name)
     state.touch()

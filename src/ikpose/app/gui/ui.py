@@ -52,6 +52,8 @@ class UiState:
     font_bold: object = None
     frame_ms: collections.deque = field(default_factory=lambda: collections.deque(maxlen=FRAME_TIMES_KEPT))
     quit_requested: bool = False
+    save_run: int = 0  # compare mode: whose pose "save" writes (index of the compare run)
+    reveal: set = field(default_factory=set)  # Inspector sections to open next frame ("Record", ...)
 
     def fields(self, state: AppState) -> dict:
         """The values of the panels' number and text fields that are not solver settings

@@ -38,6 +38,41 @@ def heading(ui: UiState, text: str) -> None:
         imgui.pop_font()
 
 
+def hint(text: str) -> None:
+    """Greyed text wrapped at the panel's edge (never clipped)."""
+    imgui.push_text_wrap_pos(0.0)
+    imgui.text_disabled(text)
+    imgui.pop_text_wrap_pos()
+
+
+def button_width(label: str) -> float:
+    """Width of a button labelled ``label`` (the part before ``##``)."""
+    return imgui.calc_text_size(label.split("##")[0]).x + 2.0 * imgui.get_style().frame_padding.x
+
+
+def label_room(*labels: str) -> float:
+    """Room the widest of ``labels`` needs right of a widget (for ``push_item_width(-room)``)."""
+    widest = max((imgui.calc_text_size(t.split("##")[0]).x for t in labels), default=0.0)
+    return widest + imgui.get_style().item_inner_spacing.x + 2.0
+
+
+def flow(width: float) -> None:
+    """Put the next item (``width`` wide) on the line of the last one if it fits before the
+    window's (or table cell's) right edge, else start a new line: rows of buttons wrap in a
+    narrow panel instead of running off its edge."""
+    right = imgui.internal.get_current_window().work_rect.max.x
+    if imgui.get_item_rect_max().x + imgui.get_style().item_spacing.x + width <= right:
+        imgui.same_line()
+
+
+def combo_label(key: str) -> str:
+    """Method ``key``'s label for a combo box filling the rest of the line: the full label if
+    it fits, else the short one."""
+    room = imgui.get_content_region_avail().x - imgui.get_frame_height() - 2.0 * imgui.get_style().frame_padding.x
+    full = method_label(key)
+    return full if imgui.calc_text_size(full).x <= room else method_label(key, short=True)
+
+
 def setup_error_plot(n: int) -> None:
     """Axes of an error-against-iteration plot of ``n`` points: whole-number iteration
     ticks, log error, legend in the top-right corner (the curves fall away from it)."""

@@ -9,11 +9,29 @@ from imgui_bundle import imgui
 
 from ikpose.app import commands as C
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import v4
+from ikpose.app.gui.widgets import button_width, method_label, v4
 from ikpose.app.input import BINDINGS
 from ikpose.app.state import AppState
 
 FILTERS = {"asf": ["Acclaim skeleton", "*.asf", "All files", "*"], "amc": ["Acclaim motion", "*.amc", "All files", "*"]}
+
+
+def save_choice(ui: UiState, st: AppState) -> int | None:
+    """In compare mode: "Save the pose of [method]", a choice of the compared runs; returns
+    the run whose pose a save writes (None outside compare mode: the app's pose)."""
+    runs = st.compare.runs if st.compare.enabled else []
+    if not runs:
+        return None
+    ui.save_run = min(max(ui.save_run, 0), len(runs) - 1)
+    imgui.text("Save the pose of")
+    imgui.same_line()
+    imgui.set_next_item_width(-1)
+    if imgui.begin_combo("##saverun", f"{method_label(runs[ui.save_run].method)} (view {ui.save_run + 1})"):
+        for i, r in enumerate(runs):
+            if imgui.selectable(f"{method_label(r.method)} (view {i + 1})##saverun{i}", i == ui.save_run)[0]:
+                ui.save_run = i
+        imgui.end_combo()
+    return ui.save_run
 
 
 def save_popup(ui: UiState, st: AppState) -> None:
@@ -21,11 +39,14 @@ def save_popup(ui: UiState, st: AppState) -> None:
         imgui.open_popup("Save pose as AMC")
         ui.open_save = False
     if imgui.begin_popup_modal("Save pose as AMC", None, imgui.WindowFlags_.always_auto_resize)[0]:
+        imgui.dummy(imgui.ImVec2(420, 0))
+        run = save_choice(ui, st)
         imgui.text("File:")
         imgui.set_next_item_width(420)
         _, ui.save_path = imgui.input_text("##savepath", ui.save_path)
-        if imgui.button("Save", imgui.ImVec2(100, 0)):
-            C.save_pose(st, ui.save_path, now=time.time())
+        label = "Save" if run is None else f"Save the {method_label(st.compare.runs[run].method, short=True)} pose"
+        if imgui.button(label, imgui.ImVec2(max(100, button_width(label)), 0)):
+            C.save_pose(st, ui.save_path, now=time.time(), run=run)
             imgui.close_current_popup()
         imgui.same_line()
         if imgui.button("Cancel", imgui.ImVec2(100, 0)):
@@ -38,13 +59,15 @@ def help_window(ui: UiState, st: AppState) -> None:
         return
     x, y, w, h = st.viewport
     imgui.set_next_window_pos(imgui.ImVec2(x + w / 2, y + h / 2), imgui.Cond_.appearing, imgui.ImVec2(0.5, 0.5))
-    imgui.set_next_window_size(imgui.ImVec2(min(620, w - 20), 0), imgui.Cond_.appearing)
+    imgui.set_next_window_size(imgui.ImVec2(min(620, max(w - 20, 360)), 0), imgui.Cond_.appearing)
     ok, opened = imgui.begin("Mouse and keys", True, imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_collapse)
     if ok and imgui.begin_table("bindings", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop):
         for k, v in BINDINGS:
             imgui.table_next_row()
             imgui.table_next_column()
-            imgui.text_colored(v4((0.55, 0.78, 1.0, 1.0)), k)
+            imgui.push_style_color(imgui.Col_.text, v4((0.55, 0.78, 1.0, 1.0)))
+            imgui.text_wrapped(k)
+            imgui.pop_style_color()
             imgui.table_next_column()
             imgui.text_wrapped(v)
         imgui.end_table()

@@ -11,42 +11,62 @@ from imgui_bundle import imgui, implot
 
 from ikpose.app import commands as C
 from ikpose.app.gui.panels.compare import compare_panel
+from ikpose.app.gui.panels.dialogs import save_choice
 from ikpose.app.gui.panels.record import record_panel
 from ikpose.app.gui.panels.solver import solver_panel
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import fmt_err, fmt_ms, heading, method_label, setup_error_plot, v4
+from ikpose.app.gui.widgets import (
+    button_width,
+    flow,
+    fmt_err,
+    fmt_ms,
+    heading,
+    hint,
+    label_room,
+    method_label,
+    setup_error_plot,
+    v4,
+)
 from ikpose.app.state import AppState
 from ikpose.core.skeleton import DofKind
 from ikpose.render.scene import DEFAULT_STYLE
 
 
+def section(ui: UiState, name: str, default_open: bool = True) -> bool:
+    """A collapsing header; one named in ``ui.reveal`` opens (once)."""
+    if name in ui.reveal:
+        ui.reveal.discard(name)
+        imgui.set_next_item_open(True)
+    return imgui.collapsing_header(name, imgui.TreeNodeFlags_.default_open if default_open else 0)
+
+
 def inspector(ui: UiState, st: AppState) -> None:
-    open_ = imgui.TreeNodeFlags_.default_open
-    if st.compare.enabled and imgui.collapsing_header("Compare", open_):
+    if st.compare.enabled and section(ui, "Compare"):
         compare_panel(ui, st)
-    if imgui.collapsing_header("Solver", open_):
+    if section(ui, "Solver"):
         solver_panel(ui, st)
-    if imgui.collapsing_header("Goals", open_):
+    if section(ui, "Goals"):
         goals_panel(ui, st)
-    if imgui.collapsing_header("Stats", open_):
+    if section(ui, "Stats"):
         stats_panel(ui, st)
-    if imgui.collapsing_header("Bone (FK)", open_):
+    if section(ui, "Bone (FK)"):
         bone_panel(ui, st)
-    if imgui.collapsing_header("Pose"):
+    if section(ui, "Pose", default_open=False):
         pose_panel(ui, st)
-    if imgui.collapsing_header("Record", open_ if ui.rec.active else 0):
+    if section(ui, "Record", default_open=ui.rec.active):
         record_panel(ui, st)
 
 
 def goals_panel(ui: UiState, st: AppState) -> None:
     if not st.goals:
-        imgui.text_disabled("No goals. Click and drag a bone; P pins one.")
+        hint("No goals. Click and drag a bone; P pins one.")
     remove = None
     if st.goals and imgui.begin_table("goals", 4, imgui.TableFlags_.sizing_stretch_prop | imgui.TableFlags_.row_bg):
         imgui.table_setup_column("bone", 0, 2.0)
         imgui.table_setup_column("kind", 0, 1.2)
         imgui.table_setup_column("weight", 0, 1.8)
         imgui.table_setup_column("", 0, 0.6)
+        imgui.table_headers_row()  # the labels of the columns: the weight sliders' label
         for i, g in enumerate(st.goals):
             imgui.table_next_row()
             imgui.table_next_column()
@@ -68,33 +88,46 @@ def goals_panel(ui: UiState, st: AppState) -> None:
     if st.goals and imgui.button("Clear all goals"):
         C.clear_goals(st)
     if st.effector:
-        imgui.same_line()
         g = st.goal_for(st.effector)
-        if imgui.button("Unpin selected (P)" if (g and g.pinned) else "Pin selected (P)"):
+        label = "Unpin selected (P)" if (g and g.pinned) else "Pin selected (P)"
+        if st.goals:
+            flow(button_width(label))
+        if imgui.button(label):
             C.toggle_pin(st, st.effector)
+
+
+def plotted_history(ui: UiState, stats) -> np.ndarray:
+    """The error curve the Stats panel plots: the solve's, or while a new solve has only its
+    first error, the last complete one; nothing once the stats were cleared (reset, undo)."""
+    hist = np.asarray(stats.history, dtype=float)
+    if not stats.reason:
+        ui.last_history = np.zeros(0)
+    elif len(hist) >= 2:
+        ui.last_history = hist
+    return hist if len(hist) >= 2 else ui.last_history
 
 
 def stats_panel(ui: UiState, st: AppState) -> None:
     s = st.stats
     recent = list(ui.frame_ms)[-60:]
     fms = float(np.median(recent)) if recent else 0.0
-    imgui.text(f"{st.fps:5.1f} fps   frame {fms:5.2f} ms   solver {fmt_ms(s.time_ms)} ms")
+    imgui.text(f"{st.fps:5.1f} fps   frame {fms:5.2f} ms")
+    flow(imgui.calc_text_size(f"solver {fmt_ms(s.time_ms)} ms").x)
+    imgui.text(f"solver {fmt_ms(s.time_ms)} ms")
     status = s.reason or "idle"
     col = (0.45, 0.85, 0.45, 1) if s.converged else (0.95, 0.75, 0.30, 1) if s.reason else (0.6, 0.6, 0.6, 1)
     imgui.text_colored(v4(col), f"{status}")
     imgui.same_line()
-    imgui.text(f"  {s.iterations} it this frame, {s.total_iterations} in solve, error {fmt_err(s.error)}")
-    hist = np.asarray(s.history, dtype=float)
+    imgui.push_text_wrap_pos(0.0)
+    imgui.text(f"{s.iterations} it this frame, {s.total_iterations} in solve, error {fmt_err(s.error)}")
+    imgui.pop_text_wrap_pos()
+    hist = plotted_history(ui, s)
     if len(hist) < 2:
-        hist = ui.last_history
-    else:
-        ui.last_history = hist
-    if len(hist) < 2:
-        imgui.text_disabled("Drag a bone: the error of each iteration is plotted here.")
+        hint("Drag a bone: the error of each iteration is plotted here.")
     elif implot.begin_plot("##err", imgui.ImVec2(-1, 150)):
         setup_error_plot(len(hist))
         y = np.maximum(hist, 1e-12)
-        implot.plot_line(method_label(st.method), np.arange(len(y), dtype=float), y,
+        implot.plot_line(method_label(st.method, short=True), np.arange(len(y), dtype=float), y,
                          implot.Spec(line_color=v4(DEFAULT_STYLE.effector), line_weight=2.0))
         implot.end_plot()
 
@@ -103,7 +136,7 @@ def bone_panel(ui: UiState, st: AppState) -> None:
     """The selected bone's dofs as sliders within their limits (forward kinematics)."""
     skel = st.skeleton
     if st.effector is None:
-        imgui.text_disabled("Select a bone to edit its dofs.")
+        hint("Select a bone to edit its dofs.")
         return
     b = skel.index(st.effector)
     sl = skel.dof_slice(b)
@@ -114,7 +147,7 @@ def bone_panel(ui: UiState, st: AppState) -> None:
         kind = DofKind(int(skel.layout.kind[d]))
         lo, hi = skel.limits[d]
         v = float(st.pose.dofs[d])
-        imgui.set_next_item_width(-60)
+        imgui.set_next_item_width(-label_room("rx", "tx", "l"))
         if kind.is_rotation:
             lo_d = math.degrees(lo) if math.isfinite(lo) else -180.0
             hi_d = math.degrees(hi) if math.isfinite(hi) else 180.0
@@ -129,18 +162,19 @@ def bone_panel(ui: UiState, st: AppState) -> None:
         if ch:
             C.set_dof(st, d, nv)
     e = st.fk().ends[b]
-    imgui.text_disabled(f"end  {e[0]:8.3f} {e[1]:8.3f} {e[2]:8.3f}")
+    hint(f"end  {e[0]:.3f}  {e[1]:.3f}  {e[2]:.3f}")
 
 
 def pose_panel(ui: UiState, st: AppState) -> None:
     if imgui.button("Reset to rest"):
         C.reset_rest(st)
-    imgui.same_line()
+    flow(button_width("Reset to AMC frame"))
     if imgui.button("Reset to AMC frame"):
         C.reset_frame(st)
-    imgui.set_next_item_width(-80)
+    saved_run = save_choice(ui, st)
+    imgui.set_next_item_width(-(button_width("Save AMC") + imgui.get_style().item_spacing.x))
     _, ui.save_path = imgui.input_text("##save", ui.save_path)
     imgui.same_line()
     if imgui.button("Save AMC"):
-        C.save_pose(st, ui.save_path, now=time.time())
-    imgui.text_disabled(f"undo steps: {len(st.history)}   redo: {st.history.redo_count}")
+        C.save_pose(st, ui.save_path, now=time.time(), run=saved_run)
+    hint(f"undo steps: {len(st.history)}   redo: {st.history.redo_count}")

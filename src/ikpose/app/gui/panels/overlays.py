@@ -30,22 +30,28 @@ def view_overlays(ui: UiState, st: AppState) -> None:
 def _compare_labels(st: AppState, dl) -> None:
     c = st.compare
     rects = C.view_rects(st)
+    yy = rects[0][1] + 10
     for i, r in enumerate(c.runs):
         x, y, w, h = rects[0] if c.overlay else rects[i]
-        yy = y + 10 + (22 * i if c.overlay else 0)
+        yy = yy if c.overlay else y + 10
         head = method_label(r.method, short=True)
         s = r.stats
         ms = fmt_ms(s.time_ms)
-        line = f"{s.total_iterations} it   {ms + ' ms   ' if ms != '-' else ''}err {fmt_err(s.error)}   {s.reason}"
-        tw = max(imgui.calc_text_size(head).x, imgui.calc_text_size(line).x)
-        box_h = 20 if c.overlay else 40
+        parts = [f"{s.total_iterations} it", *([f"{ms} ms"] if ms != "-" else []), f"err {fmt_err(s.error)}", s.reason]
+        if c.overlay:
+            lines = wrap_parts([f"{head}:", *parts], "   ", w - 46)
+        else:  # the method on top, the figures under it, wrapped to the view's width
+            lines = [head] + wrap_parts(parts, "   ", w - 46)
+        tw = max(imgui.calc_text_size(t).x for t in lines)
+        box_h = 18 * len(lines) + 4
+        dl.push_clip_rect(imgui.ImVec2(x, y), imgui.ImVec2(x + w, y + h), True)
         dl.add_rect_filled(imgui.ImVec2(x + 8, yy - 4), imgui.ImVec2(x + 26 + tw + 10, yy + box_h), u32(_BOX, 0.78), 5.0)
         dl.add_rect_filled(imgui.ImVec2(x + 14, yy + 3), imgui.ImVec2(x + 22, yy + 11), u32(C.run_colour(st, i)), 2.0)
-        if c.overlay:
-            dl.add_text(imgui.ImVec2(x + 28, yy - 1), u32((0.95, 0.95, 0.97, 1)), f"{head}:  {line}")
-        else:
-            dl.add_text(imgui.ImVec2(x + 28, yy - 1), u32((0.95, 0.95, 0.97, 1)), head)
-            dl.add_text(imgui.ImVec2(x + 28, yy + 17), u32((0.75, 0.77, 0.80, 1)), line)
+        for k, t in enumerate(lines):
+            col = (0.95, 0.95, 0.97, 1) if k == 0 else (0.75, 0.77, 0.80, 1)
+            dl.add_text(imgui.ImVec2(x + 28, yy - 1 + 18 * k), u32(col), t)
+        dl.pop_clip_rect()
+        yy += box_h + 6
     for x, y, w, h in rects[1:]:
         dl.add_line(imgui.ImVec2(x - 1, y), imgui.ImVec2(x - 1, y + h), u32((0.05, 0.05, 0.06, 1)), 2.0)
 
@@ -68,11 +74,26 @@ def _status_line(ui: UiState, st: AppState, dl) -> None:
         ui.status = (st.status, time.time())
     if st.status and time.time() - ui.status[1] < STATUS_SECONDS:  # a notice fades out
         parts.append(st.status)
-    text = "   \u2022   ".join(parts)
-    ty = y + h - 26
-    tw = imgui.calc_text_size(text).x
-    dl.add_rect_filled(imgui.ImVec2(x + 8, ty - 3), imgui.ImVec2(x + 20 + tw, ty + 19), u32(_BOX, 0.72), 5.0)
-    dl.add_text(imgui.ImVec2(x + 14, ty), u32((0.86, 0.88, 0.92, 1)), text)
+    lines = wrap_parts(parts, "   \u2022   ", w - 28)
+    ty = y + h - 26 - 20 * (len(lines) - 1)
+    tw = max(imgui.calc_text_size(t).x for t in lines)
+    dl.add_rect_filled(imgui.ImVec2(x + 8, ty - 3), imgui.ImVec2(x + 20 + tw, y + h - 7), u32(_BOX, 0.72), 5.0)
+    dl.push_clip_rect(imgui.ImVec2(x, y), imgui.ImVec2(x + w, y + h), True)
+    for k, t in enumerate(lines):
+        dl.add_text(imgui.ImVec2(x + 14, ty + 20 * k), u32((0.86, 0.88, 0.92, 1)), t)
+    dl.pop_clip_rect()
+
+
+def wrap_parts(parts, sep: str, width: float) -> list[str]:
+    """``parts`` joined by ``sep`` into as few lines as fit ``width`` pixels (a part wider
+    than that gets a line of its own)."""
+    lines: list[str] = []
+    for p in parts:
+        if lines and imgui.calc_text_size(lines[-1] + sep + p).x <= width:
+            lines[-1] += sep + p
+        else:
+            lines.append(p)
+    return lines or [""]
 
 
 def _legend(st: AppState, dl) -> None:

@@ -10,7 +10,7 @@ from imgui_bundle import imgui
 
 from ikpose.app import commands as C
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import v4
+from ikpose.app.gui.widgets import button_width, flow, hint, label_room, v4
 from ikpose.app.recording import default_record_path
 from ikpose.app.state import AppState
 from ikpose.errors import IkposeError
@@ -47,6 +47,7 @@ def toggle_record(ui: UiState, st: AppState) -> None:
         st.error(f"recording: {exc}", time.time())
         return
     if rec.start(ui.rec_path, float(ui.rec_fps), size, ui.rec_panels):
+        ui.reveal.add("Record")
         st.info(f"recording to {ui.rec_path}", time.time())
 
 
@@ -85,6 +86,7 @@ def solve_and_record(ui: UiState, st: AppState) -> None:
         return
     C.begin_edit(st, "solve and record")
     if ui.rec.start_solve(ui.rec_path, driver, float(ui.rec_fps), size, ui.rec_panels):
+        ui.reveal.add("Record")
         st.info(f"recording the solve to {ui.rec_path}", time.time())
 
 
@@ -92,10 +94,10 @@ def record_panel(ui: UiState, st: AppState) -> None:
     rec = ui.rec
     imgui.set_next_item_width(-1)
     _, ui.rec_path = imgui.input_text("##recpath", ui.rec_path)
-    imgui.text_disabled(".mp4 (H.264), .gif, or a folder/ for PNG frames")
+    hint(".mp4 (H.264), .gif, or a folder/ for PNG frames")
     imgui.set_next_item_width(110)
     _, ui.rec_fps = imgui.slider_int("fps", int(ui.rec_fps), 5, 60)
-    imgui.same_line()
+    flow(100 + label_room("size"))
     imgui.set_next_item_width(100)
     _, ui.rec_size = imgui.input_text_with_hint("size", "as shown", ui.rec_size)
     _, ui.rec_panels = imgui.checkbox("include the panels", ui.rec_panels)
@@ -107,7 +109,7 @@ def record_panel(ui: UiState, st: AppState) -> None:
     else:
         if imgui.button("Record  (Ctrl+R)"):
             toggle_record(ui, st)
-        imgui.same_line()
+        flow(button_width("Solve and record"))
         imgui.begin_disabled(not can_solve_and_record(ui, st))
         if imgui.button("Solve and record"):
             solve_and_record(ui, st)

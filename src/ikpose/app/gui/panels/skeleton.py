@@ -10,7 +10,7 @@ from imgui_bundle import imgui
 from ikpose.app import commands as C
 from ikpose.app.gui.panels.dialogs import browse
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import heading, panel_widths, u32
+from ikpose.app.gui.widgets import button_width, flow, heading, hint, u32
 from ikpose.app.state import AppState
 from ikpose.render.scene import DEFAULT_STYLE
 
@@ -41,42 +41,51 @@ def units_text(skel) -> str:
     return f"units: length x{u.length:g} ({scale}), angles in {u.angle}"
 
 
+def motion_frame_row(ui: UiState, st: AppState, enter: bool) -> None:
+    """The frame number (its - / + step through the loaded motion) and Load AMC."""
+    imgui.set_next_item_width(90)
+    changed, ui.amc_frame = imgui.input_int("frame", ui.amc_frame)
+    same_file = st.motion is not None and st.motion_path and ui.amc_path.strip() == st.motion_path
+    if changed and same_file and ui.amc_frame != st.frame:
+        C.show_motion_frame(st, ui.amc_frame, now=time.time())
+    flow(button_width("Load AMC"))
+    if imgui.button("Load AMC") or enter:
+        C.load_amc_file(st, ui.amc_path, ui.amc_frame, now=time.time())
+
+
 def skeleton_panel(ui: UiState, st: AppState) -> None:
     skel = st.skeleton
     heading(ui, "Skeleton")
-    imgui.text_disabled(f"{skel.name or os.path.basename(st.skeleton_path)}: {skel.n_bones} bones, {skel.n_dofs} dofs")
+    hint(f"{skel.name or os.path.basename(st.skeleton_path)}: {skel.n_bones} bones, {skel.n_dofs} dofs")
     imgui.set_next_item_width(-1)
     enter, ui.asf_path = imgui.input_text("##asf", ui.asf_path, imgui.InputTextFlags_.enter_returns_true)
     if imgui.button("Open ASF") or enter:
         C.load_skeleton_file(st, ui.asf_path, now=time.time())
-    imgui.same_line()
+    flow(button_width("Browse..."))
     if imgui.button("Browse...##asf"):
         browse(ui, st, "asf")
     imgui.spacing()
     heading(ui, "Motion (start pose)")
-    imgui.set_next_item_width(-1)
+    imgui.set_next_item_width(-(button_width("...") + imgui.get_style().item_spacing.x))
     enter, ui.amc_path = imgui.input_text("##amc", ui.amc_path, imgui.InputTextFlags_.enter_returns_true)
-    imgui.set_next_item_width(90)
-    _, ui.amc_frame = imgui.input_int("frame", ui.amc_frame)
-    imgui.same_line()
-    if imgui.button("Load AMC") or enter:
-        C.load_amc_file(st, ui.amc_path, ui.amc_frame, now=time.time())
     imgui.same_line()
     if imgui.button("...##amc"):
         browse(ui, st, "amc")
-    imgui.push_text_wrap_pos(panel_widths(st.window[0])[0] - 10)
-    imgui.text_disabled(units_text(skel))
-    imgui.pop_text_wrap_pos()
+    motion_frame_row(ui, st, enter)
+    if st.motion is not None and len(st.motion):
+        hint(f"frames {int(st.motion.frame_numbers[0])}..{int(st.motion.frame_numbers[-1])}; "
+             "- / + step through them")
+    hint(units_text(skel))
     imgui.separator()
     heading(ui, "Bones")
     imgui.same_line()
     imgui.text_disabled("(click: select)")
-    imgui.begin_child("bones", imgui.ImVec2(0, 0))
+    imgui.begin_child("bones", imgui.ImVec2(0, 0), 0, imgui.WindowFlags_.horizontal_scrollbar)
     pinned = set(st.pinned)
     chain = {skel.names[b] for b in st.chain_bones()}
     for b, depth in bone_tree(ui, skel):
         name = skel.names[b]
-        imgui.set_cursor_pos_x(8 + 12 * depth)
+        imgui.set_cursor_pos_x(8 + 10 * depth)
         if name == st.effector:
             col = DEFAULT_STYLE.effector
         elif name in pinned:

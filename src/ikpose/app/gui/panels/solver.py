@@ -9,7 +9,7 @@ from imgui_bundle import imgui
 
 from ikpose.app import commands as C
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import method_label
+from ikpose.app.gui.widgets import combo_label, flow, label_room
 from ikpose.app.state import AppState, Mode
 from ikpose.errors import IkposeError
 from ikpose.solvers.methods import Option, get_method, methods
@@ -54,7 +54,7 @@ def _chain_bones_available(st: AppState) -> int:
 def solver_panel(ui: UiState, st: AppState) -> None:
     s = st.settings
     imgui.set_next_item_width(-1)
-    if imgui.begin_combo("##method", method_label(st.method)):
+    if imgui.begin_combo("##method", combo_label(st.method)):
         for m in methods():
             if imgui.selectable(m.label, m.key == st.method)[0]:
                 C.set_method(st, m.key)
@@ -63,7 +63,13 @@ def solver_panel(ui: UiState, st: AppState) -> None:
         C.set_mode(st, Mode.CONVERGE)
     if imgui.radio_button("Incremental: one step / frame", st.mode is Mode.INCREMENTAL):
         C.set_mode(st, Mode.INCREMENTAL)
-    imgui.push_item_width(150)
+    try:
+        options = get_method(st.method).options
+    except IkposeError:
+        options = ()
+    # sliders fill the panel, their labels (the widest one's room) at their right
+    imgui.push_item_width(-label_room("steps per frame", "max iterations", "restarts on stall", "tolerance (0=auto)",
+                                      *(o.label for o in options)))
     if st.mode is Mode.INCREMENTAL:
         ch, v = imgui.slider_int("steps per frame", st.iterations_per_frame, 1, 20)
         if ch:
@@ -83,7 +89,7 @@ def solver_panel(ui: UiState, st: AppState) -> None:
     if ch:
         C.set_chain_length(st, None if to_root_new else max(1, n_chain or 3))
     if not to_root:
-        imgui.same_line()
+        flow(90 + label_room("bones"))
         imgui.set_next_item_width(90)
         ch, v = imgui.slider_int("bones##chain", s.chain_length, 1, max(n_chain, s.chain_length, 2))
         if ch:
@@ -95,17 +101,13 @@ def solver_panel(ui: UiState, st: AppState) -> None:
     ch, v = imgui.checkbox("joint limits", s.limits)
     if ch:
         _set(st, limits=v)
-    imgui.same_line()
+    flow(imgui.get_frame_height() + label_room("move root"))
     ch, v = imgui.checkbox("move root", s.root_translation or s.root_rotation)
     if imgui.is_item_hovered():
         imgui.set_tooltip("let the solver turn and move the root (the hips) too;\n"
                           "off: the character stays where it stands")
     if ch:
         _set(st, root_translation=v, root_rotation=v)
-    try:
-        options = get_method(st.method).options
-    except IkposeError:
-        options = ()
     for opt in options:
         option_widget(st, opt)
     imgui.pop_item_width()
