@@ -29,8 +29,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="multisample anti-aliasing samples for the 3D view (0: off; default 4 on a GPU, "
                         "off on software OpenGL such as llvmpipe, where it halves the frame rate)")
     parser.add_argument("--vsync", action="store_true", help="wait for vertical sync (default off)")
-    parser.add_argument("--solver", default="dls", help="start with this solver method (ccd, jacobian-analytic, "
-                        "jacobian-numeric, dls, ...)")
+    from ikpose.solvers.methods import method_keys
+
+    parser.add_argument("--solver", default="dls", metavar="METHOD",
+                        help=f"start with this IK method: {', '.join(method_keys())} (default: dls)")
     parser.add_argument("--compare", action="store_true", help="start in compare mode")
     parser.add_argument("--screenshot", metavar="PNG", default=None, help="save the last frame as PNG (with --frames)")
 

@@ -32,6 +32,7 @@ from imgui_bundle import imgui, implot
 from ikpose.app import commands as C
 from ikpose.app import input as I
 from ikpose.app import solving
+from ikpose.app.gui.glfw_calls import glfw_key_names, glfw_reason, quiet_glfw
 from ikpose.app.gui.layout import draw_ui, run_action, view_rect
 from ikpose.app.gui.outputs import StateFileWriter, save_picture
 from ikpose.app.gui.panels.record import next_record_path
@@ -55,15 +56,6 @@ class AppOptions:
     title: str = "ikpose"
     script: object = None  # callable(app, frame_index) run each frame before input (bench/tests)
     screenshot: str | None = None  # save the last frame (before swap) as PNG
-
-
-def _glfw_key_names() -> dict[int, str]:
-    """glfw key code -> the names :mod:`ikpose.app.input` understands."""
-    names = {getattr(glfw, f"KEY_{c.upper()}"): c for c in "zysofpmcr"}
-    names.update({glfw.KEY_1: "1", glfw.KEY_3: "3", glfw.KEY_7: "7", glfw.KEY_KP_1: "kp1", glfw.KEY_KP_3: "kp3",
-                  glfw.KEY_KP_7: "kp7", glfw.KEY_TAB: "tab", glfw.KEY_ESCAPE: "escape", glfw.KEY_F1: "f1",
-                  glfw.KEY_LEFT_BRACKET: "[", glfw.KEY_RIGHT_BRACKET: "]", glfw.KEY_BACKSLASH: "\\"})
-    return names
 
 
 class App:
@@ -95,8 +87,9 @@ class App:
         opt = self.opt
         if opt.headless:
             glfw.init_hint(glfw.PLATFORM, glfw.PLATFORM_NULL)
-        if not glfw.init():
-            raise WindowError("glfw could not initialise (no display? try --headless)")
+        if not quiet_glfw(glfw.init):
+            raise WindowError(f"cannot open a window: {glfw_reason('glfw could not initialise')} "
+                              "(no display? set DISPLAY, or use --headless)")
         glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 3)
         glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)
         glfw.window_hint(glfw.OPENGL_PROFILE, glfw.OPENGL_CORE_PROFILE)
@@ -106,10 +99,11 @@ class App:
         if opt.headless:
             glfw.window_hint(glfw.CONTEXT_CREATION_API, glfw.EGL_CONTEXT_API)
         w, h = opt.size
-        win = glfw.create_window(int(w), int(h), opt.title, None, None)
+        win = quiet_glfw(glfw.create_window, int(w), int(h), opt.title, None, None)
         if not win:
+            reason = glfw_reason("no OpenGL 3.3 context")
             glfw.terminate()
-            raise WindowError("could not open an OpenGL 3.3 window")
+            raise WindowError(f"could not open an OpenGL 3.3 window: {reason}")
         self.window = win
         glfw.make_context_current(win)
         glfw.swap_interval(1 if opt.vsync else 0)
@@ -131,7 +125,7 @@ class App:
         imgui.backends.glfw_init_for_opengl(addr, True)
         # our key callback (forwarding to imgui's) records each press with the modifiers of
         # that event: imgui's per-frame key state can split a fast Ctrl+Z across frames
-        self._key_names = _glfw_key_names()
+        self._key_names = glfw_key_names()
         self._presses: list[I.KeyPress] = []
 
         def on_key(window, key, scancode, action, mods):
