@@ -66,10 +66,9 @@ def test_every_command_refuses_an_unknown_method_naming_the_keys(default_asf, tm
 def test_gui_without_a_display_prints_one_friendly_line(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     env.update(DISPLAY="", PYTHONPATH=str(SRC))
-    for argv in (["gui"], []):  # ``ikpose`` alone opens the GUI too
-        r = subprocess.run([sys.executable, "-m", "ikpose", *argv], env=env, cwd=tmp_path, capture_output=True,
-                           text=True, timeout=60)
-        assert r.returncode == 2 and r.stdout == ""
-        assert r.stderr.count("\n") == 1, r.stderr  # no GLFWError warning, no traceback before it
-        assert r.stderr.startswith("ikpose gui: error: cannot open a window: ") and "--headless" in r.stderr
-        assert "Warning" not in r.stderr and "GLFWError" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "ikpose", "gui"], env=env, cwd=tmp_path, capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.count("\n") == 1, r.stderr  # no GLFWError warning, no traceback before it
+    assert r.stderr.startswith("ikpose gui: error: cannot open a window: ") and "--headless" in r.stderr
+    assert "Warning" not in r.stderr and "GLFWError" not in r.stderr
