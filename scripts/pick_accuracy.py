@@ -75,7 +75,7 @@ def main() -> None:
     args = ap.parse_args()
     wanted = [b.strip().lower() for b in args.bones.split(",") if b.strip()]
     files = [default_skeleton_path()] + (sorted(MOCAP.glob("*/*.asf")) if MOCAP.is_dir() else [])
-    print("| skeleton | clicks | picks the clicked bone: axis ranking | first capsule entered |")
+    print("| skeleton | clicks | picks the clicked bone: axis ranking (now) | first capsule entered (before) |")
     print("|---|---:|---:|---:|")
     total = {"clicks": 0, "ranked": 0, "first": 0}
     for f in files:
