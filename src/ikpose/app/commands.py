@@ -17,6 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ikpose.app.clicks import bone_after_click, press_bone
 from ikpose.app.compare import (
     add_run,
     compare_restart,
@@ -29,7 +30,7 @@ from ikpose.app.compare import (
     sync_compare,
     toggle_compare,
 )
-from ikpose.app.files import export_bvh, load_amc_file, load_skeleton_file, save_pose
+from ikpose.app.files import export_bvh, load_amc_file, load_skeleton_file, save_pose, show_motion_frame
 from ikpose.app.state import AppState, Drag, Mode
 from ikpose.app.view import bone_pixels, frame_all, pick, rect_at, set_view, view_rects
 from ikpose.core.skeleton import Pose
@@ -42,7 +43,7 @@ __all__ = [  # the re-exported commands and queries, besides the ones defined he
     "add_run", "bone_pixels", "compare_restart", "compare_start", "compare_stop", "export_bvh", "frame_all",
     "load_amc_file",
     "load_skeleton_file", "pick", "rect_at", "remove_run", "run_colour", "save_pose", "set_overlay", "set_run_method",
-    "set_view", "sync_compare", "toggle_compare", "view_rects",
+    "set_view", "show_motion_frame", "sync_compare", "toggle_compare", "view_rects",
 ]
 
 # ---------------------------------------------------------------------------------------------
@@ -144,6 +145,7 @@ def begin_drag(state: AppState, bone: str, px: float, py: float) -> None:
     _push(state, f"drag {bone}")
     if state.effector != bone:
         select(state, bone)
+    state.solve_start = state.pose.copy()
     g = state.goal_for(bone)
     if g is None:
         anchor = end_position(state, bone)
@@ -221,14 +223,25 @@ def end_drag(state: AppState) -> None:
 
 
 def click(state: AppState, px: float, py: float) -> str | None:
-    """A left click in the viewport: begin a drag on the bone under the cursor (selecting
-    it), or deselect on empty space. Returns the bone."""
-    b = pick(state, px, py)
+    """A left press in the viewport: begin a drag on the bone it grabs (selecting it; the
+    selected bone's goal marker always grabs that bone, see :mod:`ikpose.app.clicks`), or
+    deselect on empty space. Returns the bone."""
+    b = press_bone(state, px, py)
     if b is None:
         select(state, None)
     else:
         begin_drag(state, b, px, py)
     return b
+
+
+def release_click(state: AppState) -> None:
+    """The left button came up: end the drag; a repeated click (released without moving
+    at the spot of the previous one) selects the next bone under the cursor."""
+    moved = state.drag is not None and state.drag.moved
+    end_drag(state)
+    nxt = None if moved else bone_after_click(state)
+    if nxt is not None:
+        select(state, nxt)
 
 
 def toggle_pin(state: AppState, bone: str | None = None) -> bool | None:

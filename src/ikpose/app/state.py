@@ -93,6 +93,7 @@ class AppState:
     goals: list = field(default_factory=list)  # [ikpose.solvers.Goal]; at most one unpinned (the effector's)
     effector: str | None = None
     hover: str | None = None
+    click_memory: object = None  # ikpose.app.clicks.ClickMemory: the last press in the view (repeat clicks cycle)
     method: str = "dls"
     settings: object = None  # ikpose.solvers.IKSettings
     mode: Mode = Mode.CONVERGE
@@ -104,6 +105,7 @@ class AppState:
     stats: SolveStats = field(default_factory=SolveStats)
     solve_pending: bool = False  # goals changed since the last finished solve
     solver_state: object = None  # SolveState carried between incremental steps
+    solve_start: Pose | None = None  # the pose the goals' solve started from (a drag's first pose): "solve and record" plays from it
     resolve_before: object = None  # Snapshot before a solver / settings change, kept as an undo step if the re-solve moves the pose
     compare: CompareState = field(default_factory=CompareState)
     messages: list = field(default_factory=list)  # [Message] newest last
