@@ -55,7 +55,13 @@ def test_json_contract(skel_path, solver, jac, tmp_path):
     assert len(obj["effector"]) == 3 and len(obj["history"]) >= 1 and obj["time_ms"] >= 0
     assert set(obj["pose"]) == {"root", "bones"} and len(obj["pose"]["root"]) == 6
     assert obj["errors"][0] == pytest.approx(np.linalg.norm(np.array(obj["effector"]) - target), abs=1e-9)
-    assert obj["error"] == pytest.approx(max(obj["errors"]))
+    # the error is the largest position goal's distance (pins of feet also hold them flat, and
+    # each leg and arm gets a pole: those errors are angles, and poles are soft)
+    kinds = [g["kind"] for g in obj["goals"]]
+    assert len(kinds) == len(obj["errors"]) and kinds.count("orientation") == 2
+    assert kinds.count("pole") == (0 if solver == "ccd" else 3)  # CCD cannot use poles (and says so)
+    assert bool(obj["notes"]) == (solver == "ccd")
+    assert obj["error"] == pytest.approx(max(e for e, k in zip(obj["errors"], kinds) if k == "position"))
     if solver != "ccd":
         assert obj["converged"] and obj["error"] <= obj["tolerance"]
     motion = load_amc(out, skel)

@@ -48,7 +48,8 @@ def test_negative_numbers_in_exponent_form_are_numbers(command, default_asf):
 
 
 def test_a_solve_to_a_target_written_as_minus_1e1_reaches_it(default_asf):
-    rc, out, err = run("solve", default_asf, "--effector", "lhand", "--target", "-1e1", "5", "-2.5E-1", "--json")
+    rc, out, err = run("solve", default_asf, "--effector", "lhand", "--target", "-1e1", "5", "-2.5E-1", "--chain", "root",
+                       "--json")
     assert rc == 0, err
     res = json.loads(out)
     assert res["goals"][0]["target"] == [-10.0, 5.0, -0.25] and res["converged"]

@@ -50,6 +50,10 @@ class BvhError(ParseError):
     """A malformed BVH file.  ``str()`` is ``path:line: message``."""
 
 
+class TaskFileError(ParseError):
+    """A malformed task (handles) file.  ``str()`` is ``path:line: message``."""
+
+
 class WriteError(IkposeError):
     """A file could not be written (bad folder, no permission, disk full, not a regular file)."""
 

@@ -33,19 +33,54 @@ def add_motion_arguments(parser: argparse.ArgumentParser) -> None:
 
 def add_solve_arguments(parser: argparse.ArgumentParser) -> None:
     """The solve options shared by ``solve``, ``render`` and ``screenshot``."""
-    parser.add_argument("--chain", type=int, default=None, metavar="N",
-                        help="bones with dofs that move, from the effector up (default: to the root)")
+    parser.add_argument("--chain", type=chain_spec, default="limb", metavar="limb|root|N",
+                        help="what each goal moves: 'limb' (up to the nearest trunk junction: hand to "
+                             "clavicle, foot to hip; the default), 'root' (everything up to the root) or N "
+                             "bones with dofs from the goal's bone up")
     parser.add_argument("--pin", action="append", default=[], metavar="BONE", nargs="+",
                         help="bones held where they are in the start pose")
     parser.add_argument("--lock", action="append", default=[], metavar="DOF", nargs="+",
                         help="dofs that must not move: a bone name (all its dofs) or bone.rx / bone.ry ...")
-    parser.add_argument("--move-root", action="store_true",
-                        help="let the root (hips) turn and move too (default: the character stays in place)")
+    parser.add_argument("--root", choices=[m.value for m in _root_modes()], default=None,
+                        help="how the root (hips) may move to help the goals: none (the default: the "
+                             "character stays in place), translate, rotate or both")
+    parser.add_argument("--move-root", action="store_true", help="the same as --root both")
     parser.add_argument("--max-iterations", type=int, default=100, metavar="K",
                         help="iteration cap of the solve (default 100)")
     parser.add_argument("--tolerance", type=float, default=None, metavar="T",
                         help="max distance to the target (default: 1e-4 x skeleton height)")
     parser.add_argument("--no-limits", action="store_true", help="ignore the ASF joint limits")
+
+
+def _root_modes():
+    from ikpose.posing.handles import RootMotion
+
+    return list(RootMotion)
+
+
+def chain_spec(text: str):
+    """``--chain`` value: ``limb``, ``root`` or a bone count >= 1."""
+    t = str(text).strip().lower()
+    if t in ("limb", "root"):
+        return t
+    try:
+        n = int(t)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected limb, root or a number of bones, not {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"a chain of {n} bones: give at least 1")
+    return n
+
+
+def root_motion(args: argparse.Namespace):
+    """The :class:`~ikpose.posing.handles.RootMotion` of ``--root`` / ``--move-root``."""
+    from ikpose.posing.handles import RootMotion
+
+    if getattr(args, "move_root", False):
+        if args.root not in (None, "both"):
+            raise UsageError(f"--move-root means --root both; it contradicts --root {args.root}")
+        return RootMotion.BOTH
+    return RootMotion(args.root or "none")
 
 
 def pinned_bones(args: argparse.Namespace) -> list[str]:
@@ -60,13 +95,12 @@ def solve_settings(args: argparse.Namespace, **extra):
 
     if args.max_iterations < 1:
         raise UsageError(f"--max-iterations must be >= 1, not {args.max_iterations}")
-    if args.chain is not None and args.chain < 1:
-        raise UsageError(f"--chain must be >= 1, not {args.chain}")
     if args.tolerance is not None and not (math.isfinite(args.tolerance) and args.tolerance > 0):
         raise UsageError(f"--tolerance must be a positive number, not {args.tolerance}")
     locked = tuple(d for group in getattr(args, "lock", []) for d in group)
+    root = root_motion(args)
     return IKSettings(max_iterations=args.max_iterations, tolerance=args.tolerance, chain_length=args.chain,
-                      limits=not args.no_limits, root_rotation=args.move_root, root_translation=args.move_root,
+                      limits=not args.no_limits, root_rotation=root.rotation, root_translation=root.translation,
                       locked=locked, **extra)
 
 

@@ -30,12 +30,20 @@ COMMANDS: dict[str, tuple[str, str]] = {
 NEGATIVE_NUMBER = re.compile(r"^-(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (exit status 2), pointing at
+    ``--help`` instead of printing the whole usage."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _load(name: str):
     return importlib.import_module(f"ikpose.cli.{COMMANDS[name][0]}")
 
 
 def build_parser(available: dict[str, object]) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ikpose", description="Pose Acclaim ASF/AMC skeletons with inverse kinematics.")
+    parser = OneLineParser(prog="ikpose", description="Pose Acclaim ASF/AMC skeletons with inverse kinematics.")
     from ikpose import __version__
 
     parser.add_argument("--version", action="version", version=f"ikpose {__version__}")

@@ -2,11 +2,21 @@
 (limb chains, preferred angles, poles, posture and stiffness). GL-free; the GUI and the CLI
 both pose through it."""
 
-from ikpose.posing.build import Built, build_task, drag_solve, place_poles, preferred_pose, solve_task, task_settings
+from ikpose.posing.build import (
+           Built,
+           build_task,
+           drag_solve,
+           is_foot,
+           pin_handle,
+           place_poles,
+           preferred_pose,
+           solve_task,
+           task_settings,
+)
 from ikpose.posing.handles import Handle, RootMotion, Task
 from ikpose.posing.poles import auto_pole
 from ikpose.posing.preferred import bend_for, bends, default_preferred_pose
 from ikpose.posing.stiffness import default_stiffness
 
-__all__ = ["Built", "Handle", "RootMotion", "Task", "auto_pole", "bend_for", "bends", "build_task", "drag_solve",
+__all__ = ["Built", "Handle", "RootMotion", "Task", "auto_pole", "bend_for", "bends", "build_task", "drag_solve", "is_foot", "pin_handle",
            "default_preferred_pose", "default_stiffness", "place_poles", "preferred_pose", "solve_task", "task_settings"]

@@ -28,11 +28,11 @@ from ikpose.core.fk import forward_kinematics
 from ikpose.core.limbs import chain_bones
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IKInputError, IkposeError
-from ikpose.posing.handles import Task
+from ikpose.posing.handles import Handle, Task
 from ikpose.posing.poles import auto_pole, twisted_pole
 from ikpose.posing.preferred import bend_for, bends, seed_bends
 from ikpose.posing.stiffness import stiffness_per_dof
-from ikpose.solvers.goals import Orientation, Pole, Position, Posture
+from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture
 from ikpose.solvers.methods import get_method, method_solver
 from ikpose.solvers.problem import IKProblem, IKSettings
 
@@ -131,6 +131,11 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
             goals.append(Position(h.bone, h.target, h.effective_weight, h.pinned, chain))
         if h.orientation is not None:
             goals.append(Orientation(h.bone, h.orientation, h.effective_weight, h.pinned, chain=chain))
+        if h.aim is not None:
+            if Aim not in supports:
+                raise IKInputError(f"{method_key} cannot solve aim goals (handle {h.bone}); use dls, sdls or a "
+                                   "jacobian method")
+            goals.append(Aim(h.bone, h.aim, weight=h.effective_weight, chain=chain))
         bend = bend_for(skel, b)
         moving = set(int(x) for x in chain_bones(skel, b, chain))
         if bend is None or not {bend.upper, bend.lower} <= moving:
@@ -161,6 +166,25 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     if aids:
         start, seeded = _seed(skel, pose, problem, preferred, pole_bends)
     return Built(problem, start, poles, seeded, tuple(dict.fromkeys(notes)), aids)
+
+
+def is_foot(skel: Skeleton, bone: int | str) -> bool:
+    """Whether ``bone`` is the foot of a leg (below its shin): a pin on it keeps it flat."""
+    from ikpose.core.limbs import limbs
+
+    b = skel.index(bone) if isinstance(bone, str) else int(bone)
+    return any(m.kind == "leg" and m.effector == b and m.effector != m.mid for m in limbs(skel))
+
+
+def pin_handle(skel: Skeleton, pose: Pose, bone: str, *, flat: bool | None = None) -> Handle:
+    """A pin holding ``bone``'s end where it is in ``pose``; ``flat`` also holds its world
+    orientation (None: for feet, so a planted foot stays flat)."""
+    b = _bone(skel, bone)
+    fk = forward_kinematics(skel, pose)
+    keep = is_foot(skel, b) if flat is None else flat
+    point = fk.starts[0] if b == 0 else fk.ends[b]
+    return Handle(skel.names[b], tuple(float(x) for x in point), pinned=True,
+                  orientation=np.asarray(fk.R_world[b]).tolist() if keep else None)
 
 
 def place_poles(skel: Skeleton, pose: Pose, task: Task) -> Task:

@@ -54,7 +54,8 @@ class Handle:
     turns to (None: free); ``pole (3,)`` the point the limb's knee or elbow points at (legs
     and arms; None: no pole) and ``twist`` (degrees) a turn of the limb's plane about the
     line from its top to the target; ``chain`` the bones it moves (``"limb"``, ``"root"``, a
-    count of bones with dofs; None: the task's)."""
+    count of bones with dofs; None: the task's); ``aim (3,)`` a point the bone's direction
+    points at (the head looks at it)."""
 
     bone: str
     target: tuple | None = None
@@ -64,6 +65,7 @@ class Handle:
     pole: tuple | None = None
     twist: float = 0.0
     chain: int | str | None = None
+    aim: tuple | None = None
 
     def __post_init__(self):
         if not isinstance(self.bone, str) or not self.bone:
@@ -74,8 +76,10 @@ class Handle:
         if self.orientation is not None:
             r = as_rotation(self.orientation, f"{what}: orientation")
             object.__setattr__(self, "orientation", tuple(tuple(float(x) for x in row) for row in r))
-        if self.target is None and self.orientation is None:
-            raise IKInputError(f"{what}: needs a target or an orientation")
+        if self.aim is not None:
+            object.__setattr__(self, "aim", as_point(self.aim, f"{what}: aim"))
+        if self.target is None and self.orientation is None and self.aim is None:
+            raise IKInputError(f"{what}: needs a target, an orientation or an aim point")
         if self.pole is not None:
             object.__setattr__(self, "pole", as_point(self.pole, f"{what}: pole"))
         if self.weight is not None and not (isinstance(self.weight, (int, float)) and math.isfinite(self.weight)
