@@ -105,9 +105,8 @@ def matrix_to_euler(r: np.ndarray, order: str | tuple[int, ...]) -> np.ndarray:
     # +1 for an even permutation of (x, y, z), -1 for an odd one
     sign = 1.0 if (a, b, c) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
     # R = Rc(g) Rb(be) Ra(al)
-    sin_beta = np.clip(-sign * r[..., c, a], -1.0, 1.0)
-    beta = np.arcsin(sin_beta)
-    cos_beta = np.sqrt(np.maximum(0.0, 1.0 - sin_beta * sin_beta))
+    cos_beta = np.hypot(r[..., c, b], r[..., c, c])  # the rest of row c: accurate near +-pi/2 too
+    beta = np.arctan2(-sign * r[..., c, a], cos_beta)
     locked = cos_beta < 1e-9
     alpha = np.arctan2(sign * r[..., c, b], r[..., c, c])
     gamma = np.arctan2(sign * r[..., b, a], r[..., a, a])
