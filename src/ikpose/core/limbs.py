@@ -8,9 +8,10 @@ junction and hold no junction themselves. On a branch's main path the *bend* bon
 forearm) is the first hinge after a ball joint (a bone with one or two rotation dofs after one
 with three), else the lower of the path's two longest bones; the effector (foot, hand) is the
 next bone with dofs after it. Names (CMU ``lhand``/``rfoot``, ``LeftFoot``...) only break
-ties. Whether a branch is a leg, an arm or something else (the head) comes from names where
-they say so, else from the direction the branch points relative to the spine in the rest pose
-(down: leg, sideways: arm).
+ties. The side comes from the names (:func:`ikpose.core.mirror_names.name_side`), else from
+x (the character's left is +x). Whether a branch is a leg, an arm or something else (the head)
+comes from names where they say so, else from the direction the branch points relative to the
+spine in the rest pose (down: leg, sideways: arm).
 
 numpy only; no recursion over the tree.
 """
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ikpose.core.mirror_names import name_side
 from ikpose.core.skeleton import Skeleton
 
 #: name hints, lower case; only a tie-breaker when the tree alone is ambiguous
@@ -152,18 +154,6 @@ def _kind_from_names(names: list[str]) -> str:
     return best if score[best] > 0 and list(score.values()).count(score[best]) == 1 else ""
 
 
-def _side_from_name(name: str, names: frozenset) -> str:
-    """``left``/``right`` from a name: ``Left...``/``...Right``, ``_l``/``.R`` suffixes, or an
-    ``l``/``r`` prefix whose mirror exists (``lhand`` and ``rhand``); else ``""``."""
-    n = name.lower()
-    for side, word, suffixes in (("left", "left", ("_l", ".l")), ("right", "right", ("_r", ".r"))):
-        if n.startswith(word) or n.endswith(word) or n.endswith(suffixes):
-            return side
-    if len(n) > 1 and n[0] in "lr" and ("r" if n[0] == "l" else "l") + n[1:] in names:
-        return "left" if n[0] == "l" else "right"
-    return ""
-
-
 def limbs(skel: Skeleton) -> list[Limb]:
     """Every limb hanging from a junction (see the module docstring), legs first, then arms,
     then the rest; left before right."""
@@ -183,7 +173,6 @@ def limbs(skel: Skeleton) -> list[Limb]:
         v = starts[top] - starts[0]
         if np.linalg.norm(v) > 1e-9:
             up = v / np.linalg.norm(v)
-    lower_names = frozenset(n.lower() for n in skel.names)
     found = []
     for j in np.flatnonzero(junc):
         for c in children[int(j)]:
@@ -201,7 +190,7 @@ def limbs(skel: Skeleton) -> list[Limb]:
                 v = ends[path[-1]] - starts[c]
                 d = float(v @ up) / max(float(np.linalg.norm(v)), 1e-12)
                 kind = "leg" if d < -0.5 else "other" if d > 0.5 else "arm"
-            side = _side_from_name(skel.names[eff], lower_names) or _side_from_name(skel.names[c], lower_names)
+            side = name_side(skel.names[eff], skel.names) or name_side(skel.names[c], skel.names)
             if not side and kind != "other":  # CMU convention: the character's left is +x
                 dx = float(ends[eff, 0] - starts[0, 0])
                 side = "left" if dx > 0 else "right" if dx < 0 else ""
