@@ -32,6 +32,15 @@ _EXPORTS = {
     "Skeleton": "ikpose.core.skeleton",
     "Pose": "ikpose.core.skeleton",
     "forward_kinematics": "ikpose.core.fk",
+    # mirroring
+    "mirror_map": "ikpose.core.mirror",
+    "mirror_pose": "ikpose.core.mirror",
+    "mirror_point": "ikpose.core.mirror",
+    "mirror_rotation": "ikpose.core.mirror",
+    "mirror_bone": "ikpose.core.mirror",
+    "sagittal_plane": "ikpose.core.mirror",
+    "MirrorMap": "ikpose.core.mirror",
+    "MirroredPose": "ikpose.core.mirror",
     # solving
     "Goal": "ikpose.solvers.problem",
     "IKProblem": "ikpose.solvers.problem",
@@ -53,6 +62,7 @@ _EXPORTS = {
     "BvhError": "ikpose.errors",
     "WriteError": "ikpose.errors",
     "SkeletonError": "ikpose.errors",
+    "MirrorError": "ikpose.errors",
     "IKInputError": "ikpose.errors",
     "RecordError": "ikpose.errors",
     "UsageError": "ikpose.errors",

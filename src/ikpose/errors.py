@@ -59,6 +59,11 @@ class SkeletonError(IkposeError):
     """Bad use of a skeleton: unknown bone name, wrong array shapes."""
 
 
+class MirrorError(SkeletonError):
+    """A skeleton with nothing to mirror: no bone names pair up left and right and no two
+    bones mirror each other in the rest pose."""
+
+
 class IKInputError(IkposeError):
     """Bad input to a solve: unknown bone, NaN/inf target or weight, empty chain, bad settings."""
 
