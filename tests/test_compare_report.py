@@ -183,3 +183,24 @@ def test_report_explains_its_outliers(report):
     for deg, key in big:
         if deg >= BIG_JUMP_DEG:
             assert f"**{res['config']['labels'][key]}**: its largest single-iteration change is" in md
+
+
+def test_report_runs_each_method_with_and_without_the_posing_aids(report, default_asf):
+    """The posing section: every task, every method, aids on and off, each row's numbers as a
+    direct run of the same task gives them, and the report says which rows had the aids."""
+    from ikpose.jobs.posing_tasks import TASKS, measure
+
+    res = json.loads((report / "results.json").read_text())
+    md = (report / "report.md").read_text()
+    assert "Natural posing: with and without the posing aids" in md
+    skel = load_skeleton(default_asf)
+    assert set(res["posing"]) == set(TASKS)
+    for task, by in res["posing"].items():
+        assert set(by) == {"on", "off"}
+        for aids in ("on", "off"):
+            assert list(by[aids]) == res["config"]["methods"]
+    direct = measure(skel, "foot-forward", "dls", aids=True)
+    got = res["posing"]["foot-forward"]["on"]["dls"]
+    assert got["reached"] == direct.reached and got["min_flex"] == pytest.approx(direct.min_flex)
+    # with the aids no method bends the knee backward on the bundled skeleton
+    assert all(d["min_flex"] >= -0.5 for d in res["posing"]["foot-forward"]["on"].values())

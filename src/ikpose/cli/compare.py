@@ -34,6 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-dcc", action="store_true", help="no DCC section (do not run Blender)")
     parser.add_argument("--dcc-targets", type=int, default=None, metavar="N",
                         help="targets per DCC problem (default: --targets, at most 50)")
+    parser.add_argument("--no-posing", action="store_true",
+                        help="no posing section (the posing tasks with and without the posing aids)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("--out", required=True, metavar="DIR/", help="output directory (created)")
 
@@ -82,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     effectors = [b for group in args.effector for b in group]
     for e in effectors:
         skel.index(e)
-    config = CompareConfig(effectors=effectors, targets=args.targets, seed=args.seed, methods=methods,
+    config = CompareConfig(posing=not args.no_posing, effectors=effectors, targets=args.targets, seed=args.seed, methods=methods,
                            max_iterations=args.max_iterations, drag_steps=args.drag_steps, blender=blender,
                            dcc_targets=args.dcc_targets, dcc_note=note)
     bar = None

@@ -20,7 +20,7 @@ it, and :attr:`Built.notes` says so.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -30,7 +30,7 @@ from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IKInputError, IkposeError
 from ikpose.posing.handles import Handle, Task
 from ikpose.posing.poles import auto_pole, twisted_pole
-from ikpose.posing.preferred import bend_for, bends, seed_bends
+from ikpose.posing.preferred import bend_for, bend_to, bends, knee_side, preferred_side, seed_bends
 from ikpose.posing.stiffness import stiffness_per_dof
 from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture
 from ikpose.solvers.methods import get_method, method_solver
@@ -40,8 +40,8 @@ from ikpose.solvers.problem import IKProblem, IKSettings
 @dataclass(frozen=True, eq=False)
 class Built:
     """A task ready to solve: ``problem``, the ``start`` pose (seeded), the ``poles``
-    ``{bone: point (3,)}`` in use (after twist), which bends were ``seeded`` (lower bone
-    names) and ``notes`` (what the method could not use)."""
+    ``{handle bone: point (3,)}`` in use (after twist), which bends were ``seeded`` (lower
+    bone names) and ``notes`` (what the method could not use)."""
 
     problem: IKProblem
     start: Pose
@@ -49,6 +49,8 @@ class Built:
     seeded: tuple
     notes: tuple
     aids: bool
+    pole_points: dict = field(default_factory=dict)  # {lower bone name: pole point} of the pole terms
+    preferred: Pose | None = None  # the task's preferred pose (None: the default)
 
 
 def preferred_pose(skel: Skeleton, task: Task) -> Pose | None:
@@ -165,7 +167,8 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     start, seeded = pose, ()
     if aids:
         start, seeded = _seed(skel, pose, problem, preferred, pole_bends)
-    return Built(problem, start, poles, seeded, tuple(dict.fromkeys(notes)), aids)
+    return Built(problem, start, poles, seeded, tuple(dict.fromkeys(notes)), aids,
+                 {skel.names[lower]: p for lower, p in pole_bends.items()}, preferred)
 
 
 def is_foot(skel: Skeleton, bone: int | str) -> bool:
@@ -223,6 +226,12 @@ def _seed(skel: Skeleton, pose: Pose, problem: IKProblem, preferred, pole_bends:
     fold = [bd for bd in bends(skel) if set(bd.dofs) & active and (root_moves or bd.lower in unmet_chains)]
     if not fold:
         return pose, ()
+    seeded, changed = seed_bends(skel, pose, fold, preferred, _pole_sides(skel, pose, pole_bends))
+    return seeded, tuple(skel.names[b] for b in changed)
+
+
+def _pole_sides(skel: Skeleton, pose: Pose, pole_bends: dict) -> dict:
+    """``{lower bone: unit direction of its pole from the limb's line}`` in ``pose``."""
     fk = forward_kinematics(skel, pose)
     sides = {}
     for lower, point in pole_bends.items():
@@ -235,15 +244,58 @@ def _seed(skel: Skeleton, pose: Pose, problem: IKProblem, preferred, pole_bends:
             off = (np.asarray(point) - top) - ((np.asarray(point) - top) @ u) * u
             if np.linalg.norm(off) > 1e-9:
                 sides[lower] = off / np.linalg.norm(off)
-    seeded, changed = seed_bends(skel, pose, fold, preferred, sides)
-    return seeded, tuple(skel.names[b] for b in changed)
+    return sides
+
+
+#: a knee or elbow without a one-sided range that ended bent backward is bent this far
+#: toward its side and solved again
+REFOLD = np.radians(45.0)
+
+
+def _bent_backward(skel: Skeleton, pose: Pose, built: "Built") -> list:
+    """The limbs without a one-sided range (no limits to keep them from it) that the solve
+    left bent to the wrong side of their pole (or preferred bend)."""
+    fk = forward_kinematics(skel, pose)
+    active = set(int(d) for d in built.problem.active)
+    sides = _pole_sides(skel, pose, {skel.index(k_lower): p for k_lower, p in built.pole_points.items()})
+    out = []
+    for bd in bends(skel):
+        if bd.one_sided or not set(bd.dofs) & active:
+            continue
+        want = sides.get(bd.lower)
+        if want is None:
+            want = preferred_side(skel, pose, bd, built.preferred)
+        side = knee_side(fk, bd)
+        if want is not None and side is not None and float(side @ want) < 0.0:
+            out.append((bd, want))
+    return out
 
 
 def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", *, aids: bool = True,
                reference: Pose | None = None, base: IKSettings | None = None):
-    """Build and solve ``task`` from ``pose``: ``(SolveResult, Built)``."""
+    """Build and solve ``task`` from ``pose``: ``(SolveResult, Built)``. With the aids, a
+    knee or elbow without a one-sided range (nothing in its limits stops it) that ends bent
+    backward, the wrong side of its pole, is folded :data:`REFOLD` toward its side and the
+    task solved again from there; the second result is kept if it is as good and bent right."""
     built = build_task(skel, pose, task, method_key, aids=aids, reference=reference, base=base)
-    return method_solver(method_key).solve(built.problem, built.start), built
+    solver = method_solver(method_key)
+    res = solver.solve(built.problem, built.start)
+    if not aids:
+        return res, built
+    wrong = _bent_backward(skel, res.pose, built)
+    if not wrong:
+        return res, built
+    start = built.start.copy()
+    for bd, side in wrong:
+        vals = bend_to(skel, start, bd.dofs, bd.upper, bd.lower, side, REFOLD)
+        if vals is not None:
+            lim = skel.limits[list(bd.dofs)]
+            start.dofs[list(bd.dofs)] = np.clip(vals, lim[:, 0], lim[:, 1])
+    again = solver.solve(built.problem, start)
+    if again.error <= max(res.error, built.problem.tolerance) and not _bent_backward(skel, again.pose, built):
+        return again, replace(built, start=start, seeded=tuple(dict.fromkeys(built.seeded + tuple(
+            skel.names[bd.lower] for bd, _ in wrong))))
+    return res, built
 
 
 def drag_solve(skel: Skeleton, start: Pose, previous: Pose | None, task: Task, method_key: str = "dls", *,

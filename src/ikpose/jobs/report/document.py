@@ -16,6 +16,7 @@ from ikpose.jobs.report.experiments import CompareConfig
 from ikpose.jobs.report.figures import fig_curves, fig_drag, fig_rotation, fig_singular
 from ikpose.jobs.report.findings import reachable_findings, rotation_findings, singular_findings, unreachable_findings
 from ikpose.jobs.report.pictures import draw_pictures
+from ikpose.jobs.report.posing import write_posing
 
 # ----------------------------------------------------------------------------- writing
 
@@ -121,7 +122,8 @@ def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pi
           f"({res['skeleton']['bones']} bones, {res['skeleton']['dofs']} dofs, height {h:.3g} units); "
           f"effectors {', '.join(f'`{e}`' for e in effs)}; {c['targets']} random reachable targets per effector "
           f"(seed {c['seed']}); iteration cap {c['max_iterations']}; start pose: rest; chain: the effector up to the "
-          f"root, root dofs locked; tolerance 1e-4 x height. Every number below was computed by this run "
+          f"root, root dofs locked; the bare methods, without the posing aids (the posing section compares "
+          f"them with the aids); tolerance 1e-4 x height. Every number below was computed by this run "
           f"(raw numbers in `results.json`)" + (", Blender's included (the DCC section at the end)." if "dcc" in res
                                                  else "."))
     doc.p("Methods: " + ", ".join(f"**{labels[k]}** (`{k}`)" for k in keys) + ".")
@@ -211,6 +213,7 @@ def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pi
         doc.h(2, "The same solve under each method")
         doc.p(f"`{effs[0]}` to the first random target, from the rest pose: iterations 0, 1, 2, 4, 8 and the last.")
         doc.img(figs["strips"], "picture strips")
+    write_posing(doc, res)
     write_dcc(doc, res)
     doc.h(2, "Regenerate")
     doc.p(f"`ikpose compare {Path(res['skeleton']['path']).name} --targets {c['targets']} --seed {c['seed']} "

@@ -52,6 +52,7 @@ class CompareConfig:
     blender: str | None = None  # a Blender executable: run the DCC comparison with it
     dcc_targets: int | None = None  # targets per DCC problem (default: min(targets, 50))
     dcc_note: str = ""  # why there is no DCC section (shown in the report)
+    posing: bool = True  # the posing tasks with and without the posing aids
 
 
 # ----------------------------------------------------------------------------- problems
@@ -248,6 +249,11 @@ def run_comparison(skel: Skeleton, config: CompareConfig, *, progress=None) -> d
                 progress(done, total, f"{e} / {spec.key}")
         out["effectors"][e] = eres
     out["height"] = height
+    if config.posing:
+        from ikpose.jobs.report.posing import run_posing
+
+        out["posing"] = run_posing(skel, [s.key for s in specs], progress=(lambda what: progress(done, total, what))
+                                   if progress else None)
     if config.blender:
         from ikpose.jobs.report.dcc import run_dcc
 
