@@ -12,7 +12,8 @@ The public face, no GL::
     result.pose, result.error, result.converged, result.iterations
 
 Names load on first use, so ``import ikpose`` is cheap; the layers underneath are
-``ikpose.core`` (numpy), ``ikpose.formats`` (files), ``ikpose.solvers`` (IK) and, above them,
+``ikpose.core`` (numpy), ``ikpose.formats`` (files), ``ikpose.solvers`` (IK), ``ikpose.posing``
+(handles and the posing aids) and, above them,
 rendering, video, jobs, the app and the CLI (see docs/ARCHITECTURE.md).
 """
 
@@ -54,6 +55,28 @@ _EXPORTS = {
     "solve_batch": "ikpose.solvers",
     "get_method": "ikpose.solvers.methods",
     "methods": "ikpose.solvers.methods",
+    "method_keys": "ikpose.solvers.methods",
+    # goal terms
+    "GoalTerm": "ikpose.solvers.goals",
+    "Position": "ikpose.solvers.goals",
+    "Orientation": "ikpose.solvers.goals",
+    "Aim": "ikpose.solvers.goals",
+    "Pole": "ikpose.solvers.goals",
+    "Posture": "ikpose.solvers.goals",
+    "hold_orientation": "ikpose.solvers.goals",
+    # posing: handles, tasks and the aids
+    "Handle": "ikpose.posing",
+    "Task": "ikpose.posing",
+    "RootMotion": "ikpose.posing",
+    "solve_task": "ikpose.posing",
+    "drag_solve": "ikpose.posing",
+    "pin_handle": "ikpose.posing",
+    "place_poles": "ikpose.posing",
+    "auto_pole": "ikpose.posing",
+    "default_preferred_pose": "ikpose.posing",
+    "default_stiffness": "ikpose.posing",
+    "load_task": "ikpose.posing.taskfile",
+    "save_task": "ikpose.posing.taskfile",
     # errors
     "IkposeError": "ikpose.errors",
     "ParseError": "ikpose.errors",
@@ -64,6 +87,7 @@ _EXPORTS = {
     "SkeletonError": "ikpose.errors",
     "MirrorError": "ikpose.errors",
     "IKInputError": "ikpose.errors",
+    "TaskFileError": "ikpose.errors",
     "RecordError": "ikpose.errors",
     "UsageError": "ikpose.errors",
 }
