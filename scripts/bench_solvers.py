@@ -1,10 +1,23 @@
-"""Benchmark the IK solvers (issue 3): 200 random reachable targets (fixed seed) for a hand
-chain up to the root (its rotation included), start pose zero, tolerance 1e-4 x skeleton height, on the bundled
-skeleton and a CMU one. Per method: median / p95 ms per solve, iterations, success rate,
-final error. Also a whole-body solve (hand goal, both feet and head pinned, all dofs), the
-batched API (solves/s at batch 1, 100, 10000) and ikpy on an equivalent chain (if installed).
+#!/usr/bin/env python
+"""Benchmark the IK solvers (issue 9, "Speed"): every method, the whole body, the batched
+solver, FK, a new process's first solve, and the peers (ikpy, roboticstoolbox-python's
+``ik_LM``, Blender's IK), measured in one run, interleaved, on the same chain and targets.
 
-    PYTHONPATH=src python scripts/bench_solvers.py [--json] [--targets N] [--ikpy-targets N]
+    python scripts/bench_solvers.py [--skeleton ASF] [--targets N] [--quick] [--json]
+                                    [--no-peers] [--no-blender] [--blender PATH] [--cold]
+
+* The chain: the effector (``--effector``, default lhand) to the root, the root's rotation
+  included; targets are the effector's end in random in-limit poses of its dofs (fixed
+  seed), tolerance 1e-3 x the chain's length, limits on, the rest pose as the start.
+* Whole body: the same effector with the feet and the head pinned (``--pins``), root free;
+  then also the feet's orientations held and a posture term toward the rest pose.
+* Tables: median and p95 ms a solve, success %, median iterations, and the median's ratio
+  to ikpose DLS in the same table (ratios within one run are what counts: the machine is
+  shared). ``--json`` prints one JSON object on stdout and the tables on stderr.
+
+Only ikpose's public face is used (see scripts/bench_cases.py). Helpers: bench_cases
+(problems, the interleaved loop), bench_peers (ikpy, roboticstoolbox), bench_blender and
+bl_bench_ik (Blender), bench_batch, bench_fk_startup.
 """
 
 from __future__ import annotations
@@ -12,177 +25,210 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import platform
 import sys
-import time
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from ikpose.core.fk import forward_kinematics  # noqa: E402
-from ikpose.core.skeleton import Pose  # noqa: E402
-from ikpose.formats.loading import load_skeleton
-from ikpose.solvers import Goal, IKProblem, IKSettings, get_solver, pin, solve_batch  # noqa: E402
+import numpy as np  # noqa: E402
 
-SKELETONS = [ROOT / "assets" / "asf" / "ikpose_humanoid.asf", ROOT.parent / "shared" / "mocap" / "cmu" / "16.asf"]
-METHODS = [("dls", "analytic"), ("jacobian", "analytic"), ("jacobian", "numeric"), ("ccd", "analytic")]
+import bench_cases as cases  # noqa: E402
+import ikpose  # noqa: E402
 
-
-def random_dofs(skel, n, rng, dofs=None):
-    lim = np.where(np.isfinite(skel.limits), skel.limits, np.array([-np.pi, np.pi]))
-    out = np.zeros((n, skel.n_dofs))
-    idx = np.arange(skel.n_dofs) if dofs is None else np.asarray(dofs)
-    out[:, idx] = rng.uniform(lim[idx, 0], lim[idx, 1], size=(n, len(idx)))
-    return out
+DEFAULT_SKELETON = ROOT.parent / "shared" / "mocap" / "cmu" / "16.asf"
+FULL = {"targets": 200, "batch_sizes": [1, 100, 10000], "fk_loops": 30, "fk_number": 200, "fk_frames": 100_000,
+        "startup_runs": 3}
+QUICK = {"targets": 8, "batch_sizes": [1, 16], "fk_loops": 5, "fk_number": 20, "fk_frames": 1000, "startup_runs": 1}
 
 
-def stats(results):
-    t = np.array([r.time_ms for r in results])
-    ok = np.array([r.converged for r in results])
-    return {
-        "median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95)),
-        "median_ms_converged": float(np.median(t[ok])) if ok.any() else None,
-        "mean_iterations": float(np.mean([r.iterations for r in results])),
-        "median_iterations": float(np.median([r.iterations for r in results])),
-        "success_rate": float(ok.mean()),
-        "median_error": float(np.median([r.error for r in results])),
-        "max_error": float(np.max([r.error for r in results])),
-    }
+def fmt(v, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    return f"{v:.{digits}g}" if abs(v) < 10 ** digits else f"{v:.0f}"
 
 
-def ikpy_chain(skel, bone):
-    """An ikpy chain equivalent to the ASF chain root -> ``bone``: one revolute link per dof
-    (rest world rotations are the identity, so dof axes are the rest-frame slot axes)."""
-    from ikpy.chain import Chain
-    from ikpy.link import OriginLink, URDFLink
-
-    chain = list(skel.chain(bone))[::-1]
-    links = [OriginLink()]
-    lay = skel.layout
-    pending = np.zeros(3)
-    for b in chain:
-        for s in (2, 1, 0):  # C M C^-1 = S2 S1 S0: S2 outermost
-            d = int(lay.rot_slot_dof[b, s])
-            if d < 0:
-                continue
-            lo, hi = skel.limits[d]
-            links.append(URDFLink(
-                name=f"{skel.names[b]}.{s}", origin_translation=pending.copy(), origin_orientation=np.zeros(3),
-                rotation=lay.rot_slot_axis[b, s].copy(),
-                bounds=(float(lo) if math.isfinite(lo) else -1e9, float(hi) if math.isfinite(hi) else 1e9)))
-            pending = np.zeros(3)
-        pending = pending + skel.lengths[b] * skel.directions[b]
-    links.append(URDFLink(name="tip", origin_translation=pending, origin_orientation=np.zeros(3), rotation=None,
-                          joint_type="fixed"))
-    mask = [False] + [True] * (len(links) - 2) + [False]
-    return Chain(links, active_links_mask=mask)
+def markdown(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
 
 
-def bench_skeleton(path, n_targets, n_ikpy, log):
-    skel = load_skeleton(path)
-    rng = np.random.default_rng(2024)
-    effector = "lhand"
-    b = skel.index(effector)
-    dofs = random_dofs(skel, n_targets, rng)
-    targets = forward_kinematics(skel, Pose(np.zeros((n_targets, 3)), dofs)).ends[:, b]
-    out = {"skeleton": path.name, "n_targets": n_targets, "chain_dofs": int(len(skel.chain_dofs(b)))}  # incl. root
-    zero = skel.zero_pose()
-    for method, jac in METHODS:
-        # the whole chain up to and including the root's rotation (as the ikpy chain below)
-        prob = IKProblem.build(skel, [Goal(effector, tuple(targets[0]))], IKSettings(jacobian=jac, root_rotation=True))
-        out["tolerance"] = prob.tolerance
-        solver = get_solver(method)
-        solver.solve(prob, zero)  # warm up
-        res = [solver.solve(prob.with_targets([t]), zero) for t in targets]
-        key = method if method != "jacobian" else f"jacobian-{jac}"
-        out[key] = stats(res)
-        log(f"  {key:18s} median {out[key]['median_ms']:.3f} ms  p95 {out[key]['p95_ms']:.3f} ms  "
-            f"iters {out[key]['mean_iterations']:.1f}  success {out[key]['success_rate']:.1%}  "
-            f"median error {out[key]['median_error']:.2e}")
-    # whole body: hand goal, feet and head pinned, all dofs on the way (legs via the pins)
-    arm = np.concatenate([np.arange(skel.dof_slice(x).start, skel.dof_slice(x).stop)
-                          for x in skel.chain(b) if skel.names[x] in ("lclavicle", "lhumerus", "lradius", "lwrist", "lhand")])
-    wb_dofs = random_dofs(skel, n_targets, np.random.default_rng(7), arm)
-    wb_targets = forward_kinematics(skel, Pose(np.zeros((n_targets, 3)), wb_dofs)).ends[:, b]
-    pins = [pin(skel, zero, x) for x in ("lfoot", "rfoot", "head")]
-    # all dofs on the goals' chains, the root's rotation and translation included
-    prob = IKProblem.build(skel, [Goal(effector, tuple(wb_targets[0]))] + pins,
-                           IKSettings(root_rotation=True, root_translation=True))
-    out["whole_body_dofs"] = int(len(prob.active))
-    for method in ("dls", "jacobian", "ccd"):
-        solver = get_solver(method)
-        res = [solver.solve(prob.with_targets([t] + [p.target for p in pins]), zero) for t in wb_targets]
-        out[f"whole_body_{method}"] = stats(res)
-        st = out[f"whole_body_{method}"]
-        log(f"  whole body {method:8s} ({out['whole_body_dofs']} dofs, 4 goals) median {st['median_ms']:.3f} ms  "
-            f"p95 {st['p95_ms']:.3f} ms  success {st['success_rate']:.1%}")
-    # batched
-    prob = IKProblem.build(skel, [Goal(effector, tuple(targets[0]))], IKSettings(root_rotation=True))
-    batch = {}
-    for B in (1, 100, 10000):
-        bt = targets[np.arange(B) % n_targets]
-        reps = 20 if B == 1 else (3 if B == 100 else 1)
-        t0 = time.perf_counter()
-        for _ in range(reps):
-            br = solve_batch(prob, bt, zero, method="dls")
-        dt = (time.perf_counter() - t0) / reps
-        batch[str(B)] = {"solves_per_s": B / dt, "success_rate": float(br.converged.mean())}
-        log(f"  batched dls B={B:6d}: {B / dt:10.0f} solves/s  success {br.converged.mean():.1%}")
-    out["batched_dls"] = batch
-    # ikpy
-    try:
-        import ikpy  # noqa: F401
-    except ImportError:
-        out["ikpy"] = None
-        log("  ikpy not installed: skipped")
-        return out
-    chain = ikpy_chain(skel, b)
-    # check the equivalence on a random pose
-    q = random_dofs(skel, 1, np.random.default_rng(1))[0]
-    order = [int(skel.layout.rot_slot_dof[x, s]) for x in list(skel.chain(b))[::-1] for s in (2, 1, 0)
-             if skel.layout.rot_slot_dof[x, s] >= 0]
-    angles = np.concatenate([[0.0], q[order], [0.0]])
-    ik_end = chain.forward_kinematics(angles)[:3, 3]
-    fk_end = forward_kinematics(skel, Pose(np.zeros(3), q)).ends[b]
-    assert np.allclose(ik_end, fk_end, atol=1e-9), (ik_end, fk_end)
-    init = np.zeros(len(chain.links))
-    for i, link in enumerate(chain.links):
-        lo, hi = getattr(link, "bounds", (None, None))
-        lo = -np.inf if lo is None else lo
-        hi = np.inf if hi is None else hi
-        init[i] = min(max(0.0, lo + 1e-6), hi - 1e-6) if hi > lo else lo  # strictly inside
-    times, errs = [], []
-    for t in targets[:n_ikpy]:
-        t0 = time.perf_counter()
-        sol = chain.inverse_kinematics(t, initial_position=init)
-        times.append((time.perf_counter() - t0) * 1e3)
-        errs.append(float(np.linalg.norm(chain.forward_kinematics(sol)[:3, 3] - t)))
-    errs = np.array(errs)
-    med = float(np.median(times))
-    out["ikpy"] = {"n_targets": n_ikpy, "median_ms": med, "p95_ms": float(np.percentile(times, 95)),
-                   "success_rate": float(np.mean(errs <= out["tolerance"])), "median_error": float(np.median(errs)),
-                   "dls_speedup": med / out["dls"]["median_ms"]}
-    log(f"  ikpy ({n_ikpy} targets)  median {med:.2f} ms  success(tol) {out['ikpy']['success_rate']:.1%}  "
-        f"median error {np.median(errs):.2e}  -> dls is {out['ikpy']['dls_speedup']:.0f}x faster")
-    return out
+def solve_table(results: dict, labels: dict, unsupported: dict) -> str:
+    """Method / peer, median ms, p95 ms, success %, median iterations, ratio to DLS."""
+    dls = results.get("dls", {}).get("median_ms")
+    rows = []
+    for key, s in results.items():
+        ratio = s["median_ms"] / dls if dls else None
+        rows.append([labels.get(key, key), fmt(s["median_ms"]), fmt(s["p95_ms"]), f"{100 * s['success']:.1f}",
+                     fmt(s["median_iterations"]), fmt(ratio)])
+    rows += [[labels.get(k, k), "-", "-", "-", "-", f"not run: {why}"] for k, why in unsupported.items()]
+    return markdown(["method / peer", "median ms", "p95 ms", "success %", "median iterations", "x DLS (median)"], rows)
 
 
-def main(argv=None):
+def run_case(case, keys: list[str], peers: list) -> tuple[dict, dict, dict, dict]:
+    """Interleaved solves of every method (and peer) on ``case``: (stats, unsupported, facts,
+    the methods' solvers by key)."""
+    solvers = [cases.IkposeSolve(k, case) for k in keys]
+    unsupported = {s.key: s.unsupported for s in solvers if s.unsupported}
+    runnable = [s for s in solvers if not s.unsupported]
+    if not runnable:
+        return {}, unsupported, {}, {}
+    first = runnable[0]
+    facts = {"dofs": first.n_dofs, "unknowns": first.n_unknowns, "targets": len(case.targets)}
+    outcomes = cases.interleave(runnable + list(peers), len(case.targets))
+    return {k: cases.stats(v) for k, v in outcomes.items()}, unsupported, facts, {s.key: s for s in runnable}
+
+
+def section(title: str, body: str, out) -> None:
+    print(f"\n## {title}\n\n{body}", file=out)
+
+
+def parse_args(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", action="store_true", help="print one JSON object")
-    ap.add_argument("--targets", type=int, default=200)
-    ap.add_argument("--ikpy-targets", type=int, default=200)
+    ap.add_argument("--skeleton", default=str(DEFAULT_SKELETON), help="ASF (or BVH) skeleton (default: CMU 16.asf)")
+    ap.add_argument("--effector", default="lhand", help="the chain's effector bone (default lhand)")
+    ap.add_argument("--pins", default="lfoot,rfoot,head", help="whole body: pinned bones, feet first")
+    ap.add_argument("--targets", type=int, default=None, help="targets per case (default 200; --quick 8)")
+    ap.add_argument("--seed", type=int, default=2024)
+    ap.add_argument("--posture-stiffness", type=float, default=0.01,
+                    help="whole body with orientation: the Posture term's stiffness (default 0.01)")
+    ap.add_argument("--quick", action="store_true", help="tiny sizes: a smoke run of every section")
+    ap.add_argument("--json", action="store_true", help="one JSON object on stdout (the tables on stderr)")
+    ap.add_argument("--no-peers", action="store_true", help="skip ikpy, roboticstoolbox and Blender")
+    ap.add_argument("--no-blender", action="store_true", help="skip Blender")
+    ap.add_argument("--blender", default=None, help="the Blender executable (default: IKPOSE_BLENDER, then PATH)")
+    ap.add_argument("--no-startup", action="store_true", help="skip the new-process first solve")
+    ap.add_argument("--cold", action="store_true", help="also a first solve with an empty numba cache (a temp dir)")
     args = ap.parse_args(argv)
-    log = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
-    report = {"skeletons": []}
-    for path in SKELETONS:
-        if not path.exists():
-            log(f"{path}: missing, skipped")
+    if args.targets is not None and args.targets < 1:
+        ap.error("--targets must be >= 1")
+    return args
+
+
+def machine() -> dict:
+    import numba
+
+    return {"load_average_start": list(os.getloadavg()), "cpus": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__, "ikpose": ikpose.__version__}
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    out = sys.stderr if args.json else sys.stdout
+    size = dict(QUICK if args.quick else FULL)
+    if args.targets is not None:
+        size["targets"] = args.targets
+
+    def log(msg: str) -> None:
+        print(msg, file=out, flush=True)
+
+    report = {"machine": machine(), "sizes": size}
+    log(f"# ikpose solver benchmark\n\nload average at the start: {report['machine']['load_average_start']} "
+        f"({report['machine']['cpus']} cpus; python {report['machine']['python']}, numpy {np.__version__}, "
+        f"numba {report['machine']['numba']})")
+    if not Path(args.skeleton).is_file():
+        print(f"bench_solvers: skeleton {args.skeleton} not found (pass --skeleton ASF)", file=sys.stderr)
+        return 2
+    try:
+        skel = ikpose.load_skeleton(args.skeleton)
+        chain = cases.make_chain(skel, args.effector, size["targets"], args.seed)
+        pins = tuple(p.strip() for p in args.pins.split(",") if p.strip())
+        body = cases.make_whole_body(chain, pins, args.seed)
+        held = cases.make_whole_body(chain, pins, args.seed, orientation=True,
+                                     posture_stiffness=args.posture_stiffness)
+    except ikpose.IkposeError as exc:
+        print(f"bench_solvers: {exc}", file=sys.stderr)
+        return 2
+    keys = [m.key for m in ikpose.methods()]
+    labels = {}
+    names = skel.dof_names()
+    log(f"\nskeleton {args.skeleton}: {skel.n_bones} bones, {skel.n_dofs} dofs; chain {args.effector} -> "
+        f"{skel.names[0]}: {len(skel.chain(chain.bone))} bones, {len(chain.dofs)} dofs "
+        f"({', '.join(names[d] for d in chain.dofs)}), length {chain.length:.4g}, tolerance {chain.tolerance:.4g}; "
+        f"{size['targets']} targets (seed {args.seed}); start: the rest pose; methods: {', '.join(keys)}")
+
+    peers, peer_facts = [], {}
+    if not args.no_peers:
+        import bench_peers
+
+        peers, peer_facts = bench_peers.make_peers(chain, log)
+        labels.update({p.key: p.label for p in peers})
+    results, unsupported, facts, serial = run_case(chain, keys, peers)
+    if facts.get("dofs") != len(chain.dofs):
+        log(f"note: the problem moves {facts.get('dofs')} dofs, the chain has {len(chain.dofs)}")
+    blender_facts = {}
+    if not args.no_peers and not args.no_blender:
+        import bench_blender
+
+        outcomes, blender_facts = bench_blender.run_blender(chain, args.blender, log)
+        if "skipped" in blender_facts:
+            log(f"peer Blender: skipped: {blender_facts['skipped']}")
+        labels.update(bench_blender.labels())
+        results.update({k: cases.stats(v) for k, v in outcomes.items()})
+    peer_facts["blender"] = blender_facts
+    report["chain"] = {**facts, "effector": args.effector, "length": chain.length, "tolerance": chain.tolerance,
+                       "dof_names": [names[d] for d in chain.dofs], "results": results, "unsupported": unsupported,
+                       "peers": peer_facts}
+    section(f"Chain: {args.effector} to the root ({len(chain.dofs)} dofs, limits on, tolerance "
+            f"{chain.tolerance:.3g} = 1e-3 x chain length)", solve_table(results, labels, unsupported), out)
+    if not args.no_peers:
+        log("\nPeers: success is the final distance <= the tolerance (by ikpose's FK for ikpy and roboticstoolbox). "
+            "ikpy takes no distance tolerance (its defaults). Blender: times measured inside Blender (IK on minus "
+            "the same evaluation with the constraint muted), run after the others, not interleaved with them.")
+
+    for key, case, title in (("whole_body", body, f"Whole body: {args.effector} + pins {', '.join(pins)}, root free"),
+                             ("whole_body_held", held, f"Whole body, feet orientation held + posture "
+                                                        f"(stiffness {args.posture_stiffness:g})")):
+        res, uns, f, _ = run_case(case, keys, [])
+        report[key] = {**f, "free_dofs_for_targets": [names[d] for d in case.dofs], "results": res,
+                       "unsupported": uns}
+        section(f"{title} ({f.get('dofs')} dofs + root translation)", solve_table(res, {}, uns), out)
+
+    import bench_batch
+
+    batched = bench_batch.run_batches(chain, serial, size["batch_sizes"])
+    report["batched"] = batched
+    rows = []
+    for key, per in batched.items():
+        if "unsupported" in per:
+            rows.append([key, "-", "-", "-", "-", f"not run: {per['unsupported']}"])
             continue
-        log(f"{path.name}:")
-        report["skeletons"].append(bench_skeleton(path, args.targets, args.ikpy_targets, log))
+        for b, s in per.items():
+            rows.append([key, f"{b:,}", f"{s['solves_per_s']:,.0f}", fmt(s["per_solve_ms"]), fmt(s["serial_ms"]),
+                         fmt(s["per_solve_ms"] / s["serial_ms"]), f"{100 * s['success']:.1f}"])
+    section("Batched: ikpose.solve_batch (each call followed by the serial solve of the same targets)",
+            markdown(["method", "batch", "solves/s", "ms per solve", "serial ms per solve", "x serial", "success %"],
+                     rows), out)
+
+    import bench_fk_startup
+
+    fk = bench_fk_startup.fk_timings(chain, loops=size["fk_loops"], number=size["fk_number"],
+                                     frames=size["fk_frames"], seed=args.seed)
+    report["fk"] = fk
+    section("Forward kinematics", markdown(["what", "figure"], [
+        [f"one pose ({fk['bones']} bones, {fk['dofs']} dofs)",
+         f"{fk['pose_us']:.3g} us a call (median of {size['fk_loops']} loops of {size['fk_number']} calls)"],
+        [f"motion ({fk['motion_frames']:,} frames, one batched Pose)", f"{fk['motion_frames_per_s']:,.0f} frames/s"]]),
+        out)
+
+    if not args.no_startup:
+        starts = {"warm": bench_fk_startup.first_solve(chain, runs=size["startup_runs"], cold=False)}
+        if args.cold:
+            starts["cold"] = bench_fk_startup.first_solve(chain, runs=1, cold=True)
+        report["first_solve"] = starts
+        rows = [[k, "-", "-", "-", s["error"]] if "error" in s else
+                [k, str(s["runs"]), f"{s['wall_s']:.3g}", f"{s['in_process_s']:.3g}", "yes" if s["converged"] else "no"]
+                for k, s in starts.items()]
+        section("First solve of a new process (python -c: import, load, build, solve)",
+                markdown(["numba cache", "runs", "wall s (median)", "import to result s", "converged"], rows), out)
+
+    if cases.MISSING_EXPORTS:
+        log(f"\nnote: ikpose does not export {', '.join(sorted(cases.MISSING_EXPORTS))}; taken from ikpose.solvers")
+    report["missing_exports"] = sorted(cases.MISSING_EXPORTS)
+    report["machine"]["load_average_end"] = list(os.getloadavg())
+    log(f"\nload average at the end: {report['machine']['load_average_end']}")
     if args.json:
         print(json.dumps(report))
     return 0

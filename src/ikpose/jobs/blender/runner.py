@@ -61,12 +61,13 @@ def _tail(text: str, n: int = 6) -> str:
     return " | ".join(lines[-n:])
 
 
-def run_script(script: str, payload: dict, *, blender: str | os.PathLike | None = None,
+def run_script(script: str | Path, payload: dict, *, blender: str | os.PathLike | None = None,
                timeout: float = DEFAULT_TIMEOUT) -> dict:
-    """Run ``bl_<script>.py`` in Blender with ``payload``; return the JSON object it wrote
-    (with ``"_seconds"``: the wall time of the whole Blender run)."""
+    """Run ``bl_<script>.py`` of this folder (a ``Path``: that Blender-side script, e.g. the
+    solver benchmark's) in Blender with ``payload``; return the JSON object it wrote (with
+    ``"_seconds"``: the wall time of the whole Blender run)."""
     exe = require_blender(blender)
-    path = HERE / f"bl_{script}.py"
+    path = script if isinstance(script, Path) else HERE / f"bl_{script}.py"
     if not path.is_file():
         raise BlenderError(f"no Blender-side script {path.name}")
     with tempfile.TemporaryDirectory(prefix="ikpose-blender-") as tmp:

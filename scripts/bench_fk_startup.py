@@ -1,0 +1,92 @@
+"""FK speed and the first solve of a new process (helpers of ``scripts/bench_solvers.py``).
+
+* :func:`fk_timings`: ``ikpose.forward_kinematics`` of one pose (microseconds a call, the
+  median of repeated loops) and of a batched Pose of many frames (frames per second), the
+  call the README documents for a motion (``forward_kinematics(skel, motion.poses)``).
+* :func:`first_solve`: a fresh ``python -c`` that imports ikpose, loads the skeleton and
+  solves one problem with DLS; its wall time from start to exit and, measured inside, from
+  the import to the result. ``cold``: with ``NUMBA_CACHE_DIR`` pointed at an empty
+  temporary folder, so the kernels compile from scratch and the real cache is untouched.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import ikpose
+from bench_cases import Chain, random_dofs
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+def fk_timings(chain: Chain, *, loops: int, number: int, frames: int, seed: int) -> dict:
+    """One pose (us per call) and a motion of ``frames`` random in-limit poses (frames/s)."""
+    skel = chain.skel
+    rng = np.random.default_rng(seed)
+    every = np.arange(skel.n_dofs)
+    dofs = random_dofs(skel, every, max(number, frames), rng, chain.start.dofs)
+    root = np.tile(np.asarray(chain.start.root_translation, dtype=float), (len(dofs), 1))
+    poses = [ikpose.Pose(root[i].copy(), dofs[i].copy()) for i in range(number)]
+    ikpose.forward_kinematics(skel, poses[0])  # compiled or loaded
+    per_call = []
+    for _ in range(loops):
+        t0 = time.perf_counter()
+        for p in poses:
+            ikpose.forward_kinematics(skel, p)
+        per_call.append((time.perf_counter() - t0) / number)
+    motion = ikpose.Pose(root[:frames], dofs[:frames])
+    ikpose.forward_kinematics(skel, motion[:2])
+    per_motion = []
+    for _ in range(max(3, loops // 5)):
+        t0 = time.perf_counter()
+        ikpose.forward_kinematics(skel, motion)
+        per_motion.append(time.perf_counter() - t0)
+    return {"bones": int(skel.n_bones), "dofs": int(skel.n_dofs), "pose_us": 1e6 * float(np.median(per_call)),
+            "motion_frames": int(frames),
+            "motion_frames_per_s": frames / float(np.median(per_motion))}
+
+
+_CODE = """
+import json, sys, time
+t0 = time.perf_counter()
+import ikpose
+a = json.loads(sys.argv[1])
+skel = ikpose.load_skeleton(a["skeleton"])
+problem = ikpose.IKProblem.build(skel, [ikpose.Goal(a["effector"], a["target"])],
+                                 ikpose.IKSettings(tolerance=a["tolerance"], root_rotation=True))
+r = ikpose.get_solver("dls").solve(problem, skel.rest_pose())
+print(json.dumps({"seconds": time.perf_counter() - t0, "converged": bool(r.converged)}))
+"""
+
+
+def first_solve(chain: Chain, *, runs: int, cold: bool, timeout: float = 1200.0) -> dict:
+    """The first solve of ``runs`` fresh processes (warm cache; ``cold``: one process with an
+    empty numba cache). Median seconds, wall and in-process, and whether each converged."""
+    arg = json.dumps({"skeleton": str(chain.skel.path), "effector": chain.effector,
+                      "target": [float(v) for v in chain.targets[0]], "tolerance": chain.tolerance})
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    walls, inside, ok = [], [], []
+    with tempfile.TemporaryDirectory(prefix="ikpose-bench-numba-") as cache:
+        if cold:
+            env["NUMBA_CACHE_DIR"] = cache
+        for _ in range(1 if cold else runs):
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-c", _CODE, arg], capture_output=True, text=True, env=env,
+                                  timeout=timeout)
+            walls.append(time.perf_counter() - t0)
+            if proc.returncode != 0:
+                tail = " | ".join(proc.stderr.strip().splitlines()[-3:])
+                return {"error": f"the subprocess failed (exit status {proc.returncode}): {tail}"}
+            r = json.loads(proc.stdout.strip().splitlines()[-1])
+            inside.append(r["seconds"])
+            ok.append(r["converged"])
+    return {"runs": len(walls), "wall_s": float(np.median(walls)), "in_process_s": float(np.median(inside)),
+            "converged": all(ok), "cold": cold}

@@ -1,0 +1,142 @@
+"""The solver benchmark cannot rot: ``scripts/bench_solvers.py --quick`` on the bundled
+skeleton (always there), no peers, tiny sizes, must finish and give a table row with numbers
+for every method key in every section, and JSON that agrees."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import ikpose
+from conftest import ROOT
+from ikpose.formats.resources import default_skeleton_path
+
+SCRIPT = ROOT / "scripts" / "bench_solvers.py"
+
+
+def sections(tables: str) -> dict[str, str]:
+    """Markdown sections by the start of their title."""
+    return {part.split("\n", 1)[0]: part for part in tables.split("\n## ")[1:]}
+
+
+def row(section: str, key: str) -> list[str]:
+    """The cells of the first row of ``section`` whose first cell is ``key``."""
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("|") and cells[0] == key:
+            return cells
+    raise AssertionError(f"no row for {key!r} in:\n{section}")
+
+
+@pytest.fixture(scope="module")
+def quick_run():
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--no-peers", "--targets", "4", "--skeleton",
+                           str(default_skeleton_path()), "--json"], capture_output=True, text=True, timeout=300,
+                          cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout), proc.stderr
+
+
+def test_quick_run_has_every_method_in_every_table(quick_run):
+    report, tables = quick_run
+    keys = [m.key for m in ikpose.methods()]
+    found = sections(tables)
+    chain = next(v for k, v in found.items() if k.startswith("Chain"))
+    wb = next(v for k, v in found.items() if k.startswith("Whole body: "))
+    held = next(v for k, v in found.items() if k.startswith("Whole body, feet"))
+    batched = next(v for k, v in found.items() if k.startswith("Batched"))
+    for key in keys:
+        cells = row(chain, key)
+        assert float(cells[1]) > 0 and float(cells[2]) >= float(cells[1]), cells  # median ms, p95 ms
+        assert 0 <= float(cells[3]) <= 100, cells
+        stats = report["chain"]["results"][key]
+        assert stats["n"] == 4 and 0 <= stats["success"] <= 1 and stats["median_ms"] > 0
+        row(wb, key)
+        row(held, key)  # numbers, or "not run: <why>" for a method that refuses those terms
+        assert key in report["batched"]
+        if "unsupported" not in report["batched"][key]:
+            assert float(row(batched, key)[2].replace(",", "")) > 0  # solves/s
+    assert float(row(chain, "dls")[5]) == 1.0  # the ratio column is against DLS
+    for key, why in report["whole_body_held"]["unsupported"].items():
+        assert "not run:" in row(held, key)[5] and why
+
+
+def test_quick_run_reports_the_chain_fk_and_first_solve(quick_run):
+    report, tables = quick_run
+    skel = ikpose.load_skeleton(default_skeleton_path())
+    assert report["chain"]["dofs"] == len(skel.chain_dofs("lhand"))  # the chain includes the root's rotation
+    assert f"{report['chain']['dofs']} dofs" in tables
+    assert report["fk"]["bones"] == skel.n_bones and report["fk"]["pose_us"] > 0
+    assert math.isfinite(report["fk"]["motion_frames_per_s"])
+    warm = report["first_solve"]["warm"]
+    assert warm["converged"] and 0 < warm["in_process_s"] <= warm["wall_s"]
+    assert "load average at the start" in tables and "load average at the end" in tables
+
+
+def test_missing_skeleton_is_one_line_and_exit_2(tmp_path):
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--skeleton", str(tmp_path / "none.asf")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "none.asf" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def _bench_modules():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import bench_blender
+        import bench_cases
+        import bench_peers
+    finally:
+        sys.path.remove(str(ROOT / "scripts"))
+    return bench_cases, bench_peers, bench_blender
+
+
+def _rotation(axis, angle):
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+
+
+def test_the_peers_serial_chain_is_ikposes_chain():
+    """The revolute chain the peers (ikpy, roboticstoolbox) are built from gives ikpose's FK:
+    a product of rotations about the zero-pose axes through the zero-pose pivots."""
+    cases, peers, _ = _bench_modules()
+    skel = ikpose.load_skeleton(default_skeleton_path())
+    chain = cases.make_chain(skel, "lhand", 2, 7)
+    sc = peers.serial_chain(chain)
+    assert sorted(sc.order.tolist()) == sorted(skel.chain_dofs("lhand").tolist())
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(np.maximum(sc.lower, -math.pi), np.minimum(sc.upper, math.pi))
+        R, t = np.eye(3), np.zeros(3)  # world transform x -> R x + t, joints root first
+        for axis, pivot, angle in zip(sc.axes, sc.pivots, q):
+            Rj = _rotation(axis, angle)
+            R, t = R @ Rj, R @ (pivot - Rj @ pivot) + t
+        assert np.allclose(R @ sc.tip + t, peers.ikpose_end(chain, sc, q), atol=1e-9 * skel.height)
+
+
+def test_blender_peer_times_the_same_chain():
+    """Blender builds the chain (FK within float32 of ikpose's) and solves every target with
+    both of its solvers; each outcome has a time and its final distance."""
+    from ikpose.jobs.blender.runner import find_blender
+
+    if find_blender() is None:
+        pytest.fail("Blender not found: scripts/setup.sh installs Debian's 'blender'; or set IKPOSE_BLENDER",
+                    pytrace=False)
+    cases, _, blender = _bench_modules()
+    skel = ikpose.load_skeleton(default_skeleton_path())
+    chain = cases.make_chain(skel, "lhand", 3, 5)
+    outcomes, facts = blender.run_blender(chain, None, lambda msg: None)
+    assert "skipped" not in facts, facts
+    assert facts["fk_max_diff"] <= 1e-2 * chain.tolerance
+    assert len(skel.rest_pose().dofs[skel.dof_slice(0)]) == 3  # the root turns, so the chain runs to it
+    assert facts["chain_count"] == len(skel.chain("lhand")) + 1  # every bone, and the tip bone with the constraint
+    assert set(outcomes) == {"blender-standard", "blender-itasc"}
+    for solves in outcomes.values():
+        assert len(solves) == 3
+        assert all(math.isfinite(s.ms) and math.isfinite(s.error) and s.ok == (s.error <= chain.tolerance)
+                   for s in solves)
