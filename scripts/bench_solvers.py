@@ -171,8 +171,10 @@ def main(argv=None) -> int:
     report["chain"] = {**facts, "effector": args.effector, "length": chain.length, "tolerance": chain.tolerance,
                        "dof_names": [names[d] for d in chain.dofs], "results": results, "unsupported": unsupported,
                        "peers": peer_facts}
+    skipped = {k: f["skipped"] for k, f in peer_facts.items() if "skipped" in f}
     section(f"Chain: {args.effector} to the root ({len(chain.dofs)} dofs, limits on, tolerance "
-            f"{chain.tolerance:.3g} = 1e-3 x chain length)", solve_table(results, labels, unsupported), out)
+            f"{chain.tolerance:.3g} = 1e-3 x chain length)", solve_table(results, labels, {**unsupported, **skipped}),
+            out)
     if not args.no_peers:
         log("\nPeers: success is the final distance <= the tolerance (by ikpose's FK for ikpy and roboticstoolbox). "
             "ikpy takes no distance tolerance (its defaults). Blender: times measured inside Blender (IK on minus "
