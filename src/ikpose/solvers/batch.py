@@ -4,6 +4,7 @@ batch gives exactly the poses the serial solver gives item by item."""
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -17,12 +18,20 @@ from ikpose.solvers.kernels import layout as L
 from ikpose.solvers.problem import IKProblem
 
 
+@functools.lru_cache(maxsize=1)
 def threads() -> int:
-    """Threads a batch uses: the cores this process may run on."""
+    """Threads a batch uses: the cores this process may run on (read once)."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
         return max(1, os.cpu_count() or 1)
+
+
+@functools.lru_cache(maxsize=64)
+def _solver(method: str):
+    from ikpose.solvers.methods import method_solver
+
+    return method_solver(method)
 
 
 class BatchResult(NamedTuple):
@@ -45,11 +54,10 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     with ``method`` (a method key: ``dls``, ``sdls``, ``jacobian-analytic``, ``ccd``...)."""
     from ikpose.solvers.base import _REASONS
     from ikpose.solvers.kernels.run import run_many
-    from ikpose.solvers.methods import method_solver
 
     t0 = time.perf_counter()
     try:
-        solver = method_solver(method)
+        solver = _solver(str(method))
     except ValueError as exc:
         raise IKInputError(f"solve_batch: {exc}") from None
     solver.check(problem)
@@ -64,7 +72,7 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     B = T.shape[0]
     start = problem.skeleton.rest_pose() if start is None else start
     q0 = problem.state(start)
-    Q = np.ascontiguousarray(np.broadcast_to(q0, (B, q0.shape[-1])), dtype=float).copy()
+    Q = np.repeat(q0[None, :], B, axis=0) if q0.ndim == 1 else np.array(np.broadcast_to(q0, (B, q0.shape[-1])))
     model = problem.model
     fb = model.fb
     if problem.posture_follows_start:
@@ -72,7 +80,7 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
             raise IKInputError("solve_batch: a posture term without a reference pulls toward the start pose; "
                                "with a batch of different start poses give it a reference (Posture(reference=...))")
         fb = model.posture_ref_fb(q0.reshape(-1, q0.shape[-1])[0])
-    t_f = np.ascontiguousarray(np.broadcast_to(model.t_f, (B,) + model.t_f.shape)).copy()
+    t_f = np.repeat(model.t_f[None], B, axis=0)
     t_f[:, problem.position_terms, 0:3] = T
     errs = np.zeros((B, model.n_terms))
     iters = np.zeros(B, dtype=np.int64)
