@@ -42,6 +42,20 @@ def parse_size(text: str) -> tuple[int, int]:
     return parse_frame_size(text, what="--size", low=16, high=8192)
 
 
+def task_of(args: argparse.Namespace, skel, pose):
+    """The handles of ``--effector``/``--target`` and ``--pin`` (a pinned foot stays flat),
+    with ``--chain`` and ``--root``."""
+    from ikpose.cli.common import root_motion
+    from ikpose.posing import Handle, Task, pin_handle
+
+    handles = [Handle(skel.names[skel.index(args.effector)], tuple(args.target))]
+    for b in pinned_bones(args):
+        if skel.index(b) == skel.index(args.effector):
+            raise UsageError(f"--pin {b}: the bone already has a goal; one goal per bone")
+        handles.append(pin_handle(skel, pose, b))
+    return Task(tuple(handles), root=root_motion(args), chain=args.chain)
+
+
 def add_target_arguments(parser: argparse.ArgumentParser, *, compare: bool) -> None:
     """--effector/--target/--solver/... shared by render and screenshot."""
     parser.add_argument("--effector", default=None, metavar="BONE",
@@ -56,6 +70,8 @@ def add_target_arguments(parser: argparse.ArgumentParser, *, compare: bool) -> N
     parser.add_argument("--jacobian", choices=("analytic", "numeric"), default=None,
                         help="Jacobian of a plain 'jacobian' solver (default analytic)")
     add_solve_arguments(parser)
+    parser.add_argument("--bare", action="store_true",
+                        help="no posing aids (preferred angles, automatic poles, posture): the bare method")
     add_motion_arguments(parser)
     parser.add_argument("--size", default="1280x720", metavar="WxH", help="image size (default 1280x720)")
     parser.add_argument("--samples", type=int, default=None, metavar="N",
@@ -140,9 +156,9 @@ def run(args: argparse.Namespace) -> int:
     quiet = args.quiet
     if solving:
         specs = methods_from_args(args)
-        pins = pinned_bones(args)
-        plan = plan_solve(skel, loaded.pose, args.effector, args.target, specs, settings=solve_settings(args),
-                          iterations_per_frame=args.iterations_per_frame, hold=args.hold, fps=args.fps, pins=pins)
+        plan = plan_solve(skel, loaded.pose, None, None, specs, settings=solve_settings(args),
+                          iterations_per_frame=args.iterations_per_frame, hold=args.hold, fps=args.fps,
+                          task=task_of(args, skel, loaded.pose), aids=not args.bare)
         stats = render_solve(plan, args.out, size=size, samples=samples, preset=args.preset, crf=args.crf,
                              progress=not quiet, grid=args.grid)
         if not quiet:

@@ -9,8 +9,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ikpose.cli.common import add_skeleton_argument, check_out, load_inputs, pinned_bones, solve_settings
-from ikpose.cli.render import add_target_arguments, check_target_args, methods_from_args, parse_size
+from ikpose.cli.common import add_skeleton_argument, check_out, load_inputs, solve_settings
+from ikpose.cli.render import add_target_arguments, check_target_args, methods_from_args, parse_size, task_of
 from ikpose.errors import UsageError
 from ikpose.formats.textio import atomic_write
 from ikpose.jobs.clips import render_pose_image
@@ -41,9 +41,9 @@ def run(args: argparse.Namespace) -> int:
     title, lines, target, chain, effector = "", [], None, (), None
     if solving:
         spec = methods_from_args(args, compare=False)[0]
-        pins = pinned_bones(args)
-        plan = plan_solve(skel, pose, args.effector, args.target, [spec], settings=solve_settings(args),
-                          iterations_per_frame=max(1, args.max_iterations), hold=0, pins=pins)
+        plan = plan_solve(skel, pose, None, None, [spec], settings=solve_settings(args),
+                          iterations_per_frame=max(1, args.max_iterations), hold=0,
+                          task=task_of(args, skel, pose), aids=not args.bare)
         t = plan.tracks[0]
         pose, target, chain, effector = t.poses[-1], plan.target, plan.chain_bones(), args.effector
         title = spec.short

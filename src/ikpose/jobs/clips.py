@@ -59,7 +59,8 @@ def solve_panels(plan: SolvePlan, k: int) -> list[Panel]:
     skel = plan.skeleton
     chain = plan.chain_bones()
     height = plan.problem.height
-    targets = [(plan.target, "target")] + [(np.asarray(g.target), "pin") for g in plan.problem.goals[1:]]
+    targets = [(plan.target, "target")] + [(np.asarray(g.target), "pin") for g in plan.problem.terms
+                                           if getattr(g, "pinned", False) and hasattr(g, "target")]
     out = []
     for i, t in enumerate(plan.tracks):
         j = t.at(k)

@@ -102,17 +102,19 @@ class SolveDriver:
     :attr:`finished` is True.
 
     ``goals``: :class:`ikpose.solvers.Goal` list (effector first, pins after), or pass
-    ``effector`` + ``target``. ``methods``: keys of :func:`ikpose.solvers.methods.get_method`
-    (``ccd``, ``jacobian-analytic``, ``jacobian-numeric``, ``dls``, ...) or Methods.
+    ``effector`` + ``target``, or a ``task`` (:class:`ikpose.posing.Task`: handles, solved
+    with the posing aids unless ``aids=False``; each method then starts from its seeded
+    start pose). ``methods``: keys of :func:`ikpose.solvers.methods.get_method` (``ccd``,
+    ``jacobian-analytic``, ``jacobian-numeric``, ``dls``, ...) or Methods.
     """
 
     def __init__(self, skel, start, methods: Sequence, *, goals=None, effector: str | None = None, target=None,
-                 settings=None, iterations_per_frame: int = 1, hold_frames: int = 0):
+                 settings=None, iterations_per_frame: int = 1, hold_frames: int = 0, task=None, aids: bool = True):
         from ikpose.errors import IKInputError
         from ikpose.solvers import Goal, IKProblem, get_solver
         from ikpose.solvers.methods import get_method
 
-        if goals is None:
+        if goals is None and task is None:
             if effector is None or target is None:
                 raise IKInputError("SolveDriver needs goals, or an effector and a target")
             goals = [Goal(effector, tuple(float(v) for v in np.asarray(target, float).reshape(3)))]
@@ -124,11 +126,20 @@ class SolveDriver:
         self.k = int(iterations_per_frame)
         self.hold_frames = max(0, int(hold_frames))
         self.methods = [m if isinstance(m, Method) else get_method(str(m)) for m in methods]
-        self.problems = [IKProblem.build(skel, goals, m.settings(settings)) for m in self.methods]
+        if task is not None:
+            from ikpose.posing import build_task
+
+            built = [build_task(skel, start, task, m.key, aids=aids, base=settings) for m in self.methods]
+            self.problems = [b.problem for b in built]
+            self._starts = [b.start for b in built]
+            self.notes = tuple(dict.fromkeys(n for b in built for n in b.notes))
+        else:
+            self.problems = [IKProblem.build(skel, goals, m.settings(settings)) for m in self.methods]
+            self._starts = [start] * len(self.methods)
+            self.notes = ()
         self._solvers = [get_solver(m.solver) for m in self.methods]
         self.results: list = [None] * len(self.methods)  # the last SolveResult of each method
         self.step_ms = [0.0] * len(self.methods)  # solver time of each method so far
-        self._start = start
         self.frames = 0  # advance() calls so far
         self._held = 0
         self.current: list[SolveFrame] = []
@@ -152,9 +163,9 @@ class SolveDriver:
         method that has stopped keeps its last frame (the same object)."""
         if not self.current:
             out = []
-            for m, problem in zip(self.methods, self.problems):
-                q = problem.state(self._start)
-                d = float(problem.distances(q).max())
+            for m, problem, start in zip(self.methods, self.problems, self._starts):
+                q = problem.state(start)
+                d = float(problem.distances(q).max()) if problem.n_goals else 0.0
                 reason = "converged" if d <= problem.tolerance else "running"
                 out.append(SolveFrame(m.key, m.short, problem.pose(q), 0, d, reason, (d,)))
             self.current = out
@@ -179,12 +190,14 @@ class SolveDriver:
         return self.current
 
 
-def plan_solve(skel: Skeleton, start: Pose, effector: str, target, methods: Sequence[Method], *,
+def plan_solve(skel: Skeleton, start: Pose, effector: str | None, target, methods: Sequence[Method], *,
                settings=None, iterations_per_frame: int = 1, hold: float = 1.0, fps: float = 30.0,
-               pins: Sequence[str] = (), max_frames: int | None = None) -> SolvePlan:
+               pins: Sequence[str] = (), max_frames: int | None = None, task=None, aids: bool = True) -> SolvePlan:
     """Run every method from ``start`` toward ``target`` with ``step(iterations=K)`` per frame
     until each has stopped (a :class:`SolveDriver` advanced to the end); return the
-    frame-by-frame plan. ``max_frames`` caps the solve part (then the clip ends mid-solve).
+    frame-by-frame plan. With a ``task`` (handles; the posing aids unless ``aids=False``) the
+    effector and target shown are its first moving handle's, and ``effector``/``target``/
+    ``pins`` are ignored. ``max_frames`` caps the solve part (then the clip ends mid-solve).
     Bad input raises IkposeError (IKInputError)."""
     k = int(iterations_per_frame)
     if k < 1:
@@ -193,11 +206,19 @@ def plan_solve(skel: Skeleton, start: Pose, effector: str, target, methods: Sequ
         raise IkposeError(f"hold must be >= 0 seconds, not {hold}")
     if not methods:
         raise IkposeError("no solver to render")
-    skel.index(effector)
-    for b in pins:
-        skel.index(b)
-    driver = SolveDriver(skel, start, methods, goals=_goals(skel, start, effector, target, pins), settings=settings,
-                         iterations_per_frame=k)
+    if task is not None:
+        first = next((h for h in task.handles if h.target is not None and not h.pinned), None)
+        if first is None:
+            raise IkposeError("nothing to render: the handles have no target to move to")
+        effector, target = first.bone, first.target
+        pins = tuple(h.bone for h in task.handles if h.pinned)
+        driver = SolveDriver(skel, start, methods, task=task, aids=aids, settings=settings, iterations_per_frame=k)
+    else:
+        skel.index(effector)
+        for b in pins:
+            skel.index(b)
+        driver = SolveDriver(skel, start, methods, goals=_goals(skel, start, effector, target, pins),
+                             settings=settings, iterations_per_frame=k)
     tracks = [SolveTrack(m, [], [], [], [], None) for m in driver.methods]
     last: list = [None] * len(tracks)
     while driver.solving and (max_frames is None or driver.frames < max_frames):
