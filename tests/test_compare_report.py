@@ -204,3 +204,15 @@ def test_report_runs_each_method_with_and_without_the_posing_aids(report, defaul
     assert got["reached"] == direct.reached and got["min_flex"] == pytest.approx(direct.min_flex)
     # with the aids no method bends the knee backward on the bundled skeleton
     assert all(d["min_flex"] >= -0.5 for d in res["posing"]["foot-forward"]["on"].values())
+
+
+def test_report_has_several_goals_and_limit_behaviour(report):
+    res = json.loads((report / "results.json").read_text())
+    s = res["several"]
+    assert s["effector"] == "lhand" and set(s["pins"]) == {"lfoot", "rfoot", "head"}
+    assert list(s["methods"]) == res["config"]["methods"]
+    for k, m in s["methods"].items():
+        assert m["limit_violation_deg"] == 0.0, k  # no method ever leaves a joint past its limits
+        assert 0 <= m["at_limit_share"] <= 1 and m["pin_slip_max"] < 0.01, (k, m)
+    assert s["methods"]["dls"]["success_rate"] >= 0.9
+    assert "Several goals at once, and the joint limits" in (report / "report.md").read_text()

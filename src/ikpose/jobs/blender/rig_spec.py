@@ -16,8 +16,9 @@
   ``<effector>.ik`` whose tail is the effector's end (the point ikpose moves), carrying the IK
   constraint; its chain runs up to the limb chain's topmost bone with dofs
   (:func:`ikpose.core.limbs.limb_chain`). The pole target sits off the knee (elbow) on the
-  side the limb bends to when the bend joint is at the middle of its limits (the preferred
-  angle), else on the side it bends in the pose; a straight, unlimited limb gets no pole.
+  side the limb bends in the pose, or for a straight limb the side its preferred angle bends
+  it to (:mod:`ikpose.posing.preferred`: into a one-sided range, else knee forward and elbow
+  back), as the app's automatic poles do.
 """
 
 from __future__ import annotations
@@ -185,36 +186,15 @@ def limb_handles(skel: Skeleton, limb_list: list[Limb]) -> list[Handle]:
 
 
 def _preferred_bend(skel: Skeleton, pose: Pose, h: Handle) -> np.ndarray | None:
-    """Unit direction, perpendicular to the limb, its bend joint points to (see module doc)."""
-    m, chain = h.mid, list(h.chain)
-    if m < 0 or m not in chain:
+    """Unit direction, across the limb, its knee (elbow) points to: the posing layer's
+    (:func:`ikpose.posing.poles.pole_side`: the bend it has, else its preferred bend)."""
+    from ikpose.posing.poles import pole_side
+    from ikpose.posing.preferred import bend_for
+
+    bend = bend_for(skel, h.effector) if h.mid >= 0 else None
+    if bend is None or bend.lower != h.mid:
         return None
-    above = [b for b in chain[chain.index(m) + 1:] if skel.layout.start[b + 1] > skel.layout.start[b]]
-    if not above:
-        return None
-    upper = above[0]
-    sl = skel.dof_slice(m)
-    lo, hi = skel.limits[sl, 0], skel.limits[sl, 1]
-    finite = np.isfinite(lo) & np.isfinite(hi)
-    middle = np.where(finite, (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)) / 2, 0.0)
-    candidates = []
-    if np.any(finite & (np.abs(middle) > 1e-6)):
-        bent = pose.copy()
-        bent.dofs[sl] = np.where(finite, middle, bent.dofs[sl])
-        candidates.append(bent)
-    candidates.append(pose)
-    for p in candidates:
-        fk = forward_kinematics(skel, p)
-        hip, knee, ankle = fk.starts[upper], fk.starts[m], fk.ends[m]
-        axis = ankle - hip
-        n = np.linalg.norm(axis)
-        if n == 0:
-            continue
-        axis = axis / n
-        off = (knee - hip) - ((knee - hip) @ axis) * axis
-        if np.linalg.norm(off) > 1e-3 * skel.height:
-            return off / np.linalg.norm(off)
-    return None
+    return pole_side(skel, pose, bend)
 
 
 def _is_straight(skel: Skeleton, fk, h: Handle) -> bool:

@@ -17,6 +17,7 @@ from ikpose.jobs.report.figures import fig_curves, fig_drag, fig_rotation, fig_s
 from ikpose.jobs.report.findings import reachable_findings, rotation_findings, singular_findings, unreachable_findings
 from ikpose.jobs.report.pictures import draw_pictures
 from ikpose.jobs.report.posing import write_posing
+from ikpose.jobs.report.several import write_several
 
 # ----------------------------------------------------------------------------- writing
 
@@ -213,6 +214,7 @@ def write_report(skel: Skeleton, res: dict, outdir, config: CompareConfig, *, pi
         doc.h(2, "The same solve under each method")
         doc.p(f"`{effs[0]}` to the first random target, from the rest pose: iterations 0, 1, 2, 4, 8 and the last.")
         doc.img(figs["strips"], "picture strips")
+    write_several(doc, res)
     write_posing(doc, res)
     write_dcc(doc, res)
     doc.h(2, "Regenerate")

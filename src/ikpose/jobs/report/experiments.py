@@ -249,6 +249,12 @@ def run_comparison(skel: Skeleton, config: CompareConfig, *, progress=None) -> d
                 progress(done, total, f"{e} / {spec.key}")
         out["effectors"][e] = eres
     out["height"] = height
+    from ikpose.jobs.report.several import run_several
+
+    several = run_several(skel, [s.key for s in specs], targets=min(int(config.targets), 30), seed=config.seed,
+                          max_iterations=config.max_iterations)
+    if several is not None:
+        out["several"] = several
     if config.posing:
         from ikpose.jobs.report.posing import run_posing
 
