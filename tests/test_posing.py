@@ -287,3 +287,22 @@ def test_limb_chain_rule_is_derived_from_the_tree():
             above = int(skel.parents[chain[-1]])
             assert above == 0 or kids[above] >= 3, (path.name, skel.names[b])
             assert all(kids[x] < 3 for x in chain[1:]), (path.name, skel.names[b])
+
+
+def test_set_and_assume_preferred_angles():
+    """Bend the knees, set the preferred angle from that pose, straighten, assume it: the
+    knees come back to the bend they had; a task carrying those angles seeds them."""
+    from ikpose.posing import assume_preferred, preferred_from_pose, preferred_pose
+
+    skel = _cmu16()
+    rest = skel.rest_pose()
+    bent = rest.copy()
+    knee = skel.dof_index("ltibia.rx")
+    bent.dofs[knee] = math.radians(55)
+    prefs = preferred_from_pose(skel, bent)
+    assert prefs == {"ltibia.rx": pytest.approx(math.radians(55))}
+    task = Task((Handle("lfoot", (1.0, -10.0, 4.0)),), preferred=prefs)
+    back = assume_preferred(skel, rest, preferred_pose(skel, task))
+    assert back.dofs[knee] == pytest.approx(math.radians(55))
+    assert back.dofs[skel.dof_index("rtibia.rx")] == pytest.approx(math.radians(20))  # the default elsewhere
+    assert np.all(back.dofs[skel.dof_slice("lfemur")] == rest.dofs[skel.dof_slice("lfemur")])

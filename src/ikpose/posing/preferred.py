@@ -266,3 +266,26 @@ def seed_bends(skel: Skeleton, pose: Pose, limbs_to_fold, preferred: Pose | None
         out.dofs[dofs] = np.clip(new, lim[:, 0], lim[:, 1])
         changed.append(bd.lower)
     return out, changed
+
+
+def preferred_from_pose(skel: Skeleton, pose: Pose) -> dict[str, float]:
+    """Maya's "Set preferred angle": ``{dof name: value}`` of every knee's and elbow's bend
+    dofs as they are in ``pose`` (a straight one is left out: it says nothing), for
+    ``Task.preferred``."""
+    names = skel.dof_names()
+    fk = forward_kinematics(skel, pose)
+    out = {}
+    for bd in bends(skel):
+        if bend_angle(fk, bd) > STRAIGHT:
+            out.update({names[d]: float(pose.dofs[d]) for d in bd.dofs})
+    return out
+
+
+def assume_preferred(skel: Skeleton, pose: Pose, preferred: Pose | None = None) -> Pose:
+    """Maya's "Assume preferred angle": ``pose`` with every knee and elbow at its preferred
+    bend (``preferred``: a preferred pose; None: the default), everything else as it was."""
+    out = pose.copy()
+    for bd in bends(skel):
+        dofs = list(bd.dofs)
+        out.dofs[dofs] = preferred.dofs[dofs] if preferred is not None else bd.preferred
+    return out
