@@ -194,6 +194,20 @@ def test_hips_down_with_the_feet_planted(path):
         assert side is not None and side @ fwd > 0.5
 
 
+@pytest.mark.parametrize("method", ["dls", "ccd", "fabrik"])
+def test_the_hips_alone_go_where_they_are_put(method):
+    """A handle on the root and nothing else (``solve --effector root``): the body moves there
+    whole, converged at once, with or without the aids."""
+    skel = load_skeleton(BUNDLED)
+    rest = skel.rest_pose()
+    target = (5.0, -3.0, 12.5)
+    for aids in (True, False):
+        res, _ = solve_task(skel, rest, Task((Handle(skel.names[0], target),)), method, aids=aids)
+        assert res.converged, (aids, res.reason)
+        np.testing.assert_allclose(forward_kinematics(skel, res.pose).starts[0], target, atol=1e-12)
+        np.testing.assert_allclose(res.pose.dofs, rest.dofs, atol=1e-12)
+
+
 def test_a_drag_loop_gives_back_the_pose_it_began_with():
     skel = _cmu16()
     rest = skel.rest_pose()

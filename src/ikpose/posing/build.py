@@ -154,6 +154,9 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
         poles[h.bone] = point
         pole_bends[bend.lower] = point
         goals.append(Pole(skel.names[bend.lower], tuple(float(x) for x in point), skel.names[bend.upper]))
+    if not goals:  # only the hips placed: the root holds where it was put (met from the start)
+        goals.append(Position(skel.names[0], tuple(float(x) for x in pose.root_translation), 1.0, True))
+        settings = replace(settings, root_translation=True)
     if aids and task.posture > 0:
         if Posture in supports:
             ref = reference if reference is not None else pose
@@ -161,8 +164,6 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
                                  weight=float(task.posture)))
         else:
             notes.append(f"{method_key} cannot use a posture pull: bones outside the handles' needs may drift")
-    if not goals:
-        goals.append(Position(skel.names[0], tuple(float(x) for x in pose.root_translation), 1.0, True))
     problem = IKProblem.build(skel, goals, settings)
     start, seeded = pose, ()
     if aids:
