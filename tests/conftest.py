@@ -7,6 +7,8 @@ user's fresh clone); CI and the developers' machines have it beside the checkout
 from __future__ import annotations
 
 import os
+import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -202,3 +204,29 @@ def readonly_dir(tmp_path):
         pytest.skip("root, and a read-only bind mount is not permitted here")
     yield d
     _umount(d)
+
+
+@pytest.fixture(scope="module")
+def display():
+    """An Xvfb display (``:N``) for the GUI tests that drive a real window."""
+    r, w = os.pipe()
+    proc = subprocess.Popen(["Xvfb", "-displayfd", str(w), "-screen", "0", "1280x720x24", "-nolisten", "tcp"],
+                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(w)
+    num = b""
+    deadline = time.time() + 15
+    while not num.endswith(b"\n") and time.time() < deadline:
+        chunk = os.read(r, 16)
+        if not chunk:
+            break
+        num += chunk
+    os.close(r)
+    if not num.strip():
+        proc.kill()
+        pytest.skip("Xvfb did not start")
+    yield f":{num.decode().strip()}"
+    proc.terminate()
+    try:
+        proc.wait(5)
+    except subprocess.TimeoutExpired:
+        proc.kill()

@@ -35,7 +35,7 @@ def test_stats_panel_is_cleared_when_the_pose_changes_by_hand(st, clear):
             C.redo(st)
     assert _stats_shown(st, ui) == ("", 0, 0)
     assert not np.isfinite(st.stats.error)
-    drag(st, "lhand", 30, -40)  # the next solve fills them again
+    drag(st, "lhand", -30, -40)  # the next solve fills them again (inward: the arm alone reaches it)
     assert _stats_shown(st, ui)[0] == "converged"
 
 

@@ -25,31 +25,6 @@ missing = [t for t in ("Xvfb", "xdotool") if shutil.which(t) is None]
 pytestmark = pytest.mark.skipif(bool(missing), reason=f"end-to-end GUI test needs {' and '.join(missing)} (apt install xvfb xdotool)")
 
 
-@pytest.fixture(scope="module")
-def display():
-    r, w = os.pipe()
-    proc = subprocess.Popen(["Xvfb", "-displayfd", str(w), "-screen", "0", "1280x720x24", "-nolisten", "tcp"],
-                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    os.close(w)
-    num = b""
-    deadline = time.time() + 15
-    while not num.endswith(b"\n") and time.time() < deadline:
-        chunk = os.read(r, 16)
-        if not chunk:
-            break
-        num += chunk
-    os.close(r)
-    if not num.strip():
-        proc.kill()
-        pytest.skip("Xvfb did not start")
-    yield f":{num.decode().strip()}"
-    proc.terminate()
-    try:
-        proc.wait(5)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-
-
 def xdo(env, *args):
     subprocess.run(["xdotool", *map(str, args)], env=env, check=True, timeout=10)
 
@@ -292,5 +267,66 @@ def test_click_on_the_hand_from_the_front_then_again_cycles_then_drag(display, t
         xdo(env, "mouseup", 1)
         s = read_state(state_file, cond=lambda t: not t["dragging"] and t["goals"])
         assert s["effector"] == "lhand" and [g["bone"] for g in s["goals"]] == ["lhand"]
+    finally:
+        stop_app(app, tmp_path)
+
+
+def _knee_side(s, upper: str, lower: str) -> np.ndarray:
+    """Unit direction the knee points, from the state file's bone ends: the knee's offset
+    from the hip-to-ankle line."""
+    b = s["bones"]
+    ends = {k: np.array(v["end"]) for k, v in b.items()}
+    parent_end = {"lfemur": ends["lhipjoint"]}  # the bundled skeleton: lhipjoint -> lfemur -> ltibia
+    hip, knee, ankle = parent_end[upper], ends[upper], ends[lower]
+    u = (ankle - hip) / np.linalg.norm(ankle - hip)
+    off = (knee - hip) - ((knee - hip) @ u) * u
+    return off / np.linalg.norm(off)
+
+
+def _mouse_drag(env, x0, y0, dx, dy, steps=12):
+    xdo(env, "mousemove", int(x0), int(y0))
+    time.sleep(0.3)
+    xdo(env, "mousedown", 1)
+    time.sleep(0.2)
+    for k in range(1, steps + 1):
+        xdo(env, "mousemove", int(x0 + dx * k / steps), int(y0 + dy * k / steps))
+        time.sleep(0.05)
+    time.sleep(0.3)
+    xdo(env, "mouseup", 1)
+
+
+def test_dragging_a_pole_marker_across_turns_the_knee(display, tmp_path):
+    """Raise the left foot with the right one pinned: the knee bends forward and its pole
+    marker shows in front of it; drag that marker out to the character's left: the knee
+    swings round to point that way, the foot stays on its target."""
+    app, env, state_file = start_app(display, tmp_path)
+    try:
+        s = read_state(state_file, cond=lambda s: s["frame_count"] >= 0 and s["solvers_ready"], timeout=120)
+        rx, ry = s["bones"]["rfoot"]["pixel"]
+        xdo(env, "mousemove", int(rx), int(ry))
+        time.sleep(0.3)
+        xdo(env, "key", "p")  # pin the hovered right foot
+        s = read_state(state_file, cond=lambda s: any(g["bone"] == "rfoot" and g["pinned"] for g in s["goals"]))
+        fx, fy = s["bones"]["lfoot"]["pixel"]
+        _mouse_drag(env, fx, fy, 0, -110)
+        s = read_state(state_file, cond=lambda s: s["effector"] == "lfoot" and not s["dragging"]
+                       and s["stats"]["converged"])
+        goal = next(g for g in s["goals"] if g["bone"] == "lfoot")
+        assert goal["pole"] is not None and goal["pole_auto"] and goal["pole_pixel"] is not None
+        before = _knee_side(s, "lfemur", "ltibia")
+        assert before[2] > 0.8, before.tolist()  # forward (the character faces +z)
+        foot = np.array(s["bones"]["lfoot"]["end"])
+        px, py = goal["pole_pixel"]
+        _mouse_drag(env, px, py, 260, 0, steps=20)  # screen right: the character's left (+x)
+        s = read_state(state_file, cond=lambda s: not s["dragging"] and s["stats"]["converged"]
+                       and not next(g for g in s["goals"] if g["bone"] == "lfoot")["pole_auto"])
+        after = _knee_side(s, "lfemur", "ltibia")
+        goal = next(g for g in s["goals"] if g["bone"] == "lfoot")
+        assert goal["pole"][0] > foot[0]
+        assert after[0] > 0.5 and after[0] - before[0] > 0.4, (before.tolist(), after.tolist())
+        assert np.linalg.norm(np.array(s["bones"]["lfoot"]["end"]) - foot) < 0.01 * 30  # the foot held
+        ARTIFACTS.mkdir(exist_ok=True)
+        subprocess.run(["import", "-window", "root", str(ARTIFACTS / "gui_pole_drag.png")], env=env, check=True,
+                       timeout=20)
     finally:
         stop_app(app, tmp_path)

@@ -42,7 +42,7 @@ def hook(app, frame):
     st = app.state
     if frame == 1:
         C.select(st, "lhand")
-        C.set_target(st, "lhand", C.end_position(st, "lhand") + np.array([-4.0, -12.0, 6.0]))
+        C.set_target(st, "lhand", C.end_position(st, "lhand") + np.array([-5.0, -6.0, 4.0]))  # the arm reaches it
         st.solve_pending = False  # nothing solved yet: the recording shows the whole solve
         from ikpose.app.gui.panels.record import solve_and_record
         p = app.ui
@@ -149,6 +149,9 @@ def hook(app, frame):
     start, solved = iio.imread(tmp_path / "start.png").astype(int), iio.imread(tmp_path / "solved.png").astype(int)
     moving = [np.abs(frames[k + 1] - frames[k]).mean() for k in range(len(frames) - 4)]
     assert min(moving) > 0.0 and max(moving) > 0.3, moving  # every solve frame shows a new pose
-    assert np.abs(frames[-1] - frames[0]).mean() > 1.0
-    assert np.abs(frames[0] - start).mean() < 0.2 * np.abs(solved - start).mean()  # (the goal marker differs)
+    assert np.abs(solved - start).mean() > 0.2  # the drag moved the arm visibly
+    assert np.abs(frames[-1] - frames[0]).mean() > 0.5 * np.abs(solved - start).mean()
+    # the first frame is the start pose: nearer the picture before the drag than the last frame
+    # is (both differ from it by the goal marker, its tether and the pole marker)
+    assert np.abs(frames[0] - start).mean() < 0.8 * np.abs(frames[-1] - start).mean()  # (the goal marker differs)
     assert np.abs(frames[-1] - solved).mean() < 0.05, np.abs(frames[-1] - solved).mean()

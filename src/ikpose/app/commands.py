@@ -31,15 +31,43 @@ from ikpose.app.compare import (
     toggle_compare,
 )
 from ikpose.app.files import export_bvh, load_amc_file, load_skeleton_file, save_pose, show_motion_frame
+from ikpose.app.posing_commands import (
+    apply_task,
+    assume_preferred_angle,
+    has_bend,
+    hold_orientation,
+    load_handles,
+    mirror,
+    mirror_drag,
+    pole_guides,
+    rotate_bone,
+    save_handles,
+    set_aids,
+    set_pole,
+    set_posture,
+    set_preferred_angle,
+    set_root_motion,
+    set_stiffness,
+    set_symmetric,
+    set_twist,
+    stiffness_of,
+    turn_handle,
+)
+from ikpose.app.resolve import RESOLVE_LABEL, push_resolve, resolve, set_settings
 from ikpose.app.state import AppState, Drag, Mode
-from ikpose.app.view import bone_pixels, frame_all, pick, rect_at, set_view, view_rects
+from ikpose.app.view import bone_pixels, frame_all, pick, pole_under, rect_at, set_view, view_rects
 from ikpose.core.skeleton import Pose
 from ikpose.errors import IkposeError
+from ikpose.posing import Handle, pin_handle
 from ikpose.render.camera import depth_drag, drag_plane_point
-from ikpose.solvers import PIN_WEIGHT, Goal, IKSettings
+from ikpose.solvers import IKSettings
 from ikpose.solvers.methods import get_method, methods
 
 __all__ = [  # the re-exported commands and queries, besides the ones defined here
+    "apply_task", "assume_preferred_angle", "has_bend", "hold_orientation", "load_handles", "mirror", "mirror_drag",
+    "pole_guides", "rotate_bone", "save_handles", "set_aids", "set_pole", "set_posture", "set_preferred_angle", "set_root_motion", "set_stiffness",
+    "set_symmetric", "set_twist", "stiffness_of", "turn_handle", "pole_under",
+    "RESOLVE_LABEL", "set_settings",
     "add_run", "bone_pixels", "compare_restart", "compare_start", "compare_stop", "export_bvh", "frame_all",
     "load_amc_file",
     "load_skeleton_file", "pick", "rect_at", "remove_run", "run_colour", "save_pose", "set_overlay", "set_run_method",
@@ -50,9 +78,10 @@ __all__ = [  # the re-exported commands and queries, besides the ones defined he
 # creation
 
 
-#: the app's solver defaults: no random restarts (a restart jumps the pose somewhere else,
-#: which during a drag reads as popping; the next mouse move retries from where it is)
-GUI_SETTINGS = IKSettings(max_iterations=60, restarts=0)
+#: the app's solver defaults: limb handles (hand -> clavicle, foot -> hip), no random
+#: restarts (a restart jumps the pose somewhere else, which during a drag reads as popping;
+#: the next mouse move retries from where it is)
+GUI_SETTINGS = IKSettings(max_iterations=60, restarts=0, chain_length="limb")
 
 
 def new_state(skeleton, pose=None, *, skeleton_path: str = "", motion=None, motion_path=None, frame=None,
@@ -79,25 +108,6 @@ def hover_bone(state: AppState, bone: str | None) -> None:
 
 # ---------------------------------------------------------------------------------------------
 # selection, goals, pins
-
-
-RESOLVE_LABEL = "solver change"
-
-
-def _push_resolve(state: AppState) -> None:
-    """Before a change of solver, mode or settings that re-solves the goals: remember the
-    state; :func:`ikpose.app.solving.advance` makes it one undo step if the re-solve moves
-    the pose (a run of changes, a slider drag or Tab Tab Tab, shares it; a change that
-    moves nothing leaves no empty undo step)."""
-    if state.goals and state.drag is None and state.resolve_before is None:
-        state.resolve_before = state.snapshot(RESOLVE_LABEL)
-
-
-def _resolve(state: AppState) -> None:
-    """After a solver / mode / settings change: solve the goals again from the current pose."""
-    state.solver_state = None
-    state.solve_pending = bool(state.goals)
-    state.touch()
 
 
 def _push(state: AppState, label: str) -> None:
@@ -129,10 +139,14 @@ def set_target(state: AppState, bone: str, target, *, record: bool = False) -> N
     if record:
         _push(state, f"move {bone}")
     g = state.goal_for(bone)
+    if state.drag is None:
+        state.solve_start = state.pose.copy()  # a target typed or set by a command solves from here
     if g is None:
-        state.goals.append(Goal(bone, (0.0, 0.0, 0.0)).moved(t))
+        state.goals.append(Handle(bone, tuple(t)))
     else:
         state.goals[state.goals.index(g)] = g.moved(t)
+    if state.symmetric:
+        mirror_drag(state, bone)
     state.solve_pending = True
     state.solver_state = None
     state.touch()
@@ -147,9 +161,12 @@ def begin_drag(state: AppState, bone: str, px: float, py: float) -> None:
         select(state, bone)
     state.solve_start = state.pose.copy()
     g = state.goal_for(bone)
-    if g is None:
+    if g is None or g.target is None:
         anchor = end_position(state, bone)
-        state.goals.append(Goal(bone, (0.0, 0.0, 0.0)).moved(anchor))
+        if g is None:
+            state.goals.append(Handle(bone, tuple(anchor)))
+        else:
+            state.goals[state.goals.index(g)] = g.moved(anchor)
     else:
         anchor = np.asarray(g.target, dtype=float)
     i = rect_at(state, px, py)
@@ -162,14 +179,43 @@ def begin_drag(state: AppState, bone: str, px: float, py: float) -> None:
     state.touch()
 
 
+def begin_pole_drag(state: AppState, bone: str, px: float, py: float) -> None:
+    """Start dragging the pole marker of ``bone``'s handle from window pixel (px, py), in
+    the camera-facing plane through it; the limb swivels to follow (the knee flips sides
+    when the pole crosses over)."""
+    anchor = np.asarray(state.poles[bone], dtype=float)
+    _push(state, f"pole {bone}")
+    state.solve_start = state.pose.copy()
+    i = rect_at(state, px, py)
+    rect = view_rects(state)[0 if i is None else i]
+    x, y, w, h = rect
+    under = drag_plane_point(state.camera, anchor, px - x, py - y, w, h)
+    state.drag = Drag(bone, rect, anchor - under, (float(px), float(py)), kind="pole")
+    state.click_memory = None  # releasing it is not a click on a bone (no cycling)
+    state.touch()
+
+
+def _move_pole(state: AppState, d: Drag, px: float, py: float) -> None:
+    x, y, w, h = d.viewport
+    new = drag_plane_point(state.camera, state.poles[d.bone], px - x, py - y, w, h) + d.offset
+    d.last = (float(px), float(py))
+    if np.allclose(new, state.poles[d.bone]):
+        return
+    d.moved = True
+    set_pole(state, d.bone, new, record=False)
+
+
 def move_drag(state: AppState, px: float, py: float, *, depth: bool = False) -> None:
     """Cursor moved to (px, py) during a drag. ``depth``: vertical motion moves the target
     along the line of sight instead (up = away)."""
     d = state.drag
     if d is None:
         return
+    if d.kind == "pole":
+        _move_pole(state, d, px, py)
+        return
     g = state.goal_for(d.bone)
-    if g is None:
+    if g is None or g.target is None:
         return
     x, y, w, h = d.viewport
     t = np.asarray(g.target, dtype=float)
@@ -191,9 +237,11 @@ def move_drag(state: AppState, px: float, py: float, *, depth: bool = False) -> 
 def drag_depth(state: AppState, d_pixels: float) -> None:
     """Move the dragged (or the effector's) target along the line of sight by ``d_pixels``
     pixel sizes (positive: away from the eye); the wheel while dragging."""
+    if state.drag is not None and state.drag.kind == "pole":
+        return
     bone = state.drag.bone if state.drag is not None else state.effector
     g = state.goal_for(bone) if bone else None
-    if g is None:
+    if g is None or g.target is None:
         return
     h = state.viewport[3]
     new = depth_drag(state.camera, np.asarray(g.target, float), d_pixels, h)
@@ -215,6 +263,9 @@ def end_drag(state: AppState) -> None:
     if not d.moved:
         # a click without motion: keep the selection, drop the no-op undo entry
         state.history.drop_last()
+        if d.kind == "pole":
+            state.touch()
+            return
         g = state.goal_for(d.bone)
         if g is not None and not g.pinned:
             state.goals.remove(g)
@@ -226,6 +277,10 @@ def click(state: AppState, px: float, py: float) -> str | None:
     """A left press in the viewport: begin a drag on the bone it grabs (selecting it; the
     selected bone's goal marker always grabs that bone, see :mod:`ikpose.app.clicks`), or
     deselect on empty space. Returns the bone."""
+    pole = pole_under(state, px, py)
+    if pole is not None and state.goal_for(pole) is not None:
+        begin_pole_drag(state, pole, px, py)
+        return pole
     b = press_bone(state, px, py)
     if b is None:
         select(state, None)
@@ -257,9 +312,11 @@ def toggle_pin(state: AppState, bone: str | None = None) -> bool | None:
         state.goals.remove(g)
         pinned = False
     else:
+        pin = pin_handle(state.skeleton, state.pose, bone)  # a foot keeps its orientation: it stays flat
         if g is not None:
             state.goals.remove(g)
-        state.goals.append(Goal(bone, (0.0, 0.0, 0.0), PIN_WEIGHT, True).moved(end_position(state, bone)))
+            pin = replace(pin, pole=g.pole, twist=g.twist, chain=g.chain)
+        state.goals.append(pin)
         pinned = True
     state.solve_pending = False
     state.solver_state = None
@@ -296,8 +353,8 @@ def set_goal_weight(state: AppState, bone: str, weight: float) -> None:
 
 
 def solve_goals(state: AppState) -> list:
-    """The app's goals as solver goals, the effector's first and the pins after it (what
-    "solve and record" solves); empty unless the effector has an unpinned goal."""
+    """The app's handles, the effector's first and the pins after it (what "solve and
+    record" solves); empty unless the effector has an unpinned goal."""
     g = state.goal_for(state.effector) if state.effector else None
     if g is None or g.pinned:
         return []
@@ -313,12 +370,12 @@ def set_method(state: AppState, key: str) -> None:
     get_method(key)
     if key == state.method:
         return
-    _push_resolve(state)
+    push_resolve(state)
     state.method = key
     if state.compare.enabled and state.compare.runs:
         state.compare.runs[0].method = key
         state.compare.runs[0].state = None
-    _resolve(state)
+    resolve(state)
 
 
 def cycle_method(state: AppState, step: int = 1) -> str:
@@ -326,16 +383,6 @@ def cycle_method(state: AppState, step: int = 1) -> str:
     i = keys.index(state.method) if state.method in keys else -1
     set_method(state, keys[(i + step) % len(keys)])
     return state.method
-
-
-def set_settings(state: AppState, **changes) -> None:
-    """Change solver settings (IKSettings fields); invalid values raise IkposeError."""
-    new = replace(state.settings, **changes).validated()
-    if new == state.settings:
-        return
-    _push_resolve(state)
-    state.settings = new
-    _resolve(state)
 
 
 def set_iterations_per_frame(state: AppState, n: int) -> None:
@@ -346,20 +393,30 @@ def set_iterations_per_frame(state: AppState, n: int) -> None:
         state.touch()
 
 
-def set_chain_length(state: AppState, length: int | None) -> None:
-    """Bones with dofs moved per goal, from the effector up (None: to the root)."""
-    if length is not None:
+def set_chain_length(state: AppState, length: int | str | None) -> None:
+    """The handles' default chain: ``"limb"`` (up to the trunk), None / ``"root"`` (to the
+    root) or a count of bones with dofs from the handle's bone up."""
+    if length == "root":
+        length = None
+    elif length != "limb" and length is not None:
         length = max(1, int(length))
     set_settings(state, chain_length=length)
+
+
+def chain_count(state: AppState, bone: str | None = None) -> int:
+    """How many bones with dofs the chain of ``bone`` (default the effector) moves now."""
+    from ikpose.core.limbs import chain_length
+
+    return chain_length(state.skeleton, state.chain_bones(bone))
 
 
 def set_mode(state: AppState, mode: Mode | str) -> None:
     mode = Mode(mode)
     if mode is state.mode:
         return
-    _push_resolve(state)
+    push_resolve(state)
     state.mode = mode
-    _resolve(state)
+    resolve(state)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -381,6 +438,7 @@ def set_dof(state: AppState, dof: int, value: float) -> None:
     dofs = state.pose.dofs.copy()
     dofs[dof] = v
     state.pose = Pose(state.pose.root_translation.copy(), dofs)
+    state.solve_start = state.pose.copy()  # a later re-solve starts from the edited pose
     state.solve_pending = False
     g = state.effector_goal
     if g is not None and not g.pinned:

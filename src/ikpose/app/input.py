@@ -24,7 +24,12 @@ BINDINGS = (
     ("RMB drag", "orbit (trackpad friendly)"),
     ("F", "frame the whole skeleton"),
     ("1 / 3 / 7 (keypad or top row)", "front / side (left) / top view; Ctrl: back / right / bottom"),
-    ("[ / ]", "shorter / longer chain; \\ chain to the root"),
+    ("[ / ]", "shorter / longer chain; \\ chain to the root and back to limb handles"),
+    ("Drag a violet pole marker", "turn the knee or elbow of that leg or arm (Posing panel: twist, auto pole)"),
+    ("Drag the root", "place the hips; pinned hands and feet stay (Posing panel: how the root may move)"),
+    ("G", "rotate gizmo on the selected bone: turns its handle's orientation, or the bone itself (FK)"),
+    ("N", "symmetric mode: a drag moves the other side's handle mirrored"),
+    ("Ctrl+M", "mirror the pose left <-> right"),
     ("Tab / Shift + Tab", "next / previous solver"),
     ("M", "converge every frame / incremental (one step per frame)"),
     ("C", "compare mode on / off"),
@@ -167,6 +172,8 @@ def _key(state: AppState, press: KeyPress, ist: InputState) -> None:
             ist.actions.append("open")
         elif k == "r":
             ist.actions.append("record")
+        elif k == "m":
+            C.mirror(state)
     views = {"1": ("front", "back"), "3": ("left", "right"), "7": ("top", "bottom")}
     for key, (a, b) in views.items():
         if k in (key, f"kp{key}"):
@@ -195,12 +202,17 @@ def _key(state: AppState, press: KeyPress, ist: InputState) -> None:
         C.reset_frame(state) if shift else C.reset_rest(state)
     elif k in ("[", "]", "\\"):
         cur = state.settings.chain_length
-        if k == "\\":
-            C.set_chain_length(state, None)
-        elif k == "[":
-            n = len(state.chain_bones()) if cur is None else cur
-            C.set_chain_length(state, max(1, n - 1))
-        elif cur is not None:
-            C.set_chain_length(state, cur + 1)
+        if k == "\\":  # to the root, and back to limb handles
+            C.set_chain_length(state, "limb" if cur is None else None)
+        else:
+            n = cur if isinstance(cur, int) else C.chain_count(state)
+            if k == "[":
+                C.set_chain_length(state, max(1, n - 1))
+            elif cur is not None:
+                C.set_chain_length(state, n + 1)
+    elif k == "g":
+        ist.actions.append("gizmo")
+    elif k == "n":
+        C.set_symmetric(state, not state.symmetric)
     elif k == "f1":
         ist.actions.append("help")

@@ -1,62 +1,38 @@
 """Running the registered IK solvers on the :class:`AppState` once per frame (pure: no GL).
 
-The GUI does no IK math of its own: it builds an :class:`ikpose.solvers.IKProblem` from
-the app's goals (cached; a drag only swaps targets with ``with_targets``) and calls the
-chosen solver's ``solve`` (converge mode: up to ``max_iterations`` per frame) or ``step``
-(incremental mode: ``iterations_per_frame`` iterations, continuing the previous state).
+The GUI does no IK math of its own: the app's handles are a :class:`ikpose.posing.Task`,
+solved through the posing layer with the aids on (preferred angles, automatic poles, the
+posture pull toward the pose at the drag's start) unless ``state.aids`` is off.
+
+- Converge mode: every new target is solved from the pose the drag started at
+  (:func:`ikpose.posing.drag_solve`), so the pose is a function of where the handles are and
+  a drag that comes back gives back the pose it began with. A moved pole swings its limb
+  round to it from the last frame's pose instead (the knee follows the marker).
+- Incremental mode: ``iterations_per_frame`` solver steps per frame from the current pose,
+  continuing the previous steps' state: the movement toward the target is what is seen.
 """
 
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import replace
 
 import numpy as np
 
 from ikpose.app.state import AppState, Mode, SolveStats
 from ikpose.errors import IkposeError
-from ikpose.solvers import IKProblem, IKSettings, get_solver, warmup
+from ikpose.posing import build_task, drag_solve, solve_task
+from ikpose.solvers import IKSettings, get_solver, warmup
 from ikpose.solvers.methods import Method, get_method
 
 _SOLVER_CACHE: dict = {}
 
 
 def solver_for(method: Method):
-    s = _SOLVER_CACHE.get(method.solver)
+    s = _SOLVER_CACHE.get(method.key)
     if s is None:
-        s = _SOLVER_CACHE[method.solver] = get_solver(method.solver)
+        jac = dict(method.overrides).get("jacobian")
+        s = _SOLVER_CACHE[method.key] = get_solver(method.solver, jacobian=jac) if jac else get_solver(method.solver)
     return s
-
-
-def settings_for(state: AppState, method: Method) -> IKSettings:
-    base = state.settings if state.settings is not None else IKSettings()
-    return replace(base, **dict(method.overrides)) if method.overrides else base
-
-
-_PROBLEMS: dict = {}
-
-
-def problem_for(state: AppState, method: Method) -> IKProblem | None:
-    """The compiled problem for the app's goals (None without goals). Compiled once per
-    (skeleton, goal bones, settings); new targets reuse it through ``with_targets``."""
-    if not state.goals:
-        return None
-    settings = settings_for(state, method)
-    key = (id(state.skeleton), tuple((g.bone, g.pinned, g.weight) for g in state.goals), settings)
-    targets = np.array([g.target for g in state.goals], dtype=float)
-    hit = _PROBLEMS.get(key)
-    if hit is not None:
-        if np.array_equal(hit.targets, targets):
-            return hit
-        p = hit.with_targets(targets)
-    else:
-        goals = list(state.goals)
-        p = IKProblem.build(state.skeleton, goals, settings)
-        if len(_PROBLEMS) > 32:
-            _PROBLEMS.clear()
-    _PROBLEMS[key] = p
-    return p
 
 
 def _stats(res, prev_total: int = 0) -> SolveStats:
@@ -67,54 +43,52 @@ def _stats(res, prev_total: int = 0) -> SolveStats:
                       bool(res.converged), tuple(float(h) for h in res.history))
 
 
-CHUNK = 1  # iterations per step() call inside the converge-mode time budget
+def _run_one(state: AppState, method: Method, pose, prev_state, *, aids: bool | None = None, start=None):
+    """One frame of solving the app's task with ``method`` from ``pose``: ``(SolveResult,
+    Built or None)`` (None: an incremental step that continued ``prev_state``'s problem).
 
-
-def _run_one(state: AppState, method: Method, pose, prev_state, *, budget_ms: float | None = None):
-    """One frame of solving for ``method`` from ``pose``; returns the result.
-
-    Incremental mode: ``iterations_per_frame`` steps, continuing ``prev_state``. Converge
-    mode: steps of :data:`CHUNK` iterations until the solve stops or ``budget_ms`` (default
-    ``state.budget_ms``) is spent; an unfinished solve continues next frame from its state
-    (``max_iterations`` still caps the whole solve). The history and iteration counts are
-    those of the whole solve."""
-    problem = problem_for(state, method)
-    solver = solver_for(method)
-    cont = prev_state if (prev_state is not None and getattr(prev_state, "problem", None) is problem) else None
+    ``start``: the pose the drag began at (default ``state.solve_start``, else ``pose``);
+    the posture pulls toward it and converge mode solves from it."""
+    aids = state.aids if aids is None else aids
+    skel, task = state.skeleton, state.task()
+    start = start if start is not None else (state.solve_start if _fits(state, state.solve_start) else pose)
+    base = state.settings if state.settings is not None else IKSettings()
     if state.mode is Mode.INCREMENTAL:
-        return solver.step(problem, pose, iterations=max(1, int(state.iterations_per_frame)), state=cont)
-    budget = state.budget_ms if budget_ms is None else budget_ms
-    t0 = time.perf_counter()
-    res = solver.step(problem, pose, iterations=CHUNK, state=cont)
-    n = res.iterations
-    while not res.done and (time.perf_counter() - t0) * 1e3 < budget:
-        res = solver.step(problem, res.pose, iterations=CHUNK, state=res.state)
-        n += res.iterations
-    return replace_result(res, iterations=n, time_ms=(time.perf_counter() - t0) * 1e3)
+        n = max(1, int(state.iterations_per_frame))
+        problem = getattr(prev_state, "problem", None)
+        if problem is not None:
+            return solver_for(method).step(problem, pose, iterations=n, state=prev_state), None
+        built = build_task(skel, pose, task, method.key, aids=aids, reference=start, base=base)
+        return solver_for(method).step(built.problem, built.start, iterations=n), built
+    if state.pole_moved:  # the limb swings round to the pole from where it is
+        return solve_task(skel, pose, task, method.key, aids=aids, reference=start, base=base, swivel=True)
+    return drag_solve(skel, start, pose, task, method.key, aids=aids, base=base)
 
 
-def replace_result(res, **kw):
-    from dataclasses import replace as _r
-
-    return _r(res, **kw)
+def _fits(state: AppState, pose) -> bool:
+    return pose is not None and len(pose.dofs) == state.skeleton.n_dofs
 
 
-def advance(state: AppState, now: float = 0.0, *, budget_ms: float | None = None) -> bool:
-    """Run the solver(s) for this frame if a goal changed. Returns True if a pose changed.
+def _took(state: AppState, built) -> None:
+    """Keep what the GUI shows of a solve's set-up: the poles in use and the method's notes."""
+    if built is not None:
+        state.poles = {b: np.asarray(p, float) for b, p in built.poles.items()}
+        state.notes = tuple(built.notes)
 
-    ``budget_ms`` overrides ``state.budget_ms`` for converge mode; while recording the app
-    passes ``inf`` so each frame's work is set by iterations, not by machine speed."""
+
+def advance(state: AppState, now: float = 0.0) -> bool:
+    """Run the solver(s) for this frame if a goal changed. Returns True if a pose changed."""
     if not warmup.ready():
         return False  # the kernels are still compiling (first run): solve once they are ready
     if state.compare.enabled:
-        return _advance_compare(state, now, budget_ms=budget_ms)
+        return _advance_compare(state, now)
     if not state.solve_pending or not state.goals:
         state.solve_pending = False
         state.resolve_before = None  # the change moved nothing: no undo step
         return False
     try:
         method = get_method(state.method)
-        res = _run_one(state, method, state.pose, state.solver_state, budget_ms=budget_ms)
+        res, built = _run_one(state, method, state.pose, state.solver_state)
     except IkposeError as exc:
         state.solve_pending = False
         state.error(f"solver: {exc}", now)
@@ -123,8 +97,10 @@ def advance(state: AppState, now: float = 0.0, *, budget_ms: float | None = None
     if before is not None and not np.array_equal(res.pose.dofs, before.pose.dofs):
         state.history.push(before)  # the re-solve after a solver / settings change moved the pose
         state.resolve_before = None
+    _took(state, built)
     state.pose = res.pose
     state.solver_state = res.state
+    state.pole_moved = False
     state.stats = _stats(res, state.stats.total_iterations)
     if res.done:
         state.solve_pending = False  # a new target (cursor position) sets it again
@@ -132,7 +108,7 @@ def advance(state: AppState, now: float = 0.0, *, budget_ms: float | None = None
     return True
 
 
-def _advance_compare(state: AppState, now: float, *, budget_ms: float | None = None) -> bool:
+def _advance_compare(state: AppState, now: float) -> bool:
     c = state.compare
     if not c.runs or not state.goals:
         state.solve_pending = False
@@ -140,19 +116,20 @@ def _advance_compare(state: AppState, now: float, *, budget_ms: float | None = N
     if not state.solve_pending and all(r.done for r in c.runs):
         return False
     changed = False
-    # every run chases the target from its own pose (continuing its solve while the target
-    # stays put); a race from the common start is compare_restart (called when a drag ends)
-    budget = max(state.budget_ms, 8.0) / len(c.runs) if budget_ms is None else budget_ms
+    # converge: every run solves the task from the race's common start each frame;
+    # incremental: every run steps from its own pose toward the target
     for r in c.runs:
         if r.done and not state.solve_pending:
             continue
         try:
             m = get_method(r.method)
-            res = _run_one(state, m, r.pose, r.state, budget_ms=budget)
+            res, built = _run_one(state, m, r.pose, r.state, aids=r.aids, start=c.start_pose)
         except IkposeError as exc:
             state.error(f"compare ({r.method}): {exc}", now)
             r.done = True
             continue
+        if r is c.runs[0]:
+            _took(state, built)
         r.pose, r.state = res.pose, res.state
         r.stats = _stats(res, r.stats.total_iterations)
         r.done = bool(res.done)

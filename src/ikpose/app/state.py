@@ -15,9 +15,10 @@ import numpy as np
 
 from ikpose.app.undo import Snapshot, UndoStack
 from ikpose.core.fk import FKResult, forward_kinematics
+from ikpose.core.limbs import chain_bones
 from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.posing.handles import Handle, RootMotion, Task
 from ikpose.render.camera import OrbitCamera
-from ikpose.solvers.problem import Goal
 
 
 class Mode(str, Enum):
@@ -29,13 +30,15 @@ class Mode(str, Enum):
 
 @dataclass
 class Drag:
-    """An active drag of the effector's target."""
+    """An active drag of a handle's target (``kind`` "target") or of its pole marker
+    (``kind`` "pole": ``bone`` is the handle's bone)."""
 
     bone: str
     viewport: tuple[int, int, int, int]  # window rect (x, y-from-top, w, h) the drag started in
     offset: np.ndarray  # target - point under the cursor on the drag plane
     last: tuple[float, float]  # last cursor position (window pixels)
     moved: bool = False
+    kind: str = "target"  # target | pole
 
 
 @dataclass
@@ -61,6 +64,7 @@ class CompareRun:
     stats: SolveStats = field(default_factory=SolveStats)
     state: object = None  # SolveState for incremental continuation
     done: bool = False
+    aids: bool = True  # solved with the posing aids (False: the bare method)
 
 
 @dataclass
@@ -90,7 +94,7 @@ class AppState:
     motion: object = None
     motion_path: str | None = None
     frame: int | None = None
-    goals: list = field(default_factory=list)  # [ikpose.solvers.Goal]; at most one unpinned (the effector's)
+    goals: list = field(default_factory=list)  # [ikpose.posing.Handle]; at most one unpinned (the effector's)
     effector: str | None = None
     hover: str | None = None
     click_memory: object = None  # ikpose.app.clicks.ClickMemory: the last press in the view (repeat clicks cycle)
@@ -98,7 +102,6 @@ class AppState:
     settings: object = None  # ikpose.solvers.IKSettings
     mode: Mode = Mode.CONVERGE
     iterations_per_frame: int = 1  # incremental mode: steps per frame
-    budget_ms: float = 2.0  # converge mode: solver time per frame; an unfinished solve continues next frame
     camera: OrbitCamera = field(default_factory=OrbitCamera)
     history: UndoStack = field(default_factory=UndoStack)
     drag: Drag | None = None
@@ -108,6 +111,14 @@ class AppState:
     solve_start: Pose | None = None  # the pose the goals' solve started from (a drag's first pose): "solve and record" plays from it
     resolve_before: object = None  # Snapshot before a solver / settings change, kept as an undo step if the re-solve moves the pose
     compare: CompareState = field(default_factory=CompareState)
+    aids: bool = True  # the posing aids (preferred angles, automatic poles, posture); off: the bare method
+    posture: float = 1.0  # weight of the pull toward the pose at the drag's start (0: off)
+    stiffness: dict = field(default_factory=dict)  # {bone: stiffness} over the defaults
+    preferred: dict = field(default_factory=dict)  # {dof name: radians} over the default preferred pose
+    symmetric: bool = False  # a drag is mirrored live onto the other side's handle
+    poles: dict = field(default_factory=dict)  # {handle bone: pole point (3,)} the last solve used (drawn, draggable)
+    notes: tuple = ()  # what the method could not use (the last solve's Built.notes)
+    pole_moved: bool = False  # a pole was moved: the next solve swings its limb round to it
     messages: list = field(default_factory=list)  # [Message] newest last
     window: tuple[int, int] = (1280, 720)
     viewport: tuple[int, int, int, int] = (0, 0, 1280, 720)  # window rect (x, y-top, w, h) of the 3D view
@@ -125,15 +136,32 @@ class AppState:
             self._fk = (key, forward_kinematics(self.skeleton, self.pose))
         return self._fk[1]
 
-    def goal_for(self, bone: str) -> Goal | None:
+    def goal_for(self, bone: str) -> Handle | None:
         return next((g for g in self.goals if g.bone == bone), None)
+
+    @property
+    def root_motion(self) -> RootMotion:
+        s = self.settings
+        return RootMotion.of(getattr(s, "root_translation", False), getattr(s, "root_rotation", False))
+
+    @property
+    def chain_spec(self):
+        """The handles' default chain: "limb", "root" or a count of bones with dofs."""
+        spec = getattr(self.settings, "chain_length", "limb")
+        return "root" if spec is None else spec
+
+    def task(self) -> Task:
+        """The handles and posing options as a :class:`~ikpose.posing.Task` (what is solved
+        and what "Save handles" writes)."""
+        return Task(tuple(self.goals), self.root_motion, self.chain_spec, dict(self.stiffness),
+                    dict(self.preferred), float(self.posture))
 
     @property
     def pinned(self) -> list[str]:
         return [g.bone for g in self.goals if g.pinned]
 
     @property
-    def effector_goal(self) -> Goal | None:
+    def effector_goal(self) -> Handle | None:
         if self.effector is None:
             return None
         g = self.goal_for(self.effector)
@@ -146,13 +174,14 @@ class AppState:
         if bone is None:
             return []
         skel = self.skeleton
-        length = getattr(self.settings, "chain_length", None)
-        dofs = skel.chain_dofs(bone, length=length)
-        return sorted(set(int(b) for b in skel.layout.bone[dofs]))
+        h = self.goal_for(bone)
+        spec = h.chain if h is not None and h.chain is not None else self.chain_spec
+        return sorted(set(int(b) for b in chain_bones(skel, skel.index(bone), spec)) | {skel.index(bone)})
 
     def snapshot(self, label: str = "") -> Snapshot:
         return Snapshot(self.skeleton, self.skeleton_path, self.motion, self.motion_path, self.frame,
-                        self.start_pose.copy(), self.pose.copy(), tuple(self.goals), self.effector, label)
+                        self.start_pose.copy(), self.pose.copy(), tuple(self.goals), self.effector, label,
+                        (dict(self.preferred), dict(self.stiffness), float(self.posture)))
 
     def push_undo(self, label: str) -> None:
         """Record the state as it is now as one undo step (before a change)."""
@@ -166,6 +195,9 @@ class AppState:
         self.pose = snap.pose.copy()
         self.goals = list(snap.goals)
         self.effector = snap.effector
+        if snap.posing:
+            self.preferred, self.stiffness, self.posture = dict(snap.posing[0]), dict(snap.posing[1]), snap.posing[2]
+        self.poles = {}
         self.drag = None
         self.solve_pending = False
         self.solver_state = None

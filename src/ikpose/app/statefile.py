@@ -7,7 +7,12 @@ read it)::
      "method": UI method key ("jacobian-numeric", ...),
      "mode": "converge" | "incremental",
      "settings": {IKSettings fields; enums as strings, None as null},
-     "goals": [{"bone": name, "target": [x, y, z], "pinned": bool, "weight": w}],
+     "goals": [{"bone": name, "kind": "position" | "orientation" | "aim", "target": [x, y, z] or null,
+                "pinned": bool, "weight": w, "chain": "limb" | "root" | n,
+                "pole": [x, y, z] or null (in use: placed or automatic), "pole_auto": bool,
+                "pole_pixel": [px, py] or null, "twist": degrees, "orientation": 3x3 or null}],
+     "posing": {"aids": bool, "root": "none" | "translate" | "rotate" | "both", "symmetric": bool,
+                "posture": w, "preferred": {dof: radians}, "stiffness": {bone: s}, "notes": [...]},
      "pose": {"root": [...], "bones": {name: [degrees in ASF dof order]}},   # as `ikpose solve`
      "bones": {name: {"end": [x, y, z], "pixel": [px, py]}},  # window pixels, origin top-left
      "viewport": [x, y, w, h],                  # window rect of the (first) 3D view, top-left origin
@@ -77,8 +82,10 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
         "method": state.method,
         "mode": state.mode.value,
         "settings": settings_json(state.settings),
-        "goals": [{"bone": g.bone, "target": [float(v) for v in g.target], "pinned": bool(g.pinned),
-                   "weight": float(g.weight)} for g in state.goals],
+        "goals": [_goal(state, g) for g in state.goals],
+        "posing": {"aids": bool(state.aids), "root": state.root_motion.value, "symmetric": bool(state.symmetric),
+                   "posture": float(state.posture), "preferred": dict(state.preferred),
+                   "stiffness": dict(state.stiffness), "notes": list(state.notes)},
         "pose": pose_json(skel, state.pose),
         "bones": bones,
         "viewport": [int(v) for v in view_rects(state)[0]],
@@ -100,6 +107,28 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
         "frame_count": int(frame_count),
         "version": int(state.version),
     }
+
+
+def _kind(h) -> str:
+    return "position" if h.target is not None else ("orientation" if h.orientation is not None else "aim")
+
+
+def _goal(state: AppState, h) -> dict:
+    """One handle of the state file: what it asks for, its chain and the pole in use."""
+    pole = state.poles.get(h.bone, h.pole)
+    pixel = None
+    if pole is not None:
+        x, y, w, hh = view_rects(state)[0]
+        p, depth = state.camera.project(np.asarray(pole, float)[None], w, hh)
+        if depth[0] > 0:
+            pixel = [_plain(float(p[0, 0] + x)), _plain(float(p[0, 1] + y))]
+    return {"bone": h.bone, "kind": _kind(h),
+            "target": None if h.target is None else [float(v) for v in h.target],
+            "pinned": bool(h.pinned), "weight": float(h.effective_weight),
+            "chain": h.chain if h.chain is not None else state.chain_spec,
+            "pole": None if pole is None else [float(v) for v in pole], "pole_auto": h.pole is None and pole is not None,
+            "pole_pixel": pixel, "twist": float(h.twist),
+            "orientation": None if h.orientation is None else [list(map(float, r)) for r in h.orientation]}
 
 
 def write_atomic(path, data: dict) -> None:

@@ -15,8 +15,8 @@ T = TypeVar("T")
 @dataclass(frozen=True, eq=False)
 class Snapshot:
     """Everything an undo step restores. ``goals`` is a tuple of
-    :class:`ikpose.solvers.Goal` (immutable); the skeleton objects are immutable and
-    shared, poses are copied."""
+    :class:`ikpose.posing.Handle` (immutable); ``posing`` (preferred angles, stiffness,
+    posture weight); the skeleton objects are immutable and shared, poses are copied."""
 
     skeleton: Any
     skeleton_path: str
@@ -28,6 +28,7 @@ class Snapshot:
     goals: tuple
     effector: str | None
     label: str = ""
+    posing: tuple = ()
 
 @dataclass
 class UndoStack(Generic[T]):

@@ -86,7 +86,7 @@ MARKER_GRAB = 1.5
 def marker_under(state: AppState, px: float, py: float, bone: str | None) -> bool:
     """True if ``bone``'s goal marker (its target sphere, as drawn) is under window pixel (px, py)."""
     g = state.goal_for(bone) if bone else None
-    ray = _view_ray(state, px, py) if g is not None else None
+    ray = _view_ray(state, px, py) if g is not None and g.target is not None else None
     if ray is None:
         return False
     _, o, d = ray
@@ -134,3 +134,16 @@ def set_view(state: AppState, name: str) -> None:
     state.touch()
 
 
+def pole_under(state: AppState, px: float, py: float) -> str | None:
+    """The bone whose pole marker (as drawn) is under window pixel (px, py), or None."""
+    if not state.poles:
+        return None
+    ray = _view_ray(state, px, py)
+    if ray is None:
+        return None
+    _, o, d = ray
+    bones = list(state.poles)
+    points = np.array([state.poles[b] for b in bones], float)
+    _, _, radius = marker_arrays([(p, "pole") for p in points], state.skeleton.height)
+    hit = pick_point(o, d, points, MARKER_GRAB * float(radius.max()))
+    return None if hit is None else bones[int(hit)]

@@ -34,6 +34,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--solver", default="dls", metavar="METHOD",
                         help=f"start with this IK method: {', '.join(method_keys())} (default: dls)")
     parser.add_argument("--compare", action="store_true", help="start in compare mode")
+    parser.add_argument("--task", metavar="FILE", default=None,
+                        help="start with the handles of a task file (the Posing panel's Save; ikpose solve --task)")
+    parser.add_argument("--bare", action="store_true",
+                        help="start with the posing aids off (the bare methods, as in the assignment)")
     parser.add_argument("--screenshot", metavar="PNG", default=None, help="save the last frame as PNG (with --frames)")
 
 
@@ -59,6 +63,11 @@ def run(args: argparse.Namespace) -> int:
     state = C.new_state(loaded.skeleton, loaded.pose, skeleton_path=str(loaded.skeleton.path),
                         motion=loaded.motion, motion_path=args.amc, frame=loaded.frame, window=args.size,
                         method=args.solver)
+    if args.bare:
+        C.set_aids(state, False)
+    if args.task is not None:
+        C.load_handles(state, args.task)  # a bad file or a bone the skeleton lacks: one line, exit 2
+        state.history.clear()
     opts = AppOptions(size=args.size, state_out=args.state_out, frames=args.frames, headless=args.headless,
                       msaa=args.msaa, vsync=args.vsync, screenshot=args.screenshot)
     try:

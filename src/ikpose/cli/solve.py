@@ -60,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
     task = task_args.task_from_args(args, skel, pose)
     spec = method_from_args(args)
     base = solve_settings(args, **({"jacobian": args.jacobian} if args.jacobian else {}))
-    result, built = solve_task(skel, pose, task, spec.key, aids=not args.bare, base=base)
+    placed = any(h.pole is not None for h in task.handles)  # a pole the user put: the limb swings round to it
+    result, built = solve_task(skel, pose, task, spec.key, aids=not args.bare, base=base, swivel=placed)
     problem = built.problem
     first = next((h for h in task.handles if h.target is not None and not h.pinned), task.handles[0])
     fk = forward_kinematics(skel, result.pose)

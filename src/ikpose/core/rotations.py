@@ -122,3 +122,17 @@ def rotation_angle(r: np.ndarray) -> float:
     """The angle (radians, 0..pi) of rotation matrix ``r (3, 3)``."""
     c = (float(np.trace(r)) - 1.0) / 2.0
     return float(np.arccos(min(1.0, max(-1.0, c))))
+
+
+def rotation_vector(r: np.ndarray) -> np.ndarray:
+    """The rotation vector ``(3,)`` (axis times angle, radians) of rotation matrix ``r (3, 3)``."""
+    r = np.asarray(r, dtype=float)
+    angle = rotation_angle(r)
+    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    if angle < 1e-12:
+        return 0.5 * w
+    if np.pi - angle < 1e-6:  # a half turn: the axis from the symmetric part
+        m = (r + np.eye(3)) / 2.0
+        axis = m[int(np.argmax(np.diag(m)))]
+        return axis / np.linalg.norm(axis) * angle
+    return w * (angle / (2.0 * np.sin(angle)))

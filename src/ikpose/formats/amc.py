@@ -120,6 +120,24 @@ def pose_json(skel: Skeleton, pose: Pose) -> dict:
     return {"root": root, "bones": bones}
 
 
+def pose_from_json(skel: Skeleton, obj: dict) -> Pose:
+    """The pose of a :func:`pose_json` object (the inverse: degrees back to radians); a bone
+    it leaves out keeps its rest values."""
+    pose = skel.rest_pose()
+    rt = np.asarray(pose.root_translation, dtype=float).copy()
+    dofs = np.asarray(pose.dofs, dtype=float).copy()
+    for (is_t, k), v in zip(skel.root_columns(), obj.get("root", [])):
+        if is_t:
+            rt[k] = float(v)
+        else:
+            dofs[k] = math.radians(float(v))
+    for name, vals in obj.get("bones", {}).items():
+        sl = skel.dof_slice(skel.index(name))
+        v = np.asarray(vals, dtype=float)
+        dofs[sl] = np.where(_angle_mask(skel, sl), np.radians(v), v)
+    return Pose(rt, dofs)
+
+
 def format_amc(skel: Skeleton, poses: Pose, *, frame_numbers=None, comment: str | None = None) -> str:
     """AMC text (degrees) for a single pose (``dofs (n_dofs,)``) or frames (``(F, n_dofs)``)."""
     dofs = np.asarray(poses.dofs, dtype=float)

@@ -183,7 +183,17 @@ def measure(skel: Skeleton, name: str, method: str = "dls", *, aids: bool = True
     if aids:
         task = place_poles(skel, rest, task)
     res, built = solve_task(skel, rest, task, method, aids=aids)
-    pose = res.pose
+    drift = loop_drift(skel, task, mover, method, res.pose, aids=aids, steps=loop_steps)
+    return measure_pose(skel, name, task, res.pose, method=method, aids=aids, reached=bool(res.converged),
+                        error=float(res.error), iterations=int(res.iterations), loop=drift)
+
+
+def measure_pose(skel: Skeleton, name: str, task: Task, pose: Pose, *, method: str, aids: bool, reached: bool,
+                 error: float, iterations: int, loop: float, start: Pose | None = None) -> Measures:
+    """The measures of ``pose``, the result of task ``name`` (``task``) from ``start`` (default
+    the rest pose), however it was solved (by the CLI or by the GUI); ``loop`` the drag loop's
+    drift."""
+    rest = skel.rest_pose() if start is None else start
     fk0, fk1 = forward_kinematics(skel, rest), forward_kinematics(skel, pose)
     height = skel.height
     trunk = _trunk_dofs(skel)
@@ -197,12 +207,11 @@ def measure(skel: Skeleton, name: str, method: str = "dls", *, aids: bool = True
                 tilt = max(tilt, math.degrees(rotation_angle(fk1.R_world[b] @ fk0.R_world[b].T)))
     root_turn = math.degrees(rotation_angle(fk1.R_world[0] @ fk0.R_world[0].T))
     return Measures(
-        name, method, aids, bool(res.converged), float(res.error),
+        name, method, aids, reached, error,
         min_flex(skel, rest, pose),
         float(np.degrees(np.sum(np.abs(pose.dofs[trunk] - rest.dofs[trunk])))) if trunk else 0.0,
         float(np.linalg.norm(fk1.ends[head] - fk0.ends[head])) / height if head is not None else 0.0,
-        root_turn, slip, tilt, loop_drift(skel, task, mover, method, pose, aids=aids, steps=loop_steps),
-        int(res.iterations))
+        root_turn, slip, tilt, loop, iterations)
 
 
 def _limb_length(skel: Skeleton, bone: str) -> float:

@@ -29,7 +29,7 @@ from ikpose.core.limbs import chain_bones
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IKInputError, IkposeError
 from ikpose.posing.handles import Handle, Task
-from ikpose.posing.poles import auto_pole, twisted_pole
+from ikpose.posing.poles import auto_pole, swivel_to, twisted_pole
 from ikpose.posing.preferred import bend_for, bend_to, bends, knee_side, preferred_side, seed_bends
 from ikpose.posing.stiffness import stiffness_per_dof
 from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture
@@ -272,13 +272,31 @@ def _bent_backward(skel: Skeleton, pose: Pose, built: "Built") -> list:
     return out
 
 
+def _swivelled(skel: Skeleton, built: "Built") -> "Built":
+    """``built`` starting with every bent limb swung round to point at its pole
+    (:func:`~ikpose.posing.poles.swivel_to`): a pole moved across a bent knee turns the
+    leg about its hip-to-ankle line, which the solve's pole term alone only nudges."""
+    start = built.start
+    for lower, point in built.pole_points.items():
+        bd = bend_for(skel, lower)
+        if bd is None or bd.lower != skel.index(lower):
+            bd = next((b for b in bends(skel) if b.lower == skel.index(lower)), None)
+        turned = swivel_to(skel, start, bd, point) if bd is not None else None
+        if turned is not None:
+            start = turned
+    return built if start is built.start else replace(built, start=start)
+
+
 def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", *, aids: bool = True,
-               reference: Pose | None = None, base: IKSettings | None = None):
+               reference: Pose | None = None, base: IKSettings | None = None, swivel: bool = False):
     """Build and solve ``task`` from ``pose``: ``(SolveResult, Built)``. With the aids, a
     knee or elbow without a one-sided range (nothing in its limits stops it) that ends bent
     backward, the wrong side of its pole, is folded :data:`REFOLD` toward its side and the
-    task solved again from there; the second result is kept if it is as good and bent right."""
+    task solved again from there; the second result is kept if it is as good and bent right.
+    ``swivel``: first swing every bent limb round to its pole (a pole the user just moved)."""
     built = build_task(skel, pose, task, method_key, aids=aids, reference=reference, base=base)
+    if swivel:
+        built = _swivelled(skel, built)
     solver = method_solver(method_key)
     res = solver.solve(built.problem, built.start)
     if not aids:

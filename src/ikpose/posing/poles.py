@@ -13,10 +13,18 @@ import math
 
 import numpy as np
 
-from ikpose.core.fk import forward_kinematics
+from ikpose.core.fk import dof_axes, forward_kinematics
 from ikpose.core.rotations import axis_angle_matrix
 from ikpose.core.skeleton import Pose, Skeleton
-from ikpose.posing.preferred import STRAIGHT, Bend, bend_angle, bend_for, knee_side, preferred_side
+from ikpose.posing.preferred import (
+    STRAIGHT,
+    Bend,
+    _rotation_dofs,
+    bend_angle,
+    bend_for,
+    knee_side,
+    preferred_side,
+)
 
 #: the limb's own bend sets its pole when it is within about 70 degrees of the preferred side
 AGREE = 0.3
@@ -63,3 +71,53 @@ def twisted_pole(skel: Skeleton, pose: Pose, bend: Bend, pole, twist_degrees: fl
         return p
     r = axis_angle_matrix(axis / np.linalg.norm(axis), math.radians(twist_degrees))
     return top + r @ (p - top)
+
+
+#: a bent limb whose knee is further than this (radians) from its pole's side is swivelled
+SWIVEL_MIN = math.radians(3.0)
+
+
+def swivel_to(skel: Skeleton, pose: Pose, bend: Bend, pole) -> Pose | None:
+    """``pose`` with the limb of ``bend`` turned about the line from its top joint to its
+    end so that its knee or elbow points at ``pole (3,)`` (the upper bone's rotation dofs,
+    least squares over their world axes, clamped to their limits): the end stays where it is
+    while the knee swings round, as a pole drag does in Maya. None if the limb is straight,
+    already points there, or its dofs cannot turn it any nearer."""
+    dofs = _rotation_dofs(skel, bend.upper)
+    if not dofs:
+        return None
+    p = pose.copy()
+    fk = forward_kinematics(skel, p)
+    if bend_angle(fk, bend) <= STRAIGHT:
+        return None
+
+    def offset():
+        f = forward_kinematics(skel, p)
+        top, end = f.starts[bend.upper], f.ends[bend.lower]
+        u = end - top
+        u = u / np.linalg.norm(u)
+        side, want = knee_side(f, bend), np.asarray(pole, float) - top
+        want = want - (want @ u) * u
+        if side is None or np.linalg.norm(want) < 1e-9:
+            return None
+        want = want / np.linalg.norm(want)
+        return f, u, math.atan2(float(np.cross(side, want) @ u), float(side @ want))
+
+    first = offset()
+    if first is None or abs(first[2]) < SWIVEL_MIN:
+        return None
+    lim = skel.limits[dofs]
+    for _ in range(4):
+        got = offset()
+        if got is None:
+            return None
+        f, u, phi = got
+        if abs(phi) < 1e-4:
+            break
+        axes, _ = dof_axes(skel, f)
+        step, *_ = np.linalg.lstsq(axes[dofs].T, u * phi, rcond=None)
+        p.dofs[dofs] = np.clip(p.dofs[dofs] + step, lim[:, 0], lim[:, 1])
+    last = offset()
+    if last is None or abs(last[2]) >= abs(first[2]) - 1e-3:
+        return None
+    return p

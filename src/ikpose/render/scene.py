@@ -24,7 +24,7 @@ from ikpose.render.viewgeom import bone_radii, pick_radii, split_viewports  # no
 RGBA = tuple[float, float, float, float]
 
 #: target kinds understood by :func:`draw_skeleton` / :func:`marker_arrays`
-TARGET_KINDS = ("target", "pin", "ghost")
+TARGET_KINDS = ("target", "pin", "ghost", "pole")
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,7 @@ class SceneStyle:
     target_marker: RGBA = (1.00, 0.80, 0.15, 1.0)  # amber
     pin_marker: RGBA = (0.95, 0.30, 0.45, 1.0)
     tether: RGBA = (1.00, 0.80, 0.15, 1.0)
+    pole_marker: RGBA = (0.62, 0.45, 1.00, 1.0)  # violet: a knee's or elbow's pole
     ghost_alpha: float = 0.30
     background: tuple = ((0.205, 0.215, 0.240), (0.105, 0.110, 0.125))
     marker_scale: float = 0.016
@@ -106,7 +107,8 @@ def marker_arrays(targets, skel_size: float, *, style: SceneStyle = DEFAULT_STYL
     """``targets`` [(pos (3,), kind)] -> (positions (m, 3), colors (m, 4), radii (m,)).
 
     kind ``"target"`` (the dragged effector's goal), ``"pin"`` (a pinned bone's goal,
-    drawn smaller) or ``"ghost"`` (a faded target, e.g. another solver's)."""
+    drawn smaller), ``"ghost"`` (a faded target, e.g. another solver's) or ``"pole"`` (a
+    limb's pole point)."""
     pos, col, rad = [], [], []
     base = float(style.marker_scale) * float(skel_size)
     for p, kind in targets:
@@ -114,6 +116,9 @@ def marker_arrays(targets, skel_size: float, *, style: SceneStyle = DEFAULT_STYL
         if kind == "pin":
             col.append(style.pin_marker)
             rad.append(0.7 * base)
+        elif kind == "pole":
+            col.append(style.pole_marker)
+            rad.append(0.75 * base)
         elif kind == "ghost":
             c = style.target_marker
             col.append((c[0] * 0.6, c[1] * 0.6, c[2] * 0.6, 1.0))
@@ -138,7 +143,7 @@ def draw_skeleton(renderer, camera, skel, fk, viewport, *, effector=None, chain:
                   pinned: Sequence = (), hover=None, targets: Sequence = (), ghost: bool = False,
                   clear: bool = True, style: SceneStyle = DEFAULT_STYLE, grid: bool = True,
                   grid_y: float | None = None, show_axes: bool = True, tether: bool = True,
-                  bone_color=None, framebuffer=None) -> None:
+                  bone_color=None, framebuffer=None, lines: Sequence = ()) -> None:
     """Draw a posed skeleton with ``renderer`` into ``viewport`` (x, y, w, h; GL
     convention, bottom-left origin) of the bound framebuffer (or ``framebuffer``).
 
@@ -150,6 +155,7 @@ def draw_skeleton(renderer, camera, skel, fk, viewport, *, effector=None, chain:
     ``bone_color``: one RGBA for every bone (e.g. a per-solver tint in compare mode),
     overriding the role colours except the effector's.
     ``grid_y``: ground height (default :func:`floor_height` of the pose).
+    ``lines``: [(a (3,), b (3,))] thin guide lines in the pole colour (pole -> knee).
     """
     x, y, w, h = (int(v) for v in viewport)
     aspect = max(w, 1) / max(h, 1)
@@ -181,6 +187,13 @@ def draw_skeleton(renderer, camera, skel, fk, viewport, *, effector=None, chain:
             jcol = np.r_[jcol, np.asarray(style.tether, np.float32)[None]]
             radii = np.r_[radii, 0.0025 * size]
             jrad = np.r_[jrad, 0.0]
+    for a, b in lines:
+        starts = np.r_[starts, np.asarray(a, float).reshape(1, 3)]
+        ends = np.r_[ends, np.asarray(b, float).reshape(1, 3)]
+        bcol = np.r_[bcol, np.asarray(style.pole_marker, np.float32)[None]]
+        jcol = np.r_[jcol, np.asarray(style.pole_marker, np.float32)[None]]
+        radii = np.r_[radii, 0.0018 * size]
+        jrad = np.r_[jrad, 0.0]
     if grid_y is None:
         grid_y = floor_height(np.r_[np.asarray(fk.starts).reshape(-1, 3), np.asarray(fk.ends).reshape(-1, 3)])
     renderer.draw(

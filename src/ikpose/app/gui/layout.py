@@ -66,6 +66,8 @@ def run_action(ui: UiState, st: AppState, name: str) -> None:
         ui.open_save = True
     elif name == "help":
         ui.show_help = not ui.show_help
+    elif name == "gizmo":
+        ui.show_gizmo = not ui.show_gizmo
     elif name == "open":
         browse(ui, st, "asf")
     elif name == "record":

@@ -27,7 +27,7 @@ import glfw  # after imgui_bundle (imported by ikpose.app.gui)
 import imgui_bundle
 import moderngl
 import numpy as np
-from imgui_bundle import imgui, implot
+from imgui_bundle import imgui, imguizmo, implot
 
 from ikpose.app import commands as C
 from ikpose.app import input as I
@@ -225,7 +225,7 @@ class App:
             clicked=tuple(imgui.is_mouse_clicked(b) for b in (0, 1, 2)),
             released=tuple(imgui.is_mouse_released(b) for b in (0, 1, 2)),
             wheel=float(io.mouse_wheel), ctrl=io.key_ctrl, shift=io.key_shift, alt=io.key_alt, keys=keys,
-            ui_mouse=io.want_capture_mouse, ui_keyboard=io.want_text_input,
+            ui_mouse=io.want_capture_mouse or self.ui.gizmo_busy, ui_keyboard=io.want_text_input,
         )
 
     def request_quit(self) -> None:
@@ -241,6 +241,7 @@ class App:
         imgui.backends.opengl3_new_frame()
         imgui.backends.glfw_new_frame()
         imgui.new_frame()
+        imguizmo.im_guizmo.begin_frame()
         if self.font is not None:
             imgui.push_font(self.font, 15.0)
         # the panels decide where the 3D view is (between the side panels)
@@ -257,7 +258,7 @@ class App:
         if shown is not None:
             solving.show_frames(st, shown)
         else:  # while recording, each frame's solving is set by iterations, not by machine speed
-            solving.advance(st, now=time.time(), budget_ms=math.inf if self.rec.active else None)
+            solving.advance(st, now=time.time())
         self.solver_ms.append((time.perf_counter() - ts) * 1e3)
         # ---- 3D
         self.ctx.screen.use()
@@ -350,8 +351,10 @@ class App:
         rects = C.view_rects(st)
         pinned = st.pinned
         c = st.compare
-        targets = [(g.target, "pin" if g.pinned else "target") for g in st.goals]
+        targets = [(g.target, "pin" if g.pinned else "target") for g in st.goals if g.target is not None]
         chain = [b for b in st.chain_bones() if skel.names[b] != st.effector]
+        poles, lines = C.pole_guides(st, st.fk())
+        targets += poles
         if c.enabled and c.runs:
             if c.overlay:
                 r = rects[0]
@@ -367,11 +370,12 @@ class App:
                     fk = forward_kinematics(skel, run.pose)
                     scene.draw_skeleton(self.renderer, st.camera, skel, fk, self.gl_rect(r), effector=st.effector,
                                         chain=chain, pinned=pinned, hover=st.hover, targets=targets,
-                                        bone_color=_tint(C.run_colour(st, i)), framebuffer=fbo)
+                                        bone_color=_tint(C.run_colour(st, i)), framebuffer=fbo,
+                                        lines=C.pole_guides(st, fk)[1])
         else:
             scene.draw_skeleton(self.renderer, st.camera, skel, st.fk(), self.gl_rect(rects[0]),
                                 effector=st.effector, chain=chain, pinned=pinned, hover=st.hover, targets=targets,
-                                framebuffer=fbo)
+                                framebuffer=fbo, lines=lines)
 
     def _signature(self, fields):
         st = self.state

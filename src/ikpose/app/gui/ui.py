@@ -53,6 +53,10 @@ class UiState:
     frame_ms: collections.deque = field(default_factory=lambda: collections.deque(maxlen=FRAME_TIMES_KEPT))
     quit_requested: bool = False
     save_run: int = 0  # compare mode: whose pose "save" writes (index of the compare run)
+    task_path: str = ""  # the handles file the Posing panel saves and loads
+    show_gizmo: bool = False  # the rotate gizmo on the selected bone (G)
+    gizmo_busy: bool = False  # the mouse is on the gizmo (the view does not pick bones)
+    gizmo_dragging: bool = False
     reveal: set = field(default_factory=set)  # Inspector sections to open next frame ("Record", ...)
 
     def fields(self, state: AppState) -> dict:
@@ -61,9 +65,11 @@ class UiState:
         return {"iterations_per_frame": int(state.iterations_per_frame), "amc_frame": int(self.amc_frame),
                 "record_fps": int(self.rec_fps), "record_iterations_per_frame": int(self.rec_ipf),
                 "record_hold": float(self.rec_hold), "record_size": self.rec_size, "record_path": self.rec_path,
-                "save_path": self.save_path, "asf_path": self.asf_path, "amc_path": self.amc_path}
+                "save_path": self.save_path, "asf_path": self.asf_path, "amc_path": self.amc_path,
+                "task_path": self.task_path}
 
     @classmethod
     def for_state(cls, state: AppState, rec: RecordingController) -> "UiState":
         return cls(rec=rec, asf_path=state.skeleton_path, amc_path=state.motion_path or "",
-                   amc_frame=int(state.frame or 1), save_path=default_save_path(state), rec_path=default_record_path())
+                   amc_frame=int(state.frame or 1), save_path=default_save_path(state), rec_path=default_record_path(),
+                   task_path=default_save_path(state).rsplit("_pose.amc", 1)[0] + "_handles.json")

@@ -12,6 +12,7 @@ from imgui_bundle import imgui, implot
 from ikpose.app import commands as C
 from ikpose.app.gui.panels.compare import compare_panel
 from ikpose.app.gui.panels.dialogs import save_choice
+from ikpose.app.gui.panels.posing import posing_panel
 from ikpose.app.gui.panels.record import record_panel
 from ikpose.app.gui.panels.solver import solver_panel
 from ikpose.app.gui.ui import UiState
@@ -47,6 +48,8 @@ def inspector(ui: UiState, st: AppState) -> None:
         solver_panel(ui, st)
     if section(ui, "Goals"):
         goals_panel(ui, st)
+    if section(ui, "Posing"):
+        posing_panel(ui, st)
     if section(ui, "Stats"):
         stats_panel(ui, st)
     if section(ui, "Bone (FK)"):
@@ -73,10 +76,11 @@ def goals_panel(ui: UiState, st: AppState) -> None:
             col = DEFAULT_STYLE.pinned if g.pinned else DEFAULT_STYLE.effector
             imgui.text_colored(v4(col), g.bone)
             imgui.table_next_column()
-            imgui.text("pinned" if g.pinned else "target")
+            imgui.text(("pinned" if g.pinned else "target") if g.target is not None else "turn")
             imgui.table_next_column()
             imgui.set_next_item_width(-1)
-            ch, v = imgui.slider_float(f"##w{i}", g.weight, 0.01, 1000.0, "%.3g", imgui.SliderFlags_.logarithmic)
+            ch, v = imgui.slider_float(f"##w{i}", g.effective_weight, 0.01, 1000.0, "%.3g",
+                                       imgui.SliderFlags_.logarithmic)
             if ch:
                 C.set_goal_weight(st, g.bone, v)
             imgui.table_next_column()
@@ -161,6 +165,14 @@ def bone_panel(ui: UiState, st: AppState) -> None:
             C.begin_edit(st, f"edit {skel.dof_names()[d]}")
         if ch:
             C.set_dof(st, d, nv)
+    if sl.stop > sl.start:
+        stiff = C.stiffness_of(st, st.effector)
+        imgui.set_next_item_width(-label_room("stiffness"))
+        ch, nv = imgui.slider_float("stiffness", stiff, 0.0, 10.0, "%.2f")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip("how much the posture pull holds this bone (spine stiffer than limbs by default)")
+        if ch:
+            C.set_stiffness(st, st.effector, nv)
     e = st.fk().ends[b]
     hint(f"end  {e[0]:.3f}  {e[1]:.3f}  {e[2]:.3f}")
 

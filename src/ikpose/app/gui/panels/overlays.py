@@ -8,6 +8,7 @@ import time
 from imgui_bundle import imgui
 
 from ikpose.app import commands as C
+from ikpose.app.gui.panels.gizmo import draw_gizmo
 from ikpose.app.gui.ui import UiState
 from ikpose.app.gui.widgets import STATUS_SECONDS, fmt_err, fmt_ms, heading, method_label, u32
 from ikpose.app.state import AppState, Mode
@@ -18,6 +19,7 @@ _BOX = (0.06, 0.065, 0.075)
 
 
 def view_overlays(ui: UiState, st: AppState) -> None:
+    draw_gizmo(ui, st)
     dl = imgui.get_background_draw_list()
     c = st.compare
     if c.enabled and c.runs:
@@ -62,11 +64,14 @@ def _status_line(ui: UiState, st: AppState, dl) -> None:
     parts = [] if warmup.ready() else ["compiling solvers (first run, about half a minute)..."]
     if st.effector:
         cl = st.settings.chain_length
-        parts.append(f"effector {st.effector}  |  chain {'to root' if cl is None else cl}")
+        parts.append(f"effector {st.effector}  |  chain {'to root' if cl is None else cl}"
+                     + ("" if st.aids else "  |  bare method (no posing aids)"))
     else:
         parts.append("click a bone to select it, drag to move its target")
     if st.pinned:
         parts.append(f"pins: {', '.join(st.pinned)}")
+    if st.notes and st.goals:
+        parts.append("; ".join(st.notes))
     parts.append(method_label(st.method) + (" (incremental)" if st.mode is Mode.INCREMENTAL else ""))
     if st.hover and st.hover != st.effector:
         parts.append(f"hover {st.hover}")

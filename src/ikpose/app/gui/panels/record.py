@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import replace
 
 from imgui_bundle import imgui
 
@@ -78,7 +79,8 @@ def solve_and_record(ui: UiState, st: AppState) -> None:
     start = solve_start(st)
     try:
         size = record_size(ui)
-        driver = SolveDriver(st.skeleton, start.copy(), methods, goals=goals, settings=st.settings,
+        task = replace(st.task(), handles=tuple(goals))
+        driver = SolveDriver(st.skeleton, start.copy(), methods, task=task, aids=st.aids, settings=st.settings,
                              iterations_per_frame=int(ui.rec_ipf),
                              hold_frames=int(round(float(ui.rec_hold) * ui.rec_fps)))
     except IkposeError as exc:  # bad settings or size: report, keep running

@@ -9,7 +9,7 @@ from imgui_bundle import imgui
 
 from ikpose.app import commands as C
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import combo_label, flow, label_room
+from ikpose.app.gui.widgets import combo_label, label_room
 from ikpose.app.state import AppState, Mode
 from ikpose.errors import IkposeError
 from ikpose.solvers.methods import Option, get_method, methods
@@ -51,6 +51,32 @@ def _chain_bones_available(st: AppState) -> int:
     return len({int(b) for b in skel.layout.bone[skel.chain_dofs(st.effector)]})
 
 
+CHAIN_LABELS = {"limb": "limb (up to the trunk)", None: "to the root"}
+
+
+def chain_widget(st: AppState) -> None:
+    """The handles' default chain: a limb, to the root, or a count of bones with dofs."""
+    cur = st.settings.chain_length
+    label = CHAIN_LABELS.get(cur, f"{cur} bones") if not isinstance(cur, int) else f"{cur} bones"
+    imgui.set_next_item_width(-label_room("chain"))
+    if imgui.begin_combo("chain", label):
+        for spec, text in CHAIN_LABELS.items():
+            if imgui.selectable(text, spec == cur)[0]:
+                C.set_chain_length(st, spec)
+        if imgui.selectable("count bones", isinstance(cur, int))[0] and not isinstance(cur, int):
+            C.set_chain_length(st, max(1, C.chain_count(st) if st.effector else 3))
+        imgui.end_combo()
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("the bones a handle moves: a limb (hand -> clavicle, foot -> hip: the spine stays put),\n"
+                          "every bone to the root, or a count ([ and ] change it, \\ toggles to the root)")
+    if isinstance(cur, int):
+        n_chain = _chain_bones_available(st)
+        imgui.set_next_item_width(-label_room("bones"))
+        ch, v = imgui.slider_int("bones##chain", cur, 1, max(n_chain, cur, 2))
+        if ch:
+            C.set_chain_length(st, v)
+
+
 def solver_panel(ui: UiState, st: AppState) -> None:
     s = st.settings
     imgui.set_next_item_width(-1)
@@ -83,17 +109,7 @@ def solver_panel(ui: UiState, st: AppState) -> None:
                           "perturbed pose (better success, but the pose can jump)")
     if ch:
         _set(st, restarts=int(v))
-    n_chain = _chain_bones_available(st)
-    to_root = s.chain_length is None
-    ch, to_root_new = imgui.checkbox("chain to root", to_root)
-    if ch:
-        C.set_chain_length(st, None if to_root_new else max(1, n_chain or 3))
-    if not to_root:
-        flow(90 + label_room("bones"))
-        imgui.set_next_item_width(90)
-        ch, v = imgui.slider_int("bones##chain", s.chain_length, 1, max(n_chain, s.chain_length, 2))
-        if ch:
-            C.set_chain_length(st, v)
+    chain_widget(st)
     tol = 0.0 if s.tolerance is None else s.tolerance
     ch, v = imgui.input_float("tolerance (0=auto)", tol, 0.0, 0.0, "%.5f")
     if ch:
@@ -101,13 +117,6 @@ def solver_panel(ui: UiState, st: AppState) -> None:
     ch, v = imgui.checkbox("joint limits", s.limits)
     if ch:
         _set(st, limits=v)
-    flow(imgui.get_frame_height() + label_room("move root"))
-    ch, v = imgui.checkbox("move root", s.root_translation or s.root_rotation)
-    if imgui.is_item_hovered():
-        imgui.set_tooltip("let the solver turn and move the root (the hips) too;\n"
-                          "off: the character stays where it stands")
-    if ch:
-        _set(st, root_translation=v, root_rotation=v)
     for opt in options:
         option_widget(st, opt)
     imgui.pop_item_width()
