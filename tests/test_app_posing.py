@@ -236,3 +236,14 @@ def test_a_drag_loop_in_the_app_returns_the_pose_it_began_with(st):
     assert np.degrees(np.max(np.abs(st.pose.dofs - rest.dofs))) < 1.0
     head = skel.index("head")
     np.testing.assert_allclose(st.fk().ends[head], forward_kinematics(skel, rest).ends[head], atol=1e-9)
+
+
+def test_compare_runs_one_method_with_and_without_the_aids(st):
+    """Compare mode can race a method against its bare self, and says which is which."""
+    C.compare_start(st, ["dls", "dls"])
+    C.set_run_aids(st, 1, False)
+    assert C.run_label(st, 0) == "DLS" and C.run_label(st, 1) == "DLS (bare)"
+    drag(st, "lhand", -150, 0)  # across the chest: the straight elbow has to fold
+    a, b = st.compare.runs
+    assert not np.allclose(a.pose.dofs, b.pose.dofs)
+    assert [r["aids"] for r in state_dict(st)["compare"]["runs"]] == [True, False]

@@ -95,6 +95,26 @@ def set_run_method(state: AppState, index: int, key: str) -> None:
     compare_restart(state)
 
 
+def set_run_aids(state: AppState, index: int, on: bool) -> None:
+    """Run ``index`` solves with the posing aids (on) or as the bare method (off); the race
+    restarts. The same method with and without the aids side by side is the assignment's
+    honest comparison."""
+    c = state.compare
+    if not 0 <= index < len(c.runs) or c.runs[index].aids == bool(on):
+        return
+    c.runs[index].aids = bool(on)
+    compare_restart(state)
+
+
+def run_label(state: AppState, index: int, *, short: bool = True) -> str:
+    """The label of compare run ``index``: its method, and "bare" where the aids are off."""
+    from ikpose.solvers.methods import get_method
+
+    r = state.compare.runs[index]
+    m = get_method(r.method)
+    return (m.short if short else m.label) + ("" if r.aids else " (bare)")
+
+
 def add_run(state: AppState) -> None:
     """One more run (the first method not yet racing), up to :data:`MAX_RUNS`."""
     c = state.compare

@@ -18,7 +18,7 @@ read it)::
      "viewport": [x, y, w, h],                  # window rect of the (first) 3D view, top-left origin
      "hover": name or null, "dragging": bool,
      "stats": {"iterations", "total_iterations", "error", "reason", "time_ms", "converged"},
-     "compare": {"enabled": bool, "runs": [{"method", "iterations", "error", "time_ms"}]},
+     "compare": {"enabled": bool, "runs": [{"method", "aids", "iterations", "error", "time_ms"}]},
      "undo": {"undo": n, "redo": n}, "skeleton": path, "motion": path or null, "frame": n or null,
      "messages": [last few error / info texts], "fps": f, "frame_count": n, "version": n,
      "ui": {the GUI panels' own fields: record fps, paths, ...}}   # written by the GUI (app/gui/outputs.py)
@@ -94,7 +94,7 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
         "stats": {"iterations": s.iterations, "total_iterations": s.total_iterations, "error": _plain(s.error),
                   "reason": s.reason, "time_ms": _plain(s.time_ms), "converged": s.converged},
         "compare": {"enabled": state.compare.enabled, "overlay": state.compare.overlay,
-                    "runs": [{"method": r.method, "iterations": r.stats.total_iterations,
+                    "runs": [{"method": r.method, "aids": bool(r.aids), "iterations": r.stats.total_iterations,
                               "error": _plain(r.stats.error), "time_ms": _plain(r.stats.time_ms)}
                              for r in state.compare.runs]},
         "undo": {"undo": len(state.history), "redo": state.history.redo_count},

@@ -15,6 +15,7 @@ from ikpose.app.gui.widgets import (
     fmt_err,
     fmt_ms,
     hint,
+    label_room,
     method_label,
     setup_error_plot,
     v4,
@@ -39,12 +40,18 @@ def compare_panel(ui: UiState, st: AppState) -> None:
         imgui.color_button(f"##swatch{i}", v4(C.run_colour(st, i)), imgui.ColorEditFlags_.no_tooltip,
                            imgui.ImVec2(imgui.get_frame_height(), imgui.get_frame_height()))
         imgui.same_line()
-        imgui.set_next_item_width(-1)
+        imgui.set_next_item_width(-(imgui.get_frame_height() + label_room("aids")))
         if imgui.begin_combo(f"##run{i}", combo_label(r.method)):
             for m in methods():
                 if imgui.selectable(m.label, m.key == r.method)[0]:
                     C.set_run_method(st, i, m.key)
             imgui.end_combo()
+        imgui.same_line()
+        ch, v = imgui.checkbox(f"aids##run{i}", r.aids)
+        if imgui.is_item_hovered():
+            imgui.set_tooltip("the posing aids for this view (off: the bare method)")
+        if ch:
+            C.set_run_aids(st, i, v)
     if imgui.begin_table("runs", 4, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop):
         for name, wgt in (("view", 0.8), ("iterations", 1.4), ("ms", 1.0), ("error", 1.3)):
             imgui.table_setup_column(name, 0, wgt)

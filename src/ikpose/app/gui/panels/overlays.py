@@ -36,7 +36,7 @@ def _compare_labels(st: AppState, dl) -> None:
     for i, r in enumerate(c.runs):
         x, y, w, h = rects[0] if c.overlay else rects[i]
         yy = yy if c.overlay else y + 10
-        head = method_label(r.method, short=True)
+        head = C.run_label(st, i)
         s = r.stats
         ms = fmt_ms(s.time_ms)
         parts = [f"{s.total_iterations} it", *([f"{ms} ms"] if ms != "-" else []), f"err {fmt_err(s.error)}", s.reason]
