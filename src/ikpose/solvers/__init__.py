@@ -7,7 +7,7 @@ Typical use (the GUI does this every frame of a drag)::
 
     goals = [Goal("lhand", target), pin(skel, pose, "lfoot"), pin(skel, pose, "rfoot")]
     problem = IKProblem.build(skel, goals, IKSettings(chain_length=None))
-    solver = get_solver("dls")              # or "ccd", "jacobian", "sdls", "fabrik"
+    solver = get_solver("dls")              # or "ccd", "jacobian", "sdls", "fabrik", "two-bone"
     result = solver.solve(problem, pose)     # to convergence
     # or incrementally, one iteration per frame:
     result = solver.step(problem, pose)
@@ -42,8 +42,9 @@ from ikpose.solvers.methods import method_solver
 from ikpose.solvers.problem import IKProblem, IKSettings, JacobianKind, make_problem
 from ikpose.solvers.registry import SOLVERS, get_solver, register, solver_names
 from ikpose.solvers.result import SolveResult, SolveState, StopReason
+from ikpose.solvers.two_bone import TwoBoneSolver
 
-for _cls in (CCDSolver, JacobianSolver, DLSSolver, SDLSSolver, FABRIKSolver):
+for _cls in (CCDSolver, JacobianSolver, DLSSolver, SDLSSolver, FABRIKSolver, TwoBoneSolver):
     register(_cls)
 
 
@@ -56,6 +57,6 @@ def solve(skel, goals, pose=None, *, solver: str = "dls", settings: IKSettings |
 __all__ = [
     "PIN_WEIGHT", "Aim", "BatchResult", "CCDSolver", "DLSSolver", "FABRIKSolver", "Goal", "GoalTerm", "IKInputError",
     "IKProblem", "IKSettings", "JacobianKind", "JacobianSolver", "Orientation", "Pole", "Position", "Posture",
-    "SDLSSolver", "SOLVERS", "Solver", "SolveResult", "SolveState", "StopReason", "get_solver", "hold_orientation",
+    "SDLSSolver", "SOLVERS", "Solver", "SolveResult", "SolveState", "StopReason", "TwoBoneSolver", "get_solver", "hold_orientation",
     "make_problem", "method_solver", "numeric_jacobian", "pin", "register", "solve", "solve_batch", "solver_names",
 ]

@@ -67,6 +67,9 @@ class Method:
     overrides: tuple = ()  # ((field, value), ...)
     options: tuple = ()  # (Option, ...)
     colour: tuple = (180, 180, 180)  # RGB 0-255
+    #: solves legs and arms only (a goal off a limb is refused): callers running "every
+    #: method" on general chains pick the others (:func:`general_methods`)
+    limbs_only: bool = False
 
     def settings(self, base=None):
         """``base`` (default :class:`IKSettings()`) with this method's overrides."""
@@ -103,6 +106,7 @@ CATALOGUE: tuple[Method, ...] = (
     Method("dls", "Damped least squares (DLS)", "DLS", "dls", (), (STEP, MAX_DTHETA, DAMPING), (90, 200, 120)),
     Method("sdls", "Selectively damped least squares (SDLS)", "SDLS", "sdls", (), (STEP,), (225, 95, 165)),
     Method("fabrik", "FABRIK (forward and backward reaching)", "FABRIK", "fabrik", (), (), (235, 190, 60)),
+    Method("two-bone", "Two-bone analytic (limbs)", "Two-bone", "two-bone", (), (), (175, 225, 70), limbs_only=True),
 )
 
 #: colours for methods without one of their own, and for a second run of the same method
@@ -124,6 +128,11 @@ def methods() -> list[Method]:
     known = {m.solver for m in out}
     extra = [n for n in SOLVERS if n not in known]
     return out + [_default(n, i) for i, n in enumerate(extra)]
+
+
+def general_methods() -> list[Method]:
+    """The methods that take any chain (every method but the limbs-only ones)."""
+    return [m for m in methods() if not m.limbs_only]
 
 
 def method_keys() -> list[str]:
