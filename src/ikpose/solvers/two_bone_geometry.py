@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from ikpose.core.mirror_fit import fit_angles
+from ikpose.core.rotations import rotation_about
 from ikpose.solvers.two_bone_plan import Joint, LimbPlan
 
 _TWO_PI = 2.0 * math.pi
@@ -45,6 +46,13 @@ def rot(axis: np.ndarray, angle: float) -> np.ndarray:
                      [z * x * t - y * s, z * y * t + x * s, c + z * z * t]])
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` for two ``(3,)`` vectors (np.cross costs more than the arithmetic)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _unit(v: np.ndarray) -> tuple[np.ndarray, float]:
     n = math.sqrt(float(v @ v))
     return (v / n if n > 0.0 else v), n
@@ -52,13 +60,13 @@ def _unit(v: np.ndarray) -> tuple[np.ndarray, float]:
 
 def align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The shortest rotation taking unit ``a`` to unit ``b``."""
-    axis = np.cross(a, b)
+    axis = cross(a, b)
     s = math.sqrt(float(axis @ axis))
     c = float(a @ b)
     if s < 1e-12:
         if c > 0.0:
             return np.eye(3)
-        perp = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
+        perp = cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
         return rot(_unit(perp)[0], math.pi)
     return rot(axis / s, math.atan2(s, c))
 
@@ -88,14 +96,57 @@ def _into_limits(t: float, lo: float, hi: float, ref: float) -> float:
     return min(max(best, lo), hi)
 
 
+def _branch_cost(t, joint: Joint, ref) -> tuple[list, float]:
+    out, cost = [], 0.0
+    for s in range(3):
+        lo, hi = float(joint.lo[s]), float(joint.hi[s])
+        best, bc = t[s], math.inf
+        for k in (-1, 0, 1):
+            v = t[s] + k * _TWO_PI
+            c = (max(lo - v, 0.0) + max(v - hi, 0.0)) * 1e6 + abs(v - ref[s])
+            if c < bc:
+                best, bc = v, c
+        out.append(min(max(best, lo), hi))
+        cost += bc
+    return out, cost
+
+
+def _euler3(m, axes, ref, joint: Joint) -> list:
+    """The exact decomposition ``m = R_c R_b R_a`` (scalars; the branch and turns by the
+    limits, then nearest ``ref``), clamped. At gimbal lock the last angle keeps ``ref``'s."""
+    a, b, c = axes
+    sign = 1.0 if (a, b, c) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
+    cos_b = math.hypot(m[c][b], m[c][c])
+    beta = math.atan2(-sign * m[c][a], cos_b)
+    if cos_b < 1e-9:
+        gamma = float(ref[2])
+        rest = (rotation_about(b, beta).T @ rotation_about(c, gamma).T @ np.asarray(m))
+        i, j = (a + 1) % 3, (a + 2) % 3
+        alpha = math.atan2(rest[j, i] - rest[i, j], rest[i, i] + rest[j, j])
+        return _branch_cost([alpha, beta, gamma], joint, ref)[0]
+    alpha = math.atan2(sign * m[c][b], m[c][c])
+    gamma = math.atan2(sign * m[b][a], m[a][a])
+    one, c1 = _branch_cost([alpha, beta, gamma], joint, ref)
+    two, c2 = _branch_cost([alpha + math.pi, math.pi - beta, gamma + math.pi], joint, ref)
+    return one if c1 <= c2 else two
+
+
 def fit_joint(joint: Joint, c_local: np.ndarray, ref: np.ndarray, C: np.ndarray) -> np.ndarray:
     """Dof values ``(k,)`` whose local rotation is ``c_local`` (exact for three distinct axes,
     else the best fit), the branch and turns chosen by the limits and ``ref``; clamped; locked
     dofs keep ``ref``."""
     m = C.T @ c_local @ C
-    t, _ = fit_angles(m, joint.axes, ref, joint.lo, joint.hi)
-    t = np.clip(t, joint.lo, joint.hi)
-    return np.where(joint.free, t, ref)
+    axes = joint.axes
+    if joint.n == 3 and len(set(axes)) == 3:
+        t = np.array(_euler3(m.tolist(), axes, ref.tolist(), joint))
+    elif joint.n == 1:
+        i, j = (axes[0] + 1) % 3, (axes[0] + 2) % 3
+        v = math.atan2(m[j, i] - m[i, j], m[i, i] + m[j, j])
+        t = np.array([_into_limits(v, float(joint.lo[0]), float(joint.hi[0]), float(ref[0]))])
+    else:
+        t, _ = fit_angles(m, axes, ref, joint.lo, joint.hi)
+        t = np.clip(t, joint.lo, joint.hi)
+    return np.where(joint.free, t, ref) if not joint.all_free else t
 
 
 def _sinusoid_roots(A: float, B: float, Cc: float, target: float) -> tuple[list[float], bool]:
@@ -152,7 +203,7 @@ def lower_candidates(fr: Frame, X: np.ndarray, dist: float) -> list[tuple[np.nda
         uk, vk = float(u @ k), float(v @ k)
         A = float(u @ u + v @ v) + 2.0 * uk * vk
         B = 2.0 * (float(u @ v) - uk * vk)
-        Cc = 2.0 * float(u @ np.cross(k, v))
+        Cc = 2.0 * float(u @ cross(k, v))
         roots, ok = _sinusoid_roots(A, B, Cc, dist * dist)
         for d in roots:
             t = fr.t_l.copy()
@@ -160,7 +211,7 @@ def lower_candidates(fr: Frame, X: np.ndarray, dist: float) -> list[tuple[np.nda
             out.append((t, rot(k, float(t[s] - fr.t_l[s])), ok and abs(t[s] - fr.t_l[s] - d) % _TWO_PI < 1e-9))
         return out
     a, b = math.sqrt(float(u @ u)), math.sqrt(float(v @ v))
-    n, s = _unit(np.cross(u, v))
+    n, s = _unit(cross(u, v))
     g0 = math.atan2(s, float(u @ v))  # 0: straight
     cosg = (dist * dist - a * a - b * b) / max(2.0 * a * b, 1e-300)
     g = math.acos(min(1.0, max(-1.0, cosg)))
@@ -180,7 +231,7 @@ def lower_candidates(fr: Frame, X: np.ndarray, dist: float) -> list[tuple[np.nda
 
 def _signed(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> float:
     """The angle turning ``a`` to ``b`` about unit ``d`` (both across ``d``)."""
-    return math.atan2(float(d @ np.cross(a, b)), float(a @ b))
+    return math.atan2(float(d @ cross(a, b)), float(a @ b))
 
 
 def pole_cost(m: np.ndarray, w: np.ndarray, p: np.ndarray) -> float:
@@ -200,10 +251,10 @@ def pole_swivel(d: np.ndarray, m1: np.ndarray, w1: np.ndarray, p: np.ndarray) ->
     """The turn about ``d`` that puts the pole ``p`` in the plane of ``0, m1, w1`` with the
     middle point on its side (a sinusoid in the turn: exact); else the plane through ``d``
     and the pole (Maya's rotate plane)."""
-    n1 = np.cross(m1, w1)
+    n1 = cross(m1, w1)
     nd, dp = float(n1 @ d), float(d @ p)
     alpha = nd * dp
-    roots, ok = _sinusoid_roots(alpha, float(n1 @ p) - alpha, -float(n1 @ np.cross(d, p)), 0.0)
+    roots, ok = _sinusoid_roots(alpha, float(n1 @ p) - alpha, -float(n1 @ cross(d, p)), 0.0)
     simple = _signed(_perp(m1, d), _perp(p, d), d)
     if not ok:
         return simple
@@ -217,10 +268,14 @@ class Placed:
     placed point to its target, ``short`` (the middle joint could not give the distance: out
     of reach within the limits), ``pole`` (the pole's error, radians) and ``change``."""
 
-    __slots__ = ("t_u", "t_l", "Q", "turn", "error", "short", "pole", "change")
+    __slots__ = ("t_u", "t_l", "Q", "turn", "error", "short", "pole", "change", "psi")
 
     def key(self, tol: float) -> tuple:
         return (max(self.error - tol, 0.0), round(self.pole, 6), self.change)
+
+
+#: swivels tried when none of the preferred ones fits the upper joint's limits
+SCAN = 36
 
 
 def _place_one(fr: Frame, X, Tx, dist, t_l, turn, psi_kind, pole_p, tol) -> Placed:
@@ -231,7 +286,7 @@ def _place_one(fr: Frame, X, Tx, dist, t_l, turn, psi_kind, pole_p, tol) -> Plac
     if nt < 1e-300:
         d = _unit(x)[0]
     Q0 = align(_unit(x)[0], d)
-    psi = 0.0
+    psi = psi_kind if isinstance(psi_kind, float) else 0.0
     if psi_kind == "pole":
         m1 = Q0 @ ((fr.M + turn @ (fr.X_m - fr.M) if fr.mid_below else fr.X_m) - fr.P)
         w1 = Q0 @ ((fr.M + turn @ (fr.W - fr.M) if fr.end_below else fr.W) - fr.P)
@@ -248,7 +303,7 @@ def _place_one(fr: Frame, X, Tx, dist, t_l, turn, psi_kind, pole_p, tol) -> Plac
     t_u = fit_joint(lp.upper, fr.A_pu.T @ Q @ fr.A_u, fr.t_u, C)
     Q_ach = fr.A_pu @ local_matrix(lp.upper, t_u) @ fr.A_u.T
     out = Placed()
-    out.t_u, out.t_l, out.Q, out.turn = t_u, t_l, Q_ach, turn
+    out.t_u, out.t_l, out.Q, out.turn, out.psi = t_u, t_l, Q_ach, turn, psi
     xf = Q_ach @ x
     out.error = math.sqrt(float((fr.P + xf - Tx) @ (fr.P + xf - Tx)))
     out.short = abs(math.sqrt(float(x @ x)) - dist) > tol
@@ -287,6 +342,26 @@ def place(fr: Frame, X: np.ndarray, Tx: np.ndarray, pole_p: np.ndarray | None, t
                 return c
             if best is None or c.key(tol) < best.key(tol):
                 best = c
+    if best.error > tol:  # the upper joint's limits: scan the swivel, then refine the best
+        for t_l, turn, exact in lows:
+            if not exact and not best.short:
+                continue
+            step = _TWO_PI / SCAN
+            here = max((_place_one(fr, X, Tx, dist, t_l, turn, (k - SCAN // 2) * step, pole_p, tol)
+                        for k in range(SCAN)), key=lambda c: tuple(-x for x in c.key(tol)))
+            psi = here.psi
+            for _ in range(12):
+                step *= 0.5
+                for cand in (psi - step, psi + step):
+                    c = _place_one(fr, X, Tx, dist, t_l, turn, cand, pole_p, tol)
+                    if c.key(tol) < here.key(tol):
+                        here, psi = c, cand
+                if here.error <= tol:
+                    break
+            if here.key(tol) < best.key(tol):
+                best = here
+            if best.error <= tol:
+                break
     return best
 
 

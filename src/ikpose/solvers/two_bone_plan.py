@@ -36,6 +36,10 @@ class Joint:
     def n(self) -> int:
         return len(self.dofs)
 
+    @property
+    def all_free(self) -> bool:
+        return bool(np.all(self.free))
+
 
 @dataclass(frozen=True, eq=False)
 class LimbPlan:
