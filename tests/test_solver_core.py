@@ -20,10 +20,11 @@ from ikpose.core.fk import forward_kinematics
 from ikpose.core.skeleton import Pose
 from ikpose.formats.loading import load_skeleton
 from ikpose.solvers import Goal, IKProblem, IKSettings, Orientation, pin, solve_batch
-from ikpose.solvers.methods import method_solver, methods
+from ikpose.solvers.methods import general_methods, method_solver, methods
 
 BUNDLED = Path(__file__).resolve().parents[1] / "assets" / "asf" / "ikpose_humanoid.asf"
-KEYS = [m.key for m in methods()]
+#: the methods that take any chain (two-bone takes legs and arms only: tests/test_two_bone.py)
+KEYS = [m.key for m in general_methods()]
 #: the benchmark's (and the issue's) bar: every Jacobian method >= 99%, the sweeps >= 90%
 RATE = {"ccd": 0.90, "fabrik": 0.90}
 #: CCD on the legs-only file (a 4-dof leg, targets with the hip flexed up to 160 degrees)

@@ -71,6 +71,8 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
         raise IKInputError("solve_batch: targets contain NaN or inf")
     B = T.shape[0]
     start = problem.skeleton.rest_pose() if start is None else start
+    if getattr(solver, "closed_form", False):  # no kernel loop to run in parallel: item by item
+        return _serial(problem, solver, T, start, t0)
     q0 = problem.state(start)
     Q = np.repeat(q0[None, :], B, axis=0) if q0.ndim == 1 else np.array(np.broadcast_to(q0, (B, q0.shape[-1])))
     model = problem.model
@@ -104,3 +106,25 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     conv = (reasons == L.R_CONVERGED) | (err <= problem.tolerance)
     return BatchResult(Pose(Q[:, nd:].copy(), Q[:, :nd].copy()), conv, iters, d, err,
                        (time.perf_counter() - t0) * 1e3, tuple(_REASONS[int(r)] for r in reasons))
+
+
+def _serial(problem: IKProblem, solver, T: np.ndarray, start: Pose, t0: float) -> BatchResult:
+    """A closed-form solver's batch: one :meth:`Solver.solve` per item (the same poses)."""
+    B = T.shape[0]
+    nd = problem.skeleton.n_dofs
+    q0 = problem.state(start)
+    starts = np.broadcast_to(q0, (B, q0.shape[-1]))
+    Q = np.zeros((B, nd + 3))
+    conv = np.zeros(B, dtype=bool)
+    iters = np.zeros(B, dtype=np.int64)
+    d = np.zeros((B, problem.n_goals))
+    reasons = []
+    for k in range(B):
+        r = solver.solve(problem.with_targets(T[k]), Pose(starts[k, nd:], starts[k, :nd]))
+        Q[k, :nd], Q[k, nd:] = r.pose.dofs, r.pose.root_translation
+        conv[k], iters[k] = r.converged, r.iterations
+        d[k] = r.errors[problem.position_terms]
+        reasons.append(r.reason)
+    err = d.max(axis=1) if problem.n_goals else np.zeros(B)
+    return BatchResult(Pose(Q[:, nd:].copy(), Q[:, :nd].copy()), conv, iters, d, err,
+                       (time.perf_counter() - t0) * 1e3, tuple(reasons))

@@ -41,6 +41,7 @@ import numpy as np
 from ikpose.core.fk import forward_kinematics
 from ikpose.solvers.base import Solver
 from ikpose.solvers.goals import Orientation, Pole, Position, Posture
+from ikpose.solvers.jacobian import DLSSolver
 from ikpose.solvers.problem import IKProblem
 from ikpose.solvers.result import SolveResult, SolveState, StopReason
 from ikpose.solvers.two_bone_geometry import solve_limb
@@ -86,7 +87,7 @@ class TwoBoneSolver(Solver):
         polished = 0
         reason = StopReason.CONVERGED if error <= tol else StopReason.UNREACHABLE if short else StopReason.STALLED
         if error > tol and budget > 1:
-            res = _polish(problem, plans).solve(_polish_problem(problem, plans), problem.pose(q))
+            res = DLSSolver().solve(_polish_problem(problem, plans), problem.pose(q))
             if res.error < error:
                 q = np.concatenate([res.pose.dofs, res.pose.root_translation])
                 errs, error = res.errors, res.error
@@ -117,12 +118,6 @@ def _error(problem: IKProblem, errs: np.ndarray) -> float:
         if g.hard:
             out = max(out, float(e) * (scale if g.angular else 1.0))
     return out if math.isfinite(out) else math.inf
-
-
-def _polish(problem: IKProblem, plans):
-    from ikpose.solvers.jacobian import DLSSolver
-
-    return DLSSolver()
 
 
 def _polish_problem(problem: IKProblem, plans) -> IKProblem:

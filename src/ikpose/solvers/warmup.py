@@ -83,6 +83,8 @@ def warm_up() -> float:
         prob = IKProblem.build(skel, goals, IKSettings(max_iterations=3))
         simple = IKProblem.build(skel, goals[:2], IKSettings(max_iterations=3))
         for m in methods():
+            if m.limbs_only:  # closed forms over the kernels warmed here (the tiny chain is no limb)
+                continue
             solver = method_solver(m.key)
             p = prob if all(isinstance(g, solver.supports) for g in prob.goals) else simple
             solver.solve(p, pose)

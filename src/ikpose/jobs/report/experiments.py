@@ -35,7 +35,7 @@ import numpy as np
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IkposeError
-from ikpose.solvers.methods import Method, get_method, method_keys
+from ikpose.solvers.methods import Method, general_methods, get_method, methods
 
 __all__ = ["CompareConfig", "default_effectors", "sample_targets", "run_comparison", "drag_path", "problem_for"]
 
@@ -183,8 +183,10 @@ def run_comparison(skel: Skeleton, config: CompareConfig, *, progress=None) -> d
     effectors = list(config.effectors) or default_effectors(skel)
     for e in effectors:
         skel.index(e)
-    keys = list(config.methods) or method_keys()
+    keys = list(config.methods) or [m.key for m in general_methods()]
     specs = [get_method(k) for k in keys]
+    not_run = {m.key: "limbs only: these chains run from the effector to the root (see the posing tasks)"
+               for m in methods() if m.limbs_only and m.key not in keys}
     if config.targets < 1:
         raise IkposeError(f"--targets must be >= 1, not {config.targets}")
     start = skel.rest_pose()
@@ -192,9 +194,9 @@ def run_comparison(skel: Skeleton, config: CompareConfig, *, progress=None) -> d
     out: dict = {
         "skeleton": {"name": skel.name, "path": str(skel.path), "bones": skel.n_bones, "dofs": skel.n_dofs},
         "config": {"effectors": effectors, "targets": int(config.targets), "seed": int(config.seed),
-                   "methods": [s.key for s in specs], "labels": {s.key: s.short for s in specs},
+                   "methods": [s.key for s in specs], "labels": {**{s.key: s.short for s in specs}, **{k: get_method(k).short for k in not_run}},
                    "max_iterations": int(config.max_iterations), "drag_steps": int(config.drag_steps),
-                   "start_pose": "rest", "chain": "effector up to the root, root dofs locked"},
+                   "start_pose": "rest", "chain": "effector up to the root, root dofs locked", "not_run": not_run},
         "effectors": {},
     }
     total = len(effectors) * len(specs) + (1 + 3 * len(specs) if config.blender else 0)
@@ -251,14 +253,14 @@ def run_comparison(skel: Skeleton, config: CompareConfig, *, progress=None) -> d
     out["height"] = height
     from ikpose.jobs.report.several import run_several
 
-    several = run_several(skel, [s.key for s in specs], targets=min(int(config.targets), 30), seed=config.seed,
+    several = run_several(skel, [s.key for s in specs] + list(not_run), targets=min(int(config.targets), 30), seed=config.seed,
                           max_iterations=config.max_iterations)
     if several is not None:
         out["several"] = several
     if config.posing:
         from ikpose.jobs.report.posing import run_posing
 
-        out["posing"] = run_posing(skel, [s.key for s in specs], progress=(lambda what: progress(done, total, what))
+        out["posing"] = run_posing(skel, [s.key for s in specs] + list(not_run), progress=(lambda what: progress(done, total, what))
                                    if progress else None)
     if config.blender:
         from ikpose.jobs.report.dcc import run_dcc

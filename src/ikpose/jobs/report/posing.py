@@ -5,7 +5,9 @@ compares), and what an animator would call wrong with each pose."""
 from __future__ import annotations
 
 from ikpose.core.skeleton import Skeleton
+from ikpose.errors import IKInputError
 from ikpose.jobs.posing_tasks import TASKS, measure
+from ikpose.solvers.methods import get_method
 
 
 def run_posing(skel: Skeleton, keys, *, progress=None) -> dict:
@@ -14,7 +16,13 @@ def run_posing(skel: Skeleton, keys, *, progress=None) -> dict:
     for t in TASKS:
         for aids in (True, False):
             for k in keys:
-                m = measure(skel, t, k, aids=aids)
+                try:
+                    m = measure(skel, t, k, aids=aids)
+                except IKInputError as exc:
+                    if not get_method(k).limbs_only:
+                        raise
+                    out.setdefault(t, {}).setdefault("n/a", {})[f"{k}/{'on' if aids else 'off'}"] = str(exc)
+                    continue
                 if m is None:
                     break
                 d = {f: getattr(m, f) for f in ("reached", "error", "min_flex", "trunk_turn", "head_move",
@@ -54,4 +62,7 @@ def write_posing(doc, res: dict) -> None:
                 rows.append([labels.get(k, k), aids, "yes" if d["reached"] else "no", flex,
                              f"{d['trunk_turn']:.1f}", f"{100 * d['head_move']:.1f}", f"{d['loop_drift']:.1f}",
                              "; ".join(d["wrong"]) or "natural"])
+        for ka, why in by.get("n/a", {}).items():
+            k, aids = ka.rsplit("/", 1)
+            rows.append([labels.get(k, k), aids, "n/a: not a two-bone limb", "-", "-", "-", "-", why])
         doc.table(head, rows)

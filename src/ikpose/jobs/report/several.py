@@ -13,6 +13,7 @@ import numpy as np
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.limbs import limbs
 from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.errors import IKInputError
 from ikpose.solvers import Goal, IKProblem, IKSettings, pin
 from ikpose.solvers.methods import get_method, method_solver
 
@@ -54,6 +55,12 @@ def run_several(skel: Skeleton, keys, *, targets: int = 30, seed: int = 0, max_i
                                                      root_rotation=True))
         problem = IKProblem.build(skel, goals, settings)
         solver = method_solver(k)
+        if get_method(k).limbs_only:
+            try:
+                solver.check(problem)
+            except IKInputError as exc:  # the head's pin, the root free: not a two-bone limb task
+                out.setdefault("not_applicable", {})[k] = f"n/a: {exc}"
+                continue
         ok, its, ms, slip, at_limit, violation = [], [], [], [], 0, 0.0
         lim = np.stack([problem.lower, problem.upper], axis=1)
         for t in ends:
@@ -97,6 +104,8 @@ def write_several(doc, res: dict) -> None:
         rows.append([labels.get(k, k), f"{100 * m['success_rate']:.0f}%", f"{m['iterations_median']:.0f}",
                      f"{m['ms_median']:.3g}", f"{100 * m['pin_slip_median']:.2g}", f"{100 * m['pin_slip_max']:.2g}",
                      f"{100 * m['at_limit_share']:.0f}%", f"{m['limit_violation_deg']:.2g}"])
+    for k, why in s.get("not_applicable", {}).items():
+        rows.append([labels.get(k, k), why] + ["-"] * (len(head) - 2))
     doc.table(head, rows)
     best = max(s["methods"].items(), key=lambda kv: (kv[1]["success_rate"], -kv[1]["pin_slip_max"]))
     doc.p(f"{labels.get(best[0], best[0])} reached the most targets ({100 * best[1]['success_rate']:.0f}%) with the "
