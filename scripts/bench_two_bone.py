@@ -1,0 +1,102 @@
+"""Two-bone vs DLS vs CCD on limbs: every skeleton's legs and arms, N reachable targets each
+(the effector's end for random in-limit poses of the limb's two joints), from the rest pose,
+the goal's chain the limb, the default tolerance (1e-4 x height). Prints a markdown table:
+median and p95 time per solve (ms, wall clock around ``solve``) and the share reached, all
+methods interleaved in the same run.
+
+    PYTHONPATH=src python scripts/bench_two_bone.py [--targets 30] [--seed 1] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from ikpose.core.fk import forward_kinematics  # noqa: E402
+from ikpose.core.limbs import limb_segments, limbs  # noqa: E402
+from ikpose.core.skeleton import Pose  # noqa: E402
+from ikpose.formats.loading import load_skeleton  # noqa: E402
+from ikpose.solvers import Goal, IKProblem, IKSettings  # noqa: E402
+from ikpose.solvers.methods import method_solver  # noqa: E402
+
+METHODS = ("two-bone", "dls", "ccd")
+
+
+def skeletons() -> list[Path]:
+    mocap = ROOT.parent / "shared" / "mocap"
+    found = sorted(mocap.glob("*/*.asf")) + sorted(mocap.glob("*/*.bvh")) if mocap.is_dir() else []
+    return found + [ROOT / "assets" / "asf" / "ikpose_humanoid.asf"]
+
+
+def targets(skel, upper: int, lower: int, eff: int, n: int, rng) -> np.ndarray:
+    dofs = [d for b in (upper, lower) for d in range(*skel.dof_slice(b).indices(skel.n_dofs))]
+    lim = np.where(np.isfinite(skel.limits), skel.limits, np.array([-np.pi, np.pi]))[dofs]
+    rest = skel.rest_pose()
+    D = np.tile(rest.dofs, (n, 1))
+    D[:, dofs] = rng.uniform(lim[:, 0], lim[:, 1], size=(n, len(dofs)))
+    return forward_kinematics(skel, Pose(np.tile(rest.root_translation, (n, 1)), D)).ends[:, eff]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--targets", type=int, default=30)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--json", action="store_true", help="print the numbers as JSON too")
+    args = ap.parse_args(argv)
+    rng = np.random.default_rng(args.seed)
+    solvers = {k: method_solver(k) for k in METHODS}
+    times = {k: [] for k in METHODS}
+    reached = {k: 0 for k in METHODS}
+    worse = 0
+    total = 0
+    limbs_run = 0
+    for path in skeletons():
+        skel = load_skeleton(path)
+        rest = skel.rest_pose()
+        for m in limbs(skel):
+            seg = limb_segments(skel, m) if m.kind in ("leg", "arm") else None
+            if seg is None:
+                continue
+            limbs_run += 1
+            T = targets(skel, seg[0], seg[1], m.effector, args.targets, rng)
+            prob = IKProblem.build(skel, [Goal(skel.names[m.effector], tuple(T[0]), chain="limb")], IKSettings())
+            for k in METHODS:  # first calls (caches, the plan) untimed
+                solvers[k].solve(prob, rest)
+            for t in T:
+                p = prob.with_targets([t])
+                errs = {}
+                for k in METHODS:
+                    t0 = time.perf_counter()
+                    r = solvers[k].solve(p, rest)
+                    times[k].append((time.perf_counter() - t0) * 1e3)
+                    reached[k] += bool(r.converged)
+                    errs[k] = r.error
+                worse += errs["two-bone"] > max(errs["dls"], 1e-12)
+                total += 1
+    rows = []
+    for k in METHODS:
+        a = np.asarray(times[k])
+        rows.append((k, float(np.median(a)), float(np.percentile(a, 95)), reached[k] / max(total, 1)))
+    base = next(r for r in rows if r[0] == "dls")[1]
+    print(f"{limbs_run} limbs on {len(skeletons())} skeletons, {args.targets} targets each ({total} solves per "
+          f"method), from the rest pose, tolerance 1e-4 x height\n")
+    print("| method | median ms | p95 ms | reached | median vs DLS |")
+    print("|---|---:|---:|---:|---:|")
+    for k, med, p95, ok in rows:
+        print(f"| {k} | {med:.3f} | {p95:.3f} | {100 * ok:.1f}% | {med / base:.2f}x |")
+    print(f"\ntwo-bone's error above DLS's on {worse} of {total} targets")
+    if args.json:
+        print(json.dumps({"rows": rows, "solves": total, "limbs": limbs_run, "two_bone_worse": worse}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
