@@ -14,7 +14,7 @@ from ikpose.cli.main import main
 from ikpose.formats.loading import load_skeleton
 from ikpose.jobs.report.experiments import default_effectors, drag_path, problem_for, sample_targets
 from ikpose.solvers import get_solver
-from ikpose.solvers.methods import get_method, method_keys
+from ikpose.solvers.methods import general_methods, get_method, method_keys
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,9 @@ def test_report_files_and_figures(report):
 def test_report_numbers_match_a_direct_run(report, default_asf):
     res = json.loads((report / "results.json").read_text())
     skel = load_skeleton(default_asf)
-    assert res["config"]["methods"] == method_keys()
+    # the chain experiments run the general methods; two-bone (limbs only) is named as not run
+    assert res["config"]["methods"] == [m.key for m in general_methods()]
+    assert set(res["config"]["not_run"]) == set(method_keys()) - set(res["config"]["methods"]) == {"two-bone"}
     assert list(res["effectors"]) == ["lhand", "rfoot"]
     md = (report / "report.md").read_text()
     for e, er in res["effectors"].items():
@@ -114,7 +116,7 @@ def test_dcc_section_numbers_come_from_blender_and_ikpose(report, default_asf):
     res = json.loads((report / "results.json").read_text())
     assert "dcc" in res, res.get("dcc_note", "no DCC section: is Blender installed (scripts/setup.sh)?")
     dcc = res["dcc"]
-    assert dcc["methods"]["ikpose"] == method_keys()
+    assert dcc["methods"]["ikpose"] == [m.key for m in general_methods()]
     assert dcc["methods"]["blender"] == ["blender-standard", "blender-itasc", "blender-itasc-tuned"]
     assert [p["key"] for p in dcc["problems"]] == ["arm", "leg", "arm-to-root"]
     skel = load_skeleton(default_asf)
@@ -196,9 +198,11 @@ def test_report_runs_each_method_with_and_without_the_posing_aids(report, defaul
     skel = load_skeleton(default_asf)
     assert set(res["posing"]) == set(TASKS)
     for task, by in res["posing"].items():
-        assert set(by) == {"on", "off"}
+        assert set(by) - {"n/a"} == {"on", "off"}
         for aids in ("on", "off"):
-            assert list(by[aids]) == res["config"]["methods"]
+            # two-bone runs the limb tasks too (or is listed as n/a where a task is not one)
+            done = list(by[aids]) + [k.rsplit("/", 1)[0] for k in by.get("n/a", {}) if k.endswith("/" + aids)]
+            assert done == res["config"]["methods"] + list(res["config"]["not_run"])
     direct = measure(skel, "foot-forward", "dls", aids=True)
     got = res["posing"]["foot-forward"]["on"]["dls"]
     assert got["reached"] == direct.reached and got["min_flex"] == pytest.approx(direct.min_flex)
@@ -211,6 +215,7 @@ def test_report_has_several_goals_and_limit_behaviour(report):
     s = res["several"]
     assert s["effector"] == "lhand" and set(s["pins"]) == {"lfoot", "rfoot", "head"}
     assert list(s["methods"]) == res["config"]["methods"]
+    assert "two-bone" in s["not_applicable"]  # the head's pin and the free root: not a two-bone limb task
     for k, m in s["methods"].items():
         assert m["limit_violation_deg"] == 0.0, k  # no method ever leaves a joint past its limits
         assert 0 <= m["at_limit_share"] <= 1 and m["pin_slip_max"] < 0.01, (k, m)

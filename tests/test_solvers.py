@@ -14,7 +14,10 @@ from ikpose.core.skeleton import Pose
 from ikpose.errors import IKInputError
 from ikpose.formats.loading import load_skeleton
 from ikpose.solvers import Goal, IKProblem, IKSettings, StopReason, get_solver, pin, solve_batch, solver_names
+from ikpose.solvers.methods import methods
 
+#: registry names of the solvers that take any chain (two-bone, limbs only: tests/test_two_bone.py)
+GENERAL = [n for n in solver_names() if n not in {m.solver for m in methods() if m.limbs_only}]
 BUNDLED = Path(__file__).resolve().parents[1] / "assets" / "asf" / "ikpose_humanoid.asf"
 CMU16 = MOCAP / "cmu" / "16.asf"
 VICON = MOCAP / "other" / "vicon_fullbody5_B0035.asf"
@@ -78,7 +81,7 @@ def test_reachable_targets_are_reached(path, method, jac, n, rate):
 
 
 # -- unreachable -------------------------------------------------------------------------------
-@pytest.mark.parametrize("method", solver_names())
+@pytest.mark.parametrize("method", GENERAL)
 def test_far_target_points_the_chain_at_it(method):
     skel = _skel(BUNDLED)
     pose = skel.rest_pose()
@@ -102,7 +105,7 @@ def test_far_target_points_the_chain_at_it(method):
         assert np.all(np.diff(h) <= 1e-12 * h[:-1]), "DLS error grew"
 
 
-@pytest.mark.parametrize("method", solver_names())
+@pytest.mark.parametrize("method", GENERAL)
 def test_target_at_the_joint_itself(method):
     skel = _skel(BUNDLED)
     pose = skel.rest_pose()
@@ -118,7 +121,7 @@ def test_target_at_the_joint_itself(method):
         assert np.all(np.diff(h) <= 1e-12 * h[0])
 
 
-@pytest.mark.parametrize("method", solver_names())
+@pytest.mark.parametrize("method", GENERAL)
 def test_target_behind_a_pinned_bone(method):
     skel = _skel(BUNDLED)
     pose = skel.rest_pose()
@@ -180,7 +183,7 @@ def test_deterministic(method, jac):
 
 
 # -- several goals ---------------------------------------------------------------------------------
-@pytest.mark.parametrize("method", solver_names())
+@pytest.mark.parametrize("method", GENERAL)
 def test_hand_goal_with_feet_and_head_pinned(method):
     skel = _skel(BUNDLED)
     pose = skel.rest_pose()
@@ -202,7 +205,7 @@ def test_hand_goal_with_feet_and_head_pinned(method):
 
 
 # -- incremental mode -------------------------------------------------------------------------------
-@pytest.mark.parametrize("method", solver_names())
+@pytest.mark.parametrize("method", GENERAL)
 def test_repeated_step_equals_solve(method):
     skel = _skel(BUNDLED)
     t = reachable_targets(skel, "lhand", 1, seed=8)[0]
@@ -291,7 +294,7 @@ def test_batched_solve(method):
     assert np.all(skel.clamp(br.poses.dofs) == br.poses.dofs)
 
 
-@pytest.mark.parametrize("method", solver_names())
+@pytest.mark.parametrize("method", GENERAL)
 def test_root_translation_carries_the_body_to_a_far_hand_target(method):
     """With root translation on, a hand target 50 units away is reached quickly: the root
     translation is scaled like the joints' lever arms, so the least-norm step moves the
@@ -306,7 +309,7 @@ def test_root_translation_carries_the_body_to_a_far_hand_target(method):
             assert np.all(r.pose.dofs[skel.dof_slice(0)] == 0)  # root rotation stays locked
 
 
-@pytest.mark.parametrize("method", solver_names())
+@pytest.mark.parametrize("method", GENERAL)
 @pytest.mark.parametrize("effector,top", [("ltibia", "lfemur"), ("lradius", "lhumerus")])
 def test_straight_limb_with_target_on_its_line_escapes_the_singularity(method, effector, top):
     """Rest pose: the leg / arm is straight and the target lies on its line (it must fold).
@@ -406,7 +409,7 @@ def test_singular_escape_with_unlimited_dofs_warns_nothing():
             assert np.all(np.isfinite(r.pose.dofs))
 
 
-@pytest.mark.parametrize("method", solver_names())
+@pytest.mark.parametrize("method", GENERAL)
 def test_reported_error_is_the_true_fk_error_with_translation_and_stretch_dofs(method):
     """A skeleton with tx and l dofs: after any number of iterations the result's errors
     are the distances FK gives for the returned pose (CCD tracks its effectors itself)."""
@@ -426,7 +429,7 @@ def test_reported_error_is_the_true_fk_error_with_translation_and_stretch_dofs(m
             assert np.all(skel.clamp(r.pose.dofs) == r.pose.dofs)
 
 
-@pytest.mark.parametrize("method", solver_names())
+@pytest.mark.parametrize("method", GENERAL)
 def test_pins_hold_while_the_dragged_target_is_out_of_reach(method):
     """Pins weigh PIN_WEIGHT times an ordinary goal: when the effector's target cannot be
     reached, the pinned thumb and foot stay put and the hand gives way."""
