@@ -25,7 +25,9 @@ from ikpose.app.compare import (
     compare_stop,
     remove_run,
     run_colour,
+    run_label,
     set_overlay,
+    set_run_aids,
     set_run_method,
     sync_compare,
     toggle_compare,
@@ -70,7 +72,8 @@ __all__ = [  # the re-exported commands and queries, besides the ones defined he
     "RESOLVE_LABEL", "set_settings",
     "add_run", "bone_pixels", "compare_restart", "compare_start", "compare_stop", "export_bvh", "frame_all",
     "load_amc_file",
-    "load_skeleton_file", "pick", "rect_at", "remove_run", "run_colour", "save_pose", "set_overlay", "set_run_method",
+    "load_skeleton_file", "pick", "rect_at", "remove_run", "run_colour", "run_label", "save_pose", "set_overlay", "set_run_aids",
+    "set_run_method",
     "set_view", "show_motion_frame", "sync_compare", "toggle_compare", "view_rects",
 ]
 
