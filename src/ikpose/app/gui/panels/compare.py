@@ -40,7 +40,8 @@ def compare_panel(ui: UiState, st: AppState) -> None:
         imgui.color_button(f"##swatch{i}", v4(C.run_colour(st, i)), imgui.ColorEditFlags_.no_tooltip,
                            imgui.ImVec2(imgui.get_frame_height(), imgui.get_frame_height()))
         imgui.same_line()
-        imgui.set_next_item_width(-(imgui.get_frame_height() + label_room("aids")))
+        # room for the "aids" checkbox after the combo: its box, its label, the gap before it
+        imgui.set_next_item_width(-(imgui.get_frame_height() + label_room("aids") + imgui.get_style().item_spacing.x))
         if imgui.begin_combo(f"##run{i}", combo_label(r.method)):
             for m in methods():
                 if imgui.selectable(m.label, m.key == r.method)[0]:
