@@ -4,10 +4,10 @@ Input handling (:mod:`ikpose.app.input`) and the panels change the state only th
 these; tests call them directly. Each command that changes the pose or the goals records
 one undo step. Coordinates are window pixels (origin top-left, as glfw reports the cursor).
 
-The commands of compare mode (:mod:`ikpose.app.compare`), files (:mod:`ikpose.app.files`)
-and the camera (:mod:`ikpose.app.view`) live in those modules and are re-exported here,
-so a caller needs this one module. (A little over 400 lines: one short function per user
-action.)
+The commands of compare mode (:mod:`ikpose.app.compare`), files (:mod:`ikpose.app.files`),
+the camera (:mod:`ikpose.app.view`) and the posing aids (:mod:`ikpose.app.posing_commands`)
+live in those modules and are re-exported here, so a caller needs this one module. (About
+500 lines: one short function per user action, and the list of what it re-exports.)
 """
 
 from __future__ import annotations

@@ -6,6 +6,9 @@ A problem stacks goal terms (:mod:`ikpose.solvers.goals`) and is compiled once p
 :meth:`IKProblem.with_targets`, which reuses everything compiled.
 
 Units: lengths are the skeleton file's raw units, angles radians.
+
+(Longer than most modules: the settings with their validation, and the one compile step from
+terms to the kernels' arrays, which must agree field by field, side by side.)
 """
 
 from __future__ import annotations

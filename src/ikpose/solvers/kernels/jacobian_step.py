@@ -17,6 +17,9 @@ are frozen (their column taken out) and the step solved again, once; then every 
 clamped into its box. Steps are scaled by ``step`` and so that no rotation turns more than
 ``max_dtheta``; a step that raises the objective is rejected: DLS raises its damping, the
 others halve the step (the pseudoinverse and SDLS then try the steepest-descent step).
+
+(Longer than most modules: numba compiles a kernel with the functions it calls from its own
+module best, and the three methods share every piece but the linear solve.)
 """
 
 from __future__ import annotations
