@@ -320,3 +320,18 @@ def test_set_and_assume_preferred_angles():
     assert back.dofs[knee] == pytest.approx(math.radians(55))
     assert back.dofs[skel.dof_index("rtibia.rx")] == pytest.approx(math.radians(20))  # the default elsewhere
     assert np.all(back.dofs[skel.dof_slice("lfemur")] == rest.dofs[skel.dof_slice("lfemur")])
+
+
+@pytest.mark.parametrize("name, task, method", [
+    ("bvh/imusim_16_15.bvh", "touch-head", "jacobian-analytic"),
+    ("bvh/imusim_16_15.bvh", "foot-forward", "ccd"),
+    ("other/blade_trial1.asf", "foot-forward", "ccd")])
+def test_a_limb_without_limits_left_bent_backward_is_swung_round(name, task, method):
+    """Knees and elbows whose files give no limits: where a method leaves one bent the wrong
+    way, the aids swing the limb round its hip-to-ankle line (the foot stays) and solve again:
+    the pose is natural (these three were bent backward by 10-160 degrees before)."""
+    from ikpose.jobs.posing_tasks import measure
+
+    skel = _skel(MOCAP / name)
+    m = measure(skel, task, method, loop_steps=4)
+    assert m is not None and m.natural() == [], m

@@ -291,8 +291,9 @@ def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
                reference: Pose | None = None, base: IKSettings | None = None, swivel: bool = False):
     """Build and solve ``task`` from ``pose``: ``(SolveResult, Built)``. With the aids, a
     knee or elbow without a one-sided range (nothing in its limits stops it) that ends bent
-    backward, the wrong side of its pole, is folded :data:`REFOLD` toward its side and the
-    task solved again from there; the second result is kept if it is as good and bent right.
+    backward, the wrong side of its pole, is swung round to its side (or, failing that,
+    folded :data:`REFOLD` toward it from the start) and the task solved again from there;
+    the second result is kept if it is as good and bent right.
     ``swivel``: first swing every bent limb round to its pole (a pole the user just moved)."""
     built = build_task(skel, pose, task, method_key, aids=aids, reference=reference, base=base)
     if swivel:
@@ -304,17 +305,38 @@ def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     wrong = _bent_backward(skel, res.pose, built)
     if not wrong:
         return res, built
-    start = built.start.copy()
+    # first swing each such limb round its hip-to-ankle line to its side (the foot stays: the
+    # solve from there only tidies up), else fold it toward its side from the start
+    for start in (_swung_round(skel, res.pose, wrong), _folded(skel, built.start, wrong)):
+        if start is None:
+            continue
+        again = solver.solve(built.problem, start)
+        if again.error <= max(res.error, built.problem.tolerance) and not _bent_backward(skel, again.pose, built):
+            return again, replace(built, start=start, seeded=tuple(dict.fromkeys(built.seeded + tuple(
+                skel.names[bd.lower] for bd, _ in wrong))))
+    return res, built
+
+
+def _swung_round(skel: Skeleton, pose: Pose, wrong) -> Pose | None:
+    """``pose`` with each limb of ``wrong`` [(Bend, side (3,))] turned about the line from its
+    top to its end until its knee points to ``side`` (None if none would turn)."""
+    out, fk = pose, forward_kinematics(skel, pose)
+    for bd, side in wrong:
+        reach = float(skel.lengths[bd.upper] + skel.lengths[bd.lower])
+        turned = swivel_to(skel, out, bd, fk.starts[bd.lower] + reach * np.asarray(side, float))
+        out = turned if turned is not None else out
+    return None if out is pose else out
+
+
+def _folded(skel: Skeleton, pose: Pose, wrong) -> Pose:
+    """``pose`` with each limb of ``wrong`` bent :data:`REFOLD` toward its side."""
+    start = pose.copy()
     for bd, side in wrong:
         vals = bend_to(skel, start, bd.dofs, bd.upper, bd.lower, side, REFOLD)
         if vals is not None:
             lim = skel.limits[list(bd.dofs)]
             start.dofs[list(bd.dofs)] = np.clip(vals, lim[:, 0], lim[:, 1])
-    again = solver.solve(built.problem, start)
-    if again.error <= max(res.error, built.problem.tolerance) and not _bent_backward(skel, again.pose, built):
-        return again, replace(built, start=start, seeded=tuple(dict.fromkeys(built.seeded + tuple(
-            skel.names[bd.lower] for bd, _ in wrong))))
-    return res, built
+    return start
 
 
 def drag_solve(skel: Skeleton, start: Pose, previous: Pose | None, task: Task, method_key: str = "dls", *,
