@@ -191,6 +191,8 @@ def main(argv=None) -> int:
     import bench_batch
 
     batched = bench_batch.run_batches(chain, serial, size["batch_sizes"])
+    for key, why in unsupported.items():  # a method that refuses the chain (limbs only) is not batched either
+        batched.setdefault(key, {"unsupported": why})
     report["batched"] = batched
     rows = []
     for key, per in batched.items():

@@ -52,10 +52,13 @@ def test_quick_run_has_every_method_in_every_table(quick_run):
     batched = next(v for k, v in found.items() if k.startswith("Batched"))
     for key in keys:
         cells = row(chain, key)
-        assert float(cells[1]) > 0 and float(cells[2]) >= float(cells[1]), cells  # median ms, p95 ms
-        assert 0 <= float(cells[3]) <= 100, cells
-        stats = report["chain"]["results"][key]
-        assert stats["n"] == 4 and 0 <= stats["success"] <= 1 and stats["median_ms"] > 0
+        if key in report["chain"]["unsupported"]:  # a limbs-only method on a chain to the root
+            assert ikpose.get_method(key).limbs_only and "not run:" in cells[5], cells
+        else:
+            assert float(cells[1]) > 0 and float(cells[2]) >= float(cells[1]), cells  # median ms, p95 ms
+            assert 0 <= float(cells[3]) <= 100, cells
+            stats = report["chain"]["results"][key]
+            assert stats["n"] == 4 and 0 <= stats["success"] <= 1 and stats["median_ms"] > 0
         row(wb, key)
         row(held, key)  # numbers, or "not run: <why>" for a method that refuses those terms
         assert key in report["batched"]

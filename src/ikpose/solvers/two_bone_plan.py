@@ -79,6 +79,11 @@ def _joint(problem, b: int) -> Joint:
     return Joint(b, np.asarray(dofs, dtype=np.int64), axes, np.array(lay.rot_slot_axis[b, :len(dofs)]), lo, hi, free)
 
 
+def _dof_span(skel, bone: int) -> tuple[int, int]:
+    sl = skel.dof_slice(bone)
+    return sl.start, sl.stop
+
+
 def _below(skel, bone: int, above: int) -> bool:
     """Whether ``bone`` is ``above`` or hangs below it."""
     return above in set(int(x) for x in skel.chain(bone))
@@ -118,6 +123,12 @@ def plan(problem) -> tuple[LimbPlan, ...]:
         if upper not in moving:
             raise IKInputError(f"two-bone: the chain of {names[b]} does not reach {names[upper]}, the {limb.name}'s "
                                "upper segment (give it chain 'limb' or longer)")
+        own = set(int(x) for x in limb.chain)
+        active = set(int(d) for d in problem.active)
+        beyond = [x for x in sorted(moving - own) if any(d in active for d in range(*_dof_span(skel, x)))]
+        if beyond:
+            raise IKInputError(f"two-bone moves a leg or an arm only: the chain of {names[b]} runs on to "
+                               f"{names[beyond[0]]} (give it chain 'limb', or use dls for a longer chain)")
         kind = "position" if isinstance(g, Position) else "orientation"
         if kind in entry:
             other = names[int(problem.model.term_bones[entry[kind]][0])]
