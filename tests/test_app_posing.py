@@ -247,3 +247,16 @@ def test_compare_runs_one_method_with_and_without_the_aids(st):
     a, b = st.compare.runs
     assert not np.allclose(a.pose.dofs, b.pose.dofs)
     assert [r["aids"] for r in state_dict(st)["compare"]["runs"]] == [True, False]
+
+
+def test_the_twist_turns_the_knee_about_the_hip_to_foot_line(st):
+    skel = st.skeleton
+    raised_left_foot(st)
+    bd = bend_for(skel, "lfoot")
+    before = knee_side(st.fk(), bd)
+    foot = st.fk().ends[skel.index("lfoot")].copy()
+    C.set_twist(st, "lfoot", 40.0)
+    settle(st)
+    after = knee_side(st.fk(), bd)
+    assert np.degrees(np.arccos(np.clip(before @ after, -1, 1))) > 20.0
+    assert np.linalg.norm(st.fk().ends[skel.index("lfoot")] - foot) <= 1e-3 * skel.height

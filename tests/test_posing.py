@@ -335,3 +335,17 @@ def test_a_limb_without_limits_left_bent_backward_is_swung_round(name, task, met
     skel = _skel(MOCAP / name)
     m = measure(skel, task, method, loop_steps=4)
     assert m is not None and m.natural() == [], m
+
+
+def test_hips_turn_helps_a_limb_handle():
+    """Root motion "rotate" with the default limb chain: the hips turn toward a hand target
+    the arm alone cannot reach (they used to move only when the chain ran to the root)."""
+    skel = _cmu16()
+    rest = skel.rest_pose()
+    target = tuple(forward_kinematics(skel, rest).ends[skel.index("lhand")] + np.array([-10.0, 8.0, 14.0]))
+    fixed, _ = solve_task(skel, rest, Task((Handle("lhand", target),)), "dls")
+    turned, _ = solve_task(skel, rest, Task((Handle("lhand", target),), root=RootMotion.ROTATE), "dls")
+    turn = forward_kinematics(skel, turned.pose).R_world[0]
+    assert np.degrees(np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1))) > 5.0
+    assert turned.error < fixed.error - 0.05 * skel.height * 0.1
+    np.testing.assert_allclose(forward_kinematics(skel, fixed.pose).R_world[0], np.eye(3), atol=1e-12)

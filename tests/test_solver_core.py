@@ -153,7 +153,8 @@ goals = [Goal("lhand", (8.0, 20.0, 6.0)), Orientation("lhand", ((1, 0, 0), (0, 0
 out = {{}}
 for m in methods():
     solver = method_solver(m.key)
-    p = IKProblem.build(skel, goals if all(isinstance(g, solver.supports) for g in goals) else goals[:1], IKSettings())
+    settings = IKSettings(chain_length="limb") if m.limbs_only else IKSettings()
+    p = IKProblem.build(skel, goals if all(isinstance(g, solver.supports) for g in goals) else goals[:1], settings)
     r = solver.solve(p, skel.rest_pose())
     out[m.key] = [r.pose.dofs.tolist(), list(r.history), r.reason.value]
 print(json.dumps(out))

@@ -81,10 +81,11 @@ __all__ = [  # the re-exported commands and queries, besides the ones defined he
 # creation
 
 
-#: the app's solver defaults: limb handles (hand -> clavicle, foot -> hip), no random
-#: restarts (a restart jumps the pose somewhere else, which during a drag reads as popping;
-#: the next mouse move retries from where it is)
-GUI_SETTINGS = IKSettings(max_iterations=60, restarts=0, chain_length="limb")
+#: the app's solver defaults: limb handles (hand -> clavicle, foot -> hip) and, as on the
+#: command line, two restarts from seeded perturbations when a solve stalls short of a
+#: reachable target (every frame of a drag solves from the drag's start, so a restart gives
+#: the same pose for the same target: it does not flicker)
+GUI_SETTINGS = IKSettings(max_iterations=60, chain_length="limb")
 
 
 def new_state(skeleton, pose=None, *, skeleton_path: str = "", motion=None, motion_path=None, frame=None,

@@ -24,6 +24,7 @@ from ikpose.posing import (
     preferred_from_pose,
     preferred_pose,
 )
+from ikpose.posing.build import check_task
 from ikpose.posing.taskfile import load_task, save_task
 
 
@@ -75,6 +76,7 @@ def set_twist(state: AppState, bone: str, degrees: float) -> None:
         return
     push_resolve(state)
     _replace_handle(state, replace(g, twist=float(degrees)))
+    state.pole_moved = True  # the limb swings round to its turned pole
     resolve(state)
 
 
@@ -258,6 +260,10 @@ def load_handles(state: AppState, path) -> Task:
     missing = [h.bone for h in task.handles if h.bone not in state.skeleton.names]
     if missing:
         raise IkposeError(f"{path}: bones not in this skeleton: {', '.join(missing)}")
+    try:
+        check_task(state.skeleton, task)
+    except IkposeError as exc:
+        raise IkposeError(f"{path}: {exc}") from None
     state.push_undo(f"load handles {path}")
     apply_task(state, task)
     return task

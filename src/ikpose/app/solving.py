@@ -26,6 +26,10 @@ from ikpose.solvers.methods import Method, get_method
 
 _SOLVER_CACHE: dict = {}
 
+#: a re-solve that changes no dof by more than this (radians or raw units) moved nothing: it
+#: leaves no undo step (floating-point noise of another method reaching the same pose)
+MOVED = 1e-7
+
 
 def solver_for(method: Method):
     s = _SOLVER_CACHE.get(method.key)
@@ -94,7 +98,7 @@ def advance(state: AppState, now: float = 0.0) -> bool:
         state.error(f"solver: {exc}", now)
         return False
     before = state.resolve_before
-    if before is not None and not np.array_equal(res.pose.dofs, before.pose.dofs):
+    if before is not None and not np.allclose(res.pose.dofs, before.pose.dofs, rtol=0.0, atol=MOVED):
         state.history.push(before)  # the re-solve after a solver / settings change moved the pose
         state.resolve_before = None
     _took(state, built)

@@ -34,7 +34,7 @@ from ikpose.posing.preferred import bend_for, bend_to, bends, knee_side, preferr
 from ikpose.posing.stiffness import stiffness_per_dof
 from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture
 from ikpose.solvers.methods import get_method, method_solver
-from ikpose.solvers.problem import IKProblem, IKSettings
+from ikpose.solvers.problem import IKProblem, IKSettings, check_point
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +67,16 @@ def preferred_pose(skel: Skeleton, task: Task) -> Pose | None:
             raise IKInputError(f"preferred angle: {name!r} is not a dof of the skeleton (bone.rx ...)")
         pose.dofs[d] = float(value)
     return pose
+
+
+def check_task(skel: Skeleton, task: Task) -> None:
+    """IKInputError naming the handle if a bone is not in ``skel`` or a point (target, pole,
+    aim) is not finite or absurdly far from the skeleton (a typing error in a file)."""
+    for h in task.handles:
+        _bone(skel, h.bone)
+        for what, p in (("target", h.target), ("pole", h.pole), ("aim point", h.aim)):
+            if p is not None:
+                check_point(p, skel.height, f"handle {h.bone}: {what}")
 
 
 def _bone(skel: Skeleton, name: str) -> int:
@@ -109,6 +119,7 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     ``method_key``; ``reference`` the pose the posture pulls toward (default ``pose``)."""
     if not task.handles:
         raise IKInputError("a task needs at least one handle")
+    check_task(skel, task)
     supports = method_solver(method_key).supports
     settings = task_settings(task, method_key, base, skel, aids=aids)
     preferred = preferred_pose(skel, task)

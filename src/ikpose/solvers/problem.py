@@ -47,7 +47,8 @@ class IKSettings:
       the goal names its own ``chain``: a count of bones with dofs from the goal bone up,
       ``"limb"`` (up to the nearest junction: :func:`ikpose.core.limbs.limb_chain`) or
       ``"root"``/None (to the root); ``root_rotation`` lets the root's own rotation
-      dofs move (off by default: the root is the character's placement); ``root_translation``
+      dofs move, for every goal whatever its chain (off by default: the root is the
+      character's placement); ``root_translation``
       adds the root position as 3 unknowns (a goal on the root itself turns it on);
       ``locked`` dofs that never move (dof indices, ``"bone.rx"`` names or bone names);
       ``limits`` keeps every dof in its ASF range; ``stall_window``/``stall_rtol``: stop as
@@ -186,7 +187,8 @@ def _bone_index(skel: Skeleton, bone, n: int, what: str) -> int:
 MAX_TARGET_HEIGHTS = 1e6
 
 
-def _check_point(p, height: float, what: str) -> None:
+def check_point(p, height: float, what: str) -> None:
+    """IKInputError if point ``p (3,)`` is not finite or absurdly far (see :data:`MAX_TARGET_HEIGHTS`)."""
     t = np.asarray(p, dtype=float)
     if not np.all(np.isfinite(t)):
         raise IKInputError(f"{what} {t.tolist()} is not finite")
@@ -253,7 +255,7 @@ class IKProblem:
             g.check_weight(f"goal {n} ({name})")
             g.check_chain(f"goal {n} ({name})")
             if g.target_point() is not None:
-                _check_point(g.target_point(), height, f"target of {name}")
+                check_point(g.target_point(), height, f"target of {name}")
             terms.append(g)
             term_bones.append(bones)
         if not terms:
@@ -274,8 +276,11 @@ class IKProblem:
                 sl = skel.dof_slice(int(b))
                 chosen.update(range(sl.start, sl.stop))
         locked = set(_resolve_locked(skel, settings.locked).tolist())
+        root_dofs = range(skel.dof_slice(0).start, skel.dof_slice(0).stop)
         if not settings.root_rotation:
-            locked.update(range(skel.dof_slice(0).start, skel.dof_slice(0).stop))
+            locked.update(root_dofs)
+        else:  # the root's rotation turns everything: it helps every goal, whatever their chains
+            chosen.update(d for d in root_dofs if skel.layout.kind[d] <= 2)
         active = np.asarray(sorted(chosen - locked), dtype=np.int64)
         rt = bool(settings.root_translation) or any(term_bones[t][0] == 0 and not terms[t].pinned for t in pos_idx)
         if len(active) == 0 and not rt:
@@ -406,7 +411,7 @@ class IKProblem:
         tt = np.array(targets, dtype=float).reshape(len(idx), 3)
         names = [self.skeleton.names[int(self.model.t_i[t, 1])] for t in idx]
         for p, name in zip(tt, names):
-            _check_point(p, self.height, f"target of {name}")
+            check_point(p, self.height, f"target of {name}")
         terms = list(self.terms)
         t_f = self.model.t_f.copy()
         for k, t in enumerate(idx):
@@ -424,7 +429,7 @@ class IKProblem:
         t_f = self.model.t_f.copy()
         for t, (g, bones) in enumerate(zip(new, self.model.term_bones)):
             if g.target_point() is not None:
-                _check_point(g.target_point(), self.height, f"target of {self.skeleton.names[bones[0]]}")
+                check_point(g.target_point(), self.height, f"target of {self.skeleton.names[bones[0]]}")
             t_f[t] = g.pack(self.skeleton, bones, self.height)[1]
         return self._with_terms(tuple(new), t_f)
 

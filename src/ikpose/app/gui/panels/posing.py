@@ -66,6 +66,8 @@ def posing_panel(ui: UiState, st: AppState) -> None:
     flow(button_width("Assume preferred"))
     if imgui.button("Assume preferred"):
         _do(st, C.assume_preferred_angle)
+    for note in st.notes if st.goals else ():
+        hint(note)
     handle_panel(st)
     imgui.set_next_item_width(-(button_width("Save") + button_width("Load") + 2 * imgui.get_style().item_spacing.x))
     _, ui.task_path = imgui.input_text("##taskpath", ui.task_path)
