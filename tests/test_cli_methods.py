@@ -45,7 +45,9 @@ def test_every_command_accepts_every_method_key(default_asf, tmp_path, capsys):
     assert main(["compare", asf, "--solvers", ",".join(method_keys()), "--targets", "2", "--effector", "lhand",
                  "--drag-steps", "3", "--max-iterations", "5", "--no-pictures", "--no-dcc", "--quiet",
                  "--out", str(tmp_path / "report")]) == 0
-    assert json.loads((tmp_path / "report" / "results.json").read_text())["config"]["methods"] == method_keys()
+    config = json.loads((tmp_path / "report" / "results.json").read_text())["config"]
+    # the chains to the root: every general method; the limbs-only ones (two-bone) say why not
+    assert config["methods"] + list(config["not_run"]) == method_keys()
     # the help of each command lists the same keys
     for name in ("solve", "render", "screenshot", "compare", "gui"):
         with pytest.raises(SystemExit):

@@ -35,7 +35,7 @@ import numpy as np
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IkposeError
-from ikpose.solvers.methods import Method, general_methods, get_method, methods
+from ikpose.solvers.methods import Method, get_method, methods
 
 __all__ = ["CompareConfig", "default_effectors", "sample_targets", "run_comparison", "drag_path", "problem_for"]
 
@@ -183,10 +183,16 @@ def run_comparison(skel: Skeleton, config: CompareConfig, *, progress=None) -> d
     effectors = list(config.effectors) or default_effectors(skel)
     for e in effectors:
         skel.index(e)
-    keys = list(config.methods) or [m.key for m in general_methods()]
+    asked = [get_method(k).key for k in config.methods] if config.methods else [m.key for m in methods()]
+    keys = [k for k in asked if not get_method(k).limbs_only]
+    if not keys:
+        raise IkposeError(f"{', '.join(asked)} solve legs and arms only; the comparison's chains run to the root: "
+                          "add a general method (dls, ccd, ...)")
     specs = [get_method(k) for k in keys]
-    not_run = {m.key: "limbs only: these chains run from the effector to the root (see the posing tasks)"
-               for m in methods() if m.limbs_only and m.key not in keys}
+    # a limbs-only method (two-bone) has no part in the chains to the root, only in the
+    # posing and several-goals sections
+    not_run = {k: "limbs only: these chains run from the effector to the root (see the posing tasks)"
+               for k in asked if get_method(k).limbs_only}
     if config.targets < 1:
         raise IkposeError(f"--targets must be >= 1, not {config.targets}")
     start = skel.rest_pose()
