@@ -122,8 +122,10 @@ def test_skeletons_inside_the_bounds_solve_to_finite_results(scale):
     pose = skel.rest_pose()
     end = ikpose.forward_kinematics(skel, pose).ends[skel.index("lhand")]
     target = end + np.array([0.1, 0.2, 0.05]) * skel.height
-    for key in ikpose.solver_names():
-        problem = ikpose.IKProblem.build(skel, [ikpose.Goal("lhand", target)], ikpose.IKSettings(chain_length=None))
+    for m in ikpose.methods():  # a limbs-only method (two-bone) on the arm, the others to the root
+        key = m.solver
+        chain = "limb" if m.limbs_only else None
+        problem = ikpose.IKProblem.build(skel, [ikpose.Goal("lhand", target)], ikpose.IKSettings(chain_length=chain))
         result = ikpose.get_solver(key).solve(problem, pose)
         assert np.isfinite(result.error) and np.all(np.isfinite(result.pose.dofs)), key
         assert all(math.isfinite(h) for h in result.history), key
