@@ -260,3 +260,24 @@ def test_the_twist_turns_the_knee_about_the_hip_to_foot_line(st):
     after = knee_side(st.fk(), bd)
     assert np.degrees(np.arccos(np.clip(before @ after, -1, 1))) > 20.0
     assert np.linalg.norm(st.fk().ends[skel.index("lfoot")] - foot) <= 1e-3 * skel.height
+
+
+def test_opening_another_skeleton_starts_its_posing_afresh(st):
+    """Preferred angles and stiffness name the old skeleton's dofs and bones: a new skeleton
+    does not inherit them (its first drag would fail on a dof it does not have)."""
+    from pathlib import Path
+
+    raised_left_foot(st)
+    C.set_preferred_angle(st)
+    C.set_stiffness(st, "lowerback", 6.0)
+    other = Path(__file__).resolve().parents[1].parent / "shared" / "mocap" / "bvh" / "imusim_16_15.bvh"
+    if not other.exists():
+        pytest.skip(f"{other} is missing (../shared/mocap is not beside this checkout)")
+    assert C.load_skeleton_file(st, str(other))
+    assert st.preferred == {} and st.stiffness == {} and st.poles == {}
+    bone = next(n for n in st.skeleton.names if "hand" in n.lower() or "wrist" in n.lower())
+    drag(st, bone, -30, -30)
+    assert st.stats.reason and not [m for m in st.messages if m.kind == "error"]
+    C.undo(st)  # the drag
+    C.undo(st)  # the load: back to the first skeleton with its posing options
+    assert st.stiffness == {"lowerback": 6.0} and st.preferred

@@ -43,6 +43,8 @@ def load_skeleton_file(state: AppState, path, now: float = 0.0) -> bool:
         state.pose = motion.poses[0].copy()
     state.start_pose = state.pose.copy()
     state.goals, state.effector, state.hover, state.drag = [], None, None, None
+    # the posing options name the old skeleton's bones and dofs: the new one starts afresh
+    state.preferred, state.stiffness, state.poles, state.notes = {}, {}, {}, ()
     state.solve_start = None
     state.stats = SolveStats()
     state.solve_pending = False

@@ -282,14 +282,15 @@ def apply_task(state: AppState, task: Task) -> None:
     resolve(state)
 
 
-def pole_guides(state: AppState, fk) -> tuple[list, list]:
+def pole_guides(state: AppState, fk, *, placed_only: bool = False) -> tuple[list, list]:
     """What the view draws of the poles in use for pose ``fk``: markers ``[(point (3,),
-    "pole")]`` and lines ``[(point, knee (3,))]`` to the knee or elbow they steer."""
+    "pole")]`` and lines ``[(point, knee (3,))]`` to the knee or elbow they steer
+    (``placed_only``: the poles the user placed, not the automatic ones)."""
     markers, lines = [], []
     skel = state.skeleton
     for bone, point in state.poles.items():
-        bd = bend_for(skel, bone)
-        if bd is None or state.goal_for(bone) is None:
+        bd, h = bend_for(skel, bone), state.goal_for(bone)
+        if bd is None or h is None or (placed_only and h.pole is None):
             continue
         markers.append((point, "pole"))
         lines.append((point, fk.starts[bd.lower]))

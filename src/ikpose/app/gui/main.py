@@ -353,6 +353,7 @@ class App:
         c = st.compare
         targets = [(g.target, "pin" if g.pinned else "target") for g in st.goals if g.target is not None]
         chain = [b for b in st.chain_bones() if skel.names[b] != st.effector]
+        goal_markers = list(targets)
         poles, lines = C.pole_guides(st, st.fk())
         targets += poles
         if c.enabled and c.runs:
@@ -368,10 +369,11 @@ class App:
             else:
                 for i, (run, r) in enumerate(zip(c.runs, rects)):
                     fk = forward_kinematics(skel, run.pose)
+                    # a bare run uses no automatic poles: its view shows none (placed ones it uses)
+                    shown = C.pole_guides(st, fk, placed_only=not run.aids)
                     scene.draw_skeleton(self.renderer, st.camera, skel, fk, self.gl_rect(r), effector=st.effector,
-                                        chain=chain, pinned=pinned, hover=st.hover, targets=targets,
-                                        bone_color=_tint(C.run_colour(st, i)), framebuffer=fbo,
-                                        lines=C.pole_guides(st, fk)[1])
+                                        chain=chain, pinned=pinned, hover=st.hover, targets=goal_markers + shown[0],
+                                        bone_color=_tint(C.run_colour(st, i)), framebuffer=fbo, lines=shown[1])
         else:
             scene.draw_skeleton(self.renderer, st.camera, skel, st.fk(), self.gl_rect(rects[0]),
                                 effector=st.effector, chain=chain, pinned=pinned, hover=st.hover, targets=targets,
