@@ -349,3 +349,15 @@ def test_hips_turn_helps_a_limb_handle():
     assert np.degrees(np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1))) > 5.0
     assert turned.error < fixed.error - 0.05 * skel.height * 0.1
     np.testing.assert_allclose(forward_kinematics(skel, fixed.pose).R_world[0], np.eye(3), atol=1e-12)
+
+
+def test_two_handles_on_one_leg_share_its_pole():
+    """A foot and its toes both dragged (or pinned): one pole steers the knee (two pole terms
+    on one knee were refused: "the bone already has goal 1")."""
+    skel = _cmu16()
+    rest = skel.rest_pose()
+    fk = forward_kinematics(skel, rest)
+    task = Task((Handle("lfoot", tuple(fk.ends[skel.index("lfoot")] + [0.0, 3.0, 3.0])),
+                 pin_handle(skel, rest, "ltoes")))
+    res, built = solve_task(skel, rest, task, "dls")
+    assert len(built.pole_points) == 1 and res.reason.value in ("converged", "unreachable")

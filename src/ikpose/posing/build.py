@@ -151,8 +151,8 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
             goals.append(Aim(h.bone, h.aim, weight=h.effective_weight, chain=chain))
         bend = bend_for(skel, b)
         moving = set(int(x) for x in chain_bones(skel, b, chain))
-        if bend is None or not {bend.upper, bend.lower} <= moving:
-            continue
+        if bend is None or not {bend.upper, bend.lower} <= moving or bend.lower in pole_bends:
+            continue  # (two handles on one limb, a foot and its toes: the first one's pole steers it)
         point = h.pole
         if point is None and aids:
             point = auto_pole(skel, pose, b, preferred)
