@@ -281,3 +281,18 @@ def test_opening_another_skeleton_starts_its_posing_afresh(st):
     C.undo(st)  # the drag
     C.undo(st)  # the load: back to the first skeleton with its posing options
     assert st.stiffness == {"lowerback": 6.0} and st.preferred
+
+
+def test_the_default_file_names_follow_the_skeleton(st, tmp_path):
+    from ikpose.app.gui.ui import UiState, default_save_path
+    from ikpose.app.recording import RecordingController
+
+    ui = UiState.for_state(st, RecordingController())
+    assert ui.save_path.endswith("ikpose_humanoid_pose.amc") and ui.task_path.endswith("ikpose_humanoid_handles.json")
+    st.skeleton_path = str(tmp_path / "other.asf")
+    ui.follow_skeleton(st)
+    assert ui.save_path == default_save_path(st) and ui.task_path.endswith("other_handles.json")
+    ui.save_path = str(tmp_path / "mine.amc")  # typed by the user: kept
+    st.skeleton_path = str(tmp_path / "third.asf")
+    ui.follow_skeleton(st)
+    assert ui.save_path == str(tmp_path / "mine.amc") and ui.task_path.endswith("third_handles.json")

@@ -37,6 +37,8 @@ def view_rect(ui: UiState, w: int, h: int) -> tuple[int, int, int, int]:
 
 def draw_ui(ui: UiState, st: AppState) -> None:
     """Every panel, overlay and pop-up of this frame."""
+    if st.skeleton_path != ui.paths_for:  # another skeleton: the default file names follow it
+        ui.follow_skeleton(st)
     menu_bar(ui, st)
     w, h = st.window
     top = int(math.ceil(ui.menu_h))

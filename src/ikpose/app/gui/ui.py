@@ -20,10 +20,17 @@ from ikpose.app.state import AppState
 FRAME_TIMES_KEPT = 240
 
 
-def default_save_path(state: AppState) -> str:
-    """``<skeleton name>_pose.amc`` in the working directory."""
-    base = os.path.splitext(os.path.basename(state.skeleton_path or "pose"))[0]
+def default_save_path(state: AppState, skeleton_path: str | None = None) -> str:
+    """``<skeleton name>_pose.amc`` in the working directory (the state's skeleton, or
+    ``skeleton_path``)."""
+    path = state.skeleton_path if skeleton_path is None else skeleton_path
+    base = os.path.splitext(os.path.basename(path or "pose"))[0]
     return os.path.join(os.getcwd(), f"{base}_pose.amc")
+
+
+def default_task_path(state: AppState, skeleton_path: str | None = None) -> str:
+    """``<skeleton name>_handles.json`` in the working directory."""
+    return default_save_path(state, skeleton_path).rsplit("_pose.amc", 1)[0] + "_handles.json"
 
 
 @dataclass
@@ -54,6 +61,7 @@ class UiState:
     quit_requested: bool = False
     save_run: int = 0  # compare mode: whose pose "save" writes (index of the compare run)
     task_path: str = ""  # the handles file the Posing panel saves and loads
+    paths_for: str = ""  # the skeleton the default save and handles paths were made for
     show_gizmo: bool = False  # the rotate gizmo on the selected bone (G)
     gizmo_busy: bool = False  # the mouse is on the gizmo (the view does not pick bones)
     gizmo_dragging: bool = False
@@ -68,8 +76,18 @@ class UiState:
                 "save_path": self.save_path, "asf_path": self.asf_path, "amc_path": self.amc_path,
                 "task_path": self.task_path}
 
+    def follow_skeleton(self, state: AppState) -> None:
+        """After another skeleton was opened: the default paths made for the old one (not
+        paths the user typed) name the new one."""
+        old = self.paths_for
+        if self.save_path == default_save_path(state, old):
+            self.save_path = default_save_path(state)
+        if self.task_path == default_task_path(state, old):
+            self.task_path = default_task_path(state)
+        self.paths_for = state.skeleton_path
+
     @classmethod
     def for_state(cls, state: AppState, rec: RecordingController) -> "UiState":
         return cls(rec=rec, asf_path=state.skeleton_path, amc_path=state.motion_path or "",
                    amc_frame=int(state.frame or 1), save_path=default_save_path(state), rec_path=default_record_path(),
-                   task_path=default_save_path(state).rsplit("_pose.amc", 1)[0] + "_handles.json")
+                   task_path=default_task_path(state), paths_for=state.skeleton_path)
