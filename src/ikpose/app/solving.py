@@ -140,6 +140,7 @@ def _advance_compare(state: AppState, now: float) -> bool:
         changed = True
     state.pose = c.runs[0].pose.copy()
     state.stats = c.runs[0].stats
+    state.pole_moved = False
     state.solve_pending = not all(r.done for r in c.runs)
     if changed:
         state.touch()
