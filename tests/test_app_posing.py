@@ -296,3 +296,27 @@ def test_the_default_file_names_follow_the_skeleton(st, tmp_path):
     st.skeleton_path = str(tmp_path / "third.asf")
     ui.follow_skeleton(st)
     assert ui.save_path == str(tmp_path / "mine.amc") and ui.task_path.endswith("third_handles.json")
+
+
+def test_esc_cancels_a_drag_with_nothing_to_redo(st):
+    from ikpose.app import input as I
+
+    before = st.pose.copy()
+    px, _ = C.bone_pixels(st)
+    x, y = px[st.skeleton.index("lhand")]
+    C.begin_drag(st, "lhand", x, y)
+    C.move_drag(st, x - 40, y - 40)
+    settle(st)
+    assert not np.allclose(st.pose.dofs, before.dofs)
+    held = I.InputFrame(pos=(x - 40, y - 40), down=(True, False, False), keys=(I.KeyPress("escape"),))
+    I.handle(st, held, I.InputState())  # Esc with the button still down
+    assert st.drag is None and np.array_equal(st.pose.dofs, before.dofs)
+    assert st.history.redo_count == 0 and len(st.history) == 0
+
+
+def test_letting_go_of_a_handle_with_a_placed_pole_says_so(st):
+    raised_left_foot(st)
+    C.set_pole(st, "lfoot", st.poles["lfoot"] + np.array([2.0, 0.0, 0.0]))
+    settle(st)
+    C.select(st, "lhand")
+    assert "lfoot" in st.status and st.goal_for("lfoot") is None

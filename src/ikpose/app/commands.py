@@ -125,6 +125,9 @@ def select(state: AppState, bone: str | None) -> None:
         state.skeleton.index(bone)  # SkeletonError for an unknown name
     if bone == state.effector:
         return
+    dropped = [g.bone for g in state.goals if not g.pinned and (g.pole is not None or g.twist or g.orientation)]
+    if dropped:  # a free handle goes with the selection: say so when it held more than a target
+        state.status = f"the handle on {dropped[0]} (its pole, twist or orientation) was let go; pin a bone (P) to keep it"
     state.goals = [g for g in state.goals if g.pinned]
     state.effector = bone
     state.solve_pending = False
@@ -274,6 +277,20 @@ def end_drag(state: AppState) -> None:
         if g is not None and not g.pinned:
             state.goals.remove(g)
         state.solve_pending = False
+    state.touch()
+
+
+def cancel_drag(state: AppState) -> None:
+    """Esc during a drag: everything goes back to how it was before the drag began, and the
+    drag leaves nothing to redo."""
+    if state.drag is None:
+        return
+    state.drag = None
+    snap = state.history.drop_last()  # the step begin_drag pushed
+    if snap is not None:
+        state.restore(snap)
+        sync_compare(state)
+    state.status = "drag cancelled"
     state.touch()
 
 

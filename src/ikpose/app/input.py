@@ -186,8 +186,7 @@ def _key(state: AppState, press: KeyPress, ist: InputState) -> None:
         C.toggle_pin(state)
     elif k == "escape":
         if state.drag is not None:
-            C.end_drag(state)
-            C.undo(state)
+            C.cancel_drag(state)
         else:
             C.select(state, None)
     elif k == "tab":
