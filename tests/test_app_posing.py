@@ -127,10 +127,18 @@ def test_hold_orientation_and_turning_a_handle(st):
     drag(st, "lhand", -40, -40)
     C.hold_orientation(st, "lhand", True)
     b = skel.index("lhand")
-    turned = axis_angle_matrix(np.array([0.0, 0.0, 1.0]), np.radians(30)) @ st.fk().R_world[b]
-    C.turn_handle(st, "lhand", turned)
+    held = st.fk().R_world[b].copy()
     settle(st)
+    start = st.pose.copy()
+    C.begin_turn(st, "lhand")  # the gizmo grabbed
+    for deg in (10, 20, 30):
+        turned = axis_angle_matrix(np.array([0.0, 0.0, 1.0]), np.radians(deg)) @ held
+        C.turn_handle(st, "lhand", turned)
+        settle(st)
     assert rotation_angle(st.fk().R_world[b].T @ turned) < np.radians(2)
+    C.turn_handle(st, "lhand", held)  # turned back: the pose it began with
+    settle(st)
+    assert np.degrees(np.max(np.abs(st.pose.dofs - start.dofs))) < 1.0
     assert state_dict(st)["goals"][0]["orientation"] is not None
 
 
@@ -140,7 +148,7 @@ def test_the_gizmo_rotates_a_bone_without_a_handle_by_fk(st):
     b = skel.index("lhumerus")
     want = axis_angle_matrix(np.array([0.0, 0.0, 1.0]), np.radians(-40)) @ st.fk().R_world[b]
     C.rotate_bone(st, "lhumerus", want)
-    assert rotation_angle(st.fk().R_world[b].T @ want) < np.radians(1)
+    assert rotation_angle(st.fk().R_world[b].T @ want) < 1e-9  # exact: the Euler fit in its axis order
     lo, hi = skel.limits.T
     assert np.all(st.pose.dofs >= lo - 1e-12) and np.all(st.pose.dofs <= hi + 1e-12)
 

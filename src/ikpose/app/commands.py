@@ -36,6 +36,7 @@ from ikpose.app.files import export_bvh, load_amc_file, load_skeleton_file, save
 from ikpose.app.posing_commands import (
     apply_task,
     assume_preferred_angle,
+    begin_turn,
     has_bend,
     hold_orientation,
     load_handles,
@@ -66,7 +67,7 @@ from ikpose.solvers import IKSettings
 from ikpose.solvers.methods import get_method, methods
 
 __all__ = [  # the re-exported commands and queries, besides the ones defined here
-    "apply_task", "assume_preferred_angle", "has_bend", "hold_orientation", "load_handles", "mirror", "mirror_drag",
+    "apply_task", "assume_preferred_angle", "begin_turn", "has_bend", "hold_orientation", "load_handles", "mirror", "mirror_drag",
     "pole_guides", "rotate_bone", "save_handles", "set_aids", "set_pole", "set_posture", "set_preferred_angle", "set_root_motion", "set_stiffness",
     "set_symmetric", "set_twist", "stiffness_of", "turn_handle", "pole_under",
     "RESOLVE_LABEL", "set_settings",
@@ -148,10 +149,7 @@ def set_target(state: AppState, bone: str, target, *, record: bool = False) -> N
     g = state.goal_for(bone)
     if state.drag is None:
         state.solve_start = state.pose.copy()  # a target typed or set by a command solves from here
-    if g is None:
-        state.goals.append(Handle(bone, tuple(t)))
-    else:
-        state.goals[state.goals.index(g)] = g.moved(t)
+    state.put(Handle(bone, tuple(t)) if g is None else g.moved(t))
     if state.symmetric:
         mirror_drag(state, bone)
     state.solve_pending = True
@@ -170,10 +168,7 @@ def begin_drag(state: AppState, bone: str, px: float, py: float) -> None:
     g = state.goal_for(bone)
     if g is None or g.target is None:
         anchor = end_position(state, bone)
-        if g is None:
-            state.goals.append(Handle(bone, tuple(anchor)))
-        else:
-            state.goals[state.goals.index(g)] = g.moved(anchor)
+        state.put(Handle(bone, tuple(anchor)) if g is None else g.moved(anchor))
     else:
         anchor = np.asarray(g.target, dtype=float)
     i = rect_at(state, px, py)
@@ -335,7 +330,7 @@ def toggle_pin(state: AppState, bone: str | None = None) -> bool | None:
     else:
         pin = pin_handle(state.skeleton, state.pose, bone)  # a foot keeps its orientation: it stays flat
         if g is not None:
-            state.goals.remove(g)
+            state.goals.remove(g)  # (the pin goes last: the effector's handle first)
             pin = replace(pin, pole=g.pole, twist=g.twist, chain=g.chain)
         state.goals.append(pin)
         pinned = True
@@ -368,7 +363,7 @@ def set_goal_weight(state: AppState, bone: str, weight: float) -> None:
     g = state.goal_for(bone)
     if g is None or not (math.isfinite(weight) and weight > 0):
         return
-    state.goals[state.goals.index(g)] = replace(g, weight=float(weight))
+    state.put(replace(g, weight=float(weight)))
     state.solve_pending = True
     state.touch()
 
@@ -463,7 +458,7 @@ def set_dof(state: AppState, dof: int, value: float) -> None:
     state.solve_pending = False
     g = state.effector_goal
     if g is not None and not g.pinned:
-        state.goals[state.goals.index(g)] = g.moved(end_position(state, g.bone))
+        state.put(g.moved(end_position(state, g.bone)))
     if state.compare.enabled:
         compare_restart(state, state.pose)
         state.solve_pending = False

@@ -28,14 +28,6 @@ from ikpose.posing.build import check_task
 from ikpose.posing.taskfile import load_task, save_task
 
 
-def _replace_handle(state: AppState, handle) -> None:
-    g = state.goal_for(handle.bone)
-    if g is None:
-        state.goals.append(handle)
-    else:
-        state.goals[state.goals.index(g)] = handle
-
-
 def has_bend(state: AppState, bone: str | None) -> bool:
     """True if ``bone`` ends a leg or an arm (its handle can have a pole)."""
     return bone is not None and bend_for(state.skeleton, bone) is not None
@@ -54,7 +46,7 @@ def set_pole(state: AppState, bone: str, point, *, record: bool = True) -> None:
             raise IkposeError(f"pole {list(point)} is not finite")
     if record:
         state.push_undo(f"pole {bone}")
-    _replace_handle(state, replace(g, pole=point, twist=0.0 if point is None else g.twist))
+    state.put(replace(g, pole=point, twist=0.0 if point is None else g.twist))
     state.pole_moved = point is not None
     if point is None:
         state.poles.pop(bone, None)
@@ -75,7 +67,7 @@ def set_twist(state: AppState, bone: str, degrees: float) -> None:
     if g is None or not math.isfinite(degrees) or float(degrees) == g.twist:
         return
     push_resolve(state)
-    _replace_handle(state, replace(g, twist=float(degrees)))
+    state.put(replace(g, twist=float(degrees)))
     state.pole_moved = True  # the limb swings round to its turned pole
     resolve(state)
 
@@ -89,13 +81,21 @@ def hold_orientation(state: AppState, bone: str, on: bool) -> None:
         return
     state.push_undo(f"{'hold' if on else 'free'} orientation {bone}")
     r = state.fk().R_world[state.skeleton.index(bone)] if on else None
-    _replace_handle(state, g.turned(r))
+    state.put(g.turned(r))
     resolve(state)
+
+
+def begin_turn(state: AppState, bone: str) -> None:
+    """The gizmo was grabbed on ``bone``: one undo step, and every turn until it is let go
+    is solved from the pose now (a turn that comes back gives back this pose)."""
+    state.push_undo(f"turn {bone}")
+    state.solve_start = state.pose.copy()
 
 
 def turn_handle(state: AppState, bone: str, rotation) -> None:
     """Set the world orientation ``rotation (3, 3)`` ``bone``'s handle turns the bone to (the
-    rotate gizmo); a bone without a handle gets an orientation-only one."""
+    rotate gizmo, after :func:`begin_turn`); a bone without a handle gets an
+    orientation-only one."""
     r = np.asarray(rotation, float).reshape(3, 3)
     g = state.goal_for(bone)
     if g is None:
@@ -104,9 +104,7 @@ def turn_handle(state: AppState, bone: str, rotation) -> None:
         g = Handle(bone, orientation=r.tolist())
     else:
         g = g.turned(r)
-    _replace_handle(state, g)
-    if state.drag is None:
-        state.solve_start = state.pose.copy()
+    state.put(g)
     state.solver_state = None
     state.solve_pending = True
     state.touch()
@@ -180,7 +178,7 @@ def assume_preferred_angle(state: AppState) -> None:
 def _follow_effector(state: AppState) -> None:
     g = state.effector_goal
     if g is not None and not g.pinned and g.target is not None:
-        _replace_handle(state, g.moved(state.fk().ends[state.skeleton.index(g.bone)]))
+        state.put(g.moved(state.fk().ends[state.skeleton.index(g.bone)]))
 
 
 # -- mirror ---------------------------------------------------------------------------------
@@ -241,7 +239,7 @@ def mirror_drag(state: AppState, bone: str) -> None:
     m = mirror_handle(state, replace(g, pole=other.pole if other is not None else None), plane)
     if other is not None and other.pole is not None:
         m = replace(m, pole=other.pole)
-    _replace_handle(state, replace(m, pinned=False))
+    state.put(replace(m, pinned=False))
 
 
 # -- the handles file ---------------------------------------------------------------------------
@@ -308,28 +306,26 @@ def stiffness_of(state: AppState, bone: str) -> float:
 
 def rotate_bone(state: AppState, bone: str, rotation) -> None:
     """FK: turn ``bone`` so its world orientation is ``rotation (3, 3)`` as near as its dofs
-    allow (least squares over their world axes, within limits); the gizmo on a bone without
-    a handle. The selected bone's unpinned goal follows; pins are solved again."""
-    from ikpose.core.fk import dof_axes, forward_kinematics
-    from ikpose.core.rotations import rotation_vector
+    allow (the exact Euler fit in its axis order, else the nearest, within its limits:
+    :func:`ikpose.core.mirror_fit.fit_angles`); the gizmo on a bone without a handle. The
+    selected bone's unpinned goal follows; pins are solved again."""
+    from ikpose.core.mirror_fit import fit_angles
 
     skel = state.skeleton
     b = skel.index(bone)
-    sl = skel.dof_slice(b)
-    dofs = [d for d in range(sl.start, sl.stop) if skel.layout.kind[d] <= 2]
+    dofs = [int(d) for d in skel.layout.rot_slot_dof[b] if d >= 0]  # in the order they apply
     if not dofs:
         return
-    want = np.asarray(rotation, float).reshape(3, 3)
-    p = state.pose.copy()
+    parent = int(skel.parents[b])
+    local = np.asarray(rotation, float).reshape(3, 3)
+    if parent >= 0:
+        local = state.fk().R_world[parent].T @ local
+    c = skel.C[b]
     lim = skel.limits[dofs]
-    for _ in range(3):
-        fk = forward_kinematics(skel, p)
-        omega = rotation_vector(want @ fk.R_world[b].T)
-        if np.linalg.norm(omega) < 1e-9:
-            break
-        axes, _ = dof_axes(skel, fk)
-        step, *_ = np.linalg.lstsq(axes[dofs].T, omega, rcond=None)
-        p.dofs[dofs] = np.clip(p.dofs[dofs] + step, lim[:, 0], lim[:, 1])
+    t, _ = fit_angles(c.T @ local @ c, [int(skel.layout.kind[d]) for d in dofs], state.pose.dofs[dofs],
+                      lim[:, 0], lim[:, 1])
+    p = state.pose.copy()
+    p.dofs[dofs] = np.clip(t, lim[:, 0], lim[:, 1])
     if np.array_equal(p.dofs, state.pose.dofs):
         return
     state.pose = p

@@ -139,6 +139,14 @@ class AppState:
     def goal_for(self, bone: str) -> Handle | None:
         return next((g for g in self.goals if g.bone == bone), None)
 
+    def put(self, handle: Handle) -> None:
+        """Add ``handle``, or replace the handle on its bone (one handle per bone)."""
+        g = self.goal_for(handle.bone)
+        if g is None:
+            self.goals.append(handle)
+        else:
+            self.goals[self.goals.index(g)] = handle
+
     @property
     def root_motion(self) -> RootMotion:
         s = self.settings

@@ -44,7 +44,7 @@ def draw_gizmo(ui: UiState, st: AppState) -> None:
         u, _, vt = np.linalg.svd(new)  # keep it a rotation (the gizmo's floats drift)
         new = u @ vt
         if gizmo.is_using() and not ui.gizmo_dragging:
-            C.begin_edit(st, f"turn {st.effector}")
+            C.begin_turn(st, st.effector)
         ui.gizmo_dragging = True
         if g is not None:
             C.turn_handle(st, st.effector, new)
