@@ -236,10 +236,8 @@ def mirror_drag(state: AppState, bone: str) -> None:
     if other is not None and other.pinned:
         return
     plane = state.solve_start if state.solve_start is not None else state.pose
-    m = mirror_handle(state, replace(g, pole=other.pole if other is not None else None), plane)
-    if other is not None and other.pole is not None:
-        m = replace(m, pole=other.pole)
-    state.put(replace(m, pinned=False))
+    m = mirror_handle(state, replace(g, pole=None), plane)  # the partner keeps its own pole
+    state.put(replace(m, pinned=False, pole=other.pole if other is not None else None))
 
 
 # -- the handles file ---------------------------------------------------------------------------

@@ -246,8 +246,9 @@ def _pole_sides(skel: Skeleton, pose: Pose, pole_bends: dict) -> dict:
     """``{lower bone: unit direction of its pole from the limb's line}`` in ``pose``."""
     fk = forward_kinematics(skel, pose)
     sides = {}
+    by_lower = {bd.lower: bd for bd in bends(skel)}
     for lower, point in pole_bends.items():
-        bd = next(b for b in bends(skel) if b.lower == lower)
+        bd = by_lower[lower]
         top, end = fk.starts[bd.upper], fk.ends[bd.lower]
         u = end - top
         n = float(np.linalg.norm(u))
@@ -288,11 +289,9 @@ def _swivelled(skel: Skeleton, built: "Built") -> "Built":
     (:func:`~ikpose.posing.poles.swivel_to`): a pole moved across a bent knee turns the
     leg about its hip-to-ankle line, which the solve's pole term alone only nudges."""
     start = built.start
+    by_lower = {bd.lower: bd for bd in bends(skel)}
     for lower, point in built.pole_points.items():
-        bd = bend_for(skel, lower)
-        if bd is None or bd.lower != skel.index(lower):
-            bd = next((b for b in bends(skel) if b.lower == skel.index(lower)), None)
-        turned = swivel_to(skel, start, bd, point) if bd is not None else None
+        turned = swivel_to(skel, start, by_lower[skel.index(lower)], point)
         if turned is not None:
             start = turned
     return built if start is built.start else replace(built, start=start)
