@@ -16,6 +16,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
 MOCAP = Path(os.environ.get("IKPOSE_MOCAP", ROOT.parent / "shared" / "mocap"))
+# the CMU library (69 files, 8 subjects) sits beside the mocap folder in ../shared
+LIBRARY = Path(os.environ.get("IKPOSE_LIBRARY", MOCAP.parent / "cmu-library"))
 ARTIFACTS = ROOT / "artifacts"
 
 ASF_FILES = sorted(MOCAP.glob("*/*.asf")) if MOCAP.is_dir() else []
@@ -33,18 +35,42 @@ AMC_PAIRS = [
 ]
 
 
-def need_mocap() -> Path:
-    """The shared mocap folder, or skip the calling test with the reason."""
-    if not MOCAP.is_dir():
-        pytest.skip(f"shared mocap data not found at {MOCAP} (set IKPOSE_MOCAP or place ../shared/mocap beside the checkout)")
-    return MOCAP
+MOCAP_MISSING = f"shared mocap data not found at {MOCAP} (set IKPOSE_MOCAP or place ../shared/mocap beside the checkout)"
+LIBRARY_MISSING = (f"the CMU library not found at {LIBRARY} (set IKPOSE_LIBRARY or place ../shared/cmu-library "
+                   "beside the checkout)")
 
 
-def mocap_params(items):
-    """Parametrize over shared files; one skipped placeholder when the folder is absent."""
+def need_mocap(relative: str | None = None) -> Path:
+    """The shared mocap folder (or ``relative`` inside it), or skip the calling test saying why."""
     if not MOCAP.is_dir():
-        return [pytest.param(None, marks=pytest.mark.skip(reason=f"shared mocap data not found at {MOCAP}"))]
-    return items
+        pytest.skip(MOCAP_MISSING)
+    if relative is None:
+        return MOCAP
+    path = MOCAP / relative
+    if not path.exists():
+        pytest.skip(f"{path} is missing from the shared mocap folder")
+    return path
+
+
+def need_library(relative: str | None = None) -> Path:
+    """The shared CMU library folder (or ``relative`` inside it), or skip saying why."""
+    if not LIBRARY.is_dir():
+        pytest.skip(LIBRARY_MISSING)
+    if relative is None:
+        return LIBRARY
+    path = LIBRARY / relative
+    if not path.exists():
+        pytest.skip(f"{path} is missing from the shared CMU library")
+    return path
+
+
+def mocap_params(items, *, root: Path = MOCAP):
+    """Parametrize over shared files: ``items`` unchanged when the data folder ``root`` is there,
+    else a single skipped case that says why (never an error at collection)."""
+    if not root.is_dir() or not items:
+        why = LIBRARY_MISSING if root == LIBRARY else MOCAP_MISSING
+        return [pytest.param(None, marks=pytest.mark.skip(reason=why), id="no-shared-data")]
+    return list(items)
 
 
 _GL: list = []

@@ -278,9 +278,9 @@ def test_opening_another_skeleton_starts_its_posing_afresh(st):
     raised_left_foot(st)
     C.set_preferred_angle(st)
     C.set_stiffness(st, "lowerback", 6.0)
-    other = Path(__file__).resolve().parents[1].parent / "shared" / "mocap" / "bvh" / "imusim_16_15.bvh"
-    if not other.exists():
-        pytest.skip(f"{other} is missing (../shared/mocap is not beside this checkout)")
+    from conftest import need_mocap
+
+    other = need_mocap("bvh/imusim_16_15.bvh")
     assert C.load_skeleton_file(st, str(other))
     assert st.preferred == {} and st.stiffness == {} and st.poles == {}
     bone = next(n for n in st.skeleton.names if "hand" in n.lower() or "wrist" in n.lower())

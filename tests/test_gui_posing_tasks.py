@@ -21,9 +21,9 @@ from ikpose.jobs.posing_tasks import TASKS, measure_pose, task_for
 from ikpose.posing import solve_task
 from ikpose.posing.taskfile import save_task
 from test_gui_e2e import missing, read_state
+from conftest import MOCAP, need_mocap
 
 ROOT = Path(__file__).resolve().parents[1]
-MOCAP = ROOT.parent / "shared" / "mocap"
 SKELETONS = [ROOT / "assets" / "asf" / "ikpose_humanoid.asf", MOCAP / "cmu" / "16.asf", MOCAP / "bvh" / "imusim_16_15.bvh"]
 
 pytestmark = pytest.mark.skipif(bool(missing), reason=f"the GUI suite needs {' and '.join(missing)}")
@@ -32,7 +32,7 @@ pytestmark = pytest.mark.skipif(bool(missing), reason=f"the GUI suite needs {' a
 @pytest.mark.parametrize("path", SKELETONS, ids=lambda p: p.name)
 def test_every_posing_task_in_the_gui_is_natural_and_as_the_cli_poses_it(display, tmp_path, path):
     if not path.exists():
-        pytest.skip(f"{path} is missing (../shared/mocap is not beside this checkout)")
+        need_mocap(str(path.relative_to(MOCAP)))
     skel = load_skeleton(path)
     motion = own_motion(skel)  # a BVH opens at its first frame
     start = motion.pose_at(int(motion.frame_numbers[0])) if motion is not None and len(motion) else skel.rest_pose()

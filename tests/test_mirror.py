@@ -22,9 +22,8 @@ NO_PAIRS = {"vincentluczkow_simple_test.asf"}  # one bone: nothing to mirror
 
 
 def _all_skeletons():
-    files = [p for p in ASF_FILES + BVH_FILES if p.name not in NO_PAIRS]
-    return [pytest.param(default_skeleton_path(), id="bundled")] + [
-        pytest.param(p, id=p.name) for p in mocap_params(files) if p is not None]
+    files = [pytest.param(p, id=p.name) for p in ASF_FILES + BVH_FILES if p.name not in NO_PAIRS]
+    return [pytest.param(default_skeleton_path(), id="bundled")] + mocap_params(files)
 
 
 SKELETONS = _all_skeletons()

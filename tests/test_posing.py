@@ -20,16 +20,16 @@ from ikpose.posing import Handle, RootMotion, Task, auto_pole, bends, drag_solve
 from ikpose.posing.preferred import bend_angle, character_frame, knee_side, seed_bends
 from ikpose.posing.taskfile import load_task, parse_task, save_task
 from ikpose.solvers import Goal, IKProblem, Posture, get_solver
+from conftest import MOCAP, need_mocap
 
 ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = ROOT / "assets" / "asf" / "ikpose_humanoid.asf"
-MOCAP = ROOT.parent / "shared" / "mocap"
 FILES = [BUNDLED] + (sorted(MOCAP.rglob("*.asf")) + sorted(MOCAP.rglob("*.bvh")) if MOCAP.is_dir() else [])
 
 
 def _skel(path):
     if not Path(path).exists():
-        pytest.skip(f"{path} is missing (../shared/mocap is not beside this checkout)")
+        need_mocap(str(Path(path).relative_to(MOCAP)))
     return load_skeleton(path)
 
 

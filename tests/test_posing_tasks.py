@@ -12,9 +12,9 @@ import pytest
 from ikpose.core.limbs import limbs
 from ikpose.formats.loading import load_skeleton
 from ikpose.jobs.posing_tasks import TASKS, measure, task_for
+from conftest import MOCAP, need_mocap
 
 ROOT = Path(__file__).resolve().parents[1]
-MOCAP = ROOT.parent / "shared" / "mocap"
 FILES = [ROOT / "assets" / "asf" / "ikpose_humanoid.asf"] + (
     sorted(MOCAP.rglob("*.asf")) + sorted(MOCAP.rglob("*.bvh")) if MOCAP.is_dir() else [])
 
@@ -22,7 +22,7 @@ FILES = [ROOT / "assets" / "asf" / "ikpose_humanoid.asf"] + (
 @pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
 def test_every_posing_task_is_reached_naturally_with_the_aids(path):
     if not path.exists():
-        pytest.skip(f"{path} is missing (../shared/mocap is not beside this checkout)")
+        need_mocap(str(path.relative_to(MOCAP)))
     skel = load_skeleton(path)
     kinds = {m.kind for m in limbs(skel)}
     done = 0
