@@ -46,7 +46,7 @@ def run_blender(chain: Chain, blender: str | None, log, *, timeout: float = 900.
     check_dofs = random_dofs(skel, chain.dofs, 5, rng, chain.start.dofs)
     fr = frames(skel)
     poses = [chain.start.copy() for _ in check_dofs]
-    for p, q in zip(poses, check_dofs):
+    for p, q in zip(poses, check_dofs, strict=False):
         p.dofs[:] = q
     solvers = [{"key": k, "ik_solver": s, "itasc": {f: (chain.tolerance if v is None else v) for f, v in it.items()}}
                for k, _, s, it in SOLVERS]
@@ -71,7 +71,7 @@ def run_blender(chain: Chain, blender: str | None, log, *, timeout: float = 900.
     for key, *_ in SOLVERS:
         rows = result["runs"][key]
         solves = []
-        for t, r in zip(chain.targets, rows):
+        for t, r in zip(chain.targets, rows, strict=False):
             err = float(np.linalg.norm(np.asarray(r["tip"]) - t))
             solves.append(Outcome(1e3 * (r["on"] - r["off"]), err <= chain.tolerance, float("nan"), err))
         out[key] = solves

@@ -46,7 +46,9 @@ def amc_pairs(mocap: Path) -> list[tuple[str, str]]:
     out = []
     for amc in sorted(mocap.glob("*/*.amc")):
         asfs = sorted(amc.parent.glob("*.asf"), key=lambda a: -len(a.stem))
-        match = next((a for a in asfs if amc.stem.startswith(a.stem) or amc.stem.split("_")[0] == a.stem.split("_")[0]), None)
+        match = next(
+            (a for a in asfs if amc.stem.startswith(a.stem) or amc.stem.split("_")[0] == a.stem.split("_")[0]), None
+        )
         if match is not None:
             out.append((str(amc.relative_to(mocap)), str(match.relative_to(mocap))))
     return out
@@ -85,7 +87,9 @@ def main() -> int:
     report: dict = {"parse_ms": {}}
     if args.mocap.is_dir():
         for asf in sorted(args.mocap.glob("*/*.asf")):
-            report["parse_ms"][str(asf.relative_to(args.mocap))] = 1e3 * statistics.median(timed(lambda: compile_skeleton(load_asf(asf)), repeat=7))
+            report["parse_ms"][str(asf.relative_to(args.mocap))] = 1e3 * statistics.median(
+                timed(lambda: compile_skeleton(load_asf(asf)), repeat=7)
+            )
         for amc, asf in amc_pairs(args.mocap):
             skel = load_skeleton(args.mocap / asf)
             report["parse_ms"][amc] = 1e3 * statistics.median(timed(lambda: load_amc(args.mocap / amc, skel), repeat=3))
@@ -119,8 +123,10 @@ def main() -> int:
         return 0
     for k, v in report["parse_ms"].items():
         print(f"parse {k:<45} {v:8.2f} ms")
-    print(f"FK one pose ({skel.n_bones} bones): median {report['fk_single_us_median']:.1f} us, p95 {report['fk_single_us_p95']:.1f} us"
-          f"  (naive loop {report['naive_single_us_median']:.1f} us, x{report['speedup_single_vs_naive']:.1f})")
+    print(
+        f"FK one pose ({skel.n_bones} bones): median {report['fk_single_us_median']:.1f} us, p95 {report['fk_single_us_p95']:.1f} us"
+        f"  (naive loop {report['naive_single_us_median']:.1f} us, x{report['speedup_single_vs_naive']:.1f})"
+    )
     print(f"FK motion, {frames} frames at once: {report['fk_motion_frames_per_s']:,.0f} frames/s"
           f"  (x{report['speedup_motion_vs_naive']:.0f} the naive loop)")
     return 0

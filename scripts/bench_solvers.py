@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Benchmark the IK solvers (issue 9, "Speed"): every method, the whole body, the batched
+"""Benchmark the IK solvers: every method, the whole body, the batched
 solver, FK, a new process's first solve, and the peers (ikpy, roboticstoolbox-python's
 ``ik_LM``, Blender's IK), measured in one run, interleaved, on the same chain and targets.
 

@@ -4,8 +4,8 @@ means nothing is clipped. Runs the real app headless (glfw null platform + EGL).
 
     python scripts/layout_shots.py --size 960x600 --out artifacts/layout/   # prints JSON
 
-States: start (no goals), selected (a bone selected, no goals), goals (a dragged hand, a pinned foot, every Inspector section
-open), options (incremental mode, a short chain, a method with its own options), compare
+States: start (no goals), selected (a bone selected, no goals), goals (a dragged hand, a pinned
+foot, every Inspector section open), options (incremental mode, a short chain, a method with its own options), compare
 (three solvers after a drag), error (a failed load in the banner), help, save (the save
 dialog of compare mode).
 """

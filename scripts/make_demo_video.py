@@ -26,15 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+import ikpose
+from ikpose.formats.resources import default_skeleton_path
+from ikpose.jobs.clips import solve_panels
+from ikpose.jobs.solve_plan import plan_solve
+from ikpose.render.frames import FrameRenderer, clip_camera, panel_viewports, scene_points
+from ikpose.video.recorder import open_recorder
 
-import ikpose  # noqa: E402
-from ikpose.formats.resources import default_skeleton_path  # noqa: E402
-from ikpose.jobs.clips import solve_panels  # noqa: E402
-from ikpose.jobs.solve_plan import plan_solve  # noqa: E402
-from ikpose.render.frames import FrameRenderer, clip_camera, panel_viewports, scene_points  # noqa: E402
-from ikpose.video.recorder import open_recorder  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 METHODS = ("ccd", "jacobian-analytic", "jacobian-numeric", "dls")
 EFFECTOR = "lhand"
@@ -85,12 +84,12 @@ def end_card(size, title: str, rows: list[list[str]], colours: list[tuple], note
     head = ["method", "iterations", "final error", "time per solve", "result"]
     xs = [0.07, 0.37, 0.49, 0.71, 0.85]
     y = h * 0.3
-    for x, t in zip(xs, head):
+    for x, t in zip(xs, head, strict=False):
         d.text((w * x, y), t, font=small, fill=(150, 156, 165))
-    for row, col in zip(rows, colours):
+    for row, col in zip(rows, colours, strict=False):
         y += h * 0.1
         d.rectangle([w * 0.05, y + 2, w * 0.05 + 6, y + h * 0.045], fill=col)
-        for x, t in zip(xs, row):
+        for x, t in zip(xs, row, strict=False):
             d.text((w * x, y), t, font=mid, fill=(235, 238, 242))
     d.text((w * 0.07, h * 0.86), note, font=small, fill=(150, 156, 165))
     return np.asarray(im)

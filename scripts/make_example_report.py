@@ -13,11 +13,10 @@ import argparse
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from ikpose.cli.main import main as ikpose_main
+from ikpose.formats.resources import default_skeleton_path
 
-from ikpose.cli.main import main as ikpose_main  # noqa: E402
-from ikpose.formats.resources import default_skeleton_path  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> int:

@@ -15,13 +15,14 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks import common
 from ikpose.app import commands as C
 from ikpose.app.picking import pick_point, rank_capsule_hits, ray_capsule_entry
 from ikpose.formats.loading import load_skeleton
 from ikpose.formats.resources import default_skeleton_path
 from ikpose.render.viewgeom import pick_radii
 
-MOCAP = Path(__file__).resolve().parents[2] / "shared" / "mocap"
+MOCAP = common.mocap()
 VIEWS = ("default", "front", "left", "top")
 FRACTIONS = (0.25, 0.5, 0.75, 1.0)
 

@@ -1,32 +1,30 @@
-"""The posing-task suite (issue 10) over every skeleton: each task from the rest pose, by each
+"""The posing-task suite over every skeleton: each task from the rest pose, by each
 method, with and without the posing aids; prints one Markdown table per skeleton (angles in
 degrees, lengths in % of the height) and what an animator would call wrong.
 
     .venv/bin/python scripts/posing_tasks.py [--methods dls,ccd,...] [--no-bare] [FILE ...]
 
-Without files: the bundled skeleton and every .asf / .bvh under ../shared/mocap.
+Without files: the bundled skeleton and every .asf / .bvh of the shared mocap folder
+(``IKPOSE_MOCAP`` or ../shared/mocap).
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from benchmarks import common
+from ikpose import load_skeleton
+from ikpose.jobs.posing_tasks import TASKS, measure
+from ikpose.solvers.methods import method_keys
 
-from ikpose import load_skeleton  # noqa: E402
-from ikpose.jobs.posing_tasks import TASKS, measure  # noqa: E402
-from ikpose.solvers.methods import method_keys  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def files(args) -> list[Path]:
     if args.files:
         return [Path(f) for f in args.files]
-    shared = ROOT.parent / "shared" / "mocap"
-    found = sorted(shared.rglob("*.asf")) + sorted(shared.rglob("*.bvh")) if shared.is_dir() else []
-    return [ROOT / "assets" / "asf" / "ikpose_humanoid.asf"] + found
+    return [ROOT / "assets" / "asf" / "ikpose_humanoid.asf"] + common.skeleton_files()
 
 
 def main() -> int:
@@ -53,9 +51,11 @@ def main() -> int:
                     total += 1
                     bad += bool(wrong)
                     flex = "-" if r.min_flex == float("inf") else f"{r.min_flex:.1f}"
-                    print(f"| {t} | {m} | {'on' if aids else 'off'} | {'yes' if r.reached else 'NO'} | {flex} | "
-                          f"{r.trunk_turn:.1f} | {100 * r.head_move:.2f} | {r.root_turn:.1f} | {100 * r.pin_slip:.3f} | "
-                          f"{r.pin_tilt:.1f} | {r.loop_drift:.2f} | {r.iterations} | {'; '.join(wrong) or 'natural'} |")
+                    print(
+                        f"| {t} | {m} | {'on' if aids else 'off'} | {'yes' if r.reached else 'NO'} | {flex} | "
+                        f"{r.trunk_turn:.1f} | {100 * r.head_move:.2f} | {r.root_turn:.1f} | {100 * r.pin_slip:.3f} | "
+                        f"{r.pin_tilt:.1f} | {r.loop_drift:.2f} | {r.iterations} | {'; '.join(wrong) or 'natural'} |"
+                    )
     print(f"\n{total - bad} of {total} runs natural")
     return 0
 

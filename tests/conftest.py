@@ -35,7 +35,9 @@ AMC_PAIRS = [
 ]
 
 
-MOCAP_MISSING = f"shared mocap data not found at {MOCAP} (set IKPOSE_MOCAP or place ../shared/mocap beside the checkout)"
+MOCAP_MISSING = (
+    f"shared mocap data not found at {MOCAP} (set IKPOSE_MOCAP or place ../shared/mocap beside the checkout)"
+)
 LIBRARY_MISSING = (f"the CMU library not found at {LIBRARY} (set IKPOSE_LIBRARY or place ../shared/cmu-library "
                    "beside the checkout)")
 
@@ -141,7 +143,7 @@ def st(skel):
     return s
 
 
-# -- full disks and read-only folders (issue 12) -------------------------------------------
+# -- full disks and read-only folders -------------------------------------------
 def _mount(*args: str) -> bool:
     import subprocess
 
@@ -256,3 +258,18 @@ def display():
         proc.wait(5)
     except subprocess.TimeoutExpired:
         proc.kill()
+
+
+# -- markers (registered in pyproject.toml) --------------------------------------------------
+# A test that drives a real window asks for ``display``; one that runs Blender asks for one of
+# these fixtures (or carries ``@pytest.mark.blender`` itself).
+_BLENDER_FIXTURES = {"blender", "report"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        names = set(getattr(item, "fixturenames", ()))
+        if "display" in names:
+            item.add_marker(pytest.mark.gui)
+        if names & _BLENDER_FIXTURES and item.module.__name__ in ("test_blender", "test_compare_report"):
+            item.add_marker(pytest.mark.blender)

@@ -15,7 +15,7 @@ from ikpose.formats.loading import load_skeleton
 from test_asf import GOOD
 
 # 07_12.amc (the USC mocapPlayer copy) is cut short in its frame 245, which lists 28 of the 29
-# bones: that frame is left out with a warning (issue 12, item 9)
+# bones: that frame is left out with a warning
 FRAME_COUNTS = {
     "01_09.amc": 200, "02_01.amc": 343, "03_01.amc": 432, "07_12.amc": 244, "09_06.amc": 141,
     "16_15.amc": 471, "blade_trial1.amc": 1283, "endorphin_walking.amc": 1741,
@@ -59,7 +59,7 @@ def test_vicon_root_order_and_unordered_bones():
     m = need_mocap()
     skel = load_skeleton(m / "other/vicon_fullbody5_B0035.asf")
     text = (m / "other/vicon_fullbody5_B0035_S02_T01.amc").read_text()
-    root_line = next(l for l in text.splitlines() if l.startswith("root"))
+    root_line = next(line for line in text.splitlines() if line.startswith("root"))
     vals = [float(v) for v in root_line.split()[1:]]
     pose = load_amc(m / "other/vicon_fullbody5_B0035_S02_T01.amc", skel).pose_at(1)
     np.testing.assert_allclose(pose.root_translation, vals[:3])
@@ -131,7 +131,7 @@ def test_writer_output_is_conventional_amc(tiny, tmp_path):
     assert lines[4].split()[0] == "root" and len(lines[4].split()) == 7
     assert lines[4] == "root 1 2 3 10 20 30"  # values read from a file print as they were
     assert lines[5] == "a 1.9e-14 -5 6"
-    assert [l.split()[0] for l in lines[5:]] == ["a", "b"]
+    assert [line.split()[0] for line in lines[5:]] == ["a", "b"]
     path = tmp_path / "pose.amc"
     save_amc(path, tiny, mo.poses[0])
     assert not list(tmp_path.glob(".*tmp"))  # atomic write leaves no temp file

@@ -27,7 +27,7 @@ def test_open_a_bvh_in_the_app(st):
     assert st.skeleton.n_bones == 31 and len(st.motion) == 471 and st.frame == 1
     src = st.skeleton.source
     fk = forward_kinematics(st.skeleton, st.pose)
-    ours = np.array([(fk.ends if e else fk.starts)[b] for b, e in zip(src.joint_bone, src.joint_at_end)])
+    ours = np.array([(fk.ends if e else fk.starts)[b] for b, e in zip(src.joint_bone, src.joint_at_end, strict=False)])
     np.testing.assert_allclose(ours, bvh_fk(src.bvh, 0)[0], atol=1e-9)
     assert C.load_amc_file(st, bvh, 200)  # its frames are also its motion file
     np.testing.assert_allclose(st.pose.dofs, st.motion.pose_at(200).dofs)

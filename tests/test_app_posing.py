@@ -273,7 +273,6 @@ def test_the_twist_turns_the_knee_about_the_hip_to_foot_line(st):
 def test_opening_another_skeleton_starts_its_posing_afresh(st):
     """Preferred angles and stiffness name the old skeleton's dofs and bones: a new skeleton
     does not inherit them (its first drag would fail on a dof it does not have)."""
-    from pathlib import Path
 
     raised_left_foot(st)
     C.set_preferred_angle(st)

@@ -198,11 +198,14 @@ def test_solve_and_record_drives_one_step_per_frame_and_stops_itself(tmp_path, s
                       settings=settings, iterations_per_frame=K, hold=hold / 30, fps=30)
     assert len(shown_log) == plan.n_frames == fb.reads
     for k, row in enumerate(shown_log):
-        for i, (key, iters, err, reason) in enumerate(row):
+        for i, (_key, iters, err, _reason) in enumerate(row):
             t = plan.tracks[i]
             assert iters == t.iterations[t.at(k)] and err == pytest.approx(t.errors[t.at(k)])
     assert shown_log[0][0][1] == 0  # the first frame is the start pose
-    assert all(0 < b - a <= K for a, b in zip([r[2][1] for r in shown_log[:3]], [r[2][1] for r in shown_log[1:4]]))
+    assert all(
+        0 < b - a <= K
+        for a, b in zip([r[2][1] for r in shown_log[:3]], [r[2][1] for r in shown_log[1:4]], strict=False)
+    )
     final = {key: reason for key, _, _, reason in shown_log[-1]}
     assert "running" not in final.values() and final["dls"] == "converged"
     assert len(_decode(out)) == plan.n_frames

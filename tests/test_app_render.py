@@ -60,8 +60,17 @@ def test_scene_pixels(gl, skel):
     assert not fg[:10, :10].any()
 
     # role colours: effector (orange), pinned (crimson), chain (blue)
-    img2 = render(gl, skel, fk, cam, effector="lfemur", chain=[skel.index("lowerback"), skel.index("upperback"), skel.index("lhumerus")], pinned=["rfemur"],
-                  grid=False, show_axes=False)
+    img2 = render(
+        gl,
+        skel,
+        fk,
+        cam,
+        effector="lfemur",
+        chain=[skel.index("lowerback"), skel.index("upperback"), skel.index("lhumerus")],
+        pinned=["rfemur"],
+        grid=False,
+        show_axes=False,
+    )
     st = FLAT
     for role in ("effector", "pinned", "chain"):
         assert near(img2, getattr(st, role), tol=150).sum() > 20, role

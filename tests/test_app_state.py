@@ -254,7 +254,8 @@ def test_pure_app_modules_import_no_gl():
         "        raise ImportError('blocked ' + name)\n"
         "    return real(name, *a, **k)\n"
         "builtins.__import__ = imp\n"
-        "import ikpose.app.commands, ikpose.app.solving, ikpose.app.statefile, ikpose.app.input, ikpose.render.viewgeom\n"
+        "import ikpose.app.commands, ikpose.app.solving, ikpose.app.statefile, ikpose.app.input\n"
+        "import ikpose.render.viewgeom\n"
     )
     src = Path(__file__).resolve().parents[1] / "src"
     r = subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": str(src)},

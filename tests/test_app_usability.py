@@ -1,4 +1,4 @@
-"""What a new user met (issue 10, "Fix"), in the app layer (no GL): the Stats panel after a
+"""What a new user met, in the app layer (no GL): the Stats panel after a
 reset or undo, saving in compare mode, the camera after loading a motion frame."""
 
 from __future__ import annotations

@@ -148,7 +148,12 @@ BAD_CASES = [
     ("duplicate names", ("name b", "name a"), "  begin", "duplicate bone name 'a'"),
     ("missing direction", ("    direction 1 0 0\n", ""), "  begin", "has no direction"),
     ("missing length", ("    length 3\n", ""), "  begin", "has no length"),
-    ("wrong number of limits", ("    limits (-10 10)\n           (-20 20)\n", "    limits (-10 10)\n"), "    limits (-10 10)", "3 dofs but 2 limits"),
+    (
+        "wrong number of limits",
+        ("    limits (-10 10)\n           (-20 20)\n", "    limits (-10 10)\n"),
+        "    limits (-10 10)",
+        "3 dofs but 2 limits",
+    ),
     ("non-finite number", ("length 3", "length nan"), "    length nan", "not a finite number"),
     ("inf length", ("length 3", "length inf"), "    length inf", "not a finite number"),
     ("unknown dof token", ("dof rz", "dof rw"), "    dof rw", "unknown dof token 'rw'"),
@@ -206,7 +211,16 @@ def test_ten_thousand_bone_chain_loads_without_recursion():
     parts = [":version 1.10", ":name chain", ":root", "order TX TY TZ RX RY RZ", "axis XYZ",
              "position 0 0 0", "orientation 0 0 0", ":bonedata"]
     for i in range(n):
-        parts += ["begin", f"id {i + 1}", f"name b{i}", "direction 0 1 0", "length 1", "axis 0 0 0 XYZ", "dof rz", "end"]
+        parts += [
+            "begin",
+            f"id {i + 1}",
+            f"name b{i}",
+            "direction 0 1 0",
+            "length 1",
+            "axis 0 0 0 XYZ",
+            "dof rz",
+            "end",
+        ]
     parts += [":hierarchy", "begin", "root b0"] + [f"b{i} b{i + 1}" for i in range(n - 1)] + ["end"]
     t0 = time.perf_counter()
     skel = compile_skeleton(parse_asf("\n".join(parts)))

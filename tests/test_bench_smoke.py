@@ -116,12 +116,13 @@ def test_the_peers_serial_chain_is_ikposes_chain():
     for _ in range(5):
         q = rng.uniform(np.maximum(sc.lower, -math.pi), np.minimum(sc.upper, math.pi))
         R, t = np.eye(3), np.zeros(3)  # world transform x -> R x + t, joints root first
-        for axis, pivot, angle in zip(sc.axes, sc.pivots, q):
+        for axis, pivot, angle in zip(sc.axes, sc.pivots, q, strict=False):
             Rj = _rotation(axis, angle)
             R, t = R @ Rj, R @ (pivot - Rj @ pivot) + t
         assert np.allclose(R @ sc.tip + t, peers.ikpose_end(chain, sc, q), atol=1e-9 * skel.height)
 
 
+@pytest.mark.blender
 def test_blender_peer_times_the_same_chain():
     """Blender builds the chain (FK within float32 of ikpose's) and solves every target with
     both of its solvers; each outcome has a time and its final distance."""

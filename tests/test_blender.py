@@ -81,7 +81,7 @@ def test_exported_bvh_imports_into_blender_at_ikpose_positions(bvh_cases):
     """Every joint, every frame, within 1e-4 of the skeleton's height of ikpose's FK: random
     poses of the bundled skeleton, in file units and in metres."""
     cases, files = bvh_cases
-    for case, bl in list(zip(cases, files))[:2]:
+    for case, bl in list(zip(cases, files, strict=False))[:2]:
         _check(case, bl)
     # the check can fail: ikpose's positions one frame later are far from Blender's
     label, skel, poses, scale, path = cases[0]
@@ -95,7 +95,7 @@ def test_exported_shared_motions_import_into_blender_at_ikpose_positions(bvh_cas
     if not MOCAP.is_dir():
         pytest.skip(f"shared mocap data not found at {MOCAP}")
     cases, files = bvh_cases
-    checks = [_check(case, bl) for case, bl in list(zip(cases, files))[2:]]
+    checks = [_check(case, bl) for case, bl in list(zip(cases, files, strict=False))[2:]]
     assert len(checks) == len(BLENDER_PAIRS) and sum(c.frames for c in checks) > 1000
 
 

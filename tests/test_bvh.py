@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import random
 from pathlib import Path
@@ -206,7 +207,7 @@ def test_tiny_round_trip_string_and_file(tmp_path):
 
 def test_dataclasses_are_frozen():
     b = parse_bvh(TINY)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         b.frame_time = 2.0  # type: ignore[misc]
     with pytest.raises(ValueError):
         b.motion[0, 0] = 1.0
@@ -232,7 +233,9 @@ def test_deep_chain_no_recursion(tmp_path):
 
 
 def test_case_insensitive_keywords_crlf_and_tabs():
-    text = TINY.replace("End Site", "End Site").replace("  ", "\t").replace("\n", "\r\n").replace("HIERARCHY", "hierarchy")
+    text = (
+        TINY.replace("End Site", "End Site").replace("  ", "\t").replace("\n", "\r\n").replace("HIERARCHY", "hierarchy")
+    )
     text = text.replace("Frames: 3", "Frames:\t3")
     b = parse_bvh(text)
     assert b == parse_bvh(TINY)
@@ -415,7 +418,7 @@ def test_fuzz_byte_flips(tmp_path):
     rng = random.Random(4321)
     p = tmp_path / "f.bvh"
     header_end = data.index(b"MOTION") + 40
-    for k in range(50):
+    for _ in range(50):
         buf = bytearray(data)
         for _ in range(rng.randint(1, 8)):
             # half the flips land in the hierarchy, where they do the most damage

@@ -48,7 +48,7 @@ def test_shared_bvh_opens_as_skeleton_and_motion_with_its_own_fk():
     assert isinstance(motion, BvhMotion) and len(motion) == 471
     assert motion.frame_numbers[0] == 1 and motion.frame_time == pytest.approx(1 / 120, rel=1e-4)
     src = skel.source
-    ours = _points(forward_kinematics(skel, motion.poses), zip(src.joint_bone, src.joint_at_end))
+    ours = _points(forward_kinematics(skel, motion.poses), zip(src.joint_bone, src.joint_at_end, strict=False))
     theirs = bvh_fk(src.bvh)
     assert ours.shape == theirs.shape == (471, src.bvh.n_joints, 3)
     assert np.abs(ours - theirs).max() <= 1e-9 * skel.height
@@ -125,7 +125,7 @@ Frame Time: 0.1
     assert skel.lengths[skel.index("foot")] == 0  # two end sites at different offsets: connectors
     poses = bvh_poses(skel, bvh)
     src = skel.source
-    ours = _points(forward_kinematics(skel, poses), zip(src.joint_bone, src.joint_at_end))
+    ours = _points(forward_kinematics(skel, poses), zip(src.joint_bone, src.joint_at_end, strict=False))
     np.testing.assert_allclose(ours, bvh_fk(bvh), atol=1e-12)
 
 

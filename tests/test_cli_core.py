@@ -16,7 +16,9 @@ from ikpose.formats.loading import load_skeleton
 
 def ikpose(*args, check=True):
     env = dict(os.environ, PYTHONPATH=str(SRC))
-    p = subprocess.run([sys.executable, "-m", "ikpose", *map(str, args)], capture_output=True, text=True, env=env, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-m", "ikpose", *map(str, args)], capture_output=True, text=True, env=env, timeout=120
+    )
     if check and p.returncode != 0:
         raise AssertionError(f"exit {p.returncode}: {p.stderr}")
     return p
@@ -42,7 +44,9 @@ def test_fk_rest_pose_all_frames_and_metres(default_asf):
     metres = json.loads(ikpose("fk", default_asf, "--json", "--units", "m").stdout)
     assert metres["units"] == "m"
     skel = load_skeleton(default_asf)
-    np.testing.assert_allclose(np.array(metres["frames"][0]["end"]), np.array(rest["frames"][0]["end"]) * skel.metres_per_unit)
+    np.testing.assert_allclose(
+        np.array(metres["frames"][0]["end"]), np.array(rest["frames"][0]["end"]) * skel.metres_per_unit
+    )
     m = need_mocap()
     allf = json.loads(ikpose("fk", m / "cmu/09.asf", "--amc", m / "cmu/09_06.amc", "--all-frames", "--json").stdout)
     assert [f["frame"] for f in allf["frames"]] == list(range(1, 142))

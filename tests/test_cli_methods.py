@@ -1,4 +1,4 @@
-"""One set of method keys everywhere (issue 10: ``solve --solver jacobian-numeric`` was refused
+"""One set of method keys everywhere (``solve --solver jacobian-numeric`` was refused
 while ``render`` took it): every command accepts exactly ``method_keys()``, and refuses
 anything else the same way; and without a display ``ikpose gui`` says so in one line."""
 

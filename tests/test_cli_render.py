@@ -37,9 +37,32 @@ def decode(path):
 
 def test_render_compare_mp4(tmp_path, default_asf):
     out = tmp_path / "cmp.mp4"
-    r = ikpose("render", default_asf, "--effector", "lhand", "--target", 12, 17, 5, "--compare", "ccd,jacobian-numeric,dls",
-               "--chain", 4, "--max-iterations", 20, "--iterations-per-frame", 2, "--hold", 0.5, "--fps", 20,
-               "--size", "480x200", "--out", out)
+    r = ikpose(
+        "render",
+        default_asf,
+        "--effector",
+        "lhand",
+        "--target",
+        12,
+        17,
+        5,
+        "--compare",
+        "ccd,jacobian-numeric,dls",
+        "--chain",
+        4,
+        "--max-iterations",
+        20,
+        "--iterations-per-frame",
+        2,
+        "--hold",
+        0.5,
+        "--fps",
+        20,
+        "--size",
+        "480x200",
+        "--out",
+        out,
+    )
     assert r.returncode == 0, r.stderr
     assert "render: " in r.stderr and "100%" in r.stderr  # the progress bar
     assert "wrote" in r.stdout
@@ -52,8 +75,29 @@ def test_render_compare_mp4(tmp_path, default_asf):
 
 def test_render_png_sequence_and_jacobian_flag(tmp_path, default_asf):
     out = tmp_path / "seq"
-    r = ikpose("render", default_asf, "--effector", "rfoot", "--target", -3, 3, 4, "--solver", "jacobian",
-               "--jacobian", "numeric", "--chain", 3, "--hold", 0, "--size", "96x64", "--quiet", "--out", str(out) + "/")
+    r = ikpose(
+        "render",
+        default_asf,
+        "--effector",
+        "rfoot",
+        "--target",
+        -3,
+        3,
+        4,
+        "--solver",
+        "jacobian",
+        "--jacobian",
+        "numeric",
+        "--chain",
+        3,
+        "--hold",
+        0,
+        "--size",
+        "96x64",
+        "--quiet",
+        "--out",
+        str(out) + "/",
+    )
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""  # --quiet: no progress bar
     assert len(list(out.glob("frame_*.png"))) >= 2
@@ -134,9 +178,34 @@ def test_sigint_mid_render_leaves_a_file_that_decodes(tmp_path, default_asf):
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     # a long clip: a CCD chase of an unreachable target, then an hour of hold (never finishes in time)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "ikpose", "render", str(default_asf), "--effector", "lhand", "--target", "40", "40", "40",
-         "--solver", "ccd", "--max-iterations", "400", "--hold", "3600", "--size", "160x120", "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        [
+            sys.executable,
+            "-m",
+            "ikpose",
+            "render",
+            str(default_asf),
+            "--effector",
+            "lhand",
+            "--target",
+            "40",
+            "40",
+            "40",
+            "--solver",
+            "ccd",
+            "--max-iterations",
+            "400",
+            "--hold",
+            "3600",
+            "--size",
+            "160x120",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and not list(tmp_path.glob("cut.partial-*.mp4")):

@@ -61,7 +61,7 @@ def test_json_contract(skel_path, solver, jac, tmp_path):
     assert len(kinds) == len(obj["errors"]) and kinds.count("orientation") == 2
     assert kinds.count("pole") == (0 if solver == "ccd" else 3)  # CCD cannot use poles (and says so)
     assert bool(obj["notes"]) == (solver == "ccd")
-    assert obj["error"] == pytest.approx(max(e for e, k in zip(obj["errors"], kinds) if k == "position"))
+    assert obj["error"] == pytest.approx(max(e for e, k in zip(obj["errors"], kinds, strict=False) if k == "position"))
     if solver != "ccd":
         assert obj["converged"] and obj["error"] <= obj["tolerance"]
     motion = load_amc(out, skel)

@@ -124,7 +124,7 @@ def test_dcc_section_numbers_come_from_blender_and_ikpose(report, default_asf):
 
     md = (report / "report.md").read_text()
     assert "## DCC comparison" in md
-    for prob, p in zip(dcc_problems(skel), dcc["problems"]):
+    for prob, p in zip(dcc_problems(skel), dcc["problems"], strict=False):
         section = md.split(f"### {p['label']}\n", 1)[1].split("\n#", 1)[0]
         assert np.allclose(p["targets"], dcc_targets(skel, prob, dcc["targets"], 7))
         assert p["chain"] == [skel.names[b] for b in prob.chain]
@@ -197,7 +197,7 @@ def test_report_runs_each_method_with_and_without_the_posing_aids(report, defaul
     assert "Natural posing: with and without the posing aids" in md
     skel = load_skeleton(default_asf)
     assert set(res["posing"]) == set(TASKS)
-    for task, by in res["posing"].items():
+    for by in res["posing"].values():
         assert set(by) - {"n/a"} == {"on", "off"}
         for aids in ("on", "off"):
             # two-bone runs the limb tasks too (or is listed as n/a where a task is not one)

@@ -45,7 +45,9 @@ DOFS = {
     "lclavicle": ["ry", "rz"], "lhumerus": ["rx", "ry", "rz"], "lradius": ["rx"], "lwrist": ["ry"],
     "lhand": ["rx", "rz"], "lfingers": ["rx"], "lthumb": ["rx", "rz"],
 }
-DOFS.update({"r" + k[1:]: v for k, v in list(DOFS.items()) if k.startswith("l") and k != "lowerback" and k != "lowerneck"})
+DOFS.update(
+    {"r" + k[1:]: v for k, v in list(DOFS.items()) if k.startswith("l") and k != "lowerback" and k != "lowerneck"}
+)
 
 
 def _text() -> str:
@@ -155,9 +157,21 @@ def test_dofs_and_limits():
     # mirror-invariant, swapped and negated for the others
     same = {"femur": "x", "tibia": "x", "foot": "x", "toes": "x", "humerus": "x", "radius": "x",
             "hand": "x", "fingers": "x", "thumb": "x"}
-    for part in ("femur", "tibia", "foot", "toes", "clavicle", "humerus", "radius", "wrist", "hand", "fingers", "thumb"):
+    for part in (
+        "femur",
+        "tibia",
+        "foot",
+        "toes",
+        "clavicle",
+        "humerus",
+        "radius",
+        "wrist",
+        "hand",
+        "fingers",
+        "thumb",
+    ):
         lb, rb = bones["l" + part], bones["r" + part]
-        for d, (llo, lhi), (rlo, rhi) in zip(lb["dof"], lb["limits"], rb["limits"]):
+        for d, (llo, lhi), (rlo, rhi) in zip(lb["dof"], lb["limits"], rb["limits"], strict=False):
             if same.get(part) == d[1]:
                 assert (llo, lhi) == (rlo, rhi), (part, d)
             else:

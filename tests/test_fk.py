@@ -114,7 +114,9 @@ def test_batched_fk_equals_single_pose_fk():
         single = forward_kinematics(skel, motion.poses[k])
         np.testing.assert_allclose(batch.ends[k], single.ends, atol=1e-12)
         np.testing.assert_allclose(batch.R_world[k], single.R_world, atol=1e-12)
-    two_d = forward_kinematics(skel, Pose(motion.poses.root_translation[:6].reshape(2, 3, 3), motion.poses.dofs[:6].reshape(2, 3, -1)))
+    two_d = forward_kinematics(
+        skel, Pose(motion.poses.root_translation[:6].reshape(2, 3, 3), motion.poses.dofs[:6].reshape(2, 3, -1))
+    )
     np.testing.assert_allclose(two_d.ends.reshape(6, -1, 3), batch.ends[:6], atol=1e-12)
 
 
@@ -126,7 +128,9 @@ def test_world_rotations_are_rotations_and_bones_keep_length():
     fk = forward_kinematics(skel, pose)
     rtr = fk.R_world @ np.swapaxes(fk.R_world, -1, -2)
     np.testing.assert_allclose(rtr, np.broadcast_to(np.eye(3), rtr.shape), atol=1e-12)
-    np.testing.assert_allclose(np.linalg.norm(fk.ends - fk.starts, axis=-1), np.broadcast_to(skel.lengths, (5, skel.n_bones)), atol=1e-9)
+    np.testing.assert_allclose(
+        np.linalg.norm(fk.ends - fk.starts, axis=-1), np.broadcast_to(skel.lengths, (5, skel.n_bones)), atol=1e-9
+    )
     np.testing.assert_allclose(fk.starts[:, 1:], fk.ends[:, skel.parents[1:]], atol=1e-12)
 
 
@@ -197,7 +201,9 @@ def test_vicon_root_order_rz_ry_rx_means_rx_ry_rz_product():
     fk = forward_kinematics(skel, pose)
     R = rotation_about(0, rx) @ rotation_about(1, ry) @ rotation_about(2, rz)
     np.testing.assert_allclose(fk.R_world[0], R, atol=1e-12)
-    assert not np.allclose(fk.R_world[0], rotation_about(2, rz) @ rotation_about(1, ry) @ rotation_about(0, rx), atol=1e-3)
+    assert not np.allclose(
+        fk.R_world[0], rotation_about(2, rz) @ rotation_about(1, ry) @ rotation_about(0, rx), atol=1e-3
+    )
     b = skel.index("lhipjoint")
     expected = np.array([1.0, 2.0, 3.0]) + R @ (skel.lengths[b] * skel.directions[b])
     np.testing.assert_allclose(fk.ends[b], expected, atol=1e-12)

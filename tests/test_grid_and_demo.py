@@ -14,7 +14,7 @@ from ikpose.render.frames import panel_viewports
 from ikpose.solvers.methods import get_method
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
-FOUR = ["ccd", "jacobian-analytic", "jacobian-numeric", "dls"]  # the assignment's methods: a 2 x 2 grid
+FOUR = ["ccd", "jacobian-analytic", "jacobian-numeric", "dls"]  # the four classic methods: a 2 x 2 grid
 
 
 def test_grid_viewports_tile_the_frame_top_left_first():
@@ -29,14 +29,38 @@ def test_grid_viewports_tile_the_frame_top_left_first():
 @pytest.mark.skipif(gl_error() is not None, reason=str(gl_error()))
 def test_render_compare_grid(tmp_path, default_asf):
     out = tmp_path / "frames"
-    assert main(["render", str(default_asf), "--effector", "lhand", "--target", "12", "17", "5", "--compare", ",".join(FOUR),
-                 "--grid", "--size", "320x180", "--hold", "0", "--max-iterations", "3", "--quiet", "--out",
-                 str(out)]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(default_asf),
+                "--effector",
+                "lhand",
+                "--target",
+                "12",
+                "17",
+                "5",
+                "--compare",
+                ",".join(FOUR),
+                "--grid",
+                "--size",
+                "320x180",
+                "--hold",
+                "0",
+                "--max-iterations",
+                "3",
+                "--quiet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     from PIL import Image
 
     img = np.asarray(Image.open(sorted(out.glob("*.png"))[0]).convert("RGB")).astype(int)
     # each method's accent bar sits at the top left of its own quadrant, in catalogue order
-    for key, (x, y) in zip(FOUR, [(0, 0), (161, 0), (0, 91), (161, 91)]):
+    for key, (x, y) in zip(FOUR, [(0, 0), (161, 0), (0, 91), (161, 91)], strict=False):
         col = np.asarray(get_method(key).colour)
         bar = img[y + 8:y + 30, x + 3:x + 12].reshape(-1, 3)
         assert np.min(np.abs(bar - col).sum(axis=1)) < 40, key
@@ -53,7 +77,7 @@ def test_demo_video_and_gif_in_docs():
         frames = [np.asarray(f) for k, f in enumerate(r) if k % 15 == 0]
     assert frames[0].shape == (720, 1280, 3)
     assert len(frames) * 15 >= fps * (5 + 2)  # at least 5 s of movement plus the holds
-    diffs = [np.abs(a.astype(int) - b).mean() for a, b in zip(frames, frames[1:])]
+    diffs = [np.abs(a.astype(int) - b).mean() for a, b in zip(frames, frames[1:], strict=False)]
     assert diffs[0] < 0.5 and max(diffs) > 1.0  # it holds at the start, then the figures move
     with Image.open(gif) as im:
         assert im.n_frames > 20 and im.size[0] <= 800

@@ -22,7 +22,9 @@ ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "artifacts"
 
 missing = [t for t in ("Xvfb", "xdotool") if shutil.which(t) is None]
-pytestmark = pytest.mark.skipif(bool(missing), reason=f"end-to-end GUI test needs {' and '.join(missing)} (apt install xvfb xdotool)")
+pytestmark = pytest.mark.skipif(
+    bool(missing), reason=f"end-to-end GUI test needs {' and '.join(missing)} (apt install xvfb xdotool)"
+)
 
 
 def xdo(env, *args):
@@ -40,8 +42,10 @@ def read_state(path: Path, *, cond=lambda s: True, timeout=15.0):
         except (OSError, ValueError):
             pass
         time.sleep(0.05)
-    raise AssertionError(f"state file condition not met within {timeout}s; last state: "
-                         f"{ {k: last.get(k) for k in ('effector', 'solver', 'goals', 'frame_count')} if last else None}")
+    raise AssertionError(
+        f"state file condition not met within {timeout}s; last state: "
+        f"{ {k: last.get(k) for k in ('effector', 'solver', 'goals', 'frame_count')} if last else None }"
+    )
 
 
 def settle(path: Path, frames: int = 6, timeout=10.0):
@@ -62,8 +66,13 @@ def start_app(display, tmp_path, *args):
     env = dict(os.environ, DISPLAY=display, PYTHONPATH=str(ROOT / "src"))
     state_file = tmp_path / "S.json"
     log = open(tmp_path / "app.log", "w")
-    app = subprocess.Popen([sys.executable, "-m", "ikpose", "gui", "--state-out", str(state_file), "--msaa", "0", *args],
-                           env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT)
+    app = subprocess.Popen(
+        [sys.executable, "-m", "ikpose", "gui", "--state-out", str(state_file), "--msaa", "0", *args],
+        env=env,
+        cwd=tmp_path,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
     log.close()
     return app, env, state_file
 
@@ -249,8 +258,12 @@ def test_click_on_the_hand_from_the_front_then_again_cycles_then_drag(display, t
         for _ in range(6):
             xdo(env, "click", 1)
             n = len(picked)
-            s = read_state(state_file, cond=lambda t: t["effector"] is not None and (n == 0 or t["effector"] != picked[-1])
-                           and not t["dragging"])
+            s = read_state(
+                state_file,
+                cond=lambda t: (
+                    t["effector"] is not None and (n == 0 or t["effector"] != picked[-1]) and not t["dragging"]
+                ),
+            )
             picked.append(s["effector"])
             if n and picked[-1] == "lhand":
                 break

@@ -1,4 +1,4 @@
-"""The posing-task suite (issue 10) by the GUI: each task saved as a handles file, opened
+"""The posing-task suite by the GUI: each task saved as a handles file, opened
 with ``ikpose gui --task`` in a real window under Xvfb, the pose the app solves read back
 from its ``--state-out`` file and measured like the CLI's. The app and ``ikpose solve`` pose
 the character the same way, and the pose is natural (knees and elbows bent their way, the
@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import MOCAP, need_mocap
 from ikpose.formats.amc import pose_from_json
 from ikpose.formats.bvh_skeleton import own_motion
 from ikpose.formats.loading import load_skeleton
@@ -21,10 +22,13 @@ from ikpose.jobs.posing_tasks import TASKS, measure_pose, task_for
 from ikpose.posing import solve_task
 from ikpose.posing.taskfile import save_task
 from test_gui_e2e import missing, read_state
-from conftest import MOCAP, need_mocap
 
 ROOT = Path(__file__).resolve().parents[1]
-SKELETONS = [ROOT / "assets" / "asf" / "ikpose_humanoid.asf", MOCAP / "cmu" / "16.asf", MOCAP / "bvh" / "imusim_16_15.bvh"]
+SKELETONS = [
+    ROOT / "assets" / "asf" / "ikpose_humanoid.asf",
+    MOCAP / "cmu" / "16.asf",
+    MOCAP / "bvh" / "imusim_16_15.bvh",
+]
 
 pytestmark = pytest.mark.skipif(bool(missing), reason=f"the GUI suite needs {' and '.join(missing)}")
 
@@ -59,8 +63,19 @@ def test_every_posing_task_in_the_gui_is_natural_and_as_the_cli_poses_it(display
             assert app.wait(15) == 0, (tmp_path / f"{name}.log").read_text()[-2000:]
         pose = pose_from_json(skel, s["pose"])
         st = s["stats"]
-        m = measure_pose(skel, name, task, pose, method="dls", aids=True, reached=bool(st["converged"]),
-                         error=float(st["error"]), iterations=int(st["iterations"]), loop=float("nan"), start=start)  # the loop: test_app_posing
+        m = measure_pose(
+            skel,
+            name,
+            task,
+            pose,
+            method="dls",
+            aids=True,
+            reached=bool(st["converged"]),
+            error=float(st["error"]),
+            iterations=int(st["iterations"]),
+            loop=float("nan"),
+            start=start,
+        )  # the loop: test_app_posing
         assert m.natural() == [], (path.name, name, m)
         cli, _ = solve_task(skel, start, task, "dls", reference=start, base=_gui_settings())
         rot = skel.layout.kind <= 2

@@ -54,7 +54,7 @@ def hook(app, frame):
 """
     r = run_app_script(tmp_path, script, 80)
     assert r.returncode == 0, r.stderr[-2000:]
-    line = next(l for l in r.stdout.splitlines() if l.startswith("FRAMES"))
+    line = next(ln for ln in r.stdout.splitlines() if ln.startswith("FRAMES"))
     _, n_frames, _, iters, _, err = line.split()
     frames = np.stack(list(iio.imiter(out)))
     # start frame + one frame per solver iteration + 0.5 s hold at 10 fps
@@ -100,7 +100,7 @@ def hook(app, frame):
 """
     r = run_app_script(tmp_path, script, 8)
     assert r.returncode == 0, r.stderr[-2000:]
-    line = next(l for l in r.stdout.splitlines() if l.startswith("ACTIVE"))
+    line = next(ln for ln in r.stdout.splitlines() if ln.startswith("ACTIVE"))
     assert line.startswith("ACTIVE False") and "recording" in line and "x.mp4" in line
 
 

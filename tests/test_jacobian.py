@@ -191,8 +191,11 @@ def test_translation_and_length_dofs():
             def end(d, b=b):
                 return forward_kinematics(skel, Pose(pose.root_translation, d)).ends[b]
             assert fd_check(end, position_jacobian(skel, fk, b), pose.dofs) < 1e-6
-        prob = IKProblem.build(skel, [Goal("c", tuple(fk.ends[3] + 0.1)), Orientation("b", tuple(map(tuple, np.eye(3))))],
-                               IKSettings(limits=False))
+        prob = IKProblem.build(
+            skel,
+            [Goal("c", tuple(fk.ends[3] + 0.1)), Orientation("b", tuple(map(tuple, np.eye(3))))],
+            IKSettings(limits=False),
+        )
         q = prob.state(pose)
         unk = prob.unknowns
 

@@ -28,7 +28,8 @@ class Block:
             raise ImportError('blocked: ' + name)
 sys.meta_path.insert(0, Block())
 import ikpose, importlib
-for m in ('ikpose.core.fk', 'ikpose.formats.loading', 'ikpose.formats.bvh_parse', 'ikpose.formats.bvh_fk', 'ikpose.solvers', 'ikpose.video.recorder',
+for m in ('ikpose.core.fk', 'ikpose.formats.loading', 'ikpose.formats.bvh_parse', 'ikpose.formats.bvh_fk',
+          'ikpose.solvers', 'ikpose.video.recorder',
           'ikpose.app.commands', 'ikpose.app.solving', 'ikpose.app.statefile', 'ikpose.cli.main'):
     importlib.import_module(m)
 for name in ikpose.__all__:

@@ -79,7 +79,7 @@ def _biped(names=None, *, right_axes=None, right_orders=None, dofs=None):
     """A small symmetric biped; ``names`` renames its bones, ``right_axes``/``right_orders``
     give the right side other axis frames (and dof orders), ``dofs`` other dof tokens."""
     base = ["lhip", "rhip", "spine", "lleg", "rleg", "lshin", "rshin", "lfoot", "rfoot", "chest", "larm", "rarm"]
-    rename = dict(zip(base, names or base))
+    rename = dict(zip(base, names or base, strict=False))
     rename["root"] = "root"
     geo = {  # direction (left side; right mirrored), length, parent, dofs
         "hip": ((1.0, -0.6, 0.1), 2.0, "root", ()), "leg": ((0.2, -1.0, 0.0), 8.0, "hip", ("rx", "ry", "rz")),

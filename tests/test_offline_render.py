@@ -121,10 +121,19 @@ def test_solve_video_mp4_frames_motion_and_effector_at_target(tmp_path, skel):
 def test_iterations_per_frame_and_gif(tmp_path, skel):
     target = reachable_target(skel, "rfoot", seed=5)
     k, hold, fps = 3, 0.25, 20
-    plan = plan_solve(skel, skel.rest_pose(), "rfoot", target, [get_method("ccd")],
-                      settings=IKSettings(chain_length=3, max_iterations=40), iterations_per_frame=k, hold=hold, fps=fps)
+    plan = plan_solve(
+        skel,
+        skel.rest_pose(),
+        "rfoot",
+        target,
+        [get_method("ccd")],
+        settings=IKSettings(chain_length=3, max_iterations=40),
+        iterations_per_frame=k,
+        hold=hold,
+        fps=fps,
+    )
     t = plan.tracks[0]
-    assert all(0 < b - a <= k for a, b in zip(t.iterations[:-1], t.iterations[1:]))
+    assert all(0 < b - a <= k for a, b in zip(t.iterations[:-1], t.iterations[1:], strict=False))
     out = tmp_path / "solve.gif"
     render_solve(plan, out, size=(240, 180), progress=False)
     from PIL import Image
@@ -152,7 +161,7 @@ def test_compare_panels_labelled_and_all_chase_the_same_target(tmp_path, skel):
     assert len(frames) == plan.n_frames
     assert len(st.viewports) == 3
     last = frames[-1]
-    for i, ((x, y, w, h), key) in enumerate(zip(st.viewports, keys)):
+    for i, ((x, y, w, h), key) in enumerate(zip(st.viewports, keys, strict=False)):
         top = 300 - (y + h)
         box = last[top:top + 80, x:x + w]
         accent = np.array(method_colour(key, i))

@@ -3,14 +3,14 @@ import pytest
 
 from ikpose.app.picking import pick_capsule, pick_point, ray_capsule_entry, ray_segment_distance
 
-O = np.array([0.0, 0.0, 10.0])
+EYE = np.array([0.0, 0.0, 10.0])
 D = np.array([0.0, 0.0, -1.0])
 
 
 def test_ray_segment_hand_cases():
     starts = np.array([[-1.0, 0.5, 0], [0, 0, 3], [2, 0, 0], [0, 3, 20], [0, 2, 0], [0, 0, 0]])
     ends = np.array([[1.0, 0.5, 0], [0, 0, 3], [2, 0, -5], [0, 3, 25], [0, 2, 0], [0, 0, -4]])
-    dist, t = ray_segment_distance(O, D * 3, starts, ends)
+    dist, t = ray_segment_distance(EYE, D * 3, starts, ends)
     # crossing segment 0.5 above the ray at z=0
     assert dist[0] == pytest.approx(0.5) and t[0] == pytest.approx(10.0)
     # zero-length segment (a point) on the ray
@@ -29,45 +29,45 @@ def test_pick_capsule_body_miss_and_order():
     # vertical bone from y=-2 to y=2 at z=0; the ray hits the middle of its body
     starts = np.array([[0.0, -2, 0]])
     ends = np.array([[0.0, 2, 0]])
-    assert pick_capsule(O, D, starts, ends, 0.1) == 0
-    assert ray_capsule_entry(O, D, starts, ends, 0.1)[0] == pytest.approx(9.9)
-    assert pick_capsule(O + [0.099, 0, 0], D, starts, ends, 0.1) == 0
-    assert pick_capsule(O + [0.101, 0, 0], D, starts, ends, 0.1) is None
-    assert pick_capsule(O + [0, 2.09, 0], D, starts, ends, 0.1) == 0  # end cap
-    assert pick_capsule(O + [0, 2.11, 0], D, starts, ends, 0.1) is None
+    assert pick_capsule(EYE, D, starts, ends, 0.1) == 0
+    assert ray_capsule_entry(EYE, D, starts, ends, 0.1)[0] == pytest.approx(9.9)
+    assert pick_capsule(EYE + [0.099, 0, 0], D, starts, ends, 0.1) == 0
+    assert pick_capsule(EYE + [0.101, 0, 0], D, starts, ends, 0.1) is None
+    assert pick_capsule(EYE + [0, 2.09, 0], D, starts, ends, 0.1) == 0  # end cap
+    assert pick_capsule(EYE + [0, 2.11, 0], D, starts, ends, 0.1) is None
     # two bones on the ray: the nearer wins regardless of order or radius
     s2 = np.array([[0.0, -2, -3], [0.0, -2, 2]])
     e2 = np.array([[0.0, 2, -3], [0.0, 2, 2]])
-    assert pick_capsule(O, D, s2, e2, [1.0, 0.1]) == 1
-    assert pick_capsule(O, D, s2[::-1], e2[::-1], [0.1, 1.0]) == 0
+    assert pick_capsule(EYE, D, s2, e2, [1.0, 0.1]) == 1
+    assert pick_capsule(EYE, D, s2[::-1], e2[::-1], [0.1, 1.0]) == 0
     # a fat far bone whose surface is closer than a thin bone's axis beyond it
     s3 = np.array([[0.0, -2, 0.0], [0.0, -2, -0.5]])
     e3 = np.array([[0.0, 2, 0.0], [0.0, 2, -0.5]])
-    assert pick_capsule(O, D, s3, e3, [0.1, 1.0]) == 1
-    assert pick_capsule(O, -D, starts, ends, 0.1) is None  # pointing away
-    assert pick_capsule(O, D, np.zeros((0, 3)), np.zeros((0, 3)), 0.1) is None
+    assert pick_capsule(EYE, D, s3, e3, [0.1, 1.0]) == 1
+    assert pick_capsule(EYE, -D, starts, ends, 0.1) is None  # pointing away
+    assert pick_capsule(EYE, D, np.zeros((0, 3)), np.zeros((0, 3)), 0.1) is None
 
 
 def test_pick_capsule_zero_length_and_parallel():
     # zero-length bone: a ball
     p = np.array([[0.0, 0.0, 1.0]])
-    assert pick_capsule(O, D, p, p, 0.2) == 0
-    assert ray_capsule_entry(O, D, p, p, 0.2)[0] == pytest.approx(8.8)
-    assert pick_capsule(O + [0.25, 0, 0], D, p, p, 0.2) is None
+    assert pick_capsule(EYE, D, p, p, 0.2) == 0
+    assert ray_capsule_entry(EYE, D, p, p, 0.2)[0] == pytest.approx(8.8)
+    assert pick_capsule(EYE + [0.25, 0, 0], D, p, p, 0.2) is None
     # bone parallel to the ray: first hit is its near cap
     s, e = np.array([[0.05, 0, -4.0]]), np.array([[0.05, 0, 4.0]])
-    assert ray_capsule_entry(O, D, s, e, 0.1)[0] == pytest.approx(6 - np.sqrt(0.1**2 - 0.05**2))
-    assert pick_capsule(O + [0.2, 0, 0], D, s, e, 0.1) is None
+    assert ray_capsule_entry(EYE, D, s, e, 0.1)[0] == pytest.approx(6 - np.sqrt(0.1**2 - 0.05**2))
+    assert pick_capsule(EYE + [0.2, 0, 0], D, s, e, 0.1) is None
     # origin inside a capsule -> t = 0
-    assert ray_capsule_entry(O, D, np.array([[0, 0, 9.0]]), np.array([[0, 0, 11.0]]), 0.5)[0] == 0.0
+    assert ray_capsule_entry(EYE, D, np.array([[0, 0, 9.0]]), np.array([[0, 0, 11.0]]), 0.5)[0] == 0.0
 
 
 def test_pick_point():
     pts = np.array([[0.0, 0, -1], [0.0, 0, 3], [1.0, 0, 5]])
-    assert pick_point(O, D, pts, 0.1) == 1
-    assert pick_point(O + [1, 0, 0], D, pts, 0.1) == 2
-    assert pick_point(O + [0.5, 0, 0], D, pts, 0.1) is None
-    assert pick_point(O, D, pts, [0.1, 0.1, 2.0]) == 2
+    assert pick_point(EYE, D, pts, 0.1) == 1
+    assert pick_point(EYE + [1, 0, 0], D, pts, 0.1) == 2
+    assert pick_point(EYE + [0.5, 0, 0], D, pts, 0.1) is None
+    assert pick_point(EYE, D, pts, [0.1, 0.1, 2.0]) == 2
 
 
 def _point_segment_dist(p, s0, s1):
@@ -81,7 +81,7 @@ def _point_segment_dist(p, s0, s1):
 def test_randomized_against_brute_force():
     rng = np.random.default_rng(7)
     ts = np.linspace(0.0, 40.0, 40001)
-    for trial in range(20):
+    for _ in range(20):
         n = 8
         o = rng.normal(size=3) * 3
         d = rng.normal(size=3)
@@ -111,7 +111,7 @@ def test_randomized_against_brute_force():
             assert got is None or abs(dist[got] - radii[got]) < 1e-3
 
 
-# -- which bone a click means (issue 10): nearest axis among the overlapping capsules, cycling
+# -- which bone a click means: nearest axis among the overlapping capsules, cycling
 
 from ikpose.app import view as V  # noqa: E402
 from ikpose.app.picking import cycle_next, rank_capsule_hits, ray_capsule_exit  # noqa: E402
@@ -119,8 +119,8 @@ from ikpose.app.picking import cycle_next, rank_capsule_hits, ray_capsule_exit  
 
 def test_capsule_exit_is_the_far_side():
     starts, ends = np.array([[0.0, -2, 0], [0.0, 0, 1.0]]), np.array([[0.0, 2, 0], [0.0, 0, 1.0]])
-    np.testing.assert_allclose(ray_capsule_exit(O, D, starts, ends, [0.1, 0.5]), [10.1, 9.5])
-    assert ray_capsule_exit(O + [1, 0, 0], D, starts, ends, 0.1)[0] == np.inf
+    np.testing.assert_allclose(ray_capsule_exit(EYE, D, starts, ends, [0.1, 0.5]), [10.1, 9.5])
+    assert ray_capsule_exit(EYE + [1, 0, 0], D, starts, ends, 0.1)[0] == np.inf
 
 
 def test_ranking_prefers_the_axis_under_the_ray_not_the_nearest_surface():
@@ -128,8 +128,8 @@ def test_ranking_prefers_the_axis_under_the_ray_not_the_nearest_surface():
     # the ray enters the thumb first, but passes through the hand's axis
     starts = np.array([[-1.0, 0, 0], [-1.0, 0.15, 0.6]])
     ends = np.array([[1.0, 0, 0], [0.5, 0.15, 0.6]])
-    assert ray_capsule_entry(O, D, starts, ends, 0.37).argmin() == 1  # the old rule's pick
-    assert rank_capsule_hits(O, D, starts, ends, 0.37) == [0, 1]
+    assert ray_capsule_entry(EYE, D, starts, ends, 0.37).argmin() == 1  # the old rule's pick
+    assert rank_capsule_hits(EYE, D, starts, ends, 0.37) == [0, 1]
     # a fat "shin" down to the ankle, where a thin "foot" starts: a click a quarter of the way
     # along the foot is inside the shin's end ball, nearer the camera, yet picks the foot
     starts = np.array([[0.0, 5, 0], [0.0, 0.0, 0]])
@@ -143,12 +143,12 @@ def test_ranking_at_a_joint_and_behind():
     # parent ending where two children start: a click on the joint picks the parent
     starts = np.array([[-2.0, 0, 0], [0.0, 0, 0], [0.0, 0, 0]])
     ends = np.array([[0.0, 0, 0], [2.0, 0, 0], [1.0, 1.0, 0]])
-    assert rank_capsule_hits(O, D, starts, ends, 0.3)[0] == 0
+    assert rank_capsule_hits(EYE, D, starts, ends, 0.3)[0] == 0
     # a bone far behind the one the ray enters first comes after it, however central it is
     starts = np.array([[-1.0, 0.2, 3.0], [-1.0, 0.0, -3.0]])
     ends = np.array([[1.0, 0.2, 3.0], [1.0, 0.0, -3.0]])
-    assert rank_capsule_hits(O, D, starts, ends, 0.3) == [0, 1]
-    assert rank_capsule_hits(O, -D, starts, ends, 0.3) == []
+    assert rank_capsule_hits(EYE, D, starts, ends, 0.3) == [0, 1]
+    assert rank_capsule_hits(EYE, -D, starts, ends, 0.3) == []
 
 
 def test_cycle_next_wraps_round():

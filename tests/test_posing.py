@@ -1,4 +1,4 @@
-"""Posing (issue 10): limb chains, preferred angles, poles, posture in the null space, hips,
+"""Posing: limb chains, preferred angles, poles, posture in the null space, hips,
 drags that return, task files and the solve flags, on every skeleton in ../shared/mocap."""
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import MOCAP, need_mocap
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.limbs import chain_bones, limb_chain, limbs
 from ikpose.errors import IKInputError, TaskFileError
@@ -20,7 +21,6 @@ from ikpose.posing import Handle, RootMotion, Task, auto_pole, bends, drag_solve
 from ikpose.posing.preferred import bend_angle, character_frame, knee_side, seed_bends
 from ikpose.posing.taskfile import load_task, parse_task, save_task
 from ikpose.solvers import Goal, IKProblem, Posture, get_solver
-from conftest import MOCAP, need_mocap
 
 ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = ROOT / "assets" / "asf" / "ikpose_humanoid.asf"
@@ -237,7 +237,7 @@ def test_task_files_round_trip_and_bad_ones_name_the_line(tmp_path):
     back = load_task(path)
     assert back.root is RootMotion.BOTH and back.chain == 3 and back.posture == 0.5
     assert back.stiffness == {"lowerback": 6.0} and back.preferred["ltibia.rx"] == pytest.approx(0.4)
-    for a, b in zip(task.handles, back.handles):
+    for a, b in zip(task.handles, back.handles, strict=False):
         assert (a.bone, a.target, a.pinned, a.pole, a.aim) == (b.bone, b.target, b.pinned, b.pole, b.aim)
         assert a.twist == b.twist
         if a.orientation is not None:

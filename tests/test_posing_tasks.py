@@ -1,4 +1,4 @@
-"""The posing-task suite of issue 10 on every skeleton: with the app's default method (DLS)
+"""The posing-task suite on every skeleton: with the app's default method (DLS)
 and the posing aids, each task is reached and looks natural by every measure
 (:meth:`ikpose.jobs.posing_tasks.Measures.natural`); ``scripts/posing_tasks.py`` prints the
 full table for every method."""
@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
+from conftest import MOCAP, need_mocap
 from ikpose.core.limbs import limbs
 from ikpose.formats.loading import load_skeleton
 from ikpose.jobs.posing_tasks import TASKS, measure, task_for
-from conftest import MOCAP, need_mocap
 
 ROOT = Path(__file__).resolve().parents[1]
 FILES = [ROOT / "assets" / "asf" / "ikpose_humanoid.asf"] + (

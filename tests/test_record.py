@@ -130,7 +130,9 @@ def test_mp4_failure_keeps_existing_file(tmp_path, monkeypatch):
     real = sinks.Mp4Sink.command
     # An encoder option ffmpeg rejects: it exits as soon as it sees the first frame.
     monkeypatch.setattr(
-        sinks.Mp4Sink, "command", lambda self, w, h: real(self, w, h)[:-3] + ["-x264opts", "bogus=1", "-f", "mp4", str(self.tmp)]
+        sinks.Mp4Sink,
+        "command",
+        lambda self, w, h: real(self, w, h)[:-3] + ["-x264opts", "bogus=1", "-f", "mp4", str(self.tmp)],
     )
     rec = open_recorder(out, fps=10)
     t0 = time.monotonic()

@@ -48,8 +48,9 @@ def test_negative_numbers_in_exponent_form_are_numbers(command, default_asf):
 
 
 def test_a_solve_to_a_target_written_as_minus_1e1_reaches_it(default_asf):
-    rc, out, err = run("solve", default_asf, "--effector", "lhand", "--target", "-1e1", "5", "-2.5E-1", "--chain", "root",
-                       "--json")
+    rc, out, err = run(
+        "solve", default_asf, "--effector", "lhand", "--target", "-1e1", "5", "-2.5E-1", "--chain", "root", "--json"
+    )
     assert rc == 0, err
     res = json.loads(out)
     assert res["goals"][0]["target"] == [-10.0, 5.0, -0.25] and res["converged"]
@@ -76,10 +77,19 @@ def test_streamed_fk_json_is_byte_for_byte_the_one_document(monkeypatch):
     motion = load_amc(m / "cmu/16_15.amc", skel)
     fk = forward_kinematics(skel, motion.poses)
     order = list(skel.file_order)
-    expected = json_dumps({
-        "units": "file", "bones": [skel.names[b] for b in order],
-        "frames": [{"frame": int(n), "start": s.tolist(), "end": e.tolist()}
-                   for n, s, e in zip(motion.frame_numbers, fk.starts[:, order], fk.ends[:, order])]}) + "\n"
+    expected = (
+        json_dumps(
+            {
+                "units": "file",
+                "bones": [skel.names[b] for b in order],
+                "frames": [
+                    {"frame": int(n), "start": s.tolist(), "end": e.tolist()}
+                    for n, s, e in zip(motion.frame_numbers, fk.starts[:, order], fk.ends[:, order], strict=False)
+                ],
+            }
+        )
+        + "\n"
+    )
     monkeypatch.setattr(fk_cli, "CHUNK_FRAMES", 100)  # five chunks
     rc, out, err = run("fk", m / "cmu/16.asf", "--amc", m / "cmu/16_15.amc", "--all-frames", "--json")
     assert rc == 0, err
@@ -120,7 +130,11 @@ def test_absurd_units_and_positions_print_no_inf_and_no_null(tmp_path):
     assert rc == 0 and "null" not in out
     far = tmp_path / "far.asf"
     far.write_text(GOOD.replace("position 0 0 0", "position 1e308 0 0"))
-    for argv in (["info", far], ["fk", far, "--json"], ["solve", far, "--effector", "b", "--target", 1, 2, 3, "--json"]):
+    for argv in (
+        ["info", far],
+        ["fk", far, "--json"],
+        ["solve", far, "--effector", "b", "--target", 1, 2, 3, "--json"],
+    ):
         rc, out, err = run(*argv)
         assert rc == 2 and out == "" and f"{far}:" in one_line(err) and "out of range" in err
 

@@ -322,7 +322,7 @@ def test_block_path_and_line_path_agree(monkeypatch, name, edit, ok):
         lines = read()
     assert isinstance(both, tuple) == ok, both if isinstance(both, str) else name
     if ok:
-        for x, y in zip(both[:3], lines[:3]):
+        for x, y in zip(both[:3], lines[:3], strict=False):
             np.testing.assert_array_equal(x, y)
         assert both[3] == lines[3]
     else:

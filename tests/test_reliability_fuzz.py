@@ -176,7 +176,7 @@ def short_bvh(text: str, frames: int = 20) -> str:
     head, motion = text.split("MOTION", 1)
     lines = motion.lstrip("\r\n").splitlines()
     rows = [line for line in lines[2:] if line.strip()][:frames]
-    return head + "MOTION\nFrames: %d\n%s\n" % (len(rows), lines[1]) + "\n".join(rows) + "\n"
+    return head + f"MOTION\nFrames: {len(rows)}\n{lines[1]}\n" + "\n".join(rows) + "\n"
 
 
 def test_bvh_mutants_through_the_reader_and_its_fk(tmp_path):

@@ -23,7 +23,7 @@ def test_loading_a_skeleton_with_1e308_bones_is_refused_into_the_banner(st, tmp_
 
 def test_headless_memory_is_flat_during_a_long_drag(tmp_path):
     """The glfw null platform's swap does not wait for the frame; without a glFinish each frame
-    Mesa kept every frame's commands (+0.6 MB a frame). scripts/soak.py measures it at length."""
+    Mesa kept every frame's commands (+0.6 MB a frame). `scripts/bench.py soak` measures it at length."""
     need_gl()
     code = """
 import math, os

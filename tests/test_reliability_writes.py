@@ -170,8 +170,21 @@ def test_sigterm_during_a_gif_render_finishes_a_valid_file(tmp_path):
     m = need_mocap()
     out = tmp_path / "v.gif"
     env = dict(os.environ, PYTHONPATH=str(SRC))
-    cmd = [sys.executable, "-m", "ikpose", "render", m / "other/blade_trial1.asf", "--amc", m / "other/blade_trial1.amc",
-           "--fps", 50, "--size", "160x120", "--out", out]
+    cmd = [
+        sys.executable,
+        "-m",
+        "ikpose",
+        "render",
+        m / "other/blade_trial1.asf",
+        "--amc",
+        m / "other/blade_trial1.amc",
+        "--fps",
+        50,
+        "--size",
+        "160x120",
+        "--out",
+        out,
+    ]
     proc = subprocess.Popen([str(c) for c in cmd],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:

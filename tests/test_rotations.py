@@ -20,12 +20,12 @@ def test_order_composes_as_fixed_axis_product(order, angles):
     a = np.array(angles[: len(order)])
     r = euler_to_matrix(a, order)
     expected = np.eye(3)
-    for letter, t in zip(order, a):
+    for letter, t in zip(order, a, strict=False):
         expected = rotation_about("xyz".index(letter), t) @ expected
     np.testing.assert_allclose(r, expected, atol=1e-12)
     # second route: Rodrigues about the unit axes
     rod = np.eye(3)
-    for letter, t in zip(order, a):
+    for letter, t in zip(order, a, strict=False):
         rod = axis_angle_matrix(np.eye(3)["xyz".index(letter)], t) @ rod
     np.testing.assert_allclose(r, rod, atol=1e-12)
 
@@ -75,7 +75,7 @@ def test_fixed_axes_equal_moving_axes_in_reverse_order(order, angles):
     a = np.array(angles)
     fixed = euler_to_matrix(a, order)
     moving = np.eye(3)
-    for letter, t in reversed(list(zip(order, a))):
+    for letter, t in reversed(list(zip(order, a, strict=False))):
         axis_now = moving[:, "xyz".index(letter)]  # the body's current axis in world coordinates
         moving = axis_angle_matrix(axis_now, t) @ moving
     np.testing.assert_allclose(moving, fixed, atol=1e-12)

@@ -117,7 +117,9 @@ def test_orientation_goals_are_met_to_a_tenth_of_a_degree(key, default_asf):
     solver = method_solver(key)
     met = 0
     for k in range(n):
-        p = prob.with_goals([Goal("lhand", tuple(fk.ends[k, b])), Orientation("lhand", tuple(map(tuple, fk.R_world[k, b])))])
+        p = prob.with_goals(
+            [Goal("lhand", tuple(fk.ends[k, b])), Orientation("lhand", tuple(map(tuple, fk.R_world[k, b])))]
+        )
         r = solver.solve(p, skel.zero_pose())
         if r.converged:
             met += 1

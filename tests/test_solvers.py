@@ -117,7 +117,11 @@ def test_target_at_the_joint_itself(method):
     assert np.all(np.isfinite(r.pose.dofs)) and not r.converged
     assert r.reason is StopReason.UNREACHABLE, r.reason
     if method == "dls":  # restarts (default 2) may jump; without them the error never grows
-        h = get_solver(method).solve(IKProblem.build(skel, prob.goals, IKSettings(chain_length=2, restarts=0)), pose).history
+        h = (
+            get_solver(method)
+            .solve(IKProblem.build(skel, prob.goals, IKSettings(chain_length=2, restarts=0)), pose)
+            .history
+        )
         assert np.all(np.diff(h) <= 1e-12 * h[0])
 
 
@@ -144,7 +148,9 @@ def test_target_behind_a_pinned_bone(method):
 
 
 # -- limits and determinism ----------------------------------------------------------------------
-@pytest.mark.parametrize("method,jac", [("dls", "analytic"), ("jacobian", "analytic"), ("jacobian", "numeric"), ("ccd", "analytic")])
+@pytest.mark.parametrize(
+    "method,jac", [("dls", "analytic"), ("jacobian", "analytic"), ("jacobian", "numeric"), ("ccd", "analytic")]
+)
 def test_joint_limits_never_violated(method, jac):
     """Every dof a solve moves stays in its ASF range: random in-limit starts, targets near
     and beyond reach, with pins and with the root free, on two skeletons."""
@@ -156,13 +162,19 @@ def test_joint_limits_never_violated(method, jac):
         rest = skel.rest_pose()
         cases = [
             (IKProblem.build(skel, [Goal("rhand", (0, 0, 0))], IKSettings(max_iterations=40, jacobian=jac)), False),
-            (IKProblem.build(skel, [Goal("rhand", (0, 0, 0)), pin(skel, rest, "lfoot"), pin(skel, rest, "head")],
-                             IKSettings(max_iterations=40, jacobian=jac, root_rotation=True, root_translation=True)), True),
+            (
+                IKProblem.build(
+                    skel,
+                    [Goal("rhand", (0, 0, 0)), pin(skel, rest, "lfoot"), pin(skel, rest, "head")],
+                    IKSettings(max_iterations=40, jacobian=jac, root_rotation=True, root_translation=True),
+                ),
+                True,
+            ),
         ]
         starts = random_dofs(skel, n, rng)
         solver = get_solver(method)
         for prob, pins in cases:
-            for t, d in zip(targets, starts):
+            for t, d in zip(targets, starts, strict=False):
                 goal_t = [t] + ([g.target for g in prob.goals[1:]] if pins else [])
                 r = solver.solve(prob.with_targets(goal_t), Pose(np.zeros(3), d))
                 moved = prob.active
@@ -171,7 +183,9 @@ def test_joint_limits_never_violated(method, jac):
                 assert np.all(np.isfinite(r.pose.dofs)) and np.all(np.isfinite(r.pose.root_translation))
 
 
-@pytest.mark.parametrize("method,jac", [("dls", "analytic"), ("jacobian", "analytic"), ("jacobian", "numeric"), ("ccd", "analytic")])
+@pytest.mark.parametrize(
+    "method,jac", [("dls", "analytic"), ("jacobian", "analytic"), ("jacobian", "numeric"), ("ccd", "analytic")]
+)
 def test_deterministic(method, jac):
     skel = _skel(BUNDLED)
     for t in reachable_targets(skel, "rhand", 3, seed=3):
@@ -358,7 +372,9 @@ def test_pseudoinverse_with_limits_moves_from_the_t_pose():
     t = np.array([-2.937, -1.079, -1.095])  # low, in front of the right hip: the left arm crosses the body
     hist = {}
     for jac in ("analytic", "numeric"):
-        r = get_solver("jacobian").solve(IKProblem.build(skel, [Goal("lhand", tuple(t))], IKSettings(jacobian=jac)), rest)
+        r = get_solver("jacobian").solve(
+            IKProblem.build(skel, [Goal("lhand", tuple(t))], IKSettings(jacobian=jac)), rest
+        )
         assert r.converged and r.iterations <= 20, (jac, r.history)
         assert r.history[1] < 0.95 * r.history[0]  # the first iteration already helps
         hist[jac] = np.array(r.history)
@@ -388,8 +404,11 @@ def test_target_beyond_a_pin_on_another_branch_is_unreachable_even_with_root_tra
     fk = forward_kinematics(skel, rest)
     foot = fk.ends[skel.index("lfoot")]
     for method in ("dls", "jacobian", "ccd"):
-        prob = IKProblem.build(skel, [Goal("lhand", tuple(foot + np.array([0.0, 80.0, 0.0]))), pin(skel, rest, "lfoot")],
-                               IKSettings(root_translation=True, root_rotation=True, max_iterations=60))
+        prob = IKProblem.build(
+            skel,
+            [Goal("lhand", tuple(foot + np.array([0.0, 80.0, 0.0]))), pin(skel, rest, "lfoot")],
+            IKSettings(root_translation=True, root_rotation=True, max_iterations=60),
+        )
         r = get_solver(method).solve(prob, rest)
         assert r.reason is StopReason.UNREACHABLE, (method, r.reason)
 

@@ -20,77 +20,117 @@ rendering, video, jobs, the app and the CLI (see docs/ARCHITECTURE.md).
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
 
-_EXPORTS = {
+if TYPE_CHECKING:  # what editors and checkers see; at run time each name loads on first use (below)
+    # isort: off
     # files
-    "load_skeleton": "ikpose.formats.loading",
-    "load_motion": "ikpose.formats.loading",
-    "save_motion": "ikpose.formats.loading",
-    "Motion": "ikpose.formats.amc",
+    from ikpose.formats.loading import (
+        load_skeleton as load_skeleton,
+        load_motion as load_motion,
+        save_motion as save_motion,
+    )
+    from ikpose.formats.amc import (
+        Motion as Motion,
+    )
     # the model
-    "Skeleton": "ikpose.core.skeleton",
-    "Pose": "ikpose.core.skeleton",
-    "forward_kinematics": "ikpose.core.fk",
+    from ikpose.core.skeleton import (
+        Skeleton as Skeleton,
+        Pose as Pose,
+    )
+    from ikpose.core.fk import (
+        forward_kinematics as forward_kinematics,
+    )
     # mirroring
-    "mirror_map": "ikpose.core.mirror",
-    "mirror_pose": "ikpose.core.mirror",
-    "mirror_point": "ikpose.core.mirror",
-    "mirror_rotation": "ikpose.core.mirror",
-    "mirror_bone": "ikpose.core.mirror",
-    "sagittal_plane": "ikpose.core.mirror",
-    "MirrorMap": "ikpose.core.mirror",
-    "MirroredPose": "ikpose.core.mirror",
+    from ikpose.core.mirror import (
+        mirror_map as mirror_map,
+        mirror_pose as mirror_pose,
+        mirror_point as mirror_point,
+        mirror_rotation as mirror_rotation,
+        mirror_bone as mirror_bone,
+        sagittal_plane as sagittal_plane,
+        MirrorMap as MirrorMap,
+        MirroredPose as MirroredPose,
+    )
     # solving
-    "Goal": "ikpose.solvers.problem",
-    "IKProblem": "ikpose.solvers.problem",
-    "IKSettings": "ikpose.solvers.problem",
-    "pin": "ikpose.solvers.problem",
-    "PIN_WEIGHT": "ikpose.solvers.problem",
-    "SolveResult": "ikpose.solvers.result",
-    "StopReason": "ikpose.solvers.result",
-    "get_solver": "ikpose.solvers",
-    "solver_names": "ikpose.solvers",
-    "solve_batch": "ikpose.solvers",
-    "get_method": "ikpose.solvers.methods",
-    "methods": "ikpose.solvers.methods",
-    "method_keys": "ikpose.solvers.methods",
+    from ikpose.solvers.problem import (
+        Goal as Goal,
+        IKProblem as IKProblem,
+        IKSettings as IKSettings,
+        pin as pin,
+        PIN_WEIGHT as PIN_WEIGHT,
+    )
+    from ikpose.solvers.result import (
+        SolveResult as SolveResult,
+        StopReason as StopReason,
+    )
+    from ikpose.solvers import (
+        get_solver as get_solver,
+        solver_names as solver_names,
+        solve_batch as solve_batch,
+    )
+    from ikpose.solvers.methods import (
+        get_method as get_method,
+        methods as methods,
+        method_keys as method_keys,
+    )
     # goal terms
-    "GoalTerm": "ikpose.solvers.goals",
-    "Position": "ikpose.solvers.goals",
-    "Orientation": "ikpose.solvers.goals",
-    "Aim": "ikpose.solvers.goals",
-    "Pole": "ikpose.solvers.goals",
-    "Posture": "ikpose.solvers.goals",
-    "hold_orientation": "ikpose.solvers.goals",
+    from ikpose.solvers.goals import (
+        GoalTerm as GoalTerm,
+        Position as Position,
+        Orientation as Orientation,
+        Aim as Aim,
+        Pole as Pole,
+        Posture as Posture,
+        hold_orientation as hold_orientation,
+    )
     # posing: handles, tasks and the aids
-    "Handle": "ikpose.posing",
-    "Task": "ikpose.posing",
-    "RootMotion": "ikpose.posing",
-    "solve_task": "ikpose.posing",
-    "drag_solve": "ikpose.posing",
-    "pin_handle": "ikpose.posing",
-    "place_poles": "ikpose.posing",
-    "auto_pole": "ikpose.posing",
-    "default_preferred_pose": "ikpose.posing",
-    "default_stiffness": "ikpose.posing",
-    "load_task": "ikpose.posing.taskfile",
-    "save_task": "ikpose.posing.taskfile",
+    from ikpose.posing import (
+        Handle as Handle,
+        Task as Task,
+        RootMotion as RootMotion,
+        solve_task as solve_task,
+        drag_solve as drag_solve,
+        pin_handle as pin_handle,
+        place_poles as place_poles,
+        auto_pole as auto_pole,
+        default_preferred_pose as default_preferred_pose,
+        default_stiffness as default_stiffness,
+    )
+    from ikpose.posing.taskfile import (
+        load_task as load_task,
+        save_task as save_task,
+    )
     # errors
-    "IkposeError": "ikpose.errors",
-    "ParseError": "ikpose.errors",
-    "AsfError": "ikpose.errors",
-    "AmcError": "ikpose.errors",
-    "BvhError": "ikpose.errors",
-    "WriteError": "ikpose.errors",
-    "SkeletonError": "ikpose.errors",
-    "MirrorError": "ikpose.errors",
-    "IKInputError": "ikpose.errors",
-    "TaskFileError": "ikpose.errors",
-    "RecordError": "ikpose.errors",
-    "UsageError": "ikpose.errors",
-}
+    from ikpose.errors import (
+        IkposeError as IkposeError,
+        ParseError as ParseError,
+        AsfError as AsfError,
+        AmcError as AmcError,
+        BvhError as BvhError,
+        WriteError as WriteError,
+        SkeletonError as SkeletonError,
+        MirrorError as MirrorError,
+        IKInputError as IKInputError,
+        TaskFileError as TaskFileError,
+        RecordError as RecordError,
+        UsageError as UsageError,
+    )
+    # isort: on
+
+def _lazy_names() -> dict[str, str]:
+    """``{public name: module}`` read from the ``TYPE_CHECKING`` imports above (the one list)."""
+    import ast
+
+    with open(__file__, encoding="utf-8") as f:
+        tree = ast.parse(f.read())
+    block = next(n for n in tree.body if isinstance(n, ast.If) and getattr(n.test, "id", "") == "TYPE_CHECKING")
+    return {a.name: n.module for n in block.body if isinstance(n, ast.ImportFrom) for a in n.names}
+
+
+_EXPORTS = _lazy_names()
 
 __all__ = sorted(_EXPORTS)
 

@@ -67,15 +67,53 @@ from ikpose.solvers import IKSettings
 from ikpose.solvers.methods import get_method, methods
 
 __all__ = [  # the re-exported commands and queries, besides the ones defined here
-    "apply_task", "assume_preferred_angle", "begin_turn", "has_bend", "hold_orientation", "load_handles", "mirror", "mirror_drag",
-    "pole_guides", "rotate_bone", "save_handles", "set_aids", "set_pole", "set_posture", "set_preferred_angle", "set_root_motion", "set_stiffness",
-    "set_symmetric", "set_twist", "stiffness_of", "turn_handle", "pole_under",
-    "RESOLVE_LABEL", "set_settings",
-    "add_run", "bone_pixels", "compare_restart", "compare_start", "compare_stop", "export_bvh", "frame_all",
+    "apply_task",
+    "assume_preferred_angle",
+    "begin_turn",
+    "has_bend",
+    "hold_orientation",
+    "load_handles",
+    "mirror",
+    "mirror_drag",
+    "pole_guides",
+    "rotate_bone",
+    "save_handles",
+    "set_aids",
+    "set_pole",
+    "set_posture",
+    "set_preferred_angle",
+    "set_root_motion",
+    "set_stiffness",
+    "set_symmetric",
+    "set_twist",
+    "stiffness_of",
+    "turn_handle",
+    "pole_under",
+    "RESOLVE_LABEL",
+    "set_settings",
+    "add_run",
+    "bone_pixels",
+    "compare_restart",
+    "compare_start",
+    "compare_stop",
+    "export_bvh",
+    "frame_all",
     "load_amc_file",
-    "load_skeleton_file", "pick", "rect_at", "remove_run", "run_colour", "run_label", "save_pose", "set_overlay", "set_run_aids",
+    "load_skeleton_file",
+    "pick",
+    "rect_at",
+    "remove_run",
+    "run_colour",
+    "run_label",
+    "save_pose",
+    "set_overlay",
+    "set_run_aids",
     "set_run_method",
-    "set_view", "show_motion_frame", "sync_compare", "toggle_compare", "view_rects",
+    "set_view",
+    "show_motion_frame",
+    "sync_compare",
+    "toggle_compare",
+    "view_rects",
 ]
 
 # ---------------------------------------------------------------------------------------------
@@ -128,7 +166,9 @@ def select(state: AppState, bone: str | None) -> None:
         return
     dropped = [g.bone for g in state.goals if not g.pinned and (g.pole is not None or g.twist or g.orientation)]
     if dropped:  # a free handle goes with the selection: say so when it held more than a target
-        state.status = f"the handle on {dropped[0]} (its pole, twist or orientation) was let go; pin a bone (P) to keep it"
+        state.status = (
+            f"the handle on {dropped[0]} (its pole, twist or orientation) was let go; pin a bone (P) to keep it"
+        )
     state.goals = [g for g in state.goals if g.pinned]
     state.effector = bone
     state.solve_pending = False

@@ -97,7 +97,7 @@ def set_run_method(state: AppState, index: int, key: str) -> None:
 
 def set_run_aids(state: AppState, index: int, on: bool) -> None:
     """Run ``index`` solves with the posing aids (on) or as the bare method (off); the race
-    restarts. The same method with and without the aids side by side is the assignment's
+    restarts. The same method with and without the aids side by side is the solver comparison's
     honest comparison."""
     c = state.compare
     if not 0 <= index < len(c.runs) or c.runs[index].aids == bool(on):

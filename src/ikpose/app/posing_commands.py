@@ -120,7 +120,7 @@ def set_root_motion(state: AppState, motion: RootMotion | str) -> None:
 
 def set_aids(state: AppState, on: bool) -> None:
     """The posing aids on (preferred angles, automatic poles, the posture pull) or off (the
-    bare method, as in the assignment's comparison)."""
+    bare method, as in the solver comparison)."""
     if bool(on) == state.aids:
         return
     push_resolve(state)

@@ -31,8 +31,8 @@ keeps running.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -157,7 +157,9 @@ class RecordingController:
         self._s = _Session(path, float(fps), bool(include_panels), rec, FixedStepClock(fps), driver=driver)
         return True
 
-    def start_solve(self, path, driver: SolveDriver, fps: float = 30.0, size=None, include_panels: bool = False) -> bool:
+    def start_solve(
+        self, path, driver: SolveDriver, fps: float = 30.0, size=None, include_panels: bool = False
+    ) -> bool:
         """"Solve and record": start recording and drive ``driver`` one frame per recorded
         frame (:meth:`begin_frame` returns the poses to show); the recording stops by
         itself after the driver's last hold frame."""

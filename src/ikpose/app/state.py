@@ -108,8 +108,10 @@ class AppState:
     stats: SolveStats = field(default_factory=SolveStats)
     solve_pending: bool = False  # goals changed since the last finished solve
     solver_state: object = None  # SolveState carried between incremental steps
-    solve_start: Pose | None = None  # the pose the goals' solve started from (a drag's first pose): "solve and record" plays from it
-    resolve_before: object = None  # Snapshot before a solver / settings change, kept as an undo step if the re-solve moves the pose
+    solve_start: Pose | None = None
+    resolve_before: object = (
+        None  # Snapshot before a solver / settings change, kept as an undo step if the re-solve moves the pose
+    )
     compare: CompareState = field(default_factory=CompareState)
     aids: bool = True  # the posing aids (preferred angles, automatic poles, posture); off: the bare method
     posture: float = 1.0  # weight of the pull toward the pose at the drag's start (0: off)

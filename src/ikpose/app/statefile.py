@@ -122,13 +122,19 @@ def _goal(state: AppState, h) -> dict:
         p, depth = state.camera.project(np.asarray(pole, float)[None], w, hh)
         if depth[0] > 0:
             pixel = [_plain(float(p[0, 0] + x)), _plain(float(p[0, 1] + y))]
-    return {"bone": h.bone, "kind": _kind(h),
-            "target": None if h.target is None else [float(v) for v in h.target],
-            "pinned": bool(h.pinned), "weight": float(h.effective_weight),
-            "chain": h.chain if h.chain is not None else state.chain_spec,
-            "pole": None if pole is None else [float(v) for v in pole], "pole_auto": h.pole is None and pole is not None,
-            "pole_pixel": pixel, "twist": float(h.twist),
-            "orientation": None if h.orientation is None else [list(map(float, r)) for r in h.orientation]}
+    return {
+        "bone": h.bone,
+        "kind": _kind(h),
+        "target": None if h.target is None else [float(v) for v in h.target],
+        "pinned": bool(h.pinned),
+        "weight": float(h.effective_weight),
+        "chain": h.chain if h.chain is not None else state.chain_spec,
+        "pole": None if pole is None else [float(v) for v in pole],
+        "pole_auto": h.pole is None and pole is not None,
+        "pole_pixel": pixel,
+        "twist": float(h.twist),
+        "orientation": None if h.orientation is None else [list(map(float, r)) for r in h.orientation],
+    }
 
 
 def write_atomic(path, data: dict) -> None:

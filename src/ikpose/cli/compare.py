@@ -84,9 +84,18 @@ def run(args: argparse.Namespace) -> int:
     effectors = [b for group in args.effector for b in group]
     for e in effectors:
         skel.index(e)
-    config = CompareConfig(posing=not args.no_posing, effectors=effectors, targets=args.targets, seed=args.seed, methods=methods,
-                           max_iterations=args.max_iterations, drag_steps=args.drag_steps, blender=blender,
-                           dcc_targets=args.dcc_targets, dcc_note=note)
+    config = CompareConfig(
+        posing=not args.no_posing,
+        effectors=effectors,
+        targets=args.targets,
+        seed=args.seed,
+        methods=methods,
+        max_iterations=args.max_iterations,
+        drag_steps=args.drag_steps,
+        blender=blender,
+        dcc_targets=args.dcc_targets,
+        dcc_note=note,
+    )
     bar = None
 
     def progress(done, total, what):

@@ -54,17 +54,25 @@ def run(args: argparse.Namespace) -> int:
         frame = _frame_template(len(names))
         sep = ""
         for nums, starts, ends in chunks:
-            for n, s, e in zip(nums.tolist(), starts.reshape(len(nums), -1).tolist(), ends.reshape(len(nums), -1).tolist()):
+            for n, s, e in zip(
+                nums.tolist(),
+                starts.reshape(len(nums), -1).tolist(),
+                ends.reshape(len(nums), -1).tolist(),
+                strict=False,
+            ):
                 out.write(sep + frame % (n, *s, *e))
                 sep = ","
         out.write("]}\n")
         return 0
     width = max(len(n) for n in names)
     for nums, starts, ends in chunks:
-        for n, s, e in zip(nums, starts, ends):
+        for n, s, e in zip(nums, starts, ends, strict=False):
             lines = [f"frame {n}  ({args.units} units)"]
-            lines += [f"  {name:<{width}}  start {np.array2string(a, precision=5, suppress_small=True)}"
-                      f"  end {np.array2string(b, precision=5, suppress_small=True)}" for name, a, b in zip(names, s, e)]
+            lines += [
+                f"  {name:<{width}}  start {np.array2string(a, precision=5, suppress_small=True)}"
+                f"  end {np.array2string(b, precision=5, suppress_small=True)}"
+                for name, a, b in zip(names, s, e, strict=False)
+            ]
             out.write("\n".join(lines) + "\n")
     return 0
 

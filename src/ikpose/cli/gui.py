@@ -37,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", metavar="FILE", default=None,
                         help="start with the handles of a task file (the Posing panel's Save; ikpose solve --task)")
     parser.add_argument("--bare", action="store_true",
-                        help="start with the posing aids off (the bare methods, as in the assignment)")
+                        help="start with the posing aids off (the bare methods, as in the solver comparison)")
     parser.add_argument("--screenshot", metavar="PNG", default=None, help="save the last frame as PNG (with --frames)")
 
 

@@ -68,7 +68,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"units: mass {units['mass']:g}, length {units['length']:g}, angle {units['angle']}"
               f"  (1 raw unit = {skel.metres_per_unit:.6g} m by the CMU rule)")
     ends = np.ptp(forward_kinematics(skel, skel.rest_pose()).ends, axis=0)
-    print(f"{skel.n_bones} bones, {skel.n_dofs} dofs; rest-pose extent x {ends[0]:.4g}, y {ends[1]:.4g}, z {ends[2]:.4g}")
+    print(
+        f"{skel.n_bones} bones, {skel.n_dofs} dofs; rest-pose extent x {ends[0]:.4g}, y {ends[1]:.4g}, z {ends[2]:.4g}"
+    )
     print(f"root order: {' '.join(skel.root_order)}")
     # depth-first listing without recursion
     stack = [(0, 0)]

@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
           f"{result.time_ms:.2f} ms{' (bare: no posing aids)' if args.bare else ''}")
     print(f"error {result.error:.6g} (tolerance {problem.tolerance:.3g}); {first.bone} at "
           + " ".join(f"{v:.6g}" for v in eff))
-    for i, (g, e) in enumerate(zip(problem.terms, result.errors)):
+    for i, (g, e) in enumerate(zip(problem.terms, result.errors, strict=False)):
         name = skel.names[skel.index(g.bone) if isinstance(g.bone, str) else int(g.bone)]
         if i == 0 and name == first.bone and isinstance(g, Goal):
             continue

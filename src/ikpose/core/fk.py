@@ -77,7 +77,7 @@ def forward_kinematics(skel: Skeleton, pose: Pose) -> FKResult:
     S = np.empty((n, nb, 3))
     E = np.empty((n, nb, 3))
     cuts = list(range(0, n, CHUNK)) + [n]
-    jobs = [(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
+    jobs = [(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=False)]
     if n >= 4 * _THREADS and _THREADS > 1:  # the kernel releases the GIL: one slice per core
         step = -(-n // _THREADS)
         jobs = [(a, min(n, a + step)) for a in range(0, n, step)]

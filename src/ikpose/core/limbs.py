@@ -184,7 +184,7 @@ def _effector_and_mid(skel: Skeleton, path: list[int]) -> tuple[int, int]:
     rots = [_rotation_count(skel, b) for b in path]
     moving = [i for i in range(n) if rots[i] > 0]
     mid_i = -1
-    for a, b in zip(moving, moving[1:]):
+    for a, b in zip(moving, moving[1:], strict=False):
         if rots[a] == 3 and 0 < rots[b] < 3:
             mid_i = b
             break

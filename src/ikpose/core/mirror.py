@@ -107,13 +107,14 @@ def mirror_map(skel: Skeleton) -> MirrorMap:
     with _LOCK:
         found = _CACHE.get(skel)
     if found is None:
-        found = _build(skel)
+        found = build_mirror_map(skel)
         with _LOCK:
             _CACHE[skel] = found
     return found
 
 
-def _build(skel: Skeleton) -> MirrorMap:
+def build_mirror_map(skel: Skeleton) -> MirrorMap:
+    """Build ``skel``'s :class:`MirrorMap` afresh (what :func:`mirror_map` caches)."""
     lay = skel.layout
     dofless = lay.start[1:] == lay.start[:-1]
     rest = G.rest_geometry(np.asarray(skel.parents, dtype=np.int64), skel.directions, skel.lengths, dofless)
@@ -176,7 +177,7 @@ def mirror_bone(mmap: MirrorMap, bone: int | str) -> int | str:
 def _root_rotation(mmap: MirrorMap, dofs: np.ndarray) -> np.ndarray:
     """The root's world rotation ``(..., 3, 3)`` for dofs ``(..., n_dofs)``."""
     r = np.broadcast_to(np.eye(3), dofs.shape[:-1] + (3, 3)).copy()
-    for axis, d in zip(mmap.root_slot_axes, mmap.root_slot_dofs):
+    for axis, d in zip(mmap.root_slot_axes, mmap.root_slot_dofs, strict=False):
         if d >= 0:
             r = axis_angle_matrix(axis, dofs[..., d]) @ r
     return r

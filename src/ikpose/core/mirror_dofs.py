@@ -99,7 +99,7 @@ def within_limits(skel: Skeleton, groups: tuple[np.ndarray, np.ndarray], out: np
     equivalent inside the limits, where there is one (whole turns; the other Euler branch for
     three distinct axes), as the general decomposition chooses them."""
     lim = skel.limits
-    for idx, branches in zip(groups, (True, False)):
+    for idx, branches in zip(groups, (True, False), strict=False):
         if idx.size:
             t = out[..., idx]
             out[..., idx] = pick_equivalent(t, t, lim[idx, 0], lim[idx, 1], branches=branches)

@@ -38,7 +38,7 @@ class DofKind(IntEnum):
     L = 6  # stretch of the bone's length
 
     @classmethod
-    def from_token(cls, token: str) -> "DofKind":
+    def from_token(cls, token: str) -> DofKind:
         return cls["L" if token.lower() == "l" else token.upper()]
 
     @property
@@ -65,10 +65,10 @@ class Pose:
     root_translation: np.ndarray
     dofs: np.ndarray
 
-    def copy(self) -> "Pose":
+    def copy(self) -> Pose:
         return Pose(np.array(self.root_translation, dtype=float), np.array(self.dofs, dtype=float))
 
-    def __getitem__(self, index) -> "Pose":
+    def __getitem__(self, index) -> Pose:
         """One frame / problem of a batched pose."""
         return Pose(np.asarray(self.root_translation)[index], np.asarray(self.dofs)[index])
 
@@ -213,7 +213,7 @@ class Skeleton:
 
     def dof_names(self) -> list[str]:
         """``"bone.rx"``-style names, in :attr:`Pose.dofs` order."""
-        return [f"{self.names[b]}.{DofKind(k).token}" for b, k in zip(self.layout.bone, self.layout.kind)]
+        return [f"{self.names[b]}.{DofKind(k).token}" for b, k in zip(self.layout.bone, self.layout.kind, strict=False)]
 
     @cached_property
     def packed(self) -> tuple[np.ndarray, np.ndarray]:
@@ -303,7 +303,7 @@ class Skeleton:
             start, stop = start[keep], stop[keep]
         if len(start) == 0:
             return np.zeros(0, dtype=np.int64)
-        return np.concatenate([np.arange(a, b) for a, b in zip(start, stop)]).astype(np.int64)
+        return np.concatenate([np.arange(a, b) for a, b in zip(start, stop, strict=False)]).astype(np.int64)
 
     # -- poses --------------------------------------------------------------------------
     def zero_pose(self) -> Pose:

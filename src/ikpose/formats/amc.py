@@ -126,7 +126,7 @@ def pose_from_json(skel: Skeleton, obj: dict) -> Pose:
     pose = skel.rest_pose()
     rt = np.asarray(pose.root_translation, dtype=float).copy()
     dofs = np.asarray(pose.dofs, dtype=float).copy()
-    for (is_t, k), v in zip(skel.root_columns(), obj.get("root", [])):
+    for (is_t, k), v in zip(skel.root_columns(), obj.get("root", []), strict=False):
         if is_t:
             rt[k] = float(v)
         else:
@@ -150,7 +150,7 @@ def format_amc(skel: Skeleton, poses: Pose, *, frame_numbers=None, comment: str 
     if comment:
         out.extend(f"# {line}" for line in comment.splitlines())
     out += [":FULLY-SPECIFIED", ":DEGREES"]
-    for number, r, d in zip(frame_numbers, rt, dofs):
+    for number, r, d in zip(frame_numbers, rt, dofs, strict=False):
         root, bones = pose_values(skel, Pose(r, d))
         out.append(str(int(number)))
         out.append("root " + " ".join(_num(v) for v in root))

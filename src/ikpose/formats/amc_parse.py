@@ -102,7 +102,7 @@ class _Template:
     """The lines of one frame (bone names in order, values per line) as token positions:
     a frame is ``1 + sum(1 + count)`` tokens, number first."""
 
-    def __init__(self, names: tuple[str, ...], counts: tuple[int, ...], reader: "AmcReader"):
+    def __init__(self, names: tuple[str, ...], counts: tuple[int, ...], reader: AmcReader):
         self.key = (names, counts)
         self.n_tokens = 1 + sum(1 + c for c in counts)
         self.names = np.array(names, dtype=object)
@@ -111,7 +111,7 @@ class _Template:
         root_src, root_cols, dof_src, dof_cols, scale = [], [], [], [], []
         pos = 1
         skel = reader.skel
-        for name, count in zip(names, counts):
+        for name, count in zip(names, counts, strict=False):
             name_pos.append(pos)
             first = len(value_pos)
             value_pos.extend(range(pos + 1, pos + 1 + count))
@@ -301,7 +301,9 @@ class AmcReader:
         self._close_frame()
         if self.rows.hint == 0 and self.stop_after is None and not self.first_only:
             per_frame = len(block) / k
-            self.rows.hint = self.rows.n + k + int(1.02 * max(0, self.size_hint - self.consumed - len(block)) / per_frame) + 16
+            self.rows.hint = (
+                self.rows.n + k + int(1.02 * max(0, self.size_hint - self.consumed - len(block)) / per_frame) + 16
+            )
         r = self.rows.add(k)
         self.rows.root[r: r + k, t.root_cols] = raw[:, t.root_src]
         self.rows.dofs[r: r + k, t.dof_cols] = raw[:, t.dof_src] * t.scale
@@ -375,7 +377,9 @@ class AmcReader:
 
     def _bone(self, ln: int, name: str, values: list[str]) -> None:
         if name in self.frame_names:
-            raise AmcError(self.path, ln, f"bone {name[:40]!r} given twice in the frame that starts on line {self.frame_line}")
+            raise AmcError(
+                self.path, ln, f"bone {name[:40]!r} given twice in the frame that starts on line {self.frame_line}"
+            )
         nums = self._values(ln, name, values)
         self.frame_names.append(name)
         self.frame_counts.append(len(values))
@@ -384,7 +388,7 @@ class AmcReader:
             if len(nums) != len(self.root_cols):
                 raise AmcError(self.path, ln, f"root has {len(self.root_cols)} values "
                                               f"({' '.join(self.skel.root_order)}), got {len(nums)}")
-            for v, (is_t, k) in zip(nums, self.root_cols):
+            for v, (is_t, k) in zip(nums, self.root_cols, strict=False):
                 if is_t:
                     self.rows.root[r, k] = v
                 else:
@@ -419,7 +423,7 @@ class AmcReader:
                 if v.lower().lstrip("+-") in ("inf", "infinity", "nan"):
                     raise AmcError(self.path, ln, f"bone {name[:40]!r}: non-finite value {v!r}") from None
                 parse_float(v, self.path, ln, AmcError, f"bone {name[:40]!r}")
-            raise AssertionError("unreachable: parse_float raises for the bad token")  # pragma: no cover
+            raise AssertionError("unreachable: parse_float raises for the bad token") from None  # pragma: no cover
         for v in nums:
             if not math.isfinite(v):
                 raise AmcError(self.path, ln, f"bone {name[:40]!r}: non-finite value")

@@ -166,7 +166,7 @@ class _AsfParser:
 
     # -- top level -------------------------------------------------------------
     def parse(self) -> AsfSkeleton:
-        if not any(_tokens(l) for l in self.lines):
+        if not any(_tokens(line) for line in self.lines):
             raise self.err(None, "empty file: no ASF content")
         i = 0
         n = len(self.lines)
@@ -494,6 +494,10 @@ class _AsfParser:
         by_name = {b.name: b for b in self.bones}
         for b in self.bones:
             if b.name not in reach:
-                why = "not in the hierarchy" if b.name not in parent and b.name not in children else "not connected to root"
+                why = (
+                    "not in the hierarchy"
+                    if b.name not in parent and b.name not in children
+                    else "not connected to root"
+                )
                 self.warn(by_name[b.name].line, f"bone {b.name!r} is {why}; it is ignored")
         return parent, {k: tuple(v) for k, v in children.items()}

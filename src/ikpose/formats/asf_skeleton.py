@@ -52,7 +52,7 @@ def compile_skeleton(asf: AsfSkeleton) -> Skeleton:
         lengths[i] = b.length
         C[i] = axis_values_matrix([to_rad(a) for a in b.axis], b.axis_order)
         dof_tokens.append(b.dofs)
-        for tok, (lo_, hi_) in zip(b.dofs, b.limits):
+        for tok, (lo_, hi_) in zip(b.dofs, b.limits, strict=False):
             if tok.startswith("r"):
                 limits.append((to_rad(lo_) if math.isfinite(lo_) else lo_, to_rad(hi_) if math.isfinite(hi_) else hi_))
             else:
@@ -71,7 +71,14 @@ def compile_skeleton(asf: AsfSkeleton) -> Skeleton:
     rest = Pose(np.array(asf.root.position, dtype=float), rest_dofs)
     index = {nm: i for i, nm in enumerate(names)}
     file_order = (0,) + tuple(index[b.name] for b in asf.bones if b.name in index)
-    arrays = [np.asarray(parents, dtype=np.int64), directions, lengths, C, C_inv, np.asarray(limits, dtype=float).reshape(-1, 2)]
+    arrays = [
+        np.asarray(parents, dtype=np.int64),
+        directions,
+        lengths,
+        C,
+        C_inv,
+        np.asarray(limits, dtype=float).reshape(-1, 2),
+    ]
     for a in arrays:
         a.setflags(write=False)
     parents_a, directions, lengths, C, C_inv, limits_a = arrays

@@ -131,7 +131,7 @@ def _convert(skel: Skeleton, poses: Pose | None, frame_time: float, scale: float
                     t = parent_len[..., None] * skel.directions[p]
                 else:
                     t = np.tile(rest_offset, (n_frames, 1))
-                for d, k in zip(range(sl.start, sl.stop), kinds):
+                for d, k in zip(range(sl.start, sl.stop), kinds, strict=False):
                     if k in (DofKind.TX, DofKind.TY, DofKind.TZ):
                         t = t + dofs[:, d, None] * skel.C[b][:, k.axis]
             channels += list(_POSITION)
@@ -139,7 +139,9 @@ def _convert(skel: Skeleton, poses: Pose | None, frame_time: float, scale: float
         if has_rot:
             axes = _rotation_axes(skel, b)
             if b == 0 or np.allclose(skel.C[b], eye, rtol=0.0, atol=1e-12):
-                by_axis = {k.axis: dofs[:, d] for d, k in zip(range(sl.start, sl.stop), kinds) if k.is_rotation}
+                by_axis = {
+                    k.axis: dofs[:, d] for d, k in zip(range(sl.start, sl.stop), kinds, strict=False) if k.is_rotation
+                }
                 angles = np.stack([by_axis.get(a, np.zeros(n_frames)) for a in axes], axis=1)
             else:
                 angles = _unwrap(matrix_to_euler(_local_rotations(skel, b, dofs), tuple(axes)), axes)

@@ -119,7 +119,9 @@ def _parse_hierarchy(tk: _Tokens, path: str) -> list[_Pending]:
             tok, line = tk.next("'{'")
             if tok != "{":
                 j = joints[-1]
-                raise BvhError(path, line, f"expected '{{' after {'End Site' if j.is_end else j.name!r}, found {tok[:40]!r}")
+                raise BvhError(
+                    path, line, f"expected '{{' after {'End Site' if j.is_end else j.name!r}, found {tok[:40]!r}"
+                )
             open_expected = False
             continue
 
@@ -341,7 +343,9 @@ def read_bvh(path: str | os.PathLike) -> Bvh:
     if len(data) > MAX_BVH_BYTES:
         raise BvhError(path, 1, f"file is larger than the {MAX_BVH_BYTES // (1024 * 1024)} MB limit")
     if b"\x00" in data:
-        raise BvhError(path, data.count(b"\n", 0, data.index(b"\x00")) + 1, "NUL byte: this is a binary file, not BVH text")
+        raise BvhError(
+            path, data.count(b"\n", 0, data.index(b"\x00")) + 1, "NUL byte: this is a binary file, not BVH text"
+        )
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:

@@ -172,7 +172,7 @@ def bvh_poses(skel: Skeleton, bvh: Bvh) -> Pose:
             continue
         b = src.joint_bone[i]
         sl = skel.dof_slice(b)
-        slot = {tok: d for d, tok in zip(range(sl.start, sl.stop), skel.dof_tokens[b])}
+        slot = {tok: d for d, tok in zip(range(sl.start, sl.stop), skel.dof_tokens[b], strict=False)}
         c0 = bvh.channel_start[i]
         for k, ch in enumerate(j.channels):
             col = data[:, c0 + k]

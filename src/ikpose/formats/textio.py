@@ -13,8 +13,8 @@ import re
 import stat
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from ikpose.errors import ParseError, UsageError, WriteError
 
@@ -135,7 +135,9 @@ class _Feed:
                 bad = _first_control_char(piece)
                 if bad is not None:
                     line = lines_before + piece.count("\n", 0, bad) + 1
-                    raise self.error(self.p, line, f"binary data (control byte 0x{ord(piece[bad]):02x}); not a text file")
+                    raise self.error(
+                        self.p, line, f"binary data (control byte 0x{ord(piece[bad]):02x}); not a text file"
+                    )
                 lines_before += piece.count("\n")
                 self.non_ascii = self.non_ascii or not piece.isascii()
                 if piece and consumer.feed(piece):

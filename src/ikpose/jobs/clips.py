@@ -33,8 +33,8 @@ import math
 import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -96,10 +96,6 @@ class RenderStats:
     camera: object = None
     viewports: list = field(default_factory=list)
     plan: object = None
-
-    @property
-    def render_fps(self) -> float:
-        return self.frames / self.seconds if self.seconds > 0 else float("inf")
 
 
 def _record_frames(out, fps, size, n_frames, frame_at: Callable[[int], np.ndarray], *, preset: str,

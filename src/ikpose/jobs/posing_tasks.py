@@ -12,9 +12,9 @@ limbs it needs):
 
 Measures (:class:`Measures`): reached; the smallest knee/elbow flexion among the limbs that
 moved (degrees into the bending side: negative is backward; at a hyperextension bound it
-counts as that bound's angle, backward); the trunk's total rotation and the head's movement; the root's turn; the pinned feet's
-slip and tilt; and the drag loop (target moved out in steps and back, each step solved from
-the last): the largest dof difference between the pose before and after.
+counts as that bound's angle, backward); the trunk's total rotation and the head's movement;
+the root's turn; the pinned feet's slip and tilt; and the drag loop (target moved out in
+steps and back, each step solved from the last): the largest dof difference between the pose before and after.
 """
 
 from __future__ import annotations
@@ -173,7 +173,9 @@ def min_flex(skel: Skeleton, before: Pose, after: Pose) -> float:
     return out
 
 
-def measure(skel: Skeleton, name: str, method: str = "dls", *, aids: bool = True, loop_steps: int = 12) -> Measures | None:
+def measure(
+    skel: Skeleton, name: str, method: str = "dls", *, aids: bool = True, loop_steps: int = 12
+) -> Measures | None:
     """Run task ``name`` on ``skel`` with ``method`` and measure it (None: not applicable)."""
     made = task_for(skel, name)
     if made is None:

@@ -36,7 +36,9 @@ class Progress:
             bar = "#" * fill + "-" * (self.width - fill)
             el = now - self.t0
             rate = done / el if el > 0 else 0.0
-            self.stream.write(f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {done}/{self.total} {self.unit}  {rate:5.1f}/s")
+            self.stream.write(
+                f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {done}/{self.total} {self.unit}  {rate:5.1f}/s"
+            )
             self.stream.flush()
         else:
             q = int(frac * 4)

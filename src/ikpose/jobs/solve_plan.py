@@ -12,8 +12,8 @@ frame everything the clip shows.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -163,7 +163,7 @@ class SolveDriver:
         method that has stopped keeps its last frame (the same object)."""
         if not self.current:
             out = []
-            for m, problem, start in zip(self.methods, self.problems, self._starts):
+            for m, problem, start in zip(self.methods, self.problems, self._starts, strict=False):
                 q = problem.state(start)
                 d = float(problem.distances(q).max()) if problem.n_goals else 0.0
                 reason = "converged" if d <= problem.tolerance else "running"
@@ -171,7 +171,7 @@ class SolveDriver:
             self.current = out
         elif self.solving:
             out = []
-            for i, (m, problem, solver) in enumerate(zip(self.methods, self.problems, self._solvers)):
+            for i, (m, problem, solver) in enumerate(zip(self.methods, self.problems, self._solvers, strict=False)):
                 prev = self.current[i]
                 if prev.done:
                     out.append(prev)
@@ -222,14 +222,14 @@ def plan_solve(skel: Skeleton, start: Pose, effector: str | None, target, method
     tracks = [SolveTrack(m, [], [], [], [], None) for m in driver.methods]
     last: list = [None] * len(tracks)
     while driver.solving and (max_frames is None or driver.frames < max_frames):
-        for i, (t, f) in enumerate(zip(tracks, driver.advance())):
+        for i, (t, f) in enumerate(zip(tracks, driver.advance(), strict=False)):
             if f is not last[i]:  # a new frame of a method still moving
                 last[i] = f
                 t.poses.append(f.pose)
                 t.iterations.append(f.iterations)
                 t.errors.append(f.error)
                 t.reasons.append(f.reason)
-    for t, r, ms in zip(tracks, driver.results, driver.step_ms):
+    for t, r, ms in zip(tracks, driver.results, driver.step_ms, strict=False):
         t.final, t.step_ms = r, ms
     solve_frames = max(len(t.poses) for t in tracks)
     return SolvePlan(skel, effector, np.asarray(target, float).reshape(3), tracks, driver.problem, k,

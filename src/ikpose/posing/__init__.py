@@ -18,5 +18,24 @@ from ikpose.posing.poles import auto_pole
 from ikpose.posing.preferred import assume_preferred, bend_for, bends, default_preferred_pose, preferred_from_pose
 from ikpose.posing.stiffness import default_stiffness
 
-__all__ = ["Built", "Handle", "RootMotion", "Task", "assume_preferred", "auto_pole", "preferred_from_pose", "bend_for", "bends", "build_task", "drag_solve", "is_foot", "pin_handle",
-           "default_preferred_pose", "default_stiffness", "place_poles", "preferred_pose", "solve_task", "task_settings"]
+__all__ = [
+    "Built",
+    "Handle",
+    "RootMotion",
+    "Task",
+    "assume_preferred",
+    "auto_pole",
+    "preferred_from_pose",
+    "bend_for",
+    "bends",
+    "build_task",
+    "drag_solve",
+    "is_foot",
+    "pin_handle",
+    "default_preferred_pose",
+    "default_stiffness",
+    "place_poles",
+    "preferred_pose",
+    "solve_task",
+    "task_settings",
+]

@@ -1,7 +1,7 @@
 """A :class:`~ikpose.posing.handles.Task` turned into a solve: goal terms, settings and the
 start pose, with the posing aids or without them.
 
-The **posing aids** (on by default; the bare methods of the assignment are what is left
+The **posing aids** (on by default; the bare methods are what is left
 with ``aids=False``):
 
 - *preferred angles*: a straight or backward-bent knee or elbow that has to fold starts at
@@ -92,7 +92,7 @@ def no_hyperextension(skel: Skeleton) -> tuple:
     out = []
     for bd in bends(skel):
         if bd.one_sided:
-            for d, v in zip(bd.dofs, bd.preferred):
+            for d, v in zip(bd.dofs, bd.preferred, strict=False):
                 if v > 0:
                     out.append((int(d), 0.0, float(skel.limits[d, 1])))
                 elif v < 0:
@@ -265,7 +265,7 @@ def _pole_sides(skel: Skeleton, pose: Pose, pole_bends: dict) -> dict:
 REFOLD = np.radians(45.0)
 
 
-def _bent_backward(skel: Skeleton, pose: Pose, built: "Built") -> list:
+def _bent_backward(skel: Skeleton, pose: Pose, built: Built) -> list:
     """The limbs without a one-sided range (no limits to keep them from it) that the solve
     left bent to the wrong side of their pole (or preferred bend)."""
     fk = forward_kinematics(skel, pose)
@@ -284,7 +284,7 @@ def _bent_backward(skel: Skeleton, pose: Pose, built: "Built") -> list:
     return out
 
 
-def _swivelled(skel: Skeleton, built: "Built") -> "Built":
+def _swivelled(skel: Skeleton, built: Built) -> Built:
     """``built`` starting with every bent limb swung round to point at its pole
     (:func:`~ikpose.posing.poles.swivel_to`): a pole moved across a bent knee turns the
     leg about its hip-to-ankle line, which the solve's pole term alone only nudges."""

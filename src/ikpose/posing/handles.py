@@ -39,7 +39,7 @@ class RootMotion(str, Enum):
         return self in (RootMotion.ROTATE, RootMotion.BOTH)
 
     @classmethod
-    def of(cls, translation: bool, rotation: bool) -> "RootMotion":
+    def of(cls, translation: bool, rotation: bool) -> RootMotion:
         return {(False, False): cls.NONE, (True, False): cls.TRANSLATE, (False, True): cls.ROTATE,
                 (True, True): cls.BOTH}[(bool(translation), bool(rotation))]
 
@@ -96,10 +96,10 @@ class Handle:
     def effective_weight(self) -> float:
         return float(self.weight) if self.weight is not None else (PIN_WEIGHT if self.pinned else 1.0)
 
-    def moved(self, target) -> "Handle":
+    def moved(self, target) -> Handle:
         return replace(self, target=None if target is None else tuple(np.asarray(target, float).tolist()))
 
-    def turned(self, rotation) -> "Handle":
+    def turned(self, rotation) -> Handle:
         return replace(self, orientation=None if rotation is None else np.asarray(rotation, float).tolist())
 
 
@@ -138,10 +138,10 @@ class Task:
     def handle(self, bone: str) -> Handle | None:
         return next((h for h in self.handles if h.bone == bone), None)
 
-    def with_handle(self, handle: Handle) -> "Task":
+    def with_handle(self, handle: Handle) -> Task:
         """This task with ``handle`` added, or replacing the one on its bone."""
         rest = [h for h in self.handles if h.bone != handle.bone]
         return replace(self, handles=tuple(rest) + (handle,))
 
-    def without(self, bone: str) -> "Task":
+    def without(self, bone: str) -> Task:
         return replace(self, handles=tuple(h for h in self.handles if h.bone != bone))

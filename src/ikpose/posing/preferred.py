@@ -63,8 +63,8 @@ def character_frame(skel: Skeleton) -> tuple[np.ndarray, np.ndarray] | None:
     Up runs along the spine. Forward is a weighted vote of what the rest pose shows: the
     feet's horizontal direction where they point within 45 degrees of level (weight 2x how
     level), knees bent in the rest pose (the knee's side, 1 each) and elbows (the elbow's
-    side, backward, 0.5 each), and the character's left (from the limbs' sides) crossed with up (0.75: files are sometimes
-    mirrored, so names alone do not decide)."""
+    side, backward, 0.5 each), and the character's left (from the limbs' sides) crossed with up
+    (0.75: files are sometimes mirrored, so names alone do not decide)."""
     fk = forward_kinematics(skel, skel.rest_pose())
     found = limbs(skel)
     up = np.array([0.0, 1.0, 0.0])
@@ -152,7 +152,11 @@ def bend_to(skel: Skeleton, pose: Pose, dofs, upper: int, lower: int, side: np.n
         p.dofs[dofs] += step
     fk = forward_kinematics(skel, p)
     got = knee_side(fk, Bend(None, upper, lower, tuple(dofs), (), False))
-    if got is None or float(got @ side) <= 0.0 or abs(bend_angle(fk, Bend(None, upper, lower, (), (), False)) - angle) > 0.5 * angle:
+    if (
+        got is None
+        or float(got @ side) <= 0.0
+        or abs(bend_angle(fk, Bend(None, upper, lower, (), (), False)) - angle) > 0.5 * angle
+    ):
         return None
     return p.dofs[dofs]
 

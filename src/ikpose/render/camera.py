@@ -56,11 +56,11 @@ class OrbitCamera:
         self.pitch = float(np.clip(self.pitch, -PITCH_LIMIT, PITCH_LIMIT))
 
     # --- copying ---------------------------------------------------------------
-    def copy(self) -> "OrbitCamera":
+    def copy(self) -> OrbitCamera:
         """Independent copy (the target array is not shared)."""
         return _copy.deepcopy(self)
 
-    def __copy__(self) -> "OrbitCamera":
+    def __copy__(self) -> OrbitCamera:
         return self.copy()
 
     # --- basis -----------------------------------------------------------------

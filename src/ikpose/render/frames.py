@@ -9,8 +9,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -111,7 +111,7 @@ class FrameRenderer:
         if n > 1:
             fbo.clear(0.05, 0.05, 0.06, 1.0, depth=1.0)
         r = self._grid if self._grid is not None else self.renderer
-        for p, vp in zip(panels, vps):
+        for p, vp in zip(panels, vps, strict=False):
             draw_skeleton(r, camera, p.skel, p.positions(), vp, effector=p.effector, chain=p.chain,
                           pinned=p.pinned, targets=p.targets, grid_y=grid_y, framebuffer=fbo,
                           show_axes=(p is panels[0]), style=self.style)
@@ -166,7 +166,7 @@ class FrameRenderer:
 
         for _ in range(3):  # shrink until the widest line of every panel fits its panel
             f = 1.0
-            for p, (x, y, w, h) in zip(panels, vps):
+            for p, (_x, _y, w, _h) in zip(panels, vps, strict=False):
                 if p.title or p.lines:
                     widest = max(m.shape[1] for m, _, _ in masks_at(p, s_title, s_line))
                     f = min(f, (w - 3 * pad - 6) / max(widest, 1))
@@ -174,7 +174,7 @@ class FrameRenderer:
                 break
             s_title, s_line = max(9, int(s_title * f)), max(9, int(s_line * f))
         self._font_cache[key] = (s_title, s_line)
-        for p, (x, y, w, h) in zip(panels, vps):
+        for p, (x, y, w, h) in zip(panels, vps, strict=False):
             if not p.title and not p.lines:
                 continue
             top = H - (y + h)

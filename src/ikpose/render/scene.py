@@ -14,8 +14,8 @@ bone at the root position (only its joint sphere shows).
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Sequence
 
 import numpy as np
 

@@ -48,15 +48,47 @@ for _cls in (CCDSolver, JacobianSolver, DLSSolver, SDLSSolver, FABRIKSolver, Two
     register(_cls)
 
 
-def solve(skel, goals, pose=None, *, solver: str = "dls", settings: IKSettings | None = None, **overrides) -> SolveResult:
+def solve(
+    skel, goals, pose=None, *, solver: str = "dls", settings: IKSettings | None = None, **overrides
+) -> SolveResult:
     """One-shot convenience: build the problem and solve it from ``pose`` (default rest)."""
     problem = make_problem(skel, goals, settings, **overrides)
     return method_solver(solver).solve(problem, skel.rest_pose() if pose is None else pose)
 
 
 __all__ = [
-    "PIN_WEIGHT", "Aim", "BatchResult", "CCDSolver", "DLSSolver", "FABRIKSolver", "Goal", "GoalTerm", "IKInputError",
-    "IKProblem", "IKSettings", "JacobianKind", "JacobianSolver", "Orientation", "Pole", "Position", "Posture",
-    "SDLSSolver", "SOLVERS", "Solver", "SolveResult", "SolveState", "StopReason", "TwoBoneSolver", "get_solver", "hold_orientation",
-    "make_problem", "method_solver", "numeric_jacobian", "pin", "register", "solve", "solve_batch", "solver_names",
+    "PIN_WEIGHT",
+    "Aim",
+    "BatchResult",
+    "CCDSolver",
+    "DLSSolver",
+    "FABRIKSolver",
+    "Goal",
+    "GoalTerm",
+    "IKInputError",
+    "IKProblem",
+    "IKSettings",
+    "JacobianKind",
+    "JacobianSolver",
+    "Orientation",
+    "Pole",
+    "Position",
+    "Posture",
+    "SDLSSolver",
+    "SOLVERS",
+    "Solver",
+    "SolveResult",
+    "SolveState",
+    "StopReason",
+    "TwoBoneSolver",
+    "get_solver",
+    "hold_orientation",
+    "make_problem",
+    "method_solver",
+    "numeric_jacobian",
+    "pin",
+    "register",
+    "solve",
+    "solve_batch",
+    "solver_names",
 ]

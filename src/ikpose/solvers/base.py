@@ -55,7 +55,9 @@ class Solver:
         """Iterate until a stop rule fires (never raises for non-convergence)."""
         return self._run(problem, pose, problem.settings.max_iterations, state)
 
-    def step(self, problem: IKProblem, pose: Pose, *, iterations: int = 1, state: SolveState | None = None) -> SolveResult:
+    def step(
+        self, problem: IKProblem, pose: Pose, *, iterations: int = 1, state: SolveState | None = None
+    ) -> SolveResult:
         """At most ``iterations`` iterations (the GUI's incremental mode). ``reason`` is
         ``RUNNING`` while no stop rule has fired."""
         if not isinstance(iterations, (int, np.integer)) or iterations < 1:

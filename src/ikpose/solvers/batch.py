@@ -99,7 +99,7 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     else:  # the kernel releases the GIL: one slice per core
         cuts = np.linspace(0, B, n_threads + 1).astype(int)
         with ThreadPoolExecutor(n_threads) as pool:
-            list(pool.map(lambda ab: part(*ab), zip(cuts[:-1], cuts[1:])))
+            list(pool.map(lambda ab: part(*ab), zip(cuts[:-1], cuts[1:], strict=False)))
     d = errs[:, problem.position_terms]
     err = d.max(axis=1) if g else np.zeros(B)
     nd = problem.skeleton.n_dofs

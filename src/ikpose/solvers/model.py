@@ -73,17 +73,52 @@ class ChainModel:
         nodes = self.fab
         nbone = len(nodes[0])
         self.ib, self.fb = bundle.pack(
-            {"nb": nb, "n_dofs": skel.n_dofs, "k": len(self.order), "n": len(self.unknowns), "T": len(term_rows),
-             "npairs": len(pairs), "nccd": len(self.ccd_order), "nnodes": nbone},
-            {"sk_i": sk_i, "order": self.order, "anc": anc, "unk": self.unknowns, "unk_bone": self.unk_bone,
-             "unk_kind": self.unk_kind, "t_i": t_i, "t_row": rows, "t_hard": np.asarray(hard, bool),
-             "t_pin": np.asarray(pinned, bool), "top": np.asarray(top, np.int64), "pairs": pairs,
-             "ccd_order": self.ccd_order, "node_bone": nodes[0], "node_term": nodes[1], "node_parent": nodes[2],
-             "node_order": nodes[3], "ori_node": nodes[5], "ori_pos": nodes[6]},
-            {"sk_f": sk_f, "uscale": self.uscale, "lo": self.lower, "hi": self.upper, "t_w": self.t_w,
-             "t_tol": np.asarray(tol, float), "p_w": np.asarray(posture_w, float), "p_ref": np.asarray(posture_ref, float),
-             "reach": np.asarray(reach, float), "inner": np.asarray(inner, float), "pair_len": np.asarray(pair_len, float),
-             "node_w": nodes[4]})
+            {
+                "nb": nb,
+                "n_dofs": skel.n_dofs,
+                "k": len(self.order),
+                "n": len(self.unknowns),
+                "T": len(term_rows),
+                "npairs": len(pairs),
+                "nccd": len(self.ccd_order),
+                "nnodes": nbone,
+            },
+            {
+                "sk_i": sk_i,
+                "order": self.order,
+                "anc": anc,
+                "unk": self.unknowns,
+                "unk_bone": self.unk_bone,
+                "unk_kind": self.unk_kind,
+                "t_i": t_i,
+                "t_row": rows,
+                "t_hard": np.asarray(hard, bool),
+                "t_pin": np.asarray(pinned, bool),
+                "top": np.asarray(top, np.int64),
+                "pairs": pairs,
+                "ccd_order": self.ccd_order,
+                "node_bone": nodes[0],
+                "node_term": nodes[1],
+                "node_parent": nodes[2],
+                "node_order": nodes[3],
+                "ori_node": nodes[5],
+                "ori_pos": nodes[6],
+            },
+            {
+                "sk_f": sk_f,
+                "uscale": self.uscale,
+                "lo": self.lower,
+                "hi": self.upper,
+                "t_w": self.t_w,
+                "t_tol": np.asarray(tol, float),
+                "p_w": np.asarray(posture_w, float),
+                "p_ref": np.asarray(posture_ref, float),
+                "reach": np.asarray(reach, float),
+                "inner": np.asarray(inner, float),
+                "pair_len": np.asarray(pair_len, float),
+                "node_w": nodes[4],
+            },
+        )
 
     # -- plans ----------------------------------------------------------------------------
     def _ccd_order(self) -> np.ndarray:
@@ -104,7 +139,7 @@ class ChainModel:
         """FABRIK's points: pivots (starts of bones with a moving rotation) and the position
         goals' effector points, as a tree (parent, depth order, subtree weight)."""
         skel = self.skel
-        pivots = {int(b) for b, k in zip(self.unk_bone, self.unk_kind) if k == U_ROT}
+        pivots = {int(b) for b, k in zip(self.unk_bone, self.unk_kind, strict=False) if k == U_ROT}
         node_bone, node_term, node_parent = [], [], []
         index: dict[int, int] = {}
 
@@ -141,7 +176,9 @@ class ChainModel:
                 continue
             b = int(self.t_i[t, 1])
             first = next((int(a) for a in skel.chain(b) if int(a) in pivots), -1)
-            pos = next((u for u in range(self.n_terms) if int(self.t_i[u, 0]) == POSITION and int(self.t_i[u, 1]) == b), -1)
+            pos = next(
+                (u for u in range(self.n_terms) if int(self.t_i[u, 0]) == POSITION and int(self.t_i[u, 1]) == b), -1
+            )
             if first >= 0:
                 ori_node[t] = pivot_node(first)
                 ori_pos[t] = pos
@@ -227,7 +264,7 @@ class ChainModel:
         fb[start:start + n] = np.asarray(q, dtype=float)[self.unknowns] / self.uscale
         return fb
 
-    def with_terms(self, terms: tuple, t_f: np.ndarray) -> "ChainModel":
+    def with_terms(self, terms: tuple, t_f: np.ndarray) -> ChainModel:
         """A view of this model with other term data (the same compilation)."""
         view = copy.copy(self)
         view.terms = terms

@@ -92,7 +92,7 @@ class IKSettings:
     priority: bool = False
     bounds: tuple = ()
 
-    def validated(self) -> "IKSettings":
+    def validated(self) -> IKSettings:
         """Check every value; IKInputError naming the bad one."""
 
         def bad(msg):
@@ -140,7 +140,9 @@ def _resolve_locked(skel: Skeleton, locked) -> np.ndarray:
             try:
                 b = skel.index(item)
             except IkposeError:
-                raise IKInputError(f"locked: {item!r} is neither a dof name (bone.rx) nor a bone of the skeleton") from None
+                raise IKInputError(
+                    f"locked: {item!r} is neither a dof name (bone.rx) nor a bone of the skeleton"
+                ) from None
             sl = skel.dof_slice(b)
             out.extend(range(sl.start, sl.stop))
         else:
@@ -233,7 +235,7 @@ class IKProblem:
     _cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def build(cls, skel: Skeleton, goals, settings: IKSettings | None = None) -> "IKProblem":
+    def build(cls, skel: Skeleton, goals, settings: IKSettings | None = None) -> IKProblem:
         settings = (settings or IKSettings()).validated()
         goals = tuple(goals)
         if not goals:
@@ -271,7 +273,7 @@ class IKProblem:
             seen[key] = t
         # the unknowns: every term's chain, minus the locked dofs
         chosen: set[int] = set()
-        for g, bones in zip(terms, term_bones):
+        for g, bones in zip(terms, term_bones, strict=False):
             for b in g.moving_bones(skel, bones, settings.chain_length):
                 sl = skel.dof_slice(int(b))
                 chosen.update(range(sl.start, sl.stop))
@@ -289,7 +291,7 @@ class IKProblem:
         dof_bone = skel.layout.bone
         moving = set(int(x) for x in dof_bone[active])
         reach, top, inner = [], [], []
-        for t, (g, bones) in enumerate(zip(terms, term_bones)):
+        for t, (g, bones) in enumerate(zip(terms, term_bones, strict=False)):
             chain = [int(x) for x in skel.chain(bones[0])]
             movers = [x for x in chain if x in moving]
             if not movers and not rt and not g.pinned:
@@ -330,7 +332,7 @@ class IKProblem:
         tol = settings.tolerance if settings.tolerance is not None else 1e-4 * height
         t_tol = [settings.angle_tolerance if g.angular else tol for g in terms]
         rows = []
-        for g, bones in zip(terms, term_bones):
+        for g, bones in zip(terms, term_bones, strict=False):
             ti, tf = g.pack(skel, bones, height)
             rows.append((ti, tf, float(g.weight)))
         tscale = 0.5 * height
@@ -404,13 +406,13 @@ class IKProblem:
         """``(n_unknowns,)`` bool: which unknowns are rotations."""
         return self.model.unk_kind == L.U_ROT
 
-    def with_targets(self, targets) -> "IKProblem":
+    def with_targets(self, targets) -> IKProblem:
         """The same compiled problem with new target points ``(k, 3)``, one per term that
         has one (position targets, aim and pole points), in goal order: every frame of a drag."""
         idx = [t for t, g in enumerate(self.terms) if g.target_point() is not None]
         tt = np.array(targets, dtype=float).reshape(len(idx), 3)
         names = [self.skeleton.names[int(self.model.t_i[t, 1])] for t in idx]
-        for p, name in zip(tt, names):
+        for p, name in zip(tt, names, strict=False):
             check_point(p, self.height, f"target of {name}")
         terms = list(self.terms)
         t_f = self.model.t_f.copy()
@@ -419,21 +421,21 @@ class IKProblem:
             t_f[t, 0:3] = tt[k]
         return self._with_terms(tuple(terms), t_f)
 
-    def with_goals(self, goals) -> "IKProblem":
+    def with_goals(self, goals) -> IKProblem:
         """The same compiled problem with new goal data (targets, rotations, points) for the
         same kinds of goals on the same bones, in the same order."""
         goals = tuple(goals)
         new = [g for g in goals if not isinstance(g, Posture)]
-        if len(new) != len(self.terms) or any(type(a) is not type(b) for a, b in zip(new, self.terms)):
+        if len(new) != len(self.terms) or any(type(a) is not type(b) for a, b in zip(new, self.terms, strict=False)):
             raise IKInputError("with_goals: the goals must be the same kinds, in the same order")
         t_f = self.model.t_f.copy()
-        for t, (g, bones) in enumerate(zip(new, self.model.term_bones)):
+        for t, (g, bones) in enumerate(zip(new, self.model.term_bones, strict=False)):
             if g.target_point() is not None:
                 check_point(g.target_point(), self.height, f"target of {self.skeleton.names[bones[0]]}")
             t_f[t] = g.pack(self.skeleton, bones, self.height)[1]
         return self._with_terms(tuple(new), t_f)
 
-    def _with_terms(self, terms: tuple, t_f: np.ndarray) -> "IKProblem":
+    def _with_terms(self, terms: tuple, t_f: np.ndarray) -> IKProblem:
         pos = self.position_terms
         targets = t_f[pos, 0:3].copy()
         model = self.model.with_terms(terms, t_f)

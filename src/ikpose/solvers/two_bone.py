@@ -114,7 +114,7 @@ def _error(problem: IKProblem, errs: np.ndarray) -> float:
     """The largest hard term's error in units of the position tolerance (as the kernels do)."""
     scale = problem.tolerance / problem.settings.angle_tolerance
     out = 0.0
-    for g, e in zip(problem.terms, errs):
+    for g, e in zip(problem.terms, errs, strict=False):
         if g.hard:
             out = max(out, float(e) * (scale if g.angular else 1.0))
     return out if math.isfinite(out) else math.inf

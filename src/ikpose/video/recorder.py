@@ -20,7 +20,7 @@ Formats (picked from the path by :meth:`Format.for_path`):
     H.264 (libx264, ``yuv420p``, BT.709) through the bundled ffmpeg, fed raw
     ``rgb24`` on stdin.  Default ``preset="superfast"``, ``crf=23``: on the
     2-core reference machine ``veryfast`` managed only 52-68 fps at 1280x720,
-    ``superfast`` 90-105 fps (``scripts/bench_record.py``); pass
+    ``superfast`` 90-105 fps (``scripts/bench.py record``); pass
     ``preset="veryfast"`` for smaller files when speed does not matter
     (``ikpose render``).  yuv420p needs even dimensions: an odd width or height
     is **padded** by one pixel on the right / bottom, repeating the last
@@ -91,8 +91,8 @@ import os
 import queue
 import threading
 import weakref
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -164,7 +164,7 @@ class Format(enum.Enum):
     PNG_SEQUENCE = "/"
 
     @classmethod
-    def for_path(cls, path: str | os.PathLike[str]) -> "Format":
+    def for_path(cls, path: str | os.PathLike[str]) -> Format:
         text = os.fspath(path)
         p = Path(text)
         if text.endswith(("/", os.sep)) or p.is_dir():
@@ -184,7 +184,7 @@ class Format(enum.Enum):
 # ------------------------------------------------------------------------ recorder
 
 _STOP = object()
-_open_recorders: "weakref.WeakSet[Recorder]" = weakref.WeakSet()
+_open_recorders: weakref.WeakSet[Recorder] = weakref.WeakSet()
 
 
 @atexit.register
@@ -273,7 +273,9 @@ class Recorder:
         if self._closing:
             raise RecordError(f"recording to {str(self.path)!r} is closed")
         if not isinstance(frame, np.ndarray):
-            raise RecordError(f"recording to {str(self.path)!r}: a frame must be a numpy array, got {type(frame).__name__}")
+            raise RecordError(
+                f"recording to {str(self.path)!r}: a frame must be a numpy array, got {type(frame).__name__}"
+            )
         if frame.dtype != np.uint8:
             raise RecordError(f"recording to {str(self.path)!r}: frames must be uint8, got {frame.dtype}")
         if frame.ndim != 3 or frame.shape[2] != 3 or frame.shape[0] < 1 or frame.shape[1] < 1:
@@ -337,7 +339,7 @@ class Recorder:
                 if not self._thread.is_alive():  # pragma: no cover
                     return
 
-    def __enter__(self) -> "Recorder":
+    def __enter__(self) -> Recorder:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:

@@ -215,7 +215,11 @@ class App:
         io = imgui.get_io()
         mp = io.mouse_pos
         w, h, _, _ = self.sizes()
-        pos = (float(mp.x), float(mp.y)) if (math.isfinite(mp.x) and -1e6 < mp.x < 1e6 and 0 <= mp.x < w and 0 <= mp.y < h) else None
+        pos = (
+            (float(mp.x), float(mp.y))
+            if (math.isfinite(mp.x) and -1e6 < mp.x < 1e6 and 0 <= mp.x < w and 0 <= mp.y < h)
+            else None
+        )
         md = io.mouse_delta
         delta = (float(md.x), float(md.y)) if math.isfinite(md.x) and abs(md.x) < 1e6 else (0.0, 0.0)
         keys, self._presses = tuple(self._presses), []
@@ -367,7 +371,7 @@ class App:
                                         ghost=i > 0, bone_color=C.run_colour(st, i), grid=(i == 0), show_axes=(i == 0),
                                         framebuffer=fbo)
             else:
-                for i, (run, r) in enumerate(zip(c.runs, rects)):
+                for i, (run, r) in enumerate(zip(c.runs, rects, strict=False)):
                     fk = forward_kinematics(skel, run.pose)
                     # a bare run uses no automatic poles: its view shows none (placed ones it uses)
                     shown = C.pole_guides(st, fk, placed_only=not run.aids)

@@ -87,7 +87,7 @@ class UiState:
         self.paths_for = state.skeleton_path
 
     @classmethod
-    def for_state(cls, state: AppState, rec: RecordingController) -> "UiState":
+    def for_state(cls, state: AppState, rec: RecordingController) -> UiState:
         return cls(rec=rec, asf_path=state.skeleton_path, amc_path=state.motion_path or "",
                    amc_frame=int(state.frame or 1), save_path=default_save_path(state), rec_path=default_record_path(),
                    task_path=default_task_path(state), paths_for=state.skeleton_path)

@@ -97,7 +97,7 @@ def build_armature(spec):
     for b in spec["bones"]:
         pb = ob.pose.bones[b["name"]]
         pb.rotation_mode = "QUATERNION"
-        for axis, lock, lim in zip("xyz", b["locks"], b["limits"]):
+        for axis, lock, lim in zip("xyz", b["locks"], b["limits"], strict=False):
             setattr(pb, f"lock_ik_{axis}", bool(lock))
             if lim is not None and not lock:
                 setattr(pb, f"use_ik_limit_{axis}", True)
@@ -144,7 +144,7 @@ def fit_pole_angle(ob, c, chain):
     def cost(a):
         c.pole_angle = a
         got = _chain_points(ob, chain)
-        return max((g - w).length for g, w in zip(got, want))
+        return max((g - w).length for g, w in zip(got, want, strict=False))
 
     steps = 72
     scan = [(cost(-math.pi + 2 * math.pi * k / steps), -math.pi + 2 * math.pi * k / steps) for k in range(steps)]

@@ -55,7 +55,7 @@ def compare_with_ikpose(skel: Skeleton, poses: Pose, bvh: Bvh, points: list[tupl
         raise BlenderError(f"Blender read {heads.shape[0]} frames of {path}, ikpose has {starts.shape[0]}")
     col = {n: i for i, n in enumerate(names)}
     ours, theirs = [], []
-    for j, (bone, at_end) in zip(bvh.joints, points):
+    for j, (bone, at_end) in zip(bvh.joints, points, strict=False):
         if not j.is_end_site:
             if j.name not in col:
                 raise BlenderError(f"Blender has no bone {j.name!r} after importing {path}")

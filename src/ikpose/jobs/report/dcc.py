@@ -19,8 +19,8 @@ posing aids) belong in :data:`MEASURES` too.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -180,7 +180,7 @@ def measure(solves: list[Solve], tolerance: float) -> dict:
     worst_o = int(np.argmax(off)) if len(off) else 0
     out["success"] = ok.tolist()
     stuck: dict = {}
-    for miss, hits in zip(~ok, out["at_limit"]):
+    for miss, hits in zip(~ok, out["at_limit"], strict=False):
         for name, lim, start in hits if miss else ():
             n, _, _ = stuck.get((name, lim), (0, lim, start))
             stuck[(name, lim)] = (n + 1, lim, start)
@@ -258,7 +258,7 @@ def run_dcc(skel: Skeleton, methods: list[str], *, targets: int, seed: int, max_
     for p in problems:
         for key, solves in raw[p.key].items():
             results[p.key][key] = measure([Solve(skel, p, start_local, start.dofs, t, pt, w, ms)
-                                           for t, (pt, w, ms) in zip(tgt[p.key], solves)], tolerance)
+                                           for t, (pt, w, ms) in zip(tgt[p.key], solves, strict=False)], tolerance)
     return {
         "blender_version": bl.get("blender_version"), "blender_seconds": bl.get("_seconds"),
         "tolerance": tolerance, "targets": int(targets), "start_pose": "rest",

@@ -14,8 +14,8 @@ the root's own dofs locked (the body does not tip over), start pose = rest pose:
   iterations and milliseconds to converge (median, p95), error after each iteration;
 * **rotation distribution**: mean |angle change| per joint from the effector up, over the
   converged solves (CCD is known to over-rotate the joints nearest the effector);
-* **drag along a path**: consecutive targets on a smooth closed path (FK of a joint-space loop), each solve warm-started from the
-  previous result: frame-to-frame dof change (jitter), mean and max;
+* **drag along a path**: consecutive targets on a smooth closed path (FK of a joint-space loop),
+  each solve warm-started from the previous result: frame-to-frame dof change (jitter), mean and max;
 * **near singular**: the rest pose of a limb is fully stretched; targets just beyond and
   just inside the reach along the limb: iterations, final error, largest single-iteration
   joint jump;
@@ -27,8 +27,8 @@ the root's own dofs locked (the body does not tip over), start pose = rest pose:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -199,10 +199,18 @@ def run_comparison(skel: Skeleton, config: CompareConfig, *, progress=None) -> d
     height = None
     out: dict = {
         "skeleton": {"name": skel.name, "path": str(skel.path), "bones": skel.n_bones, "dofs": skel.n_dofs},
-        "config": {"effectors": effectors, "targets": int(config.targets), "seed": int(config.seed),
-                   "methods": [s.key for s in specs], "labels": {**{s.key: s.short for s in specs}, **{k: get_method(k).short for k in not_run}},
-                   "max_iterations": int(config.max_iterations), "drag_steps": int(config.drag_steps),
-                   "start_pose": "rest", "chain": "effector up to the root, root dofs locked", "not_run": not_run},
+        "config": {
+            "effectors": effectors,
+            "targets": int(config.targets),
+            "seed": int(config.seed),
+            "methods": [s.key for s in specs],
+            "labels": {**{s.key: s.short for s in specs}, **{k: get_method(k).short for k in not_run}},
+            "max_iterations": int(config.max_iterations),
+            "drag_steps": int(config.drag_steps),
+            "start_pose": "rest",
+            "chain": "effector up to the root, root dofs locked",
+            "not_run": not_run,
+        },
         "effectors": {},
     }
     total = len(effectors) * len(specs) + (1 + 3 * len(specs) if config.blender else 0)
@@ -259,15 +267,23 @@ def run_comparison(skel: Skeleton, config: CompareConfig, *, progress=None) -> d
     out["height"] = height
     from ikpose.jobs.report.several import run_several
 
-    several = run_several(skel, [s.key for s in specs] + list(not_run), targets=min(int(config.targets), 30), seed=config.seed,
-                          max_iterations=config.max_iterations)
+    several = run_several(
+        skel,
+        [s.key for s in specs] + list(not_run),
+        targets=min(int(config.targets), 30),
+        seed=config.seed,
+        max_iterations=config.max_iterations,
+    )
     if several is not None:
         out["several"] = several
     if config.posing:
         from ikpose.jobs.report.posing import run_posing
 
-        out["posing"] = run_posing(skel, [s.key for s in specs] + list(not_run), progress=(lambda what: progress(done, total, what))
-                                   if progress else None)
+        out["posing"] = run_posing(
+            skel,
+            [s.key for s in specs] + list(not_run),
+            progress=(lambda what: progress(done, total, what)) if progress else None,
+        )
     if config.blender:
         from ikpose.jobs.report.dcc import run_dcc
 
@@ -314,8 +330,12 @@ def _singular(skel, e, spec, solver, config) -> dict:
     d = end - pivot
     dist = float(np.linalg.norm(d))
     d = d / dist if dist > 0 else np.array([0.0, -1.0, 0.0])
-    out = {"rest_distance_over_reach": dist / reach if reach > 0 else None,
-           "chain": [skel.names[int(b)] for b in skel.chain(e) if int(b) in set(int(skel.layout.bone[d]) for d in p0.active)]}
+    out = {
+        "rest_distance_over_reach": dist / reach if reach > 0 else None,
+        "chain": [
+            skel.names[int(b)] for b in skel.chain(e) if int(b) in set(int(skel.layout.bone[d]) for d in p0.active)
+        ],
+    }
     for name, frac in (("beyond", 1.05), ("inside", 0.9)):
         t = pivot + frac * (reach if name == "beyond" else dist) * d
         problem = p0.with_targets(t[None])
@@ -338,9 +358,16 @@ def _singular(skel, e, spec, solver, config) -> dict:
             q_prev = q
             if res.done:
                 break
-        out[name] = {"target_distance": frac, "relative_to": "reach" if name == "beyond" else "rest distance", "iterations": int(res.state.total_iterations),
-                     "converged": bool(res.converged), "reason": res.reason.value, "final_error": float(res.error),
-                     "max_jump_deg": float(max(jumps)) if jumps else 0.0, "history": [float(h) for h in res.history]}
+        out[name] = {
+            "target_distance": frac,
+            "relative_to": "reach" if name == "beyond" else "rest distance",
+            "iterations": int(res.state.total_iterations),
+            "converged": bool(res.converged),
+            "reason": res.reason.value,
+            "final_error": float(res.error),
+            "max_jump_deg": float(max(jumps)) if jumps else 0.0,
+            "history": [float(h) for h in res.history],
+        }
         if jumps:
             k = int(np.argmax(jumps))
             out[name]["max_jump"] = dict(where[k], iteration=k + 1)

@@ -18,8 +18,18 @@ def _mpl():
         import matplotlib.pyplot as plt
     except ImportError as exc:  # pragma: no cover
         raise IkposeError("ikpose compare needs matplotlib (pip install matplotlib)") from exc
-    plt.rcParams.update({"figure.constrained_layout.use": True, "font.size": 9, "axes.spines.top": False, "axes.spines.right": False,
-                         "axes.grid": True, "grid.alpha": 0.3, "legend.frameon": False, "figure.dpi": 100})
+    plt.rcParams.update(
+        {
+            "figure.constrained_layout.use": True,
+            "font.size": 9,
+            "axes.spines.top": False,
+            "axes.spines.right": False,
+            "axes.grid": True,
+            "grid.alpha": 0.3,
+            "legend.frameon": False,
+            "figure.dpi": 100,
+        }
+    )
     return plt
 
 
@@ -61,7 +71,7 @@ def fig_curves(res, path):
     cap = res["config"]["max_iterations"]
     h = res["height"]
     fig, axes = plt.subplots(1, len(effs), figsize=(3.6 * len(effs), 3.0), sharey=True, squeeze=False)
-    for ax, e in zip(axes[0], effs):
+    for ax, e in zip(axes[0], effs, strict=False):
         for i, k in enumerate(keys):
             hist = res["effectors"][e]["methods"][k]["history"]
             L = cap + 1
@@ -69,7 +79,9 @@ def fig_curves(res, path):
             H = np.maximum(H, 1e-9)
             x = np.arange(L)
             med = np.median(H, axis=0)
-            ax.fill_between(x, np.percentile(H, 25, axis=0), np.percentile(H, 75, axis=0), color=_rgb(k, i), alpha=0.18, lw=0)
+            ax.fill_between(
+                x, np.percentile(H, 25, axis=0), np.percentile(H, 75, axis=0), color=_rgb(k, i), alpha=0.18, lw=0
+            )
             ax.plot(x, med, color=_rgb(k, i), lw=1.8, ls=_ls(k), label=res["config"]["labels"][k])
         ax.axhline(res["effectors"][e]["tolerance"] / h, color="0.4", lw=0.8, ls="--")
         ax.set_yscale("log")
@@ -87,7 +99,7 @@ def fig_rotation(res, path):
     effs = list(res["effectors"])
     keys = res["config"]["methods"]
     fig, axes = plt.subplots(1, len(effs), figsize=(3.8 * len(effs), 3.1), squeeze=False)
-    for ax, e in zip(axes[0], effs):
+    for ax, e in zip(axes[0], effs, strict=False):
         chain = res["effectors"][e]["chain"]
         x = np.arange(len(chain))
         w = 0.8 / len(keys)
@@ -109,7 +121,7 @@ def fig_drag(res, path):
     effs = list(res["effectors"])
     keys = res["config"]["methods"]
     fig, axes = plt.subplots(1, len(effs), figsize=(3.6 * len(effs), 2.8), sharey=True, squeeze=False)
-    for ax, e in zip(axes[0], effs):
+    for ax, e in zip(axes[0], effs, strict=False):
         for i, k in enumerate(keys):
             s = res["effectors"][e]["methods"][k]["drag"]["step_max_dof_change_deg"]
             ax.plot(np.arange(1, len(s) + 1), s, color=_rgb(k, i), lw=1.3, ls=_ls(k), label=res["config"]["labels"][k])

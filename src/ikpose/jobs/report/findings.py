@@ -134,8 +134,8 @@ def reachable_findings(res: dict) -> list[str]:
         out.append(line + ".")
         if "jacobian-analytic" in ms and "jacobian-numeric" in ms:
             a, n = ms["jacobian-analytic"], ms["jacobian-numeric"]
-            same = sum(x == y for x, y in zip(a["iterations"], n["iterations"]))
-            diff = max(abs(x - y) for x, y in zip(a["final_error"], n["final_error"]))
+            same = sum(x == y for x, y in zip(a["iterations"], n["iterations"], strict=False))
+            diff = max(abs(x - y) for x, y in zip(a["final_error"], n["final_error"], strict=False))
             t_a, t_n = a["summary"]["ms_median"], n["summary"]["ms_median"]
             text = (f"`{e}`: the numeric Jacobian took the same number of iterations as the analytic one in {same} of "
                     f"{len(a['iterations'])} solves, final errors differing by at most {diff:.2g} units")

@@ -73,7 +73,9 @@ def run_several(skel: Skeleton, keys, *, targets: int = 30, seed: int = 0, max_i
             slip.append(max(float(np.linalg.norm(f1.ends[skel.index(b)] - fk.ends[skel.index(b)])) for b in pins))
             x = np.concatenate([r.pose.dofs, r.pose.root_translation])[problem.unknowns]
             finite = np.isfinite(lim)
-            gap = np.minimum(np.where(finite[:, 0], x - lim[:, 0], np.inf), np.where(finite[:, 1], lim[:, 1] - x, np.inf))
+            gap = np.minimum(
+                np.where(finite[:, 0], x - lim[:, 0], np.inf), np.where(finite[:, 1], lim[:, 1] - x, np.inf)
+            )
             at_limit += bool(np.any(gap <= 1e-9))
             violation = max(violation, float(np.degrees(max(0.0, -float(gap.min())))) if len(gap) else 0.0)
         c = np.asarray(ok)

@@ -32,7 +32,7 @@ class Aim(GoalTerm):
     def target_point(self):
         return self.point
 
-    def with_target_point(self, point) -> "Aim":
+    def with_target_point(self, point) -> Aim:
         return replace(self, point=as_point(point, "aim point"))
 
     def pack(self, skel, bones, height):

@@ -77,7 +77,7 @@ class GoalTerm:
         """The point a drag moves (position target, aim point, pole point), or None."""
         return None
 
-    def with_target_point(self, point) -> "GoalTerm":
+    def with_target_point(self, point) -> GoalTerm:
         raise IKInputError(f"{type(self).__name__} has no target point")
 
     # -- evaluating one term ------------------------------------------------------------

@@ -52,7 +52,7 @@ class Orientation(GoalTerm):
         tf[TF_L_ORIENT] = float(self.scale) if self.scale is not None else ORIENTATION_SCALE * height
         return [ORIENTATION, bones[0], -1, -1], tf
 
-    def rotated(self, rotation) -> "Orientation":
+    def rotated(self, rotation) -> Orientation:
         return replace(self, rotation=tuple(map(tuple, as_rotation(rotation, "orientation"))))
 
 

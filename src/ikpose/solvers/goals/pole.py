@@ -43,7 +43,7 @@ class Pole(GoalTerm):
     def target_point(self):
         return self.point
 
-    def with_target_point(self, point) -> "Pole":
+    def with_target_point(self, point) -> Pole:
         return replace(self, point=as_point(point, "pole point"))
 
     def moving_bones(self, skel, bones, default_chain) -> list[int]:

@@ -25,14 +25,14 @@ class Position(GoalTerm):
 
     kind = POSITION
 
-    def moved(self, target) -> "Position":
+    def moved(self, target) -> Position:
         """The same goal with a new ``target (3,)``."""
         return replace(self, target=as_point(target, "target"))
 
     def target_point(self):
         return self.target
 
-    def with_target_point(self, point) -> "Position":
+    def with_target_point(self, point) -> Position:
         return self.moved(point)
 
     def pack(self, skel, bones, height):

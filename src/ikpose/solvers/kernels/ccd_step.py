@@ -67,7 +67,9 @@ def ccd_sweep(P, t_f, cfg, q, buf, ccd_order):
             den = 0.0
             for t in range(nt):
                 if t_i[t, 0] == POSITION and moves_end(j, t_i[t, 1], unk_bone, unk_kind, anc):
-                    num += W[t] * (a0 * (t_f[t, 0] - ep[t, 0]) + a1 * (t_f[t, 1] - ep[t, 1]) + a2 * (t_f[t, 2] - ep[t, 2]))
+                    num += W[t] * (
+                        a0 * (t_f[t, 0] - ep[t, 0]) + a1 * (t_f[t, 1] - ep[t, 1]) + a2 * (t_f[t, 2] - ep[t, 2])
+                    )
                     den += W[t]
             if den == 0.0:
                 continue

@@ -50,7 +50,17 @@ def evaluate(P, t_f, q, buf, r, J, errs, huber):
     posture's squares. Quadratic up to the threshold and linear beyond, it is the merit
     function the clamped residuals (Buss & Kim's ``max_delta``) are the gradient of, so a
     step computed from them is always judged by the loss it descends."""
-    sk_i, sk_f, order, anc, n_dofs, unk, unk_bone, unk_kind, uscale = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8]
+    sk_i, sk_f, order, anc, n_dofs, unk, unk_bone, unk_kind, uscale = (
+        P[0],
+        P[1],
+        P[2],
+        P[3],
+        P[4],
+        P[5],
+        P[6],
+        P[7],
+        P[8],
+    )
     t_i, t_w, t_row, p_w, p_ref = P[11], P[12], P[13], P[17], P[18]
     R, S, E, AX, PV = buf
     fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV)

@@ -168,7 +168,11 @@ def fabrik_iterate(P, t_f, cfg, q, buf, node_bone, node_term, node_parent, node_
         for i in range(3):
             v = 0.0
             for m in range(3):
-                vl = R[b, 0, m] * (E[b, 0] - S[bp, 0]) + R[b, 1, m] * (E[b, 1] - S[bp, 1]) + R[b, 2, m] * (E[b, 2] - S[bp, 2])
+                vl = (
+                    R[b, 0, m] * (E[b, 0] - S[bp, 0])
+                    + R[b, 1, m] * (E[b, 1] - S[bp, 1])
+                    + R[b, 2, m] * (E[b, 2] - S[bp, 2])
+                )
                 v += t_f[t, 3 * i + m] * vl
             acc[k, i] += wt * (t_f[pt, i] - v)
         accw[k] += wt

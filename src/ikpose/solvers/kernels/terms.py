@@ -207,7 +207,9 @@ def eval_terms(t_i, t_f, t_w, t_row, n_unk, unk, unk_bone, unk_kind, uscale, anc
             L = t_f[t, TF_L_ORIENT]
             for i in range(3):
                 for k in range(3):
-                    X[i, k] = R[b, i, 0] * t_f[t, 3 * k] + R[b, i, 1] * t_f[t, 3 * k + 1] + R[b, i, 2] * t_f[t, 3 * k + 2]
+                    X[i, k] = (
+                        R[b, i, 0] * t_f[t, 3 * k] + R[b, i, 1] * t_f[t, 3 * k + 1] + R[b, i, 2] * t_f[t, 3 * k + 2]
+                    )
             th = log_rotation(X, ev)
             errs[t] = th
             for i in range(3):

@@ -60,7 +60,9 @@ def help_window(ui: UiState, st: AppState) -> None:
     x, y, w, h = st.viewport
     imgui.set_next_window_pos(imgui.ImVec2(x + w / 2, y + h / 2), imgui.Cond_.appearing, imgui.ImVec2(0.5, 0.5))
     imgui.set_next_window_size(imgui.ImVec2(min(620, max(w - 20, 360)), 0), imgui.Cond_.appearing)
-    ok, opened = imgui.begin("Mouse and keys", True, imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_collapse)
+    ok, opened = imgui.begin(
+        "Mouse and keys", True, imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_collapse
+    )
     if ok and imgui.begin_table("bindings", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop):
         for k, v in BINDINGS:
             imgui.table_next_row()

@@ -107,7 +107,10 @@ def _status_right(ui: UiState, st: AppState) -> None:
         p = imgui.get_cursor_screen_pos()
         hgt = imgui.get_text_line_height()
         imgui.get_window_draw_list().add_circle_filled(
-            imgui.ImVec2(p.x + 6, p.y + hgt * 0.5), 5.0, u32((1.0, 0.25, 0.25, 1.0) if blink else (0.55, 0.12, 0.12, 1.0)))
+            imgui.ImVec2(p.x + 6, p.y + hgt * 0.5),
+            5.0,
+            u32((1.0, 0.25, 0.25, 1.0) if blink else (0.55, 0.12, 0.12, 1.0)),
+        )
         imgui.dummy(imgui.ImVec2(14, hgt))
         imgui.same_line()
         imgui.text_colored(v4((1.0, 0.55, 0.55, 1.0)), rec)

@@ -47,14 +47,16 @@ def _compare_labels(st: AppState, dl) -> None:
         tw = max(imgui.calc_text_size(t).x for t in lines)
         box_h = 18 * len(lines) + 4
         dl.push_clip_rect(imgui.ImVec2(x, y), imgui.ImVec2(x + w, y + h), True)
-        dl.add_rect_filled(imgui.ImVec2(x + 8, yy - 4), imgui.ImVec2(x + 26 + tw + 10, yy + box_h), u32(_BOX, 0.78), 5.0)
+        dl.add_rect_filled(
+            imgui.ImVec2(x + 8, yy - 4), imgui.ImVec2(x + 26 + tw + 10, yy + box_h), u32(_BOX, 0.78), 5.0
+        )
         dl.add_rect_filled(imgui.ImVec2(x + 14, yy + 3), imgui.ImVec2(x + 22, yy + 11), u32(C.run_colour(st, i)), 2.0)
         for k, t in enumerate(lines):
             col = (0.95, 0.95, 0.97, 1) if k == 0 else (0.75, 0.77, 0.80, 1)
             dl.add_text(imgui.ImVec2(x + 28, yy - 1 + 18 * k), u32(col), t)
         dl.pop_clip_rect()
         yy += box_h + 6
-    for x, y, w, h in rects[1:]:
+    for x, y, _w, h in rects[1:]:
         dl.add_line(imgui.ImVec2(x - 1, y), imgui.ImVec2(x - 1, y + h), u32((0.05, 0.05, 0.06, 1)), 2.0)
 
 

@@ -31,7 +31,7 @@ def posing_panel(ui: UiState, st: AppState) -> None:
     if imgui.is_item_hovered():
         imgui.set_tooltip("preferred angles (knees and elbows bend their natural way), automatic poles,\n"
                           "a posture pull toward the pose at the drag's start (nothing drifts);\n"
-                          "off: the bare method, as in the assignment's comparison")
+                          "off: the bare method, as in the solver comparison")
     if ch:
         C.set_aids(st, v)
     flow(imgui.get_frame_height() + label_room("symmetric"))

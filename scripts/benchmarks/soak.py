@@ -7,7 +7,9 @@ its resident memory (RSS) over time, on the glfw null platform + EGL (``ikpose g
 Each platform runs in its own process (glfw picks its platform once per process). Prints one
 table: frame, RSS in MB per platform; then the growth from the warm-up frame to the end.
 
-    python scripts/soak.py [--frames 3000] [--every 250] [--warmup 500] [--platforms headless,xvfb] [--json]
+    python scripts/bench.py soak [--quick] [-- --frames 3000 --every 250 --warmup 500 --platforms headless,xvfb]
+
+(The app runs in child processes of this file, ``python scripts/benchmarks/soak.py --child``.)
 """
 
 from __future__ import annotations
@@ -33,7 +35,6 @@ def rss_mb() -> float:
 
 def child(frames: int, every: int, headless: bool, state_out: str | None) -> dict:
     """Run the app in this process; RSS samples every ``every`` frames."""
-    sys.path.insert(0, str(ROOT / "src"))
     from ikpose.app import commands as C
     from ikpose.app.gui.main import App, AppOptions
     from ikpose.formats.loading import load_skeleton
@@ -118,9 +119,10 @@ def growth(samples, warmup: int) -> tuple[float, float]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--frames", type=int, default=3000)
-    ap.add_argument("--every", type=int, default=250, help="sample RSS every N frames")
-    ap.add_argument("--warmup", type=int, default=500, help="growth is measured from this frame on")
+    ap.add_argument("--frames", type=int, default=None, help="default 3000 (300 with --quick)")
+    ap.add_argument("--every", type=int, default=None, help="sample RSS every N frames (default 250, 50 quick)")
+    ap.add_argument("--warmup", type=int, default=None, help="growth is measured from this frame on (500, 100)")
+    ap.add_argument("--quick", action="store_true", help="a short run on the null platform only")
     ap.add_argument("--platforms", default="headless,xvfb")
     ap.add_argument("--state-out", action="store_true", help="also write --state-out (as the GUI tests do)")
     ap.add_argument("--json", action="store_true")
@@ -128,24 +130,29 @@ def main(argv=None) -> int:
     ap.add_argument("--headless", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--state-file", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    args.frames = args.frames or (300 if args.quick else 3000)
+    args.every = args.every or (50 if args.quick else 250)
+    args.warmup = args.warmup if args.warmup is not None else (100 if args.quick else 500)
+    if args.quick:
+        args.platforms = "headless"
     if args.child:
         print(json.dumps(child(args.frames, args.every, args.headless, args.state_file)))
         return 0
     platforms = [p.strip() for p in args.platforms.split(",") if p.strip()]
     results = {p: run_platform(p, args) for p in platforms}
-    if args.json:
-        print(json.dumps({p: {**r, "growth_mb": growth(r["samples"], args.warmup)} for p, r in results.items()}))
-        return 0
+    from benchmarks import common
+
+    stream = common.tables_stream(args.json)
     frames = sorted({f for r in results.values() for f, _ in r["samples"]})
-    print("frame  " + "  ".join(f"{p + ' RSS MB':>16}" for p in platforms))
-    for f in frames:
-        row = [dict(results[p]["samples"]).get(f) for p in platforms]
-        print(f"{f:5d}  " + "  ".join(f"{v:16.1f}" if v is not None else " " * 16 for v in row))
+    rows = [[str(f)] + [dict(results[p]["samples"]).get(f) for p in platforms] for f in frames]
+    print(common.markdown(["frame"] + [f"{p} RSS MB" for p in platforms], rows), file=stream)
     for p in platforms:
         total, per_k = growth(results[p]["samples"], args.warmup)
         last = results[p]["samples"][-1][0]
-        print(f"{p}: {total:+.1f} MB from frame {args.warmup} to {last} ({per_k:+.2f} MB per 1000 frames); "
-              f"{results[p]['after_close_mb']:.1f} MB after the window closed")
+        print(f"\n{p}: {total:+.1f} MB from frame {args.warmup} to {last} ({per_k:+.2f} MB per 1000 frames); "
+              f"{results[p]['after_close_mb']:.1f} MB after the window closed", file=stream)
+    if args.json:
+        print(json.dumps({p: {**r, "growth_mb": growth(r["samples"], args.warmup)} for p, r in results.items()}))
     return 0
 
 

@@ -6,8 +6,8 @@ uses), on the glfw null platform + EGL (``--headless``, default) or a real X dis
 Prints frame-time median / p95, solver ms per frame (median / p95 / max) and time to the
 first frame (from process start, imports included). ``--json`` prints one JSON object.
 
-    PYTHONPATH=src python scripts/bench_gui.py [--frames 600] [--msaa 4] [--solver dls]
-        [--compare] [--incremental] [--x11] [--screenshot out.png] [--json]
+    python scripts/bench.py gui [--quick] [-- --frames 600 [--msaa 4] [--solver dls]
+        --compare --incremental --x11 --screenshot out.png]
 """
 
 from __future__ import annotations
@@ -15,21 +15,19 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 
 T_PROCESS = time.perf_counter()
 
-from pathlib import Path  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-
 import numpy as np  # noqa: E402
+
+from benchmarks import common  # noqa: E402
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--frames", type=int, default=600)
+    ap.add_argument("--frames", type=int, default=None, help="default 600 (60 with --quick)")
+    ap.add_argument("--quick", action="store_true")
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--msaa", type=int, default=None, help="default: the app's (4 on a GPU, 0 on llvmpipe)")
     ap.add_argument("--solver", default="dls")
@@ -41,6 +39,7 @@ def main(argv=None) -> int:
     ap.add_argument("--screenshot", default=None, help="save the last frame as PNG")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    args.frames = args.frames or (60 if args.quick else 600)
 
     from ikpose.app import commands as C
     from ikpose.app.gui.main import App, AppOptions
@@ -108,16 +107,17 @@ def main(argv=None) -> int:
         "final_error": state.stats.error,
         "hand_end": [float(v) for v in fk.ends[skel.index("lhand")]],
     }
+    stream = common.tables_stream(args.json)
+    print(f"{out['frames']} frames {w}x{h}, msaa {out['msaa']}, solver {args.solver}, mode {out['mode']}"
+          f"{', compare' if out['compare'] else ''}, on {out['platform']}, a scripted drag with both feet pinned\n",
+          file=stream)
+    print(common.markdown(["what", "median", "p95", "max"], [
+        ["frame time (ms)", out["frame_ms_median"], out["frame_ms_p95"], "-"],
+        ["frames per second", out["fps_median"], "-", "-"],
+        ["solver per frame (ms)", out["solver_ms_median"], out["solver_ms_p95"], out["solver_ms_max"]],
+        ["first frame after process start (s)", out["time_to_first_frame_s"], "-", "-"]]), file=stream)
     if args.json:
         print(json.dumps(out))
-    else:
-        print(f"{out['frames']} frames {w}x{h} msaa={out['msaa']} solver={args.solver} mode={out['mode']}"
-              f"{' compare' if out['compare'] else ''} on {out['platform']}")
-        print(f"  frame time  median {out['frame_ms_median']:.2f} ms ({out['fps_median']:.0f} fps), "
-              f"p95 {out['frame_ms_p95']:.2f} ms")
-        print(f"  solver/frame median {out['solver_ms_median']:.3f} ms, p95 {out['solver_ms_p95']:.3f} ms, "
-              f"max {out['solver_ms_max']:.3f} ms")
-        print(f"  first frame {out['time_to_first_frame_s']:.2f} s after process start")
     return 0
 
 

@@ -2,18 +2,20 @@
 """Benchmark offscreen rendering (EGL): milliseconds per 1280x720 frame of the bundled
 skeleton with markers, with and without MSAA, median over many frames.
 
-    python scripts/bench_render.py [--frames 60] [--size 1280x720]
+    python scripts/bench.py render [--quick] [-- --frames 60 --size 1280x720]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import time
 
 import numpy as np
 
 import ikpose
+from benchmarks import common
 from ikpose.formats.resources import default_skeleton_path
 from ikpose.formats.textio import parse_size
 from ikpose.render import OffscreenTarget, SkeletonRenderer, create_offscreen_context
@@ -23,9 +25,13 @@ from ikpose.render.scene import draw_skeleton
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--frames", type=int, default=None, help="default 60 (6 with --quick)")
     ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--json", action="store_true", help="the numbers as JSON on stdout, the table on stderr")
     args = ap.parse_args(argv)
+    args.frames = args.frames or (6 if args.quick else 60)
+    stream = common.tables_stream(args.json)
     w, h = parse_size(args.size)
     skel = ikpose.load_skeleton(default_skeleton_path())
     fk = ikpose.forward_kinematics(skel, skel.rest_pose())
@@ -34,7 +40,9 @@ def main(argv=None) -> int:
     cam = OrbitCamera(yaw=0.5, pitch=0.2)
     fit_camera(cam, skel, np.r_[fk.starts, fk.ends], w / h)
     targets = [(fk.ends[i] + 1.0, "target") for i in range(0, skel.n_bones, 3)]
-    print(f"offscreen render, {w}x{h}, {skel.n_bones} bones + {len(targets)} markers, {ctx.info['GL_RENDERER']}")
+    print(f"offscreen render, {w}x{h}, {skel.n_bones} bones + {len(targets)} markers, {ctx.info['GL_RENDERER']}\n",
+          file=stream)
+    rows, data = [], {"size": [w, h], "renderer": ctx.info["GL_RENDERER"]}
     for samples in (0, 4):
         target = OffscreenTarget(ctx, w, h, samples=samples)
         times = []
@@ -45,11 +53,15 @@ def main(argv=None) -> int:
             target.read()
             if k >= 3:  # the first frames compile shaders
                 times.append((time.perf_counter() - t0) * 1e3)
-        print(f"  MSAA {samples}: median {statistics.median(times):6.2f} ms/frame (with read-back), "
-              f"p95 {np.percentile(times, 95):6.2f} ms over {len(times)} frames")
+        med, p95 = statistics.median(times), float(np.percentile(times, 95))
+        rows.append([f"MSAA {samples}", med, p95, len(times)])
+        data[f"msaa_{samples}"] = {"median_ms": med, "p95_ms": p95, "frames": len(times)}
         target.release()
     renderer.release()
     ctx.release()
+    print(common.markdown(["samples", "median ms a frame (with read-back)", "p95 ms", "frames"], rows), file=stream)
+    if args.json:
+        print(json.dumps(data))
     return 0
 
 

@@ -4,36 +4,34 @@ the goal's chain the limb, the default tolerance (1e-4 x height). Prints a markd
 median and p95 time per solve (ms, wall clock around ``solve``) and the share reached, all
 methods interleaved in the same run.
 
-    PYTHONPATH=src python scripts/bench_two_bone.py [--targets 30] [--seed 1] [--json]
+    python scripts/bench.py two-bone [--quick] [-- --targets 30 --seed 1]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-
-from ikpose.core.fk import forward_kinematics  # noqa: E402
-from ikpose.core.limbs import limb_segments, limbs  # noqa: E402
-from ikpose.core.skeleton import Pose  # noqa: E402
-from ikpose.formats.loading import load_skeleton  # noqa: E402
-from ikpose.solvers import Goal, IKProblem, IKSettings  # noqa: E402
-from ikpose.solvers.methods import method_solver  # noqa: E402
+from benchmarks import common
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.limbs import limb_segments, limbs
+from ikpose.core.skeleton import Pose
+from ikpose.formats.loading import load_skeleton
+from ikpose.formats.resources import default_skeleton_path
+from ikpose.solvers import Goal, IKProblem, IKSettings
+from ikpose.solvers.methods import method_solver
 
 METHODS = ("two-bone", "dls", "ccd")
 
 
-def skeletons() -> list[Path]:
-    mocap = ROOT.parent / "shared" / "mocap"
-    found = sorted(mocap.glob("*/*.asf")) + sorted(mocap.glob("*/*.bvh")) if mocap.is_dir() else []
-    return found + [ROOT / "assets" / "asf" / "ikpose_humanoid.asf"]
+def skeletons(quick: bool) -> list[Path]:
+    """The bundled skeleton and every shared one (``quick``: the bundled one and the first shared)."""
+    found = common.skeleton_files()
+    return [default_skeleton_path()] + (found[:1] if quick else found)
 
 
 def targets(skel, upper: int, lower: int, eff: int, n: int, rng) -> np.ndarray:
@@ -47,10 +45,14 @@ def targets(skel, upper: int, lower: int, eff: int, n: int, rng) -> np.ndarray:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--targets", type=int, default=30)
+    ap.add_argument("--targets", type=int, default=None, help="targets per limb (default 30, 4 with --quick)")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--json", action="store_true", help="print the numbers as JSON too")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--json", action="store_true", help="the numbers as JSON on stdout, the table on stderr")
     args = ap.parse_args(argv)
+    n_targets = args.targets or (4 if args.quick else 30)
+    files = skeletons(args.quick)
+    out = common.tables_stream(args.json)
     rng = np.random.default_rng(args.seed)
     solvers = {k: method_solver(k) for k in METHODS}
     times = {k: [] for k in METHODS}
@@ -58,7 +60,7 @@ def main(argv=None) -> int:
     worse = 0
     total = 0
     limbs_run = 0
-    for path in skeletons():
+    for path in files:
         skel = load_skeleton(path)
         rest = skel.rest_pose()
         for m in limbs(skel):
@@ -66,7 +68,7 @@ def main(argv=None) -> int:
             if seg is None:
                 continue
             limbs_run += 1
-            T = targets(skel, seg[0], seg[1], m.effector, args.targets, rng)
+            T = targets(skel, seg[0], seg[1], m.effector, n_targets, rng)
             prob = IKProblem.build(skel, [Goal(skel.names[m.effector], tuple(T[0]), chain="limb")], IKSettings())
             for k in METHODS:  # first calls (caches, the plan) untimed
                 solvers[k].solve(prob, rest)
@@ -86,13 +88,12 @@ def main(argv=None) -> int:
         a = np.asarray(times[k])
         rows.append((k, float(np.median(a)), float(np.percentile(a, 95)), reached[k] / max(total, 1)))
     base = next(r for r in rows if r[0] == "dls")[1]
-    print(f"{limbs_run} limbs on {len(skeletons())} skeletons, {args.targets} targets each ({total} solves per "
-          f"method), from the rest pose, tolerance 1e-4 x height\n")
-    print("| method | median ms | p95 ms | reached | median vs DLS |")
-    print("|---|---:|---:|---:|---:|")
-    for k, med, p95, ok in rows:
-        print(f"| {k} | {med:.3f} | {p95:.3f} | {100 * ok:.1f}% | {med / base:.2f}x |")
-    print(f"\ntwo-bone's error above DLS's on {worse} of {total} targets")
+    print(f"{limbs_run} limbs on {len(files)} skeletons, {n_targets} targets each ({total} solves per "
+          f"method), from the rest pose, tolerance 1e-4 x height\n", file=out)
+    print(common.markdown(["method", "median ms", "p95 ms", "reached", "median vs DLS"],
+                          [[k, f"{med:.3f}", f"{p95:.3f}", f"{100 * ok:.1f}%", f"{med / base:.2f}x"]
+                           for k, med, p95, ok in rows]), file=out)
+    print(f"\ntwo-bone's error above DLS's on {worse} of {total} targets", file=out)
     if args.json:
         print(json.dumps({"rows": rows, "solves": total, "limbs": limbs_run, "two_bone_worse": worse}))
     return 0

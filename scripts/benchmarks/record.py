@@ -1,6 +1,6 @@
 """Benchmark ikpose.record: encode synthetic frames to MP4 and GIF and print frames/s.
 
-    PYTHONPATH=src python scripts/bench_record.py [--frames 240] [--preset veryfast] [--json]
+    python scripts/bench.py record [--quick] [-- --frames 240 --preset veryfast]
 
 Frames are 1280x720 and change every frame: a viewport-like scene (vertical
 gradient background, a scrolling floor grid, moving filled shapes and a
@@ -17,15 +17,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import tempfile
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src"))
-
-from ikpose.video.recorder import DEFAULT_CRF, DEFAULT_PRESET, open_recorder  # noqa: E402
+from benchmarks import common
+from ikpose.video.recorder import DEFAULT_CRF, DEFAULT_PRESET, open_recorder
 
 W, H = 1280, 720
 
@@ -78,7 +76,8 @@ def bench(path: str, frames: list[np.ndarray], fps: float, **kwargs) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=240)
+    ap.add_argument("--frames", type=int, default=None, help="default 240 (24 with --quick)")
+    ap.add_argument("--quick", action="store_true")
     ap.add_argument("--fps", type=float, default=30.0)
     ap.add_argument("--preset", default=DEFAULT_PRESET)
     ap.add_argument("--crf", type=int, default=DEFAULT_CRF)
@@ -87,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--skip-gif", action="store_true")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args(argv)
+    args.frames = args.frames or (24 if args.quick else 240)
 
     frames = make_frames(args.frames, args.content)
     gw, gh = (int(v) for v in args.gif_size.lower().split("x"))
@@ -101,15 +101,15 @@ def main(argv: list[str] | None = None) -> int:
         result["mp4"] = bench(os.path.join(tmp, "b.mp4"), frames, args.fps, preset=args.preset, crf=args.crf)
         if not args.skip_gif:
             result["gif"] = bench(os.path.join(tmp, "b.gif"), frames, args.fps, size=(gw, gh))
+    stream = common.tables_stream(args.json)
+    print(f"{args.frames} frames of {W}x{H}, content {args.content}, open to close (the final flush included)\n",
+          file=stream)
+    rows = [[f"mp4 ({args.preset}, crf {args.crf})", result["mp4"]["fps"], result["mp4"]["bytes"] / 1e6]]
+    if "gif" in result:
+        rows.append([f"gif ({gw}x{gh})", result["gif"]["fps"], result["gif"]["bytes"] / 1e6])
+    print(common.markdown(["format", "frames/s", "MB"], rows), file=stream)
     if args.json:
         print(json.dumps(result))
-    else:
-        print(f"{args.frames} frames {W}x{H}, content={args.content}, {os.cpu_count()} CPUs")
-        m = result["mp4"]
-        print(f"mp4 ({args.preset}, crf {args.crf}): {m['fps']:7.1f} frames/s  {m['bytes'] / 1e6:.2f} MB")
-        if "gif" in result:
-            g = result["gif"]
-            print(f"gif ({gw}x{gh}):              {g['fps']:7.1f} frames/s  {g['bytes'] / 1e6:.2f} MB")
     return 0
 
 

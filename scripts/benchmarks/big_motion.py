@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Memory and time of ``ikpose fk`` on a big AMC (issue 12, item 14).
+"""Memory and time of ``ikpose fk`` on a big AMC.
 
 Builds an AMC of about ``--mb`` megabytes in a temporary folder by repeating the frames of a
 real trial (``../shared/mocap/cmu/16_15.amc`` by default, renumbered), then runs, each in its
@@ -11,7 +11,7 @@ are timed in this process: the command should cost little more than those.
 ``--src DIR`` runs the commands from another checkout's ``src`` (e.g. the code before a change).
 The generated file is deleted at the end (it is never kept or committed).
 
-    python scripts/bench_big_motion.py [--mb 200] [--src DIR] [--skip-all-frames] [--json]
+    python scripts/bench.py big-motion [--quick] [-- --mb 200 --src DIR --skip-all-frames]
 """
 
 from __future__ import annotations
@@ -25,8 +25,10 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-MOCAP = Path(os.environ.get("IKPOSE_MOCAP", ROOT.parent / "shared" / "mocap"))
+from benchmarks import common
+
+ROOT = common.ROOT
+MOCAP = common.mocap()
 
 
 def make_big_amc(src: Path, out: Path, megabytes: float) -> int:
@@ -75,7 +77,6 @@ def run_measured(cmd: list[str], env: dict) -> tuple[float, float, int]:
 
 def in_process(asf: Path, amc: Path) -> dict:
     """Parse alone and FK alone (chunks of 2048 frames, no output), in this process."""
-    sys.path.insert(0, str(ROOT / "src"))
     import numpy as np
 
     from ikpose import forward_kinematics, load_motion, load_skeleton
@@ -95,13 +96,15 @@ def in_process(asf: Path, amc: Path) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--mb", type=float, default=200.0, help="size of the generated AMC (default 200 MB)")
+    ap.add_argument("--mb", type=float, default=None, help="size of the generated AMC (default 200 MB, 5 quick)")
+    ap.add_argument("--quick", action="store_true")
     ap.add_argument("--asf", type=Path, default=MOCAP / "cmu" / "16.asf")
     ap.add_argument("--amc", type=Path, default=MOCAP / "cmu" / "16_15.amc", help="the trial whose frames repeat")
     ap.add_argument("--src", type=Path, default=ROOT / "src", help="the ikpose source to run (default this checkout)")
     ap.add_argument("--skip-all-frames", action="store_true", help="only the one-frame runs")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    args.mb = args.mb or (5.0 if args.quick else 200.0)
     if not args.amc.is_file():
         print(f"no {args.amc} (set IKPOSE_MOCAP or pass --asf/--amc)", file=sys.stderr)
         return 2
@@ -120,18 +123,16 @@ def main(argv=None) -> int:
             rows.append({"case": label, "seconds": seconds, "peak_rss_mb": rss, "exit": rc})
         alone = in_process(args.asf, big) if args.src.resolve() == (ROOT / "src").resolve() else None
     out = {"file_mb": mb, "frames": n, "src": str(args.src), "runs": rows, "in_process": alone}
+    stream = common.tables_stream(args.json)
+    print(f"{mb:.0f} MB AMC, {n} frames ({args.amc.name} repeated); ikpose from {args.src}\n", file=stream)
+    table = [[r["case"] + ("" if r["exit"] == 0 else f" (exit {r['exit']})"), r["seconds"], r["peak_rss_mb"],
+              r["peak_rss_mb"] / mb, n / r["seconds"] if r["case"] == "--all-frames" else None] for r in rows]
+    print(common.markdown(["case", "seconds", "peak RSS MB", "RSS / file", "frames/s"], table), file=stream)
+    if alone:
+        print(f"\nin this process: parse {alone['parse_s']:.1f} s, FK alone {alone['fk_s']:.1f} s "
+              f"({alone['frames'] / alone['fk_s']:.0f} frames/s)", file=stream)
     if args.json:
         print(json.dumps(out))
-        return 0
-    print(f"{mb:.0f} MB AMC, {n} frames (16_15.amc repeated); ikpose from {args.src}")
-    print(f"{'case':<16} {'seconds':>8} {'peak RSS MB':>12} {'RSS / file':>10} {'frames/s':>10}")
-    for r in rows:
-        fps = n / r["seconds"] if r["case"] == "--all-frames" else float("nan")
-        print(f"{r['case']:<16} {r['seconds']:8.1f} {r['peak_rss_mb']:12.0f} {r['peak_rss_mb'] / mb:10.2f} {fps:10.0f}"
-              + ("" if r["exit"] == 0 else f"  (exit {r['exit']})"))
-    if alone:
-        print(f"in this process: parse {alone['parse_s']:.1f} s, FK alone {alone['fk_s']:.1f} s "
-              f"({alone['frames'] / alone['fk_s']:.0f} frames/s)")
     return 0
 
 
