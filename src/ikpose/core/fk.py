@@ -96,7 +96,7 @@ def dof_axes(skel: Skeleton, fk: FKResult) -> tuple[np.ndarray, np.ndarray]:
     Rotation dof: its rotation axis and the bone's start. Translation dof: the direction it
     moves the bone. ``l`` dof: the bone's world direction. (Pivots matter for rotations only.)
     """
-    if fk.axes is None:
+    if fk.axes is None or fk.pivots is None:
         raise ValueError("dof_axes needs the FK of a single pose")
     return fk.axes[: skel.n_dofs], fk.pivots[: skel.n_dofs]
 

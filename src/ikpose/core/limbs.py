@@ -211,7 +211,7 @@ def _kind_from_names(names: list[str]) -> str:
     low = " ".join(n.lower() for n in names)
     score = {k: sum(low.count(h) for h in hints)
              for k, hints in (("leg", _LEG_HINTS), ("arm", _ARM_HINTS), ("other", _OTHER_HINTS))}
-    best = max(score, key=score.get)
+    best = max(score, key=lambda k: score[k])
     return best if score[best] > 0 and list(score.values()).count(score[best]) == 1 else ""
 
 

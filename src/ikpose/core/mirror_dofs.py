@@ -119,7 +119,8 @@ def general_dofs(skel: Skeleton, mmap, dofs: np.ndarray, bones: list[int], out: 
         b = int(partner[p])
         if mmap.consistent[p]:
             rel, frame = local[..., b, :, :], None  # b's rotation in its parent's frame
-        else:  # relative to the bone whose mirror is p's parent
+        else:  # relative to the bone whose mirror is p's parent (body is set: not every bone consistent)
+            assert body is not None
             x = int(partner[parents[p]])
             to_x = np.swapaxes(body[..., x, :, :], -1, -2)
             rel, frame = to_x @ body[..., b, :, :], to_x @ body[..., int(parents[b]), :, :]

@@ -98,9 +98,10 @@ def _pair_with(names, pattern: re.Pattern, index: _Index) -> tuple[list[int], li
             claim[b] = hits.pop()
     partner, side = list(range(n)), [""] * n
     for b in range(n):
-        if claim[b] is None:
+        claimed = claim[b]
+        if claimed is None:
             continue
-        p, s = claim[b]
+        p, s = claimed
         back = claim[p]
         if back is not None and back[0] == b and back[1] != s:  # mutual, one left and one right
             partner[b], side[b] = p, s

@@ -44,7 +44,7 @@ def skew(v: np.ndarray) -> np.ndarray:
     return k
 
 
-def axis_angle_matrix(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+def axis_angle_matrix(axis: np.ndarray, angle: np.ndarray | float) -> np.ndarray:
     """Rodrigues: rotation by ``angle`` about unit ``axis``.
 
     axis ``(..., 3)`` (unit), angle ``(...)`` broadcastable -> ``(..., 3, 3)``.

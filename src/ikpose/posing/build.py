@@ -33,6 +33,7 @@ from ikpose.posing.poles import auto_pole, swivel_to, twisted_pole
 from ikpose.posing.preferred import bend_for, bend_to, bends, knee_side, preferred_side, seed_bends
 from ikpose.posing.stiffness import stiffness_per_dof
 from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture
+from ikpose.solvers.goals.base import as_point
 from ikpose.solvers.methods import get_method, method_solver
 from ikpose.solvers.problem import IKProblem, IKSettings, check_point
 
@@ -164,9 +165,9 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
         point = twisted_pole(skel, pose, bend, point, h.twist, h.target)
         poles[h.bone] = point
         pole_bends[bend.lower] = point
-        goals.append(Pole(skel.names[bend.lower], tuple(float(x) for x in point), skel.names[bend.upper]))
+        goals.append(Pole(skel.names[bend.lower], as_point(point, f"pole of {h.bone}"), skel.names[bend.upper]))
     if not goals:  # only the hips placed: the root holds where it was put (met from the start)
-        goals.append(Position(skel.names[0], tuple(float(x) for x in pose.root_translation), 1.0, True))
+        goals.append(Position(skel.names[0], as_point(pose.root_translation, "the root"), 1.0, True))
         settings = replace(settings, root_translation=True)
     if aids and task.posture > 0:
         if Posture in supports:

@@ -44,7 +44,7 @@ class Bend:
     forearm), ``dofs`` the lower bone's rotation dofs and ``preferred`` their values in the
     preferred pose; ``one_sided`` whether those come from a one-sided range."""
 
-    limb: Limb
+    limb: Limb | None  # None: a bend measured on two bones alone
     upper: int
     lower: int
     dofs: tuple[int, ...]
@@ -88,17 +88,20 @@ def character_frame(skel: Skeleton) -> tuple[np.ndarray, np.ndarray] | None:
             d = fk.ends[m.effector] - fk.starts[m.effector]
             n = float(np.linalg.norm(d))
             h = float(np.linalg.norm(d - (d @ up) * up)) / n if n > 1e-12 else 0.0
-            if h > 0.7 and flat(d) is not None:  # a foot pointing mostly down tells nothing
-                vote += 2.0 * h * flat(d)
+            fd = flat(d)
+            if h > 0.7 and fd is not None:  # a foot pointing mostly down tells nothing
+                vote += 2.0 * h * fd
         seg = limb_segments(skel, m) if m.kind in ("leg", "arm") else None
         if seg is not None:
             bd = Bend(m, seg[0], seg[1], (), (), False)
             side = knee_side(fk, bd)
-            if side is not None and bend_angle(fk, bd) > math.radians(3.0) and flat(side) is not None:
-                vote += (1.0 if m.kind == "leg" else -0.5) * flat(side)
+            fs = flat(side) if side is not None else None
+            if fs is not None and bend_angle(fk, bd) > math.radians(3.0):
+                vote += (1.0 if m.kind == "leg" else -0.5) * fs
     left_flat = flat(left)
-    if left_flat is not None:
-        vote += 0.75 * flat(np.cross(left_flat, up))
+    across = flat(np.cross(left_flat, up)) if left_flat is not None else None
+    if across is not None:
+        vote += 0.75 * across
     fwd = flat(vote)
     return None if fwd is None else (up, fwd)
 
