@@ -310,6 +310,12 @@ def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
         built = _swivelled(skel, built)
     solver = method_solver(method_key)
     res = solver.solve(built.problem, built.start)
+    if not res.converged and built.start is not pose:
+        # never worse than the pose it was asked to start from: from a seeded start (a bend
+        # toward the preferred side) a solve can stall short of what that pose already had
+        plain = solver.solve(built.problem, pose)
+        if plain.error < res.error:
+            res, built = plain, replace(built, start=pose, seeded=())
     if not aids:
         return res, built
     wrong = _bent_backward(skel, res.pose, built)

@@ -91,15 +91,15 @@ class Solver:
             st = state.kernel.copy()
             best = state.best.copy()
             history = list(state.history)
-            fb = state.fb if state.fb is not None else model.fb
+            p_ref = state.p_ref if state.p_ref is not None else model.p_ref
         else:
             st = np.zeros(L.N_ST)
             best = q.copy()
             history = []
-            fb = model.posture_ref_fb(q) if problem.posture_follows_start else model.fb
+            p_ref = model.posture_ref(q) if problem.posture_follows_start else model.p_ref
         hist = np.empty(budget + 1)
         errs = np.empty(model.n_terms)
-        done = run(model.ib, fb, model.t_f, self.config(problem), st, q, best, budget, hist, errs)
+        done = run(model.ib, model.fb, model.t_f, p_ref, self.config(problem), st, q, best, budget, hist, errs)
         if done < 0:
             raise IKInputError("the start pose has NaN or infinite values")
         if cont:
@@ -111,7 +111,7 @@ class Solver:
         error = float(hist[done])
         reason = _REASONS[int(st[L.S_REASON])]
         new_state = SolveState(problem, self.name, q, history, int(st[L.S_TOTAL]), st, best,
-                               fb if fb is not model.fb else None)
+                               p_ref if p_ref is not model.p_ref else None)
         return SolveResult(
             pose=problem.pose(q),
             converged=reason is StopReason.CONVERGED or error <= problem.tolerance,

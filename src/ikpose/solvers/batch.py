@@ -76,12 +76,12 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     q0 = problem.state(start)
     Q = np.repeat(q0[None, :], B, axis=0) if q0.ndim == 1 else np.array(np.broadcast_to(q0, (B, q0.shape[-1])))
     model = problem.model
-    fb = model.fb
+    p_ref = model.p_ref[None]
     if problem.posture_follows_start:
         if q0.ndim > 1 and not np.all(q0 == q0[:1]):
             raise IKInputError("solve_batch: a posture term without a reference pulls toward the start pose; "
                                "with a batch of different start poses give it a reference (Posture(reference=...))")
-        fb = model.posture_ref_fb(q0.reshape(-1, q0.shape[-1])[0])
+        p_ref = model.posture_ref(q0.reshape(-1, q0.shape[-1])[0])[None]
     t_f = np.repeat(model.t_f[None], B, axis=0)
     t_f[:, problem.position_terms, 0:3] = T
     errs = np.zeros((B, model.n_terms))
@@ -92,7 +92,7 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     n_threads = min(threads(), max(1, B // 8))
 
     def part(a: int, b: int) -> None:
-        run_many(model.ib, fb, t_f[a:b], cfg, Q[a:b], budget, errs[a:b], iters[a:b], reasons[a:b])
+        run_many(model.ib, model.fb, t_f[a:b], p_ref, cfg, Q[a:b], budget, errs[a:b], iters[a:b], reasons[a:b])
 
     if n_threads <= 1:
         part(0, B)

@@ -34,9 +34,10 @@ def _unknown_kinds(skel: Skeleton, unknowns: np.ndarray) -> tuple[np.ndarray, np
 
 
 class ChainModel:
-    """The compiled arrays of one problem (see the module docstring). ``P`` is the bundle
-    tuple the kernels take, ``t_f (T, 16)`` the term floats (targets), kept apart so a drag
-    or a batch can swap them."""
+    """The compiled arrays of one problem (see the module docstring): the blobs ``ib``,
+    ``fb`` the kernels unpack (:mod:`.kernels.bundle`), and, kept apart so a drag or a batch
+    can swap them, the term floats ``t_f (T, 16)`` (targets) and the posture's reference
+    ``p_ref (n,)``."""
 
     def __init__(self, skel: Skeleton, term_rows: list, term_bones: list[tuple[int, ...]], unknowns: np.ndarray,
                  lower: np.ndarray, upper: np.ndarray, *, translation_scale: float, hard, tol, pinned,
@@ -72,6 +73,7 @@ class ChainModel:
         pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
         nodes = self.fab
         nbone = len(nodes[0])
+        self.p_ref = np.asarray(posture_ref, float).copy()  # scaled units; travels like the targets
         self.ib, self.fb = bundle.pack(
             {"nb": nb, "n_dofs": skel.n_dofs, "k": len(self.order), "n": len(self.unknowns), "T": len(term_rows),
              "npairs": len(pairs), "nccd": len(self.ccd_order), "nnodes": nbone},
@@ -79,9 +81,9 @@ class ChainModel:
              "unk_kind": self.unk_kind, "t_i": t_i, "t_row": rows, "t_hard": np.asarray(hard, bool),
              "t_pin": np.asarray(pinned, bool), "top": np.asarray(top, np.int64), "pairs": pairs,
              "ccd_order": self.ccd_order, "node_bone": nodes[0], "node_term": nodes[1], "node_parent": nodes[2],
-             "node_order": nodes[3], "ori_node": nodes[5], "ori_pos": nodes[6]},
-            {"sk_f": sk_f, "uscale": self.uscale, "lo": self.lower, "hi": self.upper, "t_w": self.t_w,
-             "t_tol": np.asarray(tol, float), "p_w": np.asarray(posture_w, float), "p_ref": np.asarray(posture_ref, float),
+             "node_order": nodes[3], "ori_node": nodes[5], "ori_pos": nodes[6],
+             "sk_f": sk_f, "uscale": self.uscale, "lo": self.lower, "hi": self.upper, "t_w": self.t_w,
+             "t_tol": np.asarray(tol, float), "p_w": np.asarray(posture_w, float),
              "reach": np.asarray(reach, float), "inner": np.asarray(inner, float), "pair_len": np.asarray(pair_len, float),
              "node_w": nodes[4]})
 
@@ -175,7 +177,7 @@ class ChainModel:
         J = np.zeros((m, len(self.unknowns))) if want_J else np.zeros((0, 0))
         errs = np.zeros(self.n_terms)
         E = np.zeros((self.skel.n_bones, 3))
-        evaluate_entry(self.ib, self.fb, t_f, q, r, J, errs, E)
+        evaluate_entry(self.ib, self.fb, t_f, self.p_ref, q, r, J, errs, E)
         return r, J, errs, E
 
     def residual(self, q) -> np.ndarray:
@@ -201,7 +203,7 @@ class ChainModel:
         q = np.ascontiguousarray(q, dtype=float)
         r = self.residual(q)
         J = np.zeros((len(r), len(self.unknowns)))
-        numeric_entry(self.ib, self.fb, self.t_f, q, r, J, float(delta))
+        numeric_entry(self.ib, self.fb, self.t_f, self.p_ref, q, r, J, float(delta))
         return J
 
     def term_index(self, term) -> int:
@@ -218,14 +220,10 @@ class ChainModel:
         t = self.term_index(term)
         return self.jacobian(q)[self.t_row[t]:self.t_row[t + 1]]
 
-    def posture_ref_fb(self, q: np.ndarray) -> np.ndarray:
-        """A copy of the float blob whose posture reference is the state ``q (n_dofs + 3,)``
-        (the unknowns' values there, in the solver's scaled units)."""
-        n, T, nb = len(self.unknowns), self.n_terms, self.skel.n_bones
-        start = nb * 22 + 4 * n + 2 * T  # sk_f, uscale, lo, hi, t_w, t_tol, p_w: see kernels.bundle
-        fb = self.fb.copy()
-        fb[start:start + n] = np.asarray(q, dtype=float)[self.unknowns] / self.uscale
-        return fb
+    def posture_ref(self, q: np.ndarray) -> np.ndarray:
+        """The posture reference ``(n,)`` that is the state ``q (n_dofs + 3,)`` (the unknowns'
+        values there, in the solver's scaled units)."""
+        return np.asarray(q, dtype=float)[self.unknowns] / self.uscale
 
     def with_terms(self, terms: tuple, t_f: np.ndarray) -> "ChainModel":
         """A view of this model with other term data (the same compilation)."""

@@ -350,7 +350,7 @@ class IKProblem:
         model.terms = tuple(terms)
         if posture is not None and posture.reference is not None:
             ref = posture.reference
-            model.fb = model.posture_ref_fb(np.concatenate([np.asarray(ref.dofs, float).reshape(nd),
+            model.p_ref = model.posture_ref(np.concatenate([np.asarray(ref.dofs, float).reshape(nd),
                                                             np.asarray(ref.root_translation, float).reshape(3)]))
         cfg = _cfg(settings, tol, height, rt, soft=posture is not None or any(not g.hard for g in terms))
         for a in (lim,):

@@ -33,7 +33,7 @@ class SolveState:
     total_iterations: int
     kernel: np.ndarray = field(default_factory=lambda: np.zeros(0))
     best: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    fb: np.ndarray | None = None  # the problem's float blob with this solve's posture reference, if its own
+    p_ref: np.ndarray | None = None  # this solve's posture reference (n,), if its own (not the problem's)
 
     @property
     def restarts(self) -> int:

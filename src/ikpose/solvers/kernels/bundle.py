@@ -1,100 +1,95 @@
-"""The problem's arrays travel into the kernels as two flat blobs, one of int64 and one of
+"""The problem's tables travel into the kernels as two flat blobs, one of int64 and one of
 float64 (one argument each: numba checks a tuple of two dozen arrays far more slowly than
-two arrays), and :func:`unpack` turns them back into views, inside compiled code.
+two arrays), and :func:`unpack` turns them back into a :class:`Problem`, a named tuple of
+views, inside compiled code.
 
-Int blob: a 16-entry header ``[n_bones, n_dofs, n_order, n_unknowns, n_terms, n_pairs,
-n_ccd, n_nodes, ...]`` then ``sk_i, order, anc, unk, unk_bone, unk_kind, t_i, t_row, t_hard,
-t_pin, top, pairs, ccd_order, node_bone, node_term, node_parent, node_order, ori_node,
-ori_pos``.
-Float blob: ``sk_f, uscale, lo, hi, t_w, t_tol, p_w, p_ref, reach, inner, pair_len, node_w``.
+Every offset and shape comes from :data:`~.layout.TABLES` (name, dtype, shape): :func:`pack`
+writes the sizes and each table's ``(offset, rows, columns)`` into the int blob's header, and
+:func:`unpack` and :func:`table_slice` read them from there.
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
-HEADER = 16
-INT_PARTS = ("sk_i", "order", "anc", "unk", "unk_bone", "unk_kind", "t_i", "t_row", "t_hard", "t_pin", "top", "pairs",
-             "ccd_order", "node_bone", "node_term", "node_parent", "node_order", "ori_node", "ori_pos")
-FLOAT_PARTS = ("sk_f", "uscale", "lo", "hi", "t_w", "t_tol", "p_w", "p_ref", "reach", "inner", "pair_len", "node_w")
+from ikpose.solvers.kernels.layout import HEADER, SIZES, TABLE_NAMES, TABLES
+
+#: the problem as the kernels read it: ``n_dofs`` and every table of ``TABLES`` by name
+Problem = namedtuple("Problem", ("n_dofs",) + TABLE_NAMES)
+#: one FK of the problem's bones: rotations ``R (nb, 3, 3)``, starts ``S``, ends ``E (nb, 3)``,
+#: each dof's world axis ``AX`` and pivot ``PV (n_dofs + 3, 3)``
+FK = namedtuple("FK", ("R", "S", "E", "AX", "PV"))
+#: what changes between solves of one problem (a drag, a batch item): the term floats
+#: ``t_f (T, 16)`` (targets) and the posture's reference ``p_ref (n,)`` (scaled units)
+Targets = namedtuple("Targets", ("t_f", "p_ref"))
+
+_INDEX = {name: k for k, name in enumerate(TABLE_NAMES)}
+_FLOAT = tuple(np.dtype(t[1]) == np.float64 for t in TABLES)
 
 
-def pack(sizes: dict, ints: dict, floats: dict) -> tuple[np.ndarray, np.ndarray]:
-    """The two blobs from named arrays (see the module docstring for the order)."""
+def _shape(shape: tuple, sizes: dict) -> tuple[int, int]:
+    dims = [int(sizes[d]) if isinstance(d, str) else int(d) for d in shape]
+    return (dims[0], dims[1] if len(dims) > 1 else 1)
+
+
+def pack(sizes: dict, tables: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The two blobs from the sizes (``SIZES``) and the named tables (``TABLES``; each is
+    checked against its shape)."""
     head = np.zeros(HEADER, dtype=np.int64)
-    head[:8] = [sizes[k] for k in ("nb", "n_dofs", "k", "n", "T", "npairs", "nccd", "nnodes")]
-    ib = np.concatenate([head] + [np.asarray(ints[k], dtype=np.int64).reshape(-1) for k in INT_PARTS])
-    fb = np.concatenate([np.asarray(floats[k], dtype=np.float64).reshape(-1) for k in FLOAT_PARTS])
-    return ib, fb
+    sizes = dict(sizes, T1=sizes["T"] + 1)
+    head[:len(SIZES)] = [sizes[k] for k in SIZES]
+    parts: tuple[list, list] = ([head], [])
+    ends = [HEADER, 0]
+    for k, (name, dtype, shape) in enumerate(TABLES):
+        rows, cols = _shape(shape, sizes)
+        a = np.asarray(tables[name], dtype=dtype).reshape(-1)
+        if a.size != rows * cols:
+            raise ValueError(f"table {name}: {a.size} values for the shape {shape} = {rows} x {cols}")
+        blob = 1 if _FLOAT[k] else 0
+        head[16 + 3 * k:19 + 3 * k] = (ends[blob], rows, cols)
+        parts[blob].append(a)
+        ends[blob] += a.size
+    return np.concatenate(parts[0]), np.concatenate(parts[1]) if parts[1] else np.zeros(0)
+
+
+def table_slice(ib: np.ndarray, name: str) -> slice:
+    """Where table ``name`` lies in its blob (int or float: see ``TABLES``)."""
+    k = _INDEX[name]
+    o, rows, cols = (int(x) for x in ib[16 + 3 * k:19 + 3 * k])
+    return slice(o, o + rows * cols)
+
+
+@njit(cache=True)
+def _v1(blob, ib, k):
+    o = ib[16 + 3 * k]
+    return blob[o:o + ib[17 + 3 * k]]
+
+
+@njit(cache=True)
+def _v2(blob, ib, k):
+    o, rows, cols = ib[16 + 3 * k], ib[17 + 3 * k], ib[18 + 3 * k]
+    return blob[o:o + rows * cols].reshape((rows, cols))
+
+
+#: table indices (positions in ``TABLES``) for :func:`unpack`
+(_SK_I, _ORDER, _ANC, _UNK, _UNK_BONE, _UNK_KIND, _T_I, _T_ROW, _T_HARD, _T_PIN, _TOP, _PAIRS, _CCD_ORDER, _NODE_BONE,
+ _NODE_TERM, _NODE_PARENT, _NODE_ORDER, _ORI_NODE, _ORI_POS, _SK_F, _USCALE, _LO, _HI, _T_W, _T_TOL, _P_W, _REACH,
+ _INNER, _PAIR_LEN, _NODE_W) = range(len(TABLES))
 
 
 @njit(cache=True)
 def unpack(ib, fb):
-    """``(P, ccd_order, fab)``: the problem tuple the kernels read, as views of the blobs."""
-    nb, nd, k, n, T, npr, nccd, N = ib[0], ib[1], ib[2], ib[3], ib[4], ib[5], ib[6], ib[7]
-    o = HEADER
-    sk_i = ib[o:o + nb * 8].reshape((nb, 8))
-    o += nb * 8
-    order = ib[o:o + k]
-    o += k
-    anc = ib[o:o + nb * nb].reshape((nb, nb))
-    o += nb * nb
-    unk = ib[o:o + n]
-    o += n
-    unk_bone = ib[o:o + n]
-    o += n
-    unk_kind = ib[o:o + n]
-    o += n
-    t_i = ib[o:o + T * 4].reshape((T, 4))
-    o += T * 4
-    t_row = ib[o:o + T + 1]
-    o += T + 1
-    t_hard = ib[o:o + T]
-    o += T
-    t_pin = ib[o:o + T]
-    o += T
-    top = ib[o:o + T]
-    o += T
-    pairs = ib[o:o + npr * 2].reshape((npr, 2))
-    o += npr * 2
-    ccd_order = ib[o:o + nccd]
-    o += nccd
-    node_bone = ib[o:o + N]
-    o += N
-    node_term = ib[o:o + N]
-    o += N
-    node_parent = ib[o:o + N]
-    o += N
-    node_order = ib[o:o + N]
-    o += N
-    ori_node = ib[o:o + T]
-    o += T
-    ori_pos = ib[o:o + T]
-    f = 0
-    sk_f = fb[f:f + nb * 22].reshape((nb, 22))
-    f += nb * 22
-    uscale = fb[f:f + n]
-    f += n
-    lo = fb[f:f + n]
-    f += n
-    hi = fb[f:f + n]
-    f += n
-    t_w = fb[f:f + T]
-    f += T
-    t_tol = fb[f:f + T]
-    f += T
-    p_w = fb[f:f + n]
-    f += n
-    p_ref = fb[f:f + n]
-    f += n
-    reach = fb[f:f + T]
-    f += T
-    inner = fb[f:f + T]
-    f += T
-    pair_len = fb[f:f + npr]
-    f += npr
-    node_w = fb[f:f + N]
-    P = (sk_i, sk_f, order, anc, nd, unk, unk_bone, unk_kind, uscale, lo, hi, t_i, t_w, t_row, t_hard, t_tol, t_pin,
-         p_w, p_ref, reach, inner, top, pairs, pair_len)
-    return P, ccd_order, (node_bone, node_term, node_parent, node_order, node_w, ori_node, ori_pos)
+    """The :class:`Problem` (views of the blobs)."""
+    return Problem(
+        ib[1],
+        _v2(ib, ib, _SK_I), _v1(ib, ib, _ORDER), _v2(ib, ib, _ANC), _v1(ib, ib, _UNK), _v1(ib, ib, _UNK_BONE),
+        _v1(ib, ib, _UNK_KIND), _v2(ib, ib, _T_I), _v1(ib, ib, _T_ROW), _v1(ib, ib, _T_HARD), _v1(ib, ib, _T_PIN),
+        _v1(ib, ib, _TOP), _v2(ib, ib, _PAIRS), _v1(ib, ib, _CCD_ORDER), _v1(ib, ib, _NODE_BONE),
+        _v1(ib, ib, _NODE_TERM), _v1(ib, ib, _NODE_PARENT), _v1(ib, ib, _NODE_ORDER), _v1(ib, ib, _ORI_NODE),
+        _v1(ib, ib, _ORI_POS),
+        _v2(fb, ib, _SK_F), _v1(fb, ib, _USCALE), _v1(fb, ib, _LO), _v1(fb, ib, _HI), _v1(fb, ib, _T_W),
+        _v1(fb, ib, _T_TOL), _v1(fb, ib, _P_W), _v1(fb, ib, _REACH), _v1(fb, ib, _INNER), _v1(fb, ib, _PAIR_LEN),
+        _v1(fb, ib, _NODE_W))

@@ -33,10 +33,11 @@ from ikpose.solvers.kernels.terms import moves_end
 
 
 @njit(cache=True)
-def ccd_sweep(P, t_f, cfg, q, buf, ccd_order):
+def ccd_sweep(P, tg, cfg, q, buf):
     """One sweep from ``q`` (updated in place); ``buf`` is scratch FK storage."""
-    sk_i, sk_f, order, anc, n_dofs, unk, unk_bone, unk_kind, uscale, lo, hi = P[:11]
-    t_i, t_w = P[11], P[12]
+    sk_i, sk_f, order, anc, n_dofs, unk, unk_bone, unk_kind, uscale, lo, hi = (
+        P.sk_i, P.sk_f, P.order, P.anc, P.n_dofs, P.unk, P.unk_bone, P.unk_kind, P.uscale, P.lo, P.hi)
+    t_i, t_w, t_f, ccd_order = P.t_i, P.t_w, tg.t_f, P.ccd_order
     R, S, E, AX, PV = buf
     fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV)
     nt = t_i.shape[0]

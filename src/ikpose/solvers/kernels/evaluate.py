@@ -1,13 +1,10 @@
 """Evaluating a state: FK of the problem's bones, the terms' residuals (and Jacobian), the
 objective, the error measure; and the numeric (finite-difference) Jacobian.
 
-The problem bundle ``P`` is a tuple of arrays (built by :mod:`ikpose.solvers.model`)::
-
-    P = (sk_i, sk_f, order, anc, n_dofs, unk, unk_bone, unk_kind, uscale, lo, hi,
-         t_i, t_w, t_row, t_hard, t_tol, t_pin, p_w, p_ref, reach, inner, top, pairs, pair_len)
-
-and the term floats ``t_f (T, 16)`` travel separately (the batched solver gives every item
-its own targets). ``Buf`` holds one FK: ``(R, S, E, AX, PV)``.
+The problem ``P`` is a :class:`~.bundle.Problem` (its tables by name, see
+:data:`~.layout.TABLES`); what one solve aims at travels separately as
+:class:`~.bundle.Targets` ``tg`` (term floats and the posture's reference: the batched solver
+gives every item its own); a buffer ``buf`` holds one :class:`~.bundle.FK`.
 """
 
 from __future__ import annotations
@@ -16,48 +13,37 @@ import numpy as np
 from numba import njit
 
 from ikpose.core.kernels import fk_bones
+from ikpose.solvers.kernels.bundle import FK
 from ikpose.solvers.kernels.layout import C_TOL, POSITION, TF_TARGET
 from ikpose.solvers.kernels.terms import eval_terms
 
 
 @njit(cache=True)
 def new_buf(P):
-    sk_i = P[0]
-    nb = sk_i.shape[0]
-    nq = P[4] + 3
-    return (np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nq, 3)), np.zeros((nq, 3)))
-
-
-@njit(cache=True)
-def copy_buf(src, dst):
-    dst[0][...] = src[0]
-    dst[1][...] = src[1]
-    dst[2][...] = src[2]
-    dst[3][...] = src[3]
-    dst[4][...] = src[4]
+    """An :class:`FK` buffer for the problem's bones and dofs."""
+    nb = P.sk_i.shape[0]
+    nq = P.n_dofs + 3
+    return FK(np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nq, 3)), np.zeros((nq, 3)))
 
 
 @njit(cache=True)
 def n_rows(P):
-    return P[13][-1]
+    return P.t_row[-1]
 
 
 @njit(cache=True)
-def evaluate(P, t_f, q, buf, r, J, errs, huber):
+def evaluate(P, tg, q, buf, r, J, errs, huber):
     """FK of ``q`` into ``buf``, residuals into ``r`` (and ``J`` unless it is empty), term errors into
     ``errs``; returns the objective: per term the Huber loss of its (weighted) error with
     threshold ``huber`` (times the term's ``sqrt(weight)``; ``inf``: plain squares), plus the
     posture's squares. Quadratic up to the threshold and linear beyond, it is the merit
     function the clamped residuals (Buss & Kim's ``max_delta``) are the gradient of, so a
     step computed from them is always judged by the loss it descends."""
-    sk_i, sk_f, order, anc, n_dofs, unk, unk_bone, unk_kind, uscale = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8]
-    t_i, t_w, t_row, p_w, p_ref = P[11], P[12], P[13], P[17], P[18]
-    R, S, E, AX, PV = buf
-    fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV)
-    eval_terms(t_i, t_f, t_w, t_row, unk.shape[0], unk, unk_bone, unk_kind, uscale, anc, R, S, E, AX, PV,
-               r, J, errs)
+    unk, uscale, t_w, t_row, p_w, p_ref = P.unk, P.uscale, P.t_w, P.t_row, P.p_w, tg.p_ref
+    fk_bones(P.sk_i, P.sk_f, P.order, q, P.n_dofs, buf.R, buf.S, buf.E, buf.AX, buf.PV)
+    eval_terms(P, tg.t_f, buf, r, J, errs)
     f = 0.0
-    for t in range(t_i.shape[0]):
+    for t in range(t_w.shape[0]):
         x2 = 0.0
         for i in range(t_row[t], t_row[t + 1]):
             x2 += r[i] * r[i]
@@ -74,29 +60,25 @@ def evaluate(P, t_f, q, buf, r, J, errs, huber):
 
 
 @njit(cache=True)
-def jacobian_at(P, t_f, q, buf, r, J, errs):
+def jacobian_at(P, tg, q, buf, r, J, errs):
     """The analytic Jacobian at the FK already in ``buf`` (no new FK)."""
-    anc, unk, unk_bone, unk_kind, uscale = P[3], P[5], P[6], P[7], P[8]
-    t_i, t_w, t_row = P[11], P[12], P[13]
-    R, S, E, AX, PV = buf
-    eval_terms(t_i, t_f, t_w, t_row, unk.shape[0], unk, unk_bone, unk_kind, uscale, anc, R, S, E, AX, PV,
-               r, J, errs)
+    eval_terms(P, tg.t_f, buf, r, J, errs)
 
 
 @njit(cache=True)
-def numeric_jacobian(P, t_f, q, r, J, delta, scratch):
+def numeric_jacobian(P, tg, q, r, J, delta, scratch):
     """Forward differences: each unknown perturbed by ``delta`` (scaled units), FK and the
     residuals evaluated again (``J (m, n)``, columns per scaled unknown)."""
-    unk, uscale = P[5], P[8]
+    unk, uscale = P.unk, P.uscale
     m = r.shape[0]
     rp = np.empty(m)
-    errs = np.empty(P[11].shape[0])
+    errs = np.empty(P.t_i.shape[0])
     qp = q.copy()
     dummy = np.empty((0, 0))
     for j in range(unk.shape[0]):
         qi = unk[j]
         qp[qi] = q[qi] + delta * uscale[j]
-        evaluate(P, t_f, qp, scratch, rp, dummy, errs, np.inf)
+        evaluate(P, tg, qp, scratch, rp, dummy, errs, np.inf)
         for i in range(m):
             J[i, j] = (rp[i] - r[i]) / delta
         qp[qi] = q[qi]
@@ -106,7 +88,7 @@ def numeric_jacobian(P, t_f, q, r, J, delta, scratch):
 def error_measure(P, cfg, errs):
     """The solve's error: the largest hard term's error in units of the position tolerance
     (``distance`` for positions, ``angle * tol / angle_tol`` for angles): converged <=> <= tol."""
-    t_hard, t_tol = P[14], P[15]
+    t_hard, t_tol = P.t_hard, P.t_tol
     tol = cfg[C_TOL]
     e = 0.0
     for t in range(errs.shape[0]):
@@ -118,12 +100,12 @@ def error_measure(P, cfg, errs):
 
 
 @njit(cache=True)
-def out_of_reach(P, t_f, cfg, buf, errs, root_free):
+def out_of_reach(P, tg, cfg, buf, errs, root_free):
     """A hard position goal whose target no pose can meet: farther from its chain's root
     joint than the chain reaches, nearer than the folded chain allows, or farther from a
     pinned goal's target than the bones between them reach (and not met now)."""
-    t_i, reach, inner, top, pairs, pair_len = P[11], P[19], P[20], P[21], P[22], P[23]
-    S = buf[1]
+    t_i, reach, inner, top, pairs, pair_len = P.t_i, P.reach, P.inner, P.top, P.pairs, P.pair_len
+    S, t_f = buf.S, tg.t_f
     tol = cfg[C_TOL]
     for t in range(t_i.shape[0]):
         if t_i[t, 0] != POSITION or errs[t] <= tol:

@@ -125,10 +125,14 @@ def _bone_slots(sk_i, b, q, dof_j, theta, slot_j):
 
 
 @njit(cache=True)
-def fabrik_iterate(P, t_f, cfg, q, buf, node_bone, node_term, node_parent, node_order, node_w, ori_node, ori_pos):
+def fabrik_iterate(P, tg, cfg, q, buf):
     """One FABRIK iteration from ``q`` (updated in place); ``buf`` is scratch FK storage."""
-    sk_i, sk_f, order, anc, n_dofs, unk, unk_bone, unk_kind, uscale, lo, hi = P[:11]
-    t_i, t_w = P[11], P[12]
+    sk_i, sk_f, order, anc, n_dofs, unk, unk_kind, uscale, lo, hi = (
+        P.sk_i, P.sk_f, P.order, P.anc, P.n_dofs, P.unk, P.unk_kind, P.uscale, P.lo, P.hi)
+    t_i, t_w, t_f = P.t_i, P.t_w, tg.t_f
+    node_bone, node_term, node_parent, node_order, node_w = (
+        P.node_bone, P.node_term, P.node_parent, P.node_order, P.node_w)
+    ori_node, ori_pos = P.ori_node, P.ori_pos
     R, S, E, AX, PV = buf
     N = node_bone.shape[0]
     limits = cfg[C_LIMITS] > 0

@@ -1,6 +1,8 @@
-"""One iteration of the Jacobian methods: damped least squares (adaptive Levenberg-Marquardt
-damping), the truncated-SVD pseudoinverse, and selectively damped least squares (Buss & Kim
-2005), with the shared limits model and step control.
+"""One iteration of the Jacobian methods, the step they share: the rows, the limits' active
+set, the secondary terms (:mod:`.secondary`) and the step control, over each method's linear
+solve: damped least squares (:mod:`.dls`, adaptive Levenberg-Marquardt damping), the
+truncated-SVD pseudoinverse (:mod:`.pinv`) and selectively damped least squares
+(:mod:`.sdls`, Buss & Kim 2005).
 
 The system: rows ``Jw (m, n)`` and residual ``rw (m,)`` of the goal terms (weighted), each
 term's error clamped to ``max_delta`` first (Buss & Kim): every method solves
@@ -17,9 +19,6 @@ are frozen (their column taken out) and the step solved again, once; then every 
 clamped into its box. Steps are scaled by ``step`` and so that no rotation turns more than
 ``max_dtheta``; a step that raises the objective is rejected: DLS raises its damping, the
 others halve the step (the pseudoinverse and SDLS then try the steepest-descent step).
-
-(Longer than most modules: numba compiles a kernel with the functions it calls from its own
-module best, and the three methods share every piece but the linear solve.)
 """
 
 from __future__ import annotations
@@ -27,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ikpose.solvers.kernels.dls import dls_step
 from ikpose.solvers.kernels.evaluate import evaluate, jacobian_at, numeric_jacobian
 from ikpose.solvers.kernels.layout import (
     C_DAMPING,
@@ -47,12 +47,9 @@ from ikpose.solvers.kernels.layout import (
     S_MOVE,
     U_ROT,
 )
-from ikpose.solvers.kernels.linalg import eigh_jacobi, solve_spd
-
-GAMMA_MAX = np.pi / 4.0  # SDLS: largest change of any joint in one step
-#: the least damping (x the skeleton height) of the secondary steps' solves: the rows of a
-#: pole, or of a limb near straight, are rank-deficient, and the undamped pseudoinverse has none
-SECONDARY_DAMPING = 1e-3
+from ikpose.solvers.kernels.pinv import pinv_step
+from ikpose.solvers.kernels.sdls import sdls_step
+from ikpose.solvers.kernels.secondary import has_posture, secondary_step
 
 
 @njit(cache=True)
@@ -61,7 +58,7 @@ def split_rows(P, cfg, r, J, Jh, rh, blk, bpin, Jo, ro):
     ``Jh``/``rh`` (block ``k`` of them is rows ``blk[k]:blk[k + 1]``, ``bpin[k]`` whether it
     is a pin), the soft terms' (poles) into ``Jo``/``ro``. Returns ``(m_hard, m_soft,
     n_blocks)``."""
-    t_row, t_w, t_hard, t_pin, unk = P[13], P[12], P[14], P[16], P[5]
+    t_row, t_w, t_hard, t_pin, unk = P.t_row, P.t_w, P.t_hard, P.t_pin, P.unk
     n = unk.shape[0]
     md = cfg[C_MAX_DELTA]
     mh = 0
@@ -96,7 +93,7 @@ def split_rows(P, cfg, r, J, Jh, rh, blk, bpin, Jo, ro):
 @njit(cache=True)
 def hard_loss(P, r, huber):
     """The hard terms' part of :func:`~.evaluate.evaluate`'s objective at residual ``r``."""
-    t_row, t_w, t_hard = P[13], P[12], P[14]
+    t_row, t_w, t_hard = P.t_row, P.t_w, P.t_hard
     f = 0.0
     for t in range(t_row.shape[0] - 1):
         if not t_hard[t]:
@@ -110,340 +107,13 @@ def hard_loss(P, r, huber):
 
 
 @njit(cache=True)
-def has_posture(P):
-    p_w = P[17]
-    for j in range(p_w.shape[0]):
-        if p_w[j] > 0.0:
-            return True
-    return False
-
-
-@njit(cache=True)
-def _secondary_step(P, cfg, Jh, mh, Jo, ro, mo, n, x, dx1, lam, dx2):
-    """What the soft terms and the posture add to the primary step ``dx1`` without
-    disturbing the hard goals to first order (:func:`_secondary_once`); unknowns it would
-    carry past a bound are left out and it is solved again, once."""
-    lo, hi = P[9], P[10]
-    free = np.ones(n, dtype=np.bool_)
-    _secondary_once(P, cfg, Jh, mh, Jo, ro, mo, n, x, dx1, lam, dx2, free)
-    if cfg[C_LIMITS] <= 0:
-        return
-    again = False
-    for j in range(n):
-        v = x[j] + dx1[j] + dx2[j]
-        if v < lo[j] or v > hi[j]:
-            free[j] = False
-            again = True
-    if again:
-        _secondary_once(P, cfg, Jh, mh, Jo, ro, mo, n, x, dx1, lam, dx2, free)
-
-
-@njit(cache=True)
-def _secondary_once(P, cfg, Jh, mh, Jo, ro, mo, n, x, dx1, lam, dx2, free):
-    """The soft rows solved (damped) in the null space of the hard rows ``Jh[:mh]``, then
-    the posture's step in the null space of both, over the ``free`` unknowns."""
-    lam2 = max(lam, SECONDARY_DAMPING * cfg[C_HEIGHT]) ** 2
-    for j in range(n):
-        dx2[j] = 0.0
-    Jc = np.empty((mh + mo, n))  # the rows the posture must not disturb
-    for i in range(mh):
-        for j in range(n):
-            Jc[i, j] = Jh[i, j] if free[j] else 0.0
-    if mo > 0:
-        JoN = np.empty((mo, n))
-        rr = np.empty(mo)
-        K = np.empty((mh, mh))
-        for i in range(mh):
-            for k in range(i, mh):
-                s = 0.0
-                for j in range(n):
-                    s += Jc[i, j] * Jc[k, j]
-                K[i, k] = s
-                K[k, i] = s
-            K[i, i] += lam2
-        b = np.empty(mh)
-        y = np.zeros(mh)
-        for i in range(mo):
-            for k in range(mh):
-                s = 0.0
-                for j in range(n):
-                    s += Jc[k, j] * Jo[i, j]
-                b[k] = s
-            if mh > 0 and not solve_spd(K, b, mh, y):
-                y[:] = 0.0
-            s = ro[i]
-            for j in range(n):
-                v = Jo[i, j] if free[j] else 0.0
-                for k in range(mh):
-                    v -= y[k] * Jc[k, j]
-                JoN[i, j] = v
-                s += Jo[i, j] * dx1[j]
-            rr[i] = s
-        frozen = np.zeros(n, dtype=np.bool_)
-        for j in range(n):
-            frozen[j] = not free[j]
-        _dls(JoN, rr, mo, n, frozen, max(lam, SECONDARY_DAMPING * cfg[C_HEIGHT]), dx2)
-        for i in range(mo):
-            for j in range(n):
-                Jc[mh + i, j] = Jo[i, j] if free[j] else 0.0
-    if has_posture(P):
-        step = np.zeros(n)
-        both = np.empty(n)
-        for j in range(n):
-            both[j] = dx1[j] + dx2[j]
-        if _posture_step(P, cfg, Jc, mh + mo, n, x, both, lam, step, free):
-            for j in range(n):
-                dx2[j] += step[j]
-
-
-@njit(cache=True)
-def _posture_step(P, cfg, Js, m, n, x, dx1, lam, dx2, free):
-    """The posture's step in the null space of the rows ``Js[:m]`` after the step ``dx1``:
-    ``d = -e + W^-1 J^T (J W^-1 J^T + l^2)^-1 J e`` with ``e = x + dx1 - ref`` (zero where
-    the posture has no weight), ``W`` the stiffness (normalised; weightless unknowns nearly
-    free) and the unknowns not ``free`` left out. Returns False when there is no posture."""
-    p_w, p_ref = P[17], P[18]
-    wmax = 0.0
-    for j in range(n):
-        if p_w[j] > wmax:
-            wmax = p_w[j]
-    if wmax <= 0.0:
-        return False
-    winv = np.zeros(n)
-    e = np.zeros(n)
-    for j in range(n):
-        if not free[j]:
-            continue  # it would go past a bound: the posture does not move it
-        winv[j] = wmax / (p_w[j] + 1e-3 * wmax)
-        if p_w[j] > 0.0:
-            e[j] = x[j] + dx1[j] - p_ref[j]
-    A = np.empty((m, m))
-    b = np.empty(m)
-    for i in range(m):
-        for k in range(i, m):
-            s = 0.0
-            for j in range(n):
-                s += Js[i, j] * winv[j] * Js[k, j]
-            A[i, k] = s
-            A[k, i] = s
-        A[i, i] += max(lam, SECONDARY_DAMPING * cfg[C_HEIGHT]) ** 2
-        s = 0.0
-        for j in range(n):
-            s += Js[i, j] * e[j]
-        b[i] = s
-    mu = np.zeros(m)
-    if m > 0 and not solve_spd(A, b, m, mu):
-        return False
-    for j in range(n):
-        s = 0.0
-        for i in range(m):
-            s += Js[i, j] * mu[i]
-        dx2[j] = -e[j] + winv[j] * s
-    return True
-
-
-@njit(cache=True)
 def _goals_met(P, errs, frac):
     """Every hard term within ``frac`` of its tolerance."""
-    t_hard, t_tol = P[14], P[15]
+    t_hard, t_tol = P.t_hard, P.t_tol
     for t in range(errs.shape[0]):
         if t_hard[t] and errs[t] > frac * t_tol[t]:
             return False
     return True
-
-
-@njit(cache=True)
-def _dls(Js, rs, m, n, frozen, lam, dx):
-    """``dx = -J^T (J J^T + lam^2 I)^-1 r`` over the free columns (the smaller system)."""
-    if m <= n:
-        A = np.empty((m, m))
-        for i in range(m):
-            for k in range(i, m):
-                s = 0.0
-                for j in range(n):
-                    if not frozen[j]:
-                        s += Js[i, j] * Js[k, j]
-                A[i, k] = s
-                A[k, i] = s
-            A[i, i] += lam * lam
-        b = np.empty(m)
-        for i in range(m):
-            b[i] = -rs[i]
-        y = np.zeros(m)
-        if not solve_spd(A, b, m, y):
-            y[:] = 0.0
-        for j in range(n):
-            s = 0.0
-            if not frozen[j]:
-                for i in range(m):
-                    s += Js[i, j] * y[i]
-            dx[j] = s
-    else:
-        A = np.empty((n, n))
-        b = np.empty(n)
-        for j in range(n):
-            for k in range(j, n):
-                s = 0.0
-                if not frozen[j] and not frozen[k]:
-                    for i in range(m):
-                        s += Js[i, j] * Js[i, k]
-                A[j, k] = s
-                A[k, j] = s
-            A[j, j] += lam * lam if not frozen[j] else 1.0
-            s = 0.0
-            if not frozen[j]:
-                for i in range(m):
-                    s -= Js[i, j] * rs[i]
-            b[j] = s
-        if not solve_spd(A, b, n, dx):
-            dx[:] = 0.0
-
-
-@njit(cache=True)
-def _svd(Js, m, n, frozen, sig, U, V):
-    """Thin SVD of the free columns of ``Js[:m]`` from the smaller Gram matrix: returns k,
-    with ``sig[:k]``, ``U[:m, :k]``, ``V[:n, :k]`` (singular values below 1e-150 dropped)."""
-    if m <= n:
-        G = np.empty((m, m))
-        for i in range(m):
-            for k in range(i, m):
-                s = 0.0
-                for j in range(n):
-                    if not frozen[j]:
-                        s += Js[i, j] * Js[k, j]
-                G[i, k] = s
-                G[k, i] = s
-        w = np.empty(m)
-        W = np.empty((m, m))
-        eigh_jacobi(G, m, w, W)
-        kk = 0
-        for c in range(m):
-            if w[c] > 1e-300:
-                sv = np.sqrt(w[c])
-                sig[kk] = sv
-                for i in range(m):
-                    U[i, kk] = W[i, c]
-                for j in range(n):
-                    s = 0.0
-                    if not frozen[j]:
-                        for i in range(m):
-                            s += Js[i, j] * W[i, c]
-                    V[j, kk] = s / sv
-                kk += 1
-        return kk
-    G = np.empty((n, n))
-    for j in range(n):
-        for k in range(j, n):
-            s = 0.0
-            if not frozen[j] and not frozen[k]:
-                for i in range(m):
-                    s += Js[i, j] * Js[i, k]
-            G[j, k] = s
-            G[k, j] = s
-    w = np.empty(n)
-    W = np.empty((n, n))
-    eigh_jacobi(G, n, w, W)
-    kk = 0
-    for c in range(n):
-        if w[c] > 1e-300:
-            sv = np.sqrt(w[c])
-            sig[kk] = sv
-            for j in range(n):
-                V[j, kk] = W[j, c]
-            for i in range(m):
-                s = 0.0
-                for j in range(n):
-                    s += Js[i, j] * W[j, c]
-                U[i, kk] = s / sv
-            kk += 1
-    return kk
-
-
-@njit(cache=True)
-def _pinv(Js, rs, m, n, frozen, sig2_max, rcond, dx):
-    """Truncated-SVD pseudoinverse step ``-J+ r``: singular values below
-    ``rcond * sqrt(sig2_max)`` (the full Jacobian's ``|J|_F``) are dropped."""
-    kmax = min(m, n)
-    sig = np.empty(kmax)
-    U = np.empty((m, kmax))
-    V = np.empty((n, kmax))
-    k = _svd(Js, m, n, frozen, sig, U, V)
-    cut = rcond * np.sqrt(sig2_max)
-    for j in range(n):
-        dx[j] = 0.0
-    for c in range(k):
-        if sig[c] <= cut:
-            continue
-        a = 0.0
-        for i in range(m):
-            a -= U[i, c] * rs[i]
-        a /= sig[c]
-        for j in range(n):
-            dx[j] += a * V[j, c]
-
-
-@njit(cache=True)
-def _clamp_max_abs(v, n, d):
-    mx = 0.0
-    for j in range(n):
-        if abs(v[j]) > mx:
-            mx = abs(v[j])
-    if mx > d:
-        f = d / mx
-        for j in range(n):
-            v[j] *= f
-
-
-@njit(cache=True)
-def _sdls(blk, nblk, Js, rs, m, n, frozen, dx):
-    """Selectively damped least squares (Buss & Kim 2005): each singular direction's step is
-    clamped by ``gamma_i = gamma_max min(1, N_i / M_i)``, where ``N_i`` sums the norms of
-    ``u_i``'s blocks (one block per goal term; one per posture row) and ``M_i`` estimates the
-    end-effector motion that direction's joint change causes; then the whole step by
-    ``gamma_max``. Blocks: rows ``blk[k]:blk[k + 1]``, ``k < nblk``."""
-    kmax = min(m, n)
-    sig = np.empty(kmax)
-    U = np.empty((m, kmax))
-    V = np.empty((n, kmax))
-    k = _svd(Js, m, n, frozen, sig, U, V)
-    # rho_j: sum over blocks of the norm of the block's column j
-    rho = np.zeros(n)
-    for j in range(n):
-        if frozen[j]:
-            continue
-        s = 0.0
-        for t in range(nblk):
-            b2 = 0.0
-            for i in range(blk[t], blk[t + 1]):
-                b2 += Js[i, j] * Js[i, j]
-            s += np.sqrt(b2)
-        rho[j] = s
-    phi = np.empty(n)
-    for j in range(n):
-        dx[j] = 0.0
-    for c in range(k):
-        if sig[c] <= 1e-12 * sig[0]:
-            continue
-        alpha = 0.0
-        for i in range(m):
-            alpha -= U[i, c] * rs[i]
-        N = 0.0
-        for t in range(nblk):
-            b2 = 0.0
-            for i in range(blk[t], blk[t + 1]):
-                b2 += U[i, c] * U[i, c]
-            N += np.sqrt(b2)
-        M = 0.0
-        for j in range(n):
-            M += abs(V[j, c]) * rho[j]
-        M /= sig[c]
-        gamma = GAMMA_MAX * (min(1.0, N / M) if M > 0 else 1.0)
-        for j in range(n):
-            phi[j] = alpha / sig[c] * V[j, c]
-        _clamp_max_abs(phi, n, gamma)
-        for j in range(n):
-            dx[j] += phi[j]
-    _clamp_max_abs(dx, n, GAMMA_MAX)
 
 
 @njit(cache=True)
@@ -452,11 +122,11 @@ def _direction(blk, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx):
         for j in range(n):
             dx[j] = 0.0
     elif method == M_DLS:
-        _dls(Js, rs, m, n, frozen, lam, dx)
+        dls_step(Js, rs, m, n, frozen, lam, dx)
     elif method == M_PINV:
-        _pinv(Js, rs, m, n, frozen, sig2_max, cfg[C_SVD_RCOND], dx)
+        pinv_step(Js, rs, m, n, frozen, sig2_max, cfg[C_SVD_RCOND], dx)
     else:
-        _sdls(blk, nblk, Js, rs, m, n, frozen, dx)
+        sdls_step(blk, nblk, Js, rs, m, n, frozen, dx)
 
 
 @njit(cache=True)
@@ -487,7 +157,7 @@ def _prioritized(blk, bpin, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_m
                 r2[c] = rs[i]
                 c += 1
     dx1 = np.zeros(n)
-    _dls(J1, r1, n1, n, frozen, max(lam, 1e-6 * cfg[C_HEIGHT]), dx1)
+    dls_step(J1, r1, n1, n, frozen, max(lam, 1e-6 * cfg[C_HEIGHT]), dx1)
     # projector onto the pins' row space: P1 = J1^T (J1 J1^T + lam^2)^-1 J1 (column by column)
     lam1 = max(lam, 1e-6 * cfg[C_HEIGHT])
     P1 = np.zeros((n, n))
@@ -498,7 +168,7 @@ def _prioritized(blk, bpin, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_m
             continue
         for i in range(n1):
             e[i] = -J1[i, j]  # _dls solves J dx = -r
-        _dls(J1, e, n1, n, frozen, lam1, col)
+        dls_step(J1, e, n1, n, frozen, lam1, col)
         for k in range(n):
             P1[k, j] = col[k]
     J2N = np.zeros((m - n1, n))
@@ -533,7 +203,7 @@ def _limited_direction(P, blk, bpin, nblk, cfg, method, Js, rs, m, n, x, lam, si
     """The step within the limits (the active set): unknowns the step would carry past a
     bound are fixed at that bound (those already there and pushing outward stay put), and
     the other unknowns' step is solved again for the error that remains, up to 3 rounds."""
-    lo, hi = P[9], P[10]
+    lo, hi = P.lo, P.hi
     frozen = np.zeros(n, dtype=np.bool_)
     fixed = np.zeros(n)
     _solve_free(blk, bpin, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
@@ -587,26 +257,26 @@ def _cauchy(Js, rs, m, n, dx):
 
 
 @njit(cache=True)
-def jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_cur, j_valid, scratch):
+def jacobian_iterate(P, tg, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_cur, j_valid, scratch):
     """One iteration from ``q`` (FK in ``cur``, residual ``r``; Jacobian ``J`` valid if
     ``j_valid``). On an accepted step ``q`` holds the new state and ``trial``, ``r_t``,
     ``errs_t`` its FK, residual and errors (the caller swaps them with ``cur``, ``r``,
     ``errs``). Returns ``(f_new, accepted)``."""
-    unk, uscale, lo, hi, unk_kind = P[5], P[8], P[9], P[10], P[7]
+    unk, uscale, lo, hi, unk_kind = P.unk, P.uscale, P.lo, P.hi, P.unk_kind
     n = unk.shape[0]
     method = int(cfg[C_METHOD])
     if not j_valid:
         if cfg[C_NUMERIC] > 0:
-            numeric_jacobian(P, t_f, q, r, J, cfg[C_FD_DELTA], scratch)
+            numeric_jacobian(P, tg, q, r, J, cfg[C_FD_DELTA], scratch)
         else:
-            jacobian_at(P, t_f, q, cur, r, J, errs)
+            jacobian_at(P, tg, q, cur, r, J, errs)
     m_goal = r.shape[0]
     Js = np.empty((m_goal, n))
     rs = np.empty(m_goal)
     Jo = np.empty((m_goal, n))
     ro = np.empty(m_goal)
-    blk = np.empty(P[13].shape[0], dtype=np.int64)
-    bpin = np.empty(P[13].shape[0], dtype=np.bool_)
+    blk = np.empty(P.t_row.shape[0], dtype=np.int64)
+    bpin = np.empty(P.t_row.shape[0], dtype=np.bool_)
     m, mo, nblk = split_rows(P, cfg, r, J, Js, rs, blk, bpin, Jo, ro)
     fh_cur = hard_loss(P, r, cfg[C_MAX_DELTA])
     f2_cur = f_cur - fh_cur  # the soft terms' and the posture's part
@@ -640,7 +310,7 @@ def jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_
         else:
             _limited_direction(P, blk, bpin, nblk, cfg, method, Js, rs, m, n, x, lam, sig2_max, dx)
             if secondary:
-                _secondary_step(P, cfg, Js, m, Jo, ro, mo, n, x, dx, lam, dx2)
+                secondary_step(P, tg.p_ref, cfg, Js, m, Jo, ro, mo, n, x, dx, lam, dx2)
                 for j in range(n):
                     dx[j] += dx2[j]
         f = cfg[C_STEP] * scale
@@ -661,7 +331,7 @@ def jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_
             if cfg[C_LIMITS] > 0:
                 v = min(max(v, lo[j]), hi[j])
             qn[unk[j]] = v * uscale[j]
-        f_new = evaluate(P, t_f, qn, trial, r_t, dummy, errs_t, cfg[C_MAX_DELTA])
+        f_new = evaluate(P, tg, qn, trial, r_t, dummy, errs_t, cfg[C_MAX_DELTA])
         fh_new = hard_loss(P, r_t, cfg[C_MAX_DELTA])
         better = fh_new <= fh_cur or (f_new - fh_new < f2_cur and _goals_met(P, errs_t, 1.0))
         if better and np.isfinite(f_new):

@@ -1,8 +1,53 @@
 """Index constants shared by the solver kernels and the Python side that packs their arrays.
 
-Term kinds, the columns of the packed term arrays, the settings vector ``cfg`` and the
-carried solve state ``st`` (so that :meth:`Solver.step` continues a solve exactly).
+The problem's tables (:data:`TABLES`: name, dtype, shape), term kinds, the columns of the
+packed term arrays, the settings vector ``cfg`` and the carried solve state ``st`` (so that
+:meth:`Solver.step` continues a solve exactly).
 """
+
+import numpy as np
+
+# -- the problem's tables: THE layout of the two blobs (kernels.bundle packs and unpacks it) ---
+#: the sizes the shapes name, in the blob header's order: bones, dofs, bones FK evaluates, unknowns,
+#: terms, terms + 1, pin pairs, CCD's unknowns, FABRIK's nodes
+SIZES = ("nb", "n_dofs", "k", "n", "T", "T1", "npairs", "nccd", "nnodes")
+#: ``(name, dtype, shape)`` of every table the kernels read by name (``P.<name>``), in blob
+#: order; int64 tables go into the int blob, float64 ones into the float blob
+TABLES = (
+    ("sk_i", np.int64, ("nb", 8)),  # the skeleton's packed ints (ikpose.core.kernels)
+    ("order", np.int64, ("k",)),  # the bones FK evaluates, parents first
+    ("anc", np.int64, ("nb", "nb")),  # anc[b, a]: a is b or an ancestor of b
+    ("unk", np.int64, ("n",)),  # each unknown's entry in q
+    ("unk_bone", np.int64, ("n",)),
+    ("unk_kind", np.int64, ("n",)),  # U_ROT, U_TRANS, U_LEN, U_ROOT
+    ("t_i", np.int64, ("T", 4)),  # kind, bones (TI_* columns)
+    ("t_row", np.int64, ("T1",)),  # term t's rows: t_row[t]:t_row[t + 1]
+    ("t_hard", np.int64, ("T",)),
+    ("t_pin", np.int64, ("T",)),
+    ("top", np.int64, ("T",)),  # the chain's top bone of a position term (-1: none)
+    ("pairs", np.int64, ("npairs", 2)),  # (term, pinned term) whose targets the bones between bound
+    ("ccd_order", np.int64, ("nccd",)),  # CCD: unknowns from the effector end toward the root
+    ("node_bone", np.int64, ("nnodes",)),  # FABRIK's point tree
+    ("node_term", np.int64, ("nnodes",)),
+    ("node_parent", np.int64, ("nnodes",)),
+    ("node_order", np.int64, ("nnodes",)),
+    ("ori_node", np.int64, ("T",)),
+    ("ori_pos", np.int64, ("T",)),
+    ("sk_f", np.float64, ("nb", 22)),  # the skeleton's packed floats
+    ("uscale", np.float64, ("n",)),  # raw = scaled * uscale
+    ("lo", np.float64, ("n",)),  # the limits, scaled units
+    ("hi", np.float64, ("n",)),
+    ("t_w", np.float64, ("T",)),  # sqrt(weight)
+    ("t_tol", np.float64, ("T",)),
+    ("p_w", np.float64, ("n",)),  # the posture's weight per unknown (its reference travels like the targets)
+    ("reach", np.float64, ("T",)),
+    ("inner", np.float64, ("T",)),
+    ("pair_len", np.float64, ("npairs",)),
+    ("node_w", np.float64, ("nnodes",)),
+)
+TABLE_NAMES = tuple(t[0] for t in TABLES)
+#: the blob header: the sizes (16 slots), then (offset, rows, columns) per table
+HEADER = 16 + 3 * len(TABLES)
 
 # -- goal term kinds (t_i[:, 0]) ------------------------------------------------------------
 POSITION, ORIENTATION, AIM, POLE = 0, 1, 2, 3
@@ -59,7 +104,7 @@ S_LAMBDA = 1
 S_NUDGES = 2
 S_RESTARTS = 3
 S_SINCE = 4  # objective-history index of the last (re)start
-S_BEST_ERR = 5  # error of the best pose kept before a restart (inf: none)
+S_BEST_ERR = 5  # error of the best pose seen (kept in best_q)
 S_REASON = 6
 S_STARTED = 7
 S_NOBJ = 8  # number of objective values recorded

@@ -3,7 +3,8 @@
 
 - :func:`solve_spd`: Cholesky solve of a symmetric positive definite system (DLS);
 - :func:`eigh_jacobi`: eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations
-  (the truncated-SVD pseudoinverse and SDLS take the SVD of ``J`` from its smaller Gram matrix).
+  (the truncated-SVD pseudoinverse and SDLS take the SVD of ``J`` from its smaller Gram matrix);
+- :func:`thin_svd`: that SVD of a matrix's free columns.
 """
 
 from __future__ import annotations
@@ -91,3 +92,63 @@ def eigh_jacobi(A, n, w, V):
                     V[k, q] = s * vkp + c * vkq
     for i in range(n):
         w[i] = A[i, i]
+
+
+@njit(cache=True)
+def thin_svd(Js, m, n, frozen, sig, U, V):
+    """Thin SVD of the free columns of ``Js[:m]`` from the smaller Gram matrix: returns k,
+    with ``sig[:k]``, ``U[:m, :k]``, ``V[:n, :k]`` (singular values below 1e-150 dropped)."""
+    if m <= n:
+        G = np.empty((m, m))
+        for i in range(m):
+            for k in range(i, m):
+                s = 0.0
+                for j in range(n):
+                    if not frozen[j]:
+                        s += Js[i, j] * Js[k, j]
+                G[i, k] = s
+                G[k, i] = s
+        w = np.empty(m)
+        W = np.empty((m, m))
+        eigh_jacobi(G, m, w, W)
+        kk = 0
+        for c in range(m):
+            if w[c] > 1e-300:
+                sv = np.sqrt(w[c])
+                sig[kk] = sv
+                for i in range(m):
+                    U[i, kk] = W[i, c]
+                for j in range(n):
+                    s = 0.0
+                    if not frozen[j]:
+                        for i in range(m):
+                            s += Js[i, j] * W[i, c]
+                    V[j, kk] = s / sv
+                kk += 1
+        return kk
+    G = np.empty((n, n))
+    for j in range(n):
+        for k in range(j, n):
+            s = 0.0
+            if not frozen[j] and not frozen[k]:
+                for i in range(m):
+                    s += Js[i, j] * Js[i, k]
+            G[j, k] = s
+            G[k, j] = s
+    w = np.empty(n)
+    W = np.empty((n, n))
+    eigh_jacobi(G, n, w, W)
+    kk = 0
+    for c in range(n):
+        if w[c] > 1e-300:
+            sv = np.sqrt(w[c])
+            sig[kk] = sv
+            for j in range(n):
+                V[j, kk] = W[j, c]
+            for i in range(m):
+                s = 0.0
+                for j in range(n):
+                    s += Js[i, j] * W[j, c]
+                U[i, kk] = s / sv
+            kk += 1
+    return kk

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ikpose.solvers.kernels.bundle import unpack
+from ikpose.solvers.kernels.bundle import Targets, unpack
 from ikpose.solvers.kernels.ccd_step import ccd_sweep
 from ikpose.solvers.kernels.evaluate import (
     error_measure,
@@ -119,7 +119,8 @@ def _restart_mask(P, errs, mask):
     """``mask[j]``: unknown ``j`` moves a hard term that is not met and no pinned term that
     is (a restart leaves what holds alone); if no unknown is so, every one that moves an
     unmet hard term."""
-    unk_bone, unk_kind, anc, t_i, t_hard, t_tol, t_pin = P[6], P[7], P[3], P[11], P[14], P[15], P[16]
+    unk_bone, unk_kind, anc = P.unk_bone, P.unk_kind, P.anc
+    t_i, t_hard, t_tol, t_pin = P.t_i, P.t_hard, P.t_tol, P.t_pin
     n = unk_bone.shape[0]
     found = False
     for rnd in range(2):
@@ -147,7 +148,7 @@ def _nudge(P, q, seed, angle, errs):
     """Turn every rotation unknown of the unmet goals (:func:`_restart_mask`) by ``angle *
     u`` (u in [0.5, 1], seeded) toward the middle of its range (a random sign where
     unlimited), at most a quarter of its range."""
-    unk, unk_kind, lo, hi = P[5], P[7], P[9], P[10]
+    unk, unk_kind, lo, hi = P.unk, P.unk_kind, P.lo, P.hi
     mask = np.zeros(unk.shape[0], dtype=np.bool_)
     _restart_mask(P, errs, mask)
     s = np.uint64(10000 + seed) * _GOLDEN
@@ -176,7 +177,7 @@ def _perturb(P, cfg, q, seed, errs):
     a seeded random value in its range (a fresh start, not a small shake: a stall short of a
     reachable target is a local minimum among the limits), unlimited ones moved by up to
     +-0.5 rad (+-0.05 height for the root)."""
-    unk, unk_kind, uscale, lo, hi = P[5], P[7], P[8], P[9], P[10]
+    unk, unk_kind, uscale, lo, hi = P.unk, P.unk_kind, P.uscale, P.lo, P.hi
     mask = np.zeros(unk.shape[0], dtype=np.bool_)
     _restart_mask(P, errs, mask)
     s = np.uint64(seed) * _GOLDEN
@@ -198,13 +199,13 @@ def _stationary(P, cfg, q, J, r, rtol):
     """No small move of the free unknowns lowers the goals' loss: the projected gradient
     ``J^T r`` of the hard terms' rows is below ``rtol |J|_F |r|`` (poles and the posture are
     secondary: they do not count)."""
-    unk, uscale, lo, hi = P[5], P[8], P[9], P[10]
+    unk, uscale, lo, hi = P.unk, P.uscale, P.lo, P.hi
     n = unk.shape[0]
     m = r.shape[0]
     g2 = 0.0
     jf = 0.0
     rn = 0.0
-    t_row, t_hard = P[13], P[14]
+    t_row, t_hard = P.t_row, P.t_hard
     hard_row = np.zeros(m, dtype=np.bool_)
     for t in range(t_row.shape[0] - 1):
         for i in range(t_row[t], t_row[t + 1]):
@@ -229,27 +230,28 @@ def _stationary(P, cfg, q, J, r, rtol):
 
 
 @njit(cache=True)
-def run(ib, fb, t_f, cfg, st, q, best_q, budget, hist, errs):
+def run(ib, fb, t_f, p_ref, cfg, st, q, best_q, budget, hist, errs):
     """Iterate from ``q`` (updated in place) for at most ``budget`` iterations, continuing
-    the carried state ``st`` (problem blobs ``ib``, ``fb``: see :mod:`.bundle`). ``hist[0]``
-    gets the error at the start, ``hist[1 + k]`` after iteration ``k``; ``errs (T,)`` the
-    final term errors. Returns the iterations done."""
-    P, ccd_order, fab = unpack(ib, fb)
-    unk, uscale, lo, hi = P[5], P[8], P[9], P[10]
+    the carried state ``st`` (problem blobs ``ib``, ``fb``: see :mod:`.bundle`; term floats
+    ``t_f (T, 16)``, the posture's reference ``p_ref (n,)``). ``best_q`` carries the best pose
+    seen. ``hist[0]`` gets the error at the start, ``hist[1 + k]`` after iteration ``k``;
+    ``errs (T,)`` the final term errors. Returns the iterations done."""
+    P = unpack(ib, fb)
+    unk, uscale, lo, hi = P.unk, P.uscale, P.lo, P.hi
     for i in range(q.shape[0]):
         if not np.isfinite(q[i]):
             return -1
     for j in range(unk.shape[0]):  # the start pose, clamped into the limits
         q[unk[j]] = min(max(q[unk[j]], lo[j] * uscale[j]), hi[j] * uscale[j])
-    return _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab)
+    return _run(P, Targets(t_f, p_ref), cfg, st, q, best_q, budget, hist, errs)
 
 
 @njit(cache=True)
-def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
+def _run(P, tg, cfg, st, q, best_q, budget, hist, errs):
     errs_out = errs
     method = int(cfg[C_METHOD])
     tol = cfg[C_TOL]
-    n = P[5].shape[0]
+    n = P.unk.shape[0]
     m = n_rows(P)
     cur = new_buf(P)
     trial = new_buf(P)
@@ -262,12 +264,13 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
     root_free = cfg[C_ROOT_TRANS] > 0
     window = int(cfg[C_STALL_WINDOW])
     rtol = cfg[C_STALL_RTOL]
-    f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
+    f = evaluate(P, tg, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
     err = error_measure(P, cfg, errs)
     if st[S_STARTED] == 0:
         st[S_STARTED] = 1
         _reset_method(cfg, st)
-        st[S_BEST_ERR] = np.inf
+        st[S_BEST_ERR] = err  # the best pose seen so far is the start
+        best_q[:] = q
         _push_obj(st, f)
         # soft terms (poles, a posture) settle even from a pose that meets the goals
         st[S_REASON] = R_CONVERGED if err <= tol and cfg[C_SETTLE] <= 0 else R_RUNNING
@@ -280,15 +283,15 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
     while reason == R_RUNNING and done < budget:
         f_prev = f
         if method == M_CCD:
-            ccd_sweep(P, t_f, cfg, q, scratch, ccd_order)
-            f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
+            ccd_sweep(P, tg, cfg, q, scratch)
+            f = evaluate(P, tg, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
             j_valid = False
         elif method == M_FABRIK:
-            fabrik_iterate(P, t_f, cfg, q, scratch, fab[0], fab[1], fab[2], fab[3], fab[4], fab[5], fab[6])
-            f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
+            fabrik_iterate(P, tg, cfg, q, scratch)
+            f = evaluate(P, tg, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
             j_valid = False
         else:
-            f, accepted = jacobian_iterate(P, t_f, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f,
+            f, accepted = jacobian_iterate(P, tg, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f,
                                            j_valid, scratch)
             if accepted:  # the trial's FK, residual and errors become the current ones
                 cur, trial = trial, cur
@@ -308,6 +311,9 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
         stuck = f >= f_prev * (1.0 - (1e-4 if method == M_CCD or method == M_FABRIK else 1e-9))
         _push_obj(st, f)
         hist[done] = err
+        if err < st[S_BEST_ERR]:
+            st[S_BEST_ERR] = err
+            best_q[:] = q
         # soft terms settle while the objective drops by rtol, or drops at all with steps that
         # still move a joint by more than SETTLE_MOVE (a pole's plane turning under a posture)
         settling = cfg[C_SETTLE] > 0 and (f_prev - f > rtol * f_prev or (f < f_prev and st[S_MOVE] > SETTLE_MOVE))
@@ -315,12 +321,12 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
         capped = st[S_TOTAL] >= cfg[C_MAX_ITER]
         singular = False
         if (not converged and not capped and stuck and st[S_NUDGES] < cfg[C_NUDGE]
-                and not out_of_reach(P, t_f, cfg, cur, errs, root_free)):
+                and not out_of_reach(P, tg, cfg, cur, errs, root_free)):
             if method == M_CCD or method == M_FABRIK:
                 singular = True  # a sweep that moves nothing is its own fixed point: move off it
             else:
                 if not j_valid:
-                    jacobian_at(P, t_f, q, cur, r, J, errs)
+                    jacobian_at(P, tg, q, cur, r, J, errs)
                     j_valid = True
                 singular = _stationary(P, cfg, q, J, r, 1e-2)
         if converged:
@@ -331,31 +337,28 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
             st[S_NUDGES] += 1  # a singular pose: every step is zero; move off it and go on
             _nudge(P, q, int(st[S_NUDGES]), 0.1, errs)
             _reset_method(cfg, st)
-            f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
+            f = evaluate(P, tg, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
             j_valid = False
             st[S_SINCE] = st[S_NOBJ]
         elif st[S_NOBJ] - st[S_SINCE] > window and _obj(st, window - window) > _obj(st, window) * (1.0 - rtol):
-            if st[S_RESTARTS] < cfg[C_RESTARTS] and not out_of_reach(P, t_f, cfg, cur, errs, root_free):
-                if err < st[S_BEST_ERR]:
-                    st[S_BEST_ERR] = err
-                    best_q[:] = q
+            if st[S_RESTARTS] < cfg[C_RESTARTS] and not out_of_reach(P, tg, cfg, cur, errs, root_free):
                 st[S_RESTARTS] += 1
                 _perturb(P, cfg, q, int(st[S_RESTARTS]), errs)
                 _reset_method(cfg, st)
-                f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
+                f = evaluate(P, tg, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
                 j_valid = False
                 st[S_SINCE] = st[S_NOBJ]
                 continue
             reason = R_STALLED
-    if reason != R_RUNNING and st[S_BEST_ERR] < err:
+    if reason != R_RUNNING and err > tol and st[S_BEST_ERR] < err:  # never worse than the best pose seen
         q[:] = best_q
-        f = evaluate(P, t_f, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
+        f = evaluate(P, tg, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
         err = error_measure(P, cfg, errs)
         hist[done] = err  # the returned pose's error
     if reason == R_STALLED or reason == R_MAX_ITERATIONS:
-        far = out_of_reach(P, t_f, cfg, cur, errs, root_free)
+        far = out_of_reach(P, tg, cfg, cur, errs, root_free)
         if not far and reason == R_STALLED:
-            jacobian_at(P, t_f, q, cur, r, J, errs)
+            jacobian_at(P, tg, q, cur, r, J, errs)
             far = _stationary(P, cfg, q, J, r, 1e-2)
         if far:
             reason = R_UNREACHABLE
@@ -365,33 +368,36 @@ def _run(P, t_f, cfg, st, q, best_q, budget, hist, errs, ccd_order, fab):
 
 
 @njit(cache=True, nogil=True)
-def run_many(ib, fb, t_f_all, cfg, Q, budget, errs_all, iters, reasons):
-    """:func:`run` for many independent problems: item ``k`` solves ``t_f_all[k]`` from
-    ``Q[k]`` (updated in place) with a fresh state; term errors, iterations and stop reasons
-    come back per item. It releases the GIL, so threads run slices of a batch in parallel
+def run_many(ib, fb, t_f_all, p_ref_all, cfg, Q, budget, errs_all, iters, reasons):
+    """:func:`run` for many independent problems: item ``k`` solves ``t_f_all[k]`` (posture
+    reference ``p_ref_all[k]``, or ``p_ref_all[0]`` for one shared) from ``Q[k]`` (updated in
+    place) with a fresh state; term errors, iterations and stop reasons come back per item.
+    It releases the GIL, so threads run slices of a batch in parallel
     (:func:`ikpose.solvers.batch.solve_batch`)."""
-    P, ccd_order, fab = unpack(ib, fb)
+    P = unpack(ib, fb)
+    shared = p_ref_all.shape[0] == 1
     for k in range(Q.shape[0]):
         st = np.zeros(N_ST)
         best = Q[k].copy()
         hist = np.empty(budget + 1)
-        iters[k] = _run(P, t_f_all[k], cfg, st, Q[k], best, budget, hist, errs_all[k], ccd_order, fab)
+        tg = Targets(t_f_all[k], p_ref_all[0] if shared else p_ref_all[k])
+        iters[k] = _run(P, tg, cfg, st, Q[k], best, budget, hist, errs_all[k])
         reasons[k] = int(st[S_REASON])
 
 
 @njit(cache=True)
-def evaluate_entry(ib, fb, t_f, q, r, J, errs, E):
+def evaluate_entry(ib, fb, t_f, p_ref, q, r, J, errs, E):
     """Residuals (and Jacobian), term errors and every bone's end ``E (n_bones, 3)`` at ``q``
     (for tests and tools); returns the objective."""
-    P, _, _ = unpack(ib, fb)
+    P = unpack(ib, fb)
     buf = new_buf(P)
-    f = evaluate(P, t_f, q, buf, r, J, errs, np.inf)
-    E[...] = buf[2]
+    f = evaluate(P, Targets(t_f, p_ref), q, buf, r, J, errs, np.inf)
+    E[...] = buf.E
     return f
 
 
 @njit(cache=True)
-def numeric_entry(ib, fb, t_f, q, r, J, delta):
+def numeric_entry(ib, fb, t_f, p_ref, q, r, J, delta):
     """The forward-difference Jacobian at ``q`` (``r``: the residual there)."""
-    P, _, _ = unpack(ib, fb)
-    numeric_jacobian(P, t_f, q, r, J, delta, new_buf(P))
+    P = unpack(ib, fb)
+    numeric_jacobian(P, Targets(t_f, p_ref), q, r, J, delta, new_buf(P))
