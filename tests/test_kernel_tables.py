@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import MOCAP, mocap_params
 
+from conftest import MOCAP, mocap_params
 from ikpose import Goal, IKProblem, IKSettings, load_skeleton
 from ikpose.core.fk import forward_kinematics
 from ikpose.posing import Handle, Task, solve_task
