@@ -3,8 +3,9 @@
 solver, FK, a new process's first solve, and the peers (ikpy, roboticstoolbox-python's
 ``ik_LM``, Blender's IK), measured in one run, interleaved, on the same chain and targets.
 
-    python scripts/bench_solvers.py [--skeleton ASF] [--targets N] [--quick] [--json]
+    python scripts/bench_solvers.py [--skeleton ASF] [--targets N] [--quick] [--json FILE]
                                     [--no-peers] [--no-blender] [--blender PATH] [--cold]
+                                    [--doc FILE]
 
 * The chain: the effector (``--effector``, default lhand) to the root, the root's rotation
   included; targets are the effector's end in random in-limit poses of its dofs (fixed
@@ -13,7 +14,12 @@ solver, FK, a new process's first solve, and the peers (ikpy, roboticstoolbox-py
   then also the feet's orientations held and a posture term toward the rest pose.
 * Tables: median and p95 ms a solve, success %, median iterations, and the median's ratio
   to ikpose DLS in the same table (ratios within one run are what counts: the machine is
-  shared). ``--json`` prints one JSON object on stdout and the tables on stderr.
+  shared). ``--json FILE`` writes one JSON object there (``-``: stdout, the tables then
+  go to stderr).
+* The numpy references (scripts/bench_numpy.py): a plain numpy CCD with the same limits and
+  a numpy lock-step batched DLS (struct of arrays), each against ikpose in the same run.
+* A full run writes its tables to ``docs/benchmarks.md`` (``--doc``), stamped with the
+  commit, the date and the machine (its load at the start and the end).
 
 Only ikpose's public face is used (see scripts/bench_cases.py). Helpers: bench_cases
 (problems, the interleaved loop), bench_peers (ikpy, roboticstoolbox), bench_blender and
@@ -40,8 +46,12 @@ import ikpose  # noqa: E402
 
 DEFAULT_SKELETON = ROOT.parent / "shared" / "mocap" / "cmu" / "16.asf"
 FULL = {"targets": 200, "batch_sizes": [1, 100, 10000], "fk_loops": 30, "fk_number": 200, "fk_frames": 100_000,
-        "startup_runs": 3}
-QUICK = {"targets": 8, "batch_sizes": [1, 16], "fk_loops": 5, "fk_number": 20, "fk_frames": 1000, "startup_runs": 1}
+        "startup_runs": 3, "numpy_ccd_targets": 40, "numpy_batch_sizes": [100, 10000]}
+QUICK = {"targets": 8, "batch_sizes": [1, 16], "fk_loops": 5, "fk_number": 20, "fk_frames": 1000, "startup_runs": 1,
+         "numpy_ccd_targets": 2, "numpy_batch_sizes": [16]}
+DOC = ROOT / "docs" / "benchmarks.md"
+#: the sections of this run, (title, body), in order (what --doc writes)
+SECTIONS: list[tuple[str, str]] = []
 
 
 def fmt(v, digits: int = 3) -> str:
@@ -82,7 +92,8 @@ def run_case(case, keys: list[str], peers: list) -> tuple[dict, dict, dict, dict
 
 
 def section(title: str, body: str, out) -> None:
-    print(f"\n## {title}\n\n{body}", file=out)
+    SECTIONS.append((title, body))
+    print(f"\n## {title}\n\n{body}", file=out, flush=True)
 
 
 def parse_args(argv):
@@ -95,7 +106,11 @@ def parse_args(argv):
     ap.add_argument("--posture-stiffness", type=float, default=0.01,
                     help="whole body with orientation: the Posture term's stiffness (default 0.01)")
     ap.add_argument("--quick", action="store_true", help="tiny sizes: a smoke run of every section")
-    ap.add_argument("--json", action="store_true", help="one JSON object on stdout (the tables on stderr)")
+    ap.add_argument("--json", metavar="FILE", nargs="?", const="-", default=None,
+                    help="write one JSON object to FILE ('-' or no FILE: stdout, the tables then on stderr)")
+    ap.add_argument("--doc", metavar="FILE", default=None,
+                    help=f"write the tables there, stamped (default: {DOC.relative_to(ROOT)} on a full run, "
+                         "nothing with --quick; '-': nothing)")
     ap.add_argument("--no-peers", action="store_true", help="skip ikpy, roboticstoolbox and Blender")
     ap.add_argument("--no-blender", action="store_true", help="skip Blender")
     ap.add_argument("--blender", default=None, help="the Blender executable (default: IKPOSE_BLENDER, then PATH)")
@@ -107,16 +122,67 @@ def parse_args(argv):
     return args
 
 
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _commit() -> str:
+    import subprocess
+
+    try:
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return (head or "unknown") + (" (with uncommitted changes)" if dirty else "")
+
+
 def machine() -> dict:
+    import datetime
+
     import numba
 
-    return {"load_average_start": list(os.getloadavg()), "cpus": os.cpu_count(), "python": platform.python_version(),
-            "numpy": np.__version__, "numba": numba.__version__, "ikpose": ikpose.__version__}
+    return {"load_average_start": list(os.getloadavg()), "cpus": os.cpu_count(), "cpu": _cpu_model(),
+            "host": platform.node(), "system": platform.platform(), "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__, "ikpose": ikpose.__version__, "commit": _commit(),
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
+
+
+def write_doc(path: Path, report: dict, argv: list[str]) -> None:
+    """The run's tables as a markdown page, stamped with the commit, date and machine."""
+    from ikpose.formats.textio import atomic_write_text
+
+    m = report["machine"]
+    lines = ["# Benchmarks", "",
+             "Written by `scripts/bench_solvers.py` (do not edit by hand; run it again). Ratios are within this one "
+             "run: the machine is shared, so absolute times move with its load.", "",
+             f"- commit: {m['commit']}",
+             f"- date: {m['date']}",
+             f"- machine: {m['cpu']}, {m['cpus']} cpus ({m['system']}); python {m['python']}, numpy {m['numpy']}, "
+             f"numba {m['numba']}",
+             f"- load average (1, 5, 15 min) at the start: {', '.join(f'{v:.2f}' for v in m['load_average_start'])}; "
+             f"at the end: {', '.join(f'{v:.2f}' for v in m.get('load_average_end', []))}",
+             f"- command: `python scripts/bench_solvers.py {' '.join(argv)}`".replace("  ", " "), ""]
+    for title, body in SECTIONS:
+        lines += [f"## {title}", "", body, ""]
+    atomic_write_text(path, "\n".join(lines))
 
 
 def main(argv=None) -> int:
+    """Run the benchmark (``argv``: the command line's arguments), print its tables and
+    write them (``--doc``, ``--json``); returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
-    out = sys.stderr if args.json else sys.stdout
+    SECTIONS.clear()
+    out = sys.stderr if args.json == "-" else sys.stdout
     size = dict(QUICK if args.quick else FULL)
     if args.targets is not None:
         size["targets"] = args.targets
@@ -228,13 +294,25 @@ def main(argv=None) -> int:
         section("First solve of a new process (python -c: import, load, build, solve)",
                 markdown(["numba cache", "runs", "wall s (median)", "import to result s", "converged"], rows), out)
 
+    import bench_numpy
+
+    ref = bench_numpy.run_references(chain, size["numpy_batch_sizes"], size["numpy_ccd_targets"])
+    report["numpy_references"] = ref
+    section("Against plain numpy (the same chain, limits and tolerance)", bench_numpy.tables(ref, fmt, markdown), out)
+
     if cases.MISSING_EXPORTS:
         log(f"\nnote: ikpose does not export {', '.join(sorted(cases.MISSING_EXPORTS))}; taken from ikpose.solvers")
     report["missing_exports"] = sorted(cases.MISSING_EXPORTS)
     report["machine"]["load_average_end"] = list(os.getloadavg())
     log(f"\nload average at the end: {report['machine']['load_average_end']}")
-    if args.json:
+    doc = args.doc if args.doc is not None else (None if args.quick else str(DOC))
+    if doc and doc != "-":
+        write_doc(Path(doc), report, argv)
+        log(f"tables written to {doc}")
+    if args.json == "-":
         print(json.dumps(report))
+    elif args.json:
+        Path(args.json).write_text(json.dumps(report))
     return 0
 
 

@@ -81,6 +81,36 @@ def test_quick_run_reports_the_chain_fk_and_first_solve(quick_run):
     assert "load average at the start" in tables and "load average at the end" in tables
 
 
+def test_quick_run_measures_the_numpy_references(quick_run):
+    report, tables = quick_run
+    ref = next(v for k, v in sections(tables).items() if k.startswith("Against plain numpy"))
+    ccd = row(ref, "CCD, one target at a time (median ms)")
+    assert float(ccd[1]) > 0 and float(ccd[3]) > 0 and float(ccd[5]) > 0
+    batch = report["numpy_references"]["batch"]
+    assert batch and all(b["numpy"]["solves_per_s"] > 0 and b["ikpose"]["solves_per_s"] > 0 for b in batch.values())
+
+
+def test_the_numpy_references_solve_the_chain():
+    """The numpy lock-step DLS and CCD answer in ikpose's terms: a converged item's end, by
+    ikpose's FK, is within the tolerance; most targets converge."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import bench_cases
+        import bench_numpy
+    finally:
+        sys.path.remove(str(ROOT / "scripts"))
+    skel = ikpose.load_skeleton(default_skeleton_path())
+    chain = bench_cases.make_chain(skel, "lhand", 12, 11)
+    dls = bench_numpy.NumpyBatchDLS(chain)
+    Q, converged, iterations = dls.solve(chain.targets)
+    assert converged.mean() >= 0.75 and np.all(iterations <= bench_numpy.MAX_ITERATIONS)
+    for i in np.flatnonzero(converged):
+        assert dls.error(i, Q[i]) <= chain.tolerance
+    ccd = bench_numpy.NumpyCCD(chain)
+    outcomes = [ccd.solve(i) for i in range(4)]
+    assert all(o.ok == (o.error <= chain.tolerance) for o in outcomes) and any(o.ok for o in outcomes)
+
+
 def test_missing_skeleton_is_one_line_and_exit_2(tmp_path):
     proc = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--skeleton", str(tmp_path / "none.asf")],
                           capture_output=True, text=True, timeout=120)
