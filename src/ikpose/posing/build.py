@@ -20,7 +20,8 @@ it, and :attr:`Built.notes` says so.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from collections import OrderedDict
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -175,12 +176,59 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
                                  weight=float(task.posture)))
         else:
             notes.append(f"{method_key} cannot use a posture pull: bones outside the handles' needs may drift")
-    problem = IKProblem.build(skel, goals, settings)
+    problem = compiled_problem(skel, goals, settings)
     start, seeded = pose, ()
     if aids:
         start, seeded = _seed(skel, pose, problem, preferred, pole_bends)
     return Built(problem, start, poles, seeded, tuple(dict.fromkeys(notes)), aids,
                  {skel.names[lower]: p for lower, p in pole_bends.items()}, preferred)
+
+
+#: goal fields that are data a compiled problem swaps (``IKProblem.with_goals``), not structure
+_DATA_FIELDS = frozenset(("target", "rotation", "point", "axis"))
+#: the compiled problems of the latest task structures: a drag builds its problem once and
+#: every frame swaps only the goals' data
+_PROBLEMS: OrderedDict = OrderedDict()
+_PROBLEMS_KEPT = 8
+
+
+def _value_key(v):
+    if v is None or isinstance(v, (str, int, float, bool)):
+        return v
+    if isinstance(v, Pose):
+        return ("pose", np.asarray(v.dofs, float).tobytes(), np.asarray(v.root_translation, float).tobytes())
+    if isinstance(v, dict):
+        return tuple(sorted((str(k), _value_key(x)) for k, x in v.items()))
+    try:
+        a = np.asarray(v, dtype=float)
+        return ("array", a.shape, a.tobytes())
+    except (TypeError, ValueError):
+        return repr(v)
+
+
+def _goal_key(g) -> tuple:
+    return (type(g).__name__,) + tuple((f.name, _value_key(getattr(g, f.name))) for f in fields(g)
+                                       if f.name not in _DATA_FIELDS or isinstance(g, Posture))
+
+
+def compiled_problem(skel: Skeleton, goals: list, settings: IKSettings) -> IKProblem:
+    """``IKProblem.build(skel, goals, settings)``, reusing the problem compiled for the same
+    structure (the same kinds of goals on the same bones, weights, chains, posture and
+    settings; other targets, rotations or points): that problem with these goals' data,
+    identical to a new build, without the build's cost (a drag's frames)."""
+    try:
+        key = (id(skel), hash(settings), tuple(_goal_key(g) for g in goals))
+    except TypeError:  # an unhashable setting: build every time
+        return IKProblem.build(skel, goals, settings)
+    hit = _PROBLEMS.get(key)
+    if hit is not None and hit[0] is skel and hit[1].settings == settings:
+        _PROBLEMS.move_to_end(key)
+        return hit[1].with_goals(goals)
+    problem = IKProblem.build(skel, goals, settings)
+    _PROBLEMS[key] = (skel, problem)
+    while len(_PROBLEMS) > _PROBLEMS_KEPT:
+        _PROBLEMS.popitem(last=False)
+    return problem
 
 
 def is_foot(skel: Skeleton, bone: int | str) -> bool:
@@ -313,9 +361,11 @@ def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     if not res.converged and built.start is not pose:
         # never worse than the pose it was asked to start from: from a seeded start (a bend
         # toward the preferred side) a solve can stall short of what that pose already had
-        plain = solver.solve(built.problem, pose)
-        if plain.error < res.error:
-            res, built = plain, replace(built, start=pose, seeded=())
+        problem = built.problem
+        if problem.model.error(problem.state(pose), problem.tolerance) < res.error:
+            plain = solver.solve(problem, pose)
+            if plain.error < res.error:
+                res, built = plain, replace(built, start=pose, seeded=())
     if not aids:
         return res, built
     wrong = _bent_backward(skel, res.pose, built)

@@ -84,8 +84,8 @@ class ChainModel:
              "node_order": nodes[3], "ori_node": nodes[5], "ori_pos": nodes[6],
              "sk_f": sk_f, "uscale": self.uscale, "lo": self.lower, "hi": self.upper, "t_w": self.t_w,
              "t_tol": np.asarray(tol, float), "p_w": np.asarray(posture_w, float),
-             "reach": np.asarray(reach, float), "inner": np.asarray(inner, float), "pair_len": np.asarray(pair_len, float),
-             "node_w": nodes[4]})
+             "reach": np.asarray(reach, float), "inner": np.asarray(inner, float),
+             "pair_len": np.asarray(pair_len, float), "node_w": nodes[4]})
 
     # -- plans ----------------------------------------------------------------------------
     def _ccd_order(self) -> np.ndarray:
@@ -195,6 +195,15 @@ class ChainModel:
     def positions(self, q) -> np.ndarray:
         """Each term's own bone's end ``(T, 3)``."""
         return self._eval(q, self.t_f, False)[3][self.t_i[:, 1]]
+
+    def error(self, q, tol: float) -> float:
+        """The solve's error measure at ``q``: the largest hard term's error in units of the
+        position tolerance ``tol`` (angles scaled by ``tol / angle tolerance``), as the
+        kernels' ``error_measure``."""
+        errs = self.errors(q)
+        hard = self.ib[bundle.table_slice(self.ib, "t_hard")] != 0
+        t_tol = self.fb[bundle.table_slice(self.ib, "t_tol")]
+        return float(np.max(errs[hard] * (tol / t_tol[hard]), initial=0.0))
 
     def numeric_jacobian(self, q, delta: float) -> np.ndarray:
         """Forward differences of :meth:`residual` (FK evaluated again per unknown)."""
