@@ -83,6 +83,7 @@ _EXPORTS = {
     "AsfError": "ikpose.errors",
     "AmcError": "ikpose.errors",
     "BvhError": "ikpose.errors",
+    "ArgumentError": "ikpose.errors",
     "WriteError": "ikpose.errors",
     "SkeletonError": "ikpose.errors",
     "MirrorError": "ikpose.errors",

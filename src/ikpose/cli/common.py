@@ -12,7 +12,7 @@ from ikpose.errors import UsageError
 from ikpose.formats.amc import Motion, load_amc_frame
 from ikpose.formats.loading import load_motion, load_skeleton
 from ikpose.formats.resources import default_skeleton_path
-from ikpose.formats.textio import json_dumps
+from ikpose.formats.textio import check_output, json_dumps
 
 
 def add_skeleton_argument(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:
@@ -158,8 +158,22 @@ def print_json(obj) -> None:
     sys.stdout.write(json_dumps(obj) + "\n")
 
 
-def check_out(value, option: str = "--out") -> None:
-    """:class:`UsageError` for an empty output path (``--out ""`` would write nothing, or into
-    the current folder)."""
-    if value is not None and not str(value).strip():
+#: the options that name files a command reads
+INPUT_OPTIONS = ("skeleton", "amc", "pose", "task")
+
+
+def input_paths(args: argparse.Namespace) -> list[Path]:
+    """The files a command reads (its skeleton, ``--amc``, ``--pose``, ``--task``)."""
+    return [Path(v) for v in (getattr(args, k, None) for k in INPUT_OPTIONS) if v is not None]
+
+
+def check_out(value, option: str = "--out", args: argparse.Namespace | None = None, *, folder: bool = False) -> None:
+    """Check an output option before any work: :class:`UsageError` for an empty path (``--out ""``
+    would write nothing, or into the current folder); the output policy
+    (:func:`~ikpose.formats.textio.check_output`, docs/reliability.md: no name over 255 bytes,
+    never a read-only or non-regular file, never one of the command's inputs of ``args``)."""
+    if value is None:
+        return
+    if not str(value).strip():
         raise UsageError(f"{option} needs a path, not an empty string")
+    check_output(value, input_paths(args) if args is not None else (), option=option, folder=folder)

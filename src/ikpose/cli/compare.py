@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(str(exc)) from None
         if len(set(methods)) != len(methods):
             raise UsageError(f"--solvers names a method twice: {args.solvers}")
-    check_out(args.out)
+    check_out(args.out, args=args, folder=True)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {args.out!r} exists and is not a directory")

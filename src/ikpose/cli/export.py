@@ -18,7 +18,7 @@ import argparse
 import math
 from pathlib import Path
 
-from ikpose.cli.common import add_motion_arguments, add_skeleton_argument, load_inputs
+from ikpose.cli.common import add_motion_arguments, add_skeleton_argument, check_out, load_inputs
 from ikpose.errors import UsageError
 
 SUFFIXES = (".bvh", ".blend")
@@ -45,8 +45,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--out must end in .bvh or .blend, not {args.out!r}")
     if not out.parent.is_dir():
         raise UsageError(f"--out: directory {str(out.parent)!r} does not exist")
-    if out.exists() and not out.is_file():
-        raise UsageError(f"--out {args.out!r} exists and is not a regular file")
+    check_out(args.out, args=args)  # the output policy: not an input, not read-only, not a device
     if args.pose is not None and (args.amc is not None or args.frame is not None):
         raise UsageError("--pose excludes --amc and --frame")
     if args.fps is not None and not (math.isfinite(args.fps) and 0 < args.fps <= 10000):

@@ -42,8 +42,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    check_out(args.state_out, "--state-out")
-    check_out(args.screenshot, "--screenshot")
+    check_out(args.state_out, "--state-out", args)
+    check_out(args.screenshot, "--screenshot", args)
     loaded = load_inputs(args)
     if args.frames is not None and args.frames < 1:
         raise UsageError("--frames must be >= 1")

@@ -10,6 +10,10 @@ import numpy as np
 from ikpose.cli.common import add_skeleton_argument, load_inputs, print_json
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.skeleton import DofKind
+from ikpose.errors import cut_long
+
+#: the deepest indentation of the bone tree, in levels
+MAX_INDENT = 40
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -78,7 +82,10 @@ def run(args: argparse.Namespace) -> int:
         dofs = "  ".join(f"{DofKind(lay.kind[d]).token}[{_limit_text(lay.kind[d], *skel.limits[d])}]"
                          for d in range(sl.start, sl.stop)) or "-"
         length = "" if b == 0 else f"  length {skel.lengths[b]:.4g}"
-        print(f"{'  ' * depth}{skel.names[b]}{length}  dofs: {dofs}")
+        # indentation shows the depth up to MAX_INDENT levels, then says it (a 10k-deep chain
+        # would print 100 MB of spaces); a long name is cut
+        indent = "  " * depth if depth <= MAX_INDENT else "  " * MAX_INDENT + f"[depth {depth}] "
+        print(f"{indent}{cut_long(skel.names[b])}{length}  dofs: {dofs}")
         for c in reversed(skel.children(b).tolist()):
             stack.append((c, depth + 1))
     for w in facts["warnings"]:

@@ -11,7 +11,7 @@ import importlib
 import re
 import sys
 
-from ikpose.errors import IkposeError
+from ikpose.errors import IkposeError, escape_controls, printable
 
 #: sub-command name -> (module under ikpose.cli, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -35,7 +35,23 @@ class OneLineParser(argparse.ArgumentParser):
     ``--help`` instead of printing the whole usage."""
 
     def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.exit(2, f"{self.prog}: error: {printable(message)} (see {self.prog} --help)\n")
+
+
+class SafeText:
+    """A text stream that writes through to ``stream`` with the characters a terminal acts on
+    escaped (:func:`~ikpose.errors.escape_controls`): what a command prints on stdout (bone
+    names in ``info``, ``solve``) cannot set colours or the window title."""
+
+    def __init__(self, stream):
+        self.stream = stream
+
+    def write(self, text: str) -> int:
+        self.stream.write(escape_controls(text))
+        return len(text)
+
+    def __getattr__(self, name):  # flush, fileno, isatty, buffer, encoding ...
+        return getattr(self.stream, name)
 
 
 def _load(name: str):
@@ -69,13 +85,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    stdout = sys.stdout
+    sys.stdout = SafeText(stdout)  # names from files reach the terminal escaped
     try:
         rc = int(available[args.command].run(args) or 0)
         for w in getattr(args, "warnings", ()):
-            print(f"ikpose {args.command}: warning: {w}", file=sys.stderr)
+            print(f"ikpose {args.command}: warning: {printable(w)}", file=sys.stderr)
         return rc
     except IkposeError as exc:
-        print(f"ikpose {args.command}: error: {exc}", file=sys.stderr)
+        print(f"ikpose {args.command}: error: {printable(str(exc))}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`
         import os
@@ -85,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"ikpose {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if isinstance(sys.stdout, SafeText):
+            sys.stdout = stdout
 
 
 if __name__ == "__main__":

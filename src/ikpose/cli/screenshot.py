@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     size = parse_size(args.size)
-    check_out(args.out)
+    check_out(args.out, args=args)
     out = Path(args.out)
     if out.suffix.lower() != ".png":
         raise UsageError(f"--out must end in .png, not {args.out!r}")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -53,8 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    check_out(args.out)
-    check_out(args.save_task, "--save-task")
+    check_out(args.out, args=args)
+    check_out(args.save_task, "--save-task", args)
+    if args.out is not None and args.save_task is not None and Path(args.out) == Path(args.save_task):
+        raise UsageError("--out and --save-task name the same file")
     loaded = load_inputs(args, whole_motion=False)
     skel, pose = loaded.skeleton, loaded.pose
     task = task_args.task_from_args(args, skel, pose)

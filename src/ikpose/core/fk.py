@@ -24,6 +24,7 @@ import numpy as np
 
 from ikpose.core import kernels as K
 from ikpose.core.skeleton import DofKind, Pose, Skeleton
+from ikpose.errors import check_argument
 
 #: frames per call of the kernel
 CHUNK = 65536
@@ -61,6 +62,8 @@ def pose_state(skel: Skeleton, pose: Pose) -> np.ndarray:
 
 def forward_kinematics(skel: Skeleton, pose: Pose) -> FKResult:
     """World rotations, bone starts and ends for a pose (any leading batch shape)."""
+    check_argument(skel, Skeleton, "forward_kinematics(skeleton, pose)", "skeleton", "a Skeleton")
+    check_argument(pose, Pose, "forward_kinematics(skeleton, pose)", "pose", "a Pose (skeleton.rest_pose())")
     q = pose_state(skel, pose)
     ints, floats = skel.packed
     nb = skel.n_bones

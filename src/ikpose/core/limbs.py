@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ikpose.core.memo import per_skeleton
-from ikpose.core.mirror_names import name_side
+from ikpose.core.mirror_names import name_set, name_side
 from ikpose.core.skeleton import Skeleton
 
 #: name hints, lower case; only a tie-breaker when the tree alone is ambiguous
@@ -62,6 +62,14 @@ def junctions(skel: Skeleton) -> np.ndarray:
     return out
 
 
+@per_skeleton
+def _junctions(skel: Skeleton) -> np.ndarray:
+    """:func:`junctions`, computed once per skeleton (read-only)."""
+    out = junctions(skel)
+    out.setflags(write=False)
+    return out
+
+
 def limb_chain(skel: Skeleton, bone: int | str) -> np.ndarray:
     """Bone indices from ``bone`` up to, not including, its nearest ancestor that is a
     junction (the root, or a bone with three or more children); ``bone`` first. Empty for
@@ -70,7 +78,7 @@ def limb_chain(skel: Skeleton, bone: int | str) -> np.ndarray:
     b = skel.index(bone) if isinstance(bone, str) else int(bone)
     if b == 0:
         return np.zeros(0, dtype=np.int64)
-    junc = junctions(skel)
+    junc = _junctions(skel)
     out = [b]
     p = int(skel.parents[b])
     while p >= 0 and not junc[p]:
@@ -154,13 +162,18 @@ def _subtree_flags(skel: Skeleton, flags: np.ndarray) -> np.ndarray:
     return out
 
 
-def _main_path(skel: Skeleton, top: int, children: list[list[int]]) -> list[int]:
-    """From ``top`` down, always into the child with the longest way to a leaf."""
+def _reach(skel: Skeleton, children: list[list[int]]) -> np.ndarray:
+    """``(n_bones,)``: each bone's length plus the longest way from its end down to a leaf."""
     reach = np.array(skel.lengths, dtype=float)
     for b in range(skel.n_bones - 1, 0, -1):  # children come after parents: accumulate upwards
         kids = children[b]
         if kids:
             reach[b] = skel.lengths[b] + max(reach[c] for c in kids)
+    return reach
+
+
+def _main_path(top: int, children: list[list[int]], reach: np.ndarray) -> list[int]:
+    """From ``top`` down, always into the child with the longest way to a leaf (``reach``)."""
     path = [top]
     while children[path[-1]]:
         path.append(max(children[path[-1]], key=lambda c: reach[c]))
@@ -230,6 +243,8 @@ def _limbs(skel: Skeleton) -> tuple[Limb, ...]:
     children: list[list[int]] = [[] for _ in range(skel.n_bones)]
     for b in range(1, skel.n_bones):
         children[int(skel.parents[b])].append(b)
+    reach = _reach(skel, children)  # once: a junction may have thousands of branches
+    present = name_set(skel.names)
     fk = forward_kinematics(skel, skel.rest_pose())
     starts, ends = np.asarray(fk.starts), np.asarray(fk.ends)
     upper = [b for b in range(1, skel.n_bones) if junc[b]]
@@ -244,7 +259,7 @@ def _limbs(skel: Skeleton) -> tuple[Limb, ...]:
         for c in children[int(j)]:
             if below[c]:
                 continue  # the trunk goes on through c
-            path = _main_path(skel, c, children)
+            path = _main_path(c, children, reach)
             if not any(skel.lengths[b] > 0 for b in path):
                 continue
             eff, mid = _effector_and_mid(skel, path)
@@ -256,7 +271,7 @@ def _limbs(skel: Skeleton) -> tuple[Limb, ...]:
                 v = ends[path[-1]] - starts[c]
                 d = float(v @ up) / max(float(np.linalg.norm(v)), 1e-12)
                 kind = "leg" if d < -0.5 else "other" if d > 0.5 else "arm"
-            side = name_side(skel.names[eff], skel.names) or name_side(skel.names[c], skel.names)
+            side = name_side(skel.names[eff], present) or name_side(skel.names[c], present)
             if not side and kind != "other":  # CMU convention: the character's left is +x
                 dx = float(ends[eff, 0] - starts[0, 0])
                 side = "left" if dx > 0 else "right" if dx < 0 else ""

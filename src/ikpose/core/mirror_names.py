@@ -120,11 +120,17 @@ def pair_by_name(names) -> NamePairing:
     return best
 
 
+def name_set(names) -> frozenset:
+    """The names casefolded, for many :func:`name_side` calls on one skeleton (made once)."""
+    return frozenset(n.casefold() for n in names)
+
+
 def name_side(name: str, names) -> str:
     """``"left"``, ``"right"`` or ``""`` for one bone name: a ``left``/``right`` word or a lone
     ``L``/``R`` tag says it alone; a glued ``l``/``r`` prefix or ``L``/``R`` suffix only when
-    the mirrored name is also in ``names`` (``lhand`` with ``rhand``; case is ignored)."""
-    present = {n.casefold() for n in names}
+    the mirrored name is also in ``names`` (``lhand`` with ``rhand``; case is ignored).
+    ``names`` may be a :func:`name_set` (a frozenset): then it is used as it is."""
+    present = names if isinstance(names, frozenset) else name_set(names)
     for _, pattern, alone in RULES:
         for other, side in swapped_names(name, pattern):
             if alone or other.casefold() in present:

@@ -179,10 +179,15 @@ class Skeleton:
         """Bone index by name; :class:`SkeletonError` listing near names if unknown."""
         try:
             return self._name_index[name]
-        except KeyError:
+        except (KeyError, TypeError):
             import difflib
 
-            near = difflib.get_close_matches(name, self.names, n=3)
+            if not isinstance(name, str):
+                raise SkeletonError(f"a bone is named by a string, not {type(name).__name__} "
+                                    f"{str(name)[:60]!r}") from None
+            # near names only among names of a similar length (a 100 MB name is compared with nothing)
+            similar = [n for n in self.names if len(n) <= 2 * len(name) + 8 and len(name) <= 2 * len(n) + 8]
+            near = difflib.get_close_matches(name, similar, n=3) if len(name) <= 200 else []
             hint = f"; did you mean {', '.join(near)}?" if near else ""
             raise SkeletonError(f"unknown bone {name!r} in skeleton {self.name or self.path!r}{hint}") from None
 

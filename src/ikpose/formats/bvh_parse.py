@@ -20,6 +20,8 @@ from ikpose.formats.textio import check_regular_file, parse_float
 _FRAMES_RE = re.compile(r"^\s*frames\s*:\s*(\S*)\s*$", re.IGNORECASE)
 _FRAME_TIME_RE = re.compile(r"^\s*frame\s+time\s*:\s*(\S*)\s*$", re.IGNORECASE)
 _INT_RE = re.compile(r"^[+]?[0-9]+$")
+#: the longest ``Frame Time`` taken, in seconds (real files: 1/24 .. 1/480)
+MAX_FRAME_TIME = 60.0
 
 
 class _Tokens:
@@ -178,7 +180,7 @@ def _parse_hierarchy(tk: _Tokens, path: str) -> list[_Pending]:
             t, l2 = tk.next("channel count")
             if l2 != line or not _INT_RE.match(t):
                 raise BvhError(path, line, f"CHANNELS needs a channel count, found {t[:40]!r}")
-            n = int(t)
+            n = int(t) if len(t) <= 3 else 7  # a 5000-digit count is more than 6 too
             if n > 6:
                 raise BvhError(path, line, f"CHANNELS count {n} is more than 6")
             chans: list[str] = []
@@ -278,7 +280,13 @@ def parse_bvh(text: str, *, path: str | os.PathLike = "<string>") -> Bvh:
         raise BvhError(path, li + 1, f"expected 'Frames: <count>', found {lines[li].strip()[:60]!r}")
     if not _INT_RE.match(m.group(1)):
         raise BvhError(path, li + 1, f"frame count {m.group(1)[:40]!r} is not a non-negative integer")
-    n_frames = int(m.group(1))
+    # every frame takes a line of the file (even a frame of no channels, as exporters write it):
+    # a count beyond the file's size is a lie, refused before anything is allocated for it
+    digits = m.group(1).lstrip("+")
+    n_frames = int(digits) if len(digits) <= 12 else len(text) + 1
+    if n_frames > len(text):
+        raise BvhError(path, li + 1, f"frame count {m.group(1)[:40]} is more than a file of {len(text)} characters "
+                                     "can hold (a frame takes a line)")
     li = next_nonblank(li + 1, "'Frame Time: <seconds>'")
     m = _FRAME_TIME_RE.match(lines[li])
     if not m:
@@ -286,6 +294,9 @@ def parse_bvh(text: str, *, path: str | os.PathLike = "<string>") -> Bvh:
     frame_time = _parse_float(m.group(1), path, li + 1, "Frame Time")
     if frame_time < 0:
         raise BvhError(path, li + 1, f"negative Frame Time {frame_time}")
+    if frame_time > MAX_FRAME_TIME:
+        raise BvhError(path, li + 1, f"Frame Time {frame_time:g} s is longer than {MAX_FRAME_TIME:g} s "
+                                     "(a BVH frame time is a fraction of a second, e.g. 0.0083333)")
     li += 1
 
     # --- motion data: one frame per non-blank line -------------------------
@@ -332,12 +343,15 @@ def parse_bvh(text: str, *, path: str | os.PathLike = "<string>") -> Bvh:
 
 
 def read_bvh(path: str | os.PathLike) -> Bvh:
-    """Read a BVH file.  Malformed content raises :class:`BvhError`;
-    a missing/unreadable file raises the usual ``OSError``."""
+    """Read a BVH file. Malformed content, and a file that cannot be read (missing, a symlink
+    loop, no permission), raise :class:`BvhError` naming it."""
     path = os.fspath(path)
-    check_regular_file(path, BvhError, MAX_BVH_BYTES)  # a fifo or a device would never end
-    with open(path, "rb") as f:
-        data = f.read(MAX_BVH_BYTES + 1)
+    try:
+        check_regular_file(path, BvhError, MAX_BVH_BYTES)  # a fifo or a device would never end
+        with open(path, "rb") as f:
+            data = f.read(MAX_BVH_BYTES + 1)
+    except OSError as exc:
+        raise BvhError(path, None, f"cannot read file: {exc.strerror or exc}") from None
     if len(data) > MAX_BVH_BYTES:
         raise BvhError(path, 1, f"file is larger than the {MAX_BVH_BYTES // (1024 * 1024)} MB limit")
     if b"\x00" in data:

@@ -52,6 +52,81 @@ def _json_safe(obj):
     return obj
 
 
+#: how deep JSON input may nest ([[[...]]]): the task file needs 4 levels; Python's parser
+#: recurses and would fail with a RecursionError at about a thousand
+MAX_JSON_DEPTH = 64
+#: the most digits a JSON integer may have (a 400-digit one overflows every float)
+MAX_JSON_DIGITS = 20
+
+
+class _JsonRefusal(Exception):
+    def __init__(self, token: str, why: str):
+        self.token, self.why = token, why
+
+
+def _json_int(token: str) -> int:
+    if len(token.lstrip("-")) > MAX_JSON_DIGITS:
+        raise _JsonRefusal(token, f"an integer of {len(token.lstrip('-'))} digits (at most {MAX_JSON_DIGITS})")
+    return int(token)
+
+
+def _json_float(token: str) -> float:
+    if len(token) > 60:
+        raise _JsonRefusal(token, f"a number literal of {len(token)} characters")
+    value = float(token)
+    if not math.isfinite(value):
+        raise _JsonRefusal(token, "a number too large for a float")
+    return value
+
+
+def _json_constant(token: str):
+    raise _JsonRefusal(token, "not a JSON number (JSON has no NaN or Infinity)")
+
+
+def json_depth(text: str) -> tuple[int, int]:
+    """``(depth, index)``: the deepest nesting of ``[``/``{`` in JSON ``text`` (strings skipped)
+    and where it is first reached. One pass, no recursion."""
+    depth = best = at = 0
+    i = 0
+    brackets = re.compile(r'["\[\]{}]')
+    string_end = re.compile(r'(?:[^"\\]|\\.)*"', re.S)
+    while True:
+        m = brackets.search(text, i)
+        if m is None:
+            return best, at
+        c, i = m.group(), m.end()
+        if c == '"':
+            e = string_end.match(text, i)
+            if e is None:
+                return best, at
+            i = e.end()
+        elif c in "[{":
+            depth += 1
+            if depth > best:
+                best, at = depth, m.start()
+        else:
+            depth -= 1
+
+
+def loads_json(text: str, path, error: type[ParseError], *, max_depth: int = MAX_JSON_DEPTH):
+    """Strict JSON from a file's ``text``: ``error`` naming the line for malformed JSON, nesting
+    deeper than ``max_depth``, ``NaN``/``Infinity``, an integer over :data:`MAX_JSON_DIGITS`
+    digits or a number beyond a float's range (never a RecursionError, ValueError or
+    OverflowError)."""
+    depth, at = json_depth(text)
+    if depth > max_depth:
+        raise error(path, text.count("\n", 0, at) + 1, f"JSON nested {depth} deep; at most {max_depth}")
+    try:
+        return json.loads(text, parse_int=_json_int, parse_float=_json_float, parse_constant=_json_constant)
+    except json.JSONDecodeError as exc:
+        raise error(path, exc.lineno, f"not valid JSON: {exc.msg}") from None
+    except _JsonRefusal as exc:
+        k = text.find(exc.token)
+        line = text.count("\n", 0, k) + 1 if k >= 0 else None
+        shown = exc.token if len(exc.token) <= 24 else exc.token[:20] + "..."
+        raise error(path, line, f"{shown}: {exc.why}") from None
+
+
 def check_regular_file(p: str | os.PathLike, error: type[ParseError], limit: int = MAX_FILE_BYTES) -> int:
     """The size of the regular file ``p``; ``error`` for anything else (a device or a pipe
     would never end) or a file over ``limit`` bytes. A missing file is an ``OSError``."""
@@ -232,14 +307,21 @@ def parse_int(token: str, path, line: int, error: type[ParseError], what: str) -
 STALE_SECONDS = 60.0
 
 
+#: the longest file name (one path component) Linux file systems take, in bytes
+MAX_NAME_BYTES = 255
+
+
 def replaceable_target(path: str | os.PathLike, error: type[Exception] = WriteError) -> Path:
-    """Where a write to ``path`` goes: ``path`` itself, or for a symlink the file it points
-    to (the link stays). ``error`` (a :class:`~ikpose.errors.WriteError` by default) when
-    that exists and is not a regular file (a device such as ``/dev/null``, a fifo, a socket,
-    a directory): renaming a new file over it would destroy it."""
+    """Where a write to ``path`` goes under the output policy (docs/reliability.md): ``path``
+    itself, or for a symlink the file it points to (the link stays). ``error`` (a
+    :class:`~ikpose.errors.WriteError` by default) for a name over :data:`MAX_NAME_BYTES`
+    bytes, a symlink loop, and when the target exists and is not a regular file (a device
+    such as ``/dev/null``, a fifo, a socket, a directory: renaming a new file over it would
+    destroy it) or is read-only (its owner took away the write permission)."""
     p = Path(path)
-    target = Path(os.path.realpath(p)) if p.is_symlink() else p
+    check_name_length(p, error)
     try:
+        target = Path(os.path.realpath(p, strict=False)) if p.is_symlink() else p
         st = target.stat()
     except FileNotFoundError:
         return target
@@ -249,7 +331,44 @@ def replaceable_target(path: str | os.PathLike, error: type[Exception] = WriteEr
         kind = _file_kind(st.st_mode)
         shown = f"{p} ({kind} {target})" if target != p else f"{p} ({kind})"
         raise error(f"cannot write {shown}: it exists and is not a regular file; ikpose replaces only regular files")
+    if not st.st_mode & stat.S_IWUSR or not os.access(target, os.W_OK):
+        raise error(f"cannot write {p}: the file is read-only; ikpose does not replace read-only files "
+                    "(make it writable or choose another name)")
     return target
+
+
+def check_name_length(path: str | os.PathLike, error: type[Exception] = WriteError) -> None:
+    """``error`` when a component of ``path`` is longer than :data:`MAX_NAME_BYTES` bytes
+    (the file system would refuse it with "File name too long")."""
+    for part in Path(path).parts:
+        n = len(os.fsencode(part))
+        if n > MAX_NAME_BYTES:
+            shown = part[:40] + "..." if len(part) > 40 else part
+            raise error(f"cannot write {shown!r}: the name is {n} bytes; file names are at most {MAX_NAME_BYTES}")
+
+
+def check_output(path: str | os.PathLike, inputs=(), *, option: str = "--out", folder: bool = False,
+                 error: type[Exception] = WriteError) -> Path:
+    """Check an output path before any work (the output policy, docs/reliability.md): the
+    checks of :func:`replaceable_target` (for a file; a ``folder`` output only its name and
+    symlink loops), and never one of ``inputs`` (paths read by the same command), compared
+    by device and inode so that another spelling, a hard link or a symlink are caught.
+    Returns where the output goes."""
+    p = Path(path)
+    check_name_length(p, error)
+    try:
+        out_st = os.stat(p)
+    except OSError:
+        out_st = None  # not there yet (it cannot be an input), or a symlink loop (refused below)
+    for inp in inputs if out_st is not None else ():
+        try:
+            in_st = os.stat(inp)
+        except OSError:
+            continue
+        if (in_st.st_dev, in_st.st_ino) == (out_st.st_dev, out_st.st_ino):
+            raise error(f"{option} {p} is the input {inp}: ikpose does not write over a file it reads "
+                        "(choose another output name)")
+    return p if folder else replaceable_target(p, error)
 
 
 def _file_kind(mode: int) -> str:
@@ -283,18 +402,25 @@ def remove_stale(folder: Path, pattern: re.Pattern, *, older_than: float = STALE
     return removed
 
 
+def _temp_prefix(name: str) -> str:
+    """``.NAME.``: the start of a temporary file's name for a target called ``name``, the name
+    cut to 200 bytes so that the temporary's name fits in :data:`MAX_NAME_BYTES`."""
+    return f".{cut_name(name)}."
+
+
 def _temp_pattern(name: str) -> re.Pattern:
     """The names :func:`atomic_write` gives its temporary files for a target called ``name``."""
-    return re.compile(re.escape(f".{name}.") + r"[a-z0-9_]{8}\.tmp")
+    return re.compile(re.escape(_temp_prefix(name)) + r"[a-z0-9_]{8}\.tmp")
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[io.BufferedWriter], None], *, fsync: bool = True) -> None:
     """Call ``write(f)`` on a binary file beside ``path``, flush (and fsync), then rename it over
     ``path``: readers see the old file or the new one, never half of one, and a failure (a
-    full disk, a read-only folder) leaves no temporary file. The file gets the usual
+    full disk, a read-only folder) leaves no temporary file. A new file gets the usual
     permissions (``0666`` less the umask), not the temporary file's 0600. Raises
     :class:`~ikpose.errors.WriteError`, also when ``path`` exists and is not a regular file
-    (see :func:`replaceable_target`). Temporary files of an earlier, killed write to the same
+    or is read-only, or its name is too long (see :func:`replaceable_target`); an existing
+    file keeps its permissions. Temporary files of an earlier, killed write to the same
     target older than :data:`STALE_SECONDS` are removed."""
     p = Path(path)
     target = replaceable_target(p)
@@ -322,22 +448,46 @@ def _write_replace(p: Path, write, fsync: bool) -> None:
     if (str(folder), p.name) not in _swept:
         _swept.add((str(folder), p.name))
         remove_stale(folder, _temp_pattern(p.name))
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(p.name), suffix=".tmp", dir=folder)
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
             if fsync:
                 os.fsync(f.fileno())
-        os.chmod(tmp, NEW_FILE_MODE)
-        replaceable_target(p)  # it may have become a fifo or a device meanwhile
-        os.replace(tmp, p)
+        replace_file(tmp, p)
     except BaseException:
         try:
             os.unlink(tmp)
         except OSError:
             pass
         raise
+
+
+def kept_mode(target: str | os.PathLike) -> int:
+    """The permissions a write to ``target`` gives: an existing file's own, else
+    :data:`NEW_FILE_MODE`."""
+    try:
+        return stat.S_IMODE(os.stat(target).st_mode)
+    except OSError:
+        return NEW_FILE_MODE
+
+
+def cut_name(name: str, limit: int = 200) -> str:
+    """``name`` cut to at most ``limit`` bytes (UTF-8, whole characters): room for the parts a
+    temporary file's name adds."""
+    data = os.fsencode(name)
+    return name if len(data) <= limit else data[:limit].decode("utf-8", "ignore")
+
+
+def replace_file(tmp: str | os.PathLike, target: str | os.PathLike) -> None:
+    """The last step of every write: give the finished temporary file ``tmp`` the target's
+    permissions (an existing file keeps its mode; a new one gets :data:`NEW_FILE_MODE`), check
+    the target again (it may have become a fifo or a device meanwhile) and rename ``tmp`` over
+    it. ``target`` is what :func:`replaceable_target` returned (a symlink already followed)."""
+    os.chmod(tmp, kept_mode(target))
+    replaceable_target(target)
+    os.replace(tmp, target)
 
 
 def parse_size(text: str, *, what: str = "size", low: int = 16, high: int = 8192) -> tuple[int, int]:

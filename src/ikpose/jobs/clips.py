@@ -45,6 +45,7 @@ from ikpose.jobs.progress import Progress
 from ikpose.jobs.solve_plan import SolvePlan
 from ikpose.render.frames import FrameRenderer, Panel, clip_camera, panel_viewports, scene_points
 from ikpose.solvers.methods import method_colour
+from ikpose.video.recorder import MAX_VIDEO_FRAMES
 
 
 def _fmt_err(err: float, height: float) -> str:
@@ -206,6 +207,10 @@ def render_motion(skel: Skeleton, motion, out, *, fps: float = 30.0, motion_fps:
     if not 0 <= s < n_m:
         raise IkposeError(f"{motion.path}: no frame {start_frame}; frames run "
                           f"{motion.frame_numbers[0]}..{motion.frame_numbers[-1]}")
+    n_video = (n_m - 1 - s) / float(motion_fps) * fps + 1
+    if not n_video <= MAX_VIDEO_FRAMES:  # refused before the frames' indices or poses are made
+        raise IkposeError(f"{motion.path}: {n_m - s} motion frames at {motion_fps:g} fps make a video of "
+                          f"{n_video:.3g} frames at {fps:g} fps; the limit is {MAX_VIDEO_FRAMES}")
     idx = motion_frame_indices(n_m, motion_fps, fps, s)
     w, h = size
     t0 = time.perf_counter()

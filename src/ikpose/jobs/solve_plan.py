@@ -20,6 +20,8 @@ import numpy as np
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IkposeError
 from ikpose.solvers.methods import Method
+from ikpose.solvers.problem import MAX_ITERATIONS
+from ikpose.video.recorder import MAX_VIDEO_FRAMES
 
 
 @dataclass
@@ -118,8 +120,8 @@ class SolveDriver:
             if effector is None or target is None:
                 raise IKInputError("SolveDriver needs goals, or an effector and a target")
             goals = [Goal(effector, tuple(float(v) for v in np.asarray(target, float).reshape(3)))]
-        if int(iterations_per_frame) < 1:
-            raise IKInputError(f"iterations per frame must be >= 1, not {iterations_per_frame}")
+        if not 1 <= int(iterations_per_frame) <= MAX_ITERATIONS:
+            raise IKInputError(f"iterations per frame must be in 1..{MAX_ITERATIONS}, not {iterations_per_frame}")
         if not methods:
             raise IKInputError("SolveDriver needs at least one method")
         self.skeleton = skel
@@ -200,10 +202,12 @@ def plan_solve(skel: Skeleton, start: Pose, effector: str | None, target, method
     ``pins`` are ignored. ``max_frames`` caps the solve part (then the clip ends mid-solve).
     Bad input raises IkposeError (IKInputError)."""
     k = int(iterations_per_frame)
-    if k < 1:
-        raise IkposeError(f"iterations per frame must be >= 1, not {iterations_per_frame}")
+    if not 1 <= k <= MAX_ITERATIONS:
+        raise IkposeError(f"iterations per frame must be in 1..{MAX_ITERATIONS}, not {iterations_per_frame}")
     if not (math.isfinite(hold) and hold >= 0):
         raise IkposeError(f"hold must be >= 0 seconds, not {hold}")
+    if not (math.isfinite(fps) and fps > 0) or hold * fps > MAX_VIDEO_FRAMES:
+        raise IkposeError(f"a hold of {hold:g} s at {fps:g} fps is more than {MAX_VIDEO_FRAMES} video frames")
     if not methods:
         raise IkposeError("no solver to render")
     if task is not None:

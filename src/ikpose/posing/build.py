@@ -27,7 +27,7 @@ import numpy as np
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.limbs import chain_bones
 from ikpose.core.skeleton import Pose, Skeleton
-from ikpose.errors import IKInputError, IkposeError
+from ikpose.errors import IKInputError, IkposeError, check_argument
 from ikpose.posing.handles import Handle, Task
 from ikpose.posing.poles import auto_pole, swivel_to, twisted_pole
 from ikpose.posing.preferred import bend_for, bend_to, bends, knee_side, preferred_side, seed_bends
@@ -117,6 +117,11 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
                reference: Pose | None = None, base: IKSettings | None = None) -> Built:
     """Goal terms, settings and start pose of ``task`` from ``pose`` for method
     ``method_key``; ``reference`` the pose the posture pulls toward (default ``pose``)."""
+    call = "solve_task(skeleton, pose, task)"
+    check_argument(skel, Skeleton, call, "skeleton", "a Skeleton")
+    check_argument(pose, Pose, call, "pose", "a Pose (skeleton.rest_pose())")
+    check_argument(task, Task, call, "task", "a Task (ikpose.Task(handles=...))")
+    check_argument(method_key, str, call, "method_key", "a method key such as 'dls' (ikpose.method_keys())")
     if not task.handles:
         raise IKInputError("a task needs at least one handle")
     check_task(skel, task)

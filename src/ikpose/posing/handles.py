@@ -44,6 +44,31 @@ class RootMotion(str, Enum):
                 (True, True): cls.BOTH}[(bool(translation), bool(rotation))]
 
 
+#: the largest weight of a handle, of the posture pull and of a bone's stiffness: the solver
+#: squares weights, so 1e308 would overflow (the defaults are 1 and 100)
+MAX_WEIGHT = 1e6
+#: the largest twist of a limb's plane, degrees, either way
+MAX_TWIST_DEG = 3600.0
+#: the largest preferred angle, radians, either way (two turns)
+MAX_PREFERRED_RAD = 4 * math.pi
+
+
+def _number(v) -> bool:
+    """A finite real number (not a bool; an integer too large for a float is not one)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
+def _shown(v) -> str:
+    """``v`` for a message, cut short (a 5000-digit literal stays readable)."""
+    text = repr(v)
+    return text if len(text) <= 40 else text[:40] + "..."
+
+
 @dataclass(frozen=True)
 class Handle:
     """The controls on one bone.
@@ -82,11 +107,11 @@ class Handle:
             raise IKInputError(f"{what}: needs a target, an orientation or an aim point")
         if self.pole is not None:
             object.__setattr__(self, "pole", as_point(self.pole, f"{what}: pole"))
-        if self.weight is not None and not (isinstance(self.weight, (int, float)) and math.isfinite(self.weight)
-                                            and self.weight > 0):
-            raise IKInputError(f"{what}: weight must be a positive number, not {self.weight!r}")
-        if not (isinstance(self.twist, (int, float)) and math.isfinite(self.twist)):
-            raise IKInputError(f"{what}: twist must be a number of degrees, not {self.twist!r}")
+        if self.weight is not None and not (_number(self.weight) and 0 < self.weight <= MAX_WEIGHT):
+            raise IKInputError(f"{what}: weight must be a number in (0, {MAX_WEIGHT:g}], not {_shown(self.weight)}")
+        if not (_number(self.twist) and abs(self.twist) <= MAX_TWIST_DEG):
+            raise IKInputError(f"{what}: twist must be a number of degrees within +-{MAX_TWIST_DEG:g}, "
+                               f"not {_shown(self.twist)}")
         try:
             check_chain_spec(self.chain, f"{what}: chain")
         except ValueError as exc:
@@ -132,8 +157,16 @@ class Task:
             if h.bone in seen:
                 raise IKInputError(f"task: two handles on {h.bone}; one handle per bone")
             seen.add(h.bone)
-        if not (isinstance(self.posture, (int, float)) and math.isfinite(self.posture) and self.posture >= 0):
-            raise IKInputError(f"task: posture weight must be >= 0, not {self.posture!r}")
+        if not (_number(self.posture) and 0 <= self.posture <= MAX_WEIGHT):
+            raise IKInputError(f"task: posture weight must be in [0, {MAX_WEIGHT:g}], not {_shown(self.posture)}")
+        for bone, v in dict(self.stiffness).items():
+            if not (_number(v) and 0 < v <= MAX_WEIGHT):
+                raise IKInputError(f"task: stiffness of {str(bone)[:80]} must be in (0, {MAX_WEIGHT:g}], "
+                                   f"not {_shown(v)}")
+        for dof, v in dict(self.preferred).items():
+            if not (_number(v) and abs(v) <= MAX_PREFERRED_RAD):
+                raise IKInputError(f"task: preferred angle of {str(dof)[:80]} must be finite and within "
+                                   f"+-{math.degrees(MAX_PREFERRED_RAD):g} degrees, not {_shown(v)} radians")
 
     def handle(self, bone: str) -> Handle | None:
         return next((h for h in self.handles if h.bone == bone), None)

@@ -27,7 +27,7 @@ import numpy as np
 
 from ikpose.core.rotations import euler_to_matrix, matrix_to_euler
 from ikpose.errors import IkposeError, TaskFileError
-from ikpose.formats.textio import atomic_write_text, read_text
+from ikpose.formats.textio import atomic_write_text, loads_json, read_text
 from ikpose.posing.handles import Handle, RootMotion, Task
 
 FORMAT = "ikpose-task"
@@ -36,31 +36,51 @@ _HANDLE_KEYS = {"bone", "target", "pinned", "weight", "orientation", "orient_deg
 _TOP_KEYS = {"format", "version", "skeleton", "root", "chain", "posture", "stiffness", "preferred_deg", "handles"}
 
 
+_BRACKET = re.compile(r'["\[\]{}]')
+_STRING_END = re.compile(r'(?:[^"\\]|\\.)*"', re.S)
+
+
 def _handle_lines(text: str) -> list[int]:
     """The 1-based line where each object of the top-level ``"handles"`` array starts."""
     m = re.search(r'"handles"\s*:\s*\[', text)
     if not m:
         return []
-    out, depth, i, in_str = [], 0, m.end(), False
-    while i < len(text):
-        c = text[i]
-        if in_str:
-            if c == "\\":
-                i += 1
-            elif c == '"':
-                in_str = False
-        elif c == '"':
-            in_str = True
+    out, depth, i = [], 0, m.end()
+    line, counted = 1 + text.count("\n", 0, i), i  # lines counted as the scan goes: one pass
+    while True:
+        t = _BRACKET.search(text, i)
+        if t is None:
+            return out
+        c, i = t.group(), t.end()
+        if c == '"':
+            e = _STRING_END.match(text, i)
+            if e is None:
+                return out
+            i = e.end()
         elif c in "[{":
             if depth == 0 and c == "{":
-                out.append(text.count("\n", 0, i) + 1)
+                line += text.count("\n", counted, t.start())
+                counted = t.start()
+                out.append(line)
             depth += 1
-        elif c in "]}":
-            if depth == 0:
-                break
+        elif depth == 0:
+            return out
+        else:
             depth -= 1
-        i += 1
-    return out
+
+
+def _object(data: dict, key: str) -> dict:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise ValueError(f"{key} must be an object {{name: number}}")
+    return value
+
+
+def _number(value, what: str) -> float:
+    """A JSON number (not a string such as ``"inf"``, not a bool) as a float."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{what[:80]} must be a number, not {json.dumps(value)[:40]}")
+    return float(value)
 
 
 def _point(value, what: str) -> tuple:
@@ -103,10 +123,7 @@ def _handle(obj) -> Handle:
 
 def parse_task(text: str, path="<task>") -> Task:
     """A task from JSON text; :class:`~ikpose.errors.TaskFileError` naming line and reason."""
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise TaskFileError(path, exc.lineno, f"not valid JSON: {exc.msg}") from None
+    data = loads_json(text, path, TaskFileError)
     if not isinstance(data, dict):
         raise TaskFileError(path, 1, "a task file holds one JSON object")
     if data.get("format", FORMAT) != FORMAT:
@@ -129,8 +146,9 @@ def parse_task(text: str, path="<task>") -> Task:
         except (ValueError, IkposeError) as exc:
             raise TaskFileError(path, line, f"handle {i + 1}: {exc}") from None
     try:
-        stiffness = {str(k): float(v) for k, v in dict(data.get("stiffness", {})).items()}
-        preferred = {str(k): math.radians(float(v)) for k, v in dict(data.get("preferred_deg", {})).items()}
+        stiffness = {str(k): _number(v, f"stiffness of {k}") for k, v in _object(data, "stiffness").items()}
+        preferred = {str(k): math.radians(_number(v, f"preferred_deg of {k}"))
+                     for k, v in _object(data, "preferred_deg").items()}
         return Task(tuple(handles), RootMotion(data.get("root", "none")), data.get("chain", "limb"), stiffness,
                     preferred, float(data.get("posture", 1.0)))
     except (TypeError, ValueError, IkposeError) as exc:

@@ -108,16 +108,25 @@ class ChainModel:
         node_bone, node_term, node_parent = [], [], []
         index: dict[int, int] = {}
 
+        parents = skel.parents
+
         def pivot_node(b: int) -> int:
-            """The node of pivot bone b, created with its pivot ancestors."""
-            if b in index:
-                return index[b]
-            above = next((int(a) for a in skel.chain(b)[1:] if int(a) in pivots), -1)
-            parent = pivot_node(above) if above >= 0 else -1
-            index[b] = len(node_bone)
-            node_bone.append(b)
-            node_term.append(-1)
-            node_parent.append(parent)
+            """The node of pivot bone b, created with its pivot ancestors (a walk up to the
+            nearest node made before, no recursion: a chain may be thousands of bones deep)."""
+            missing, parent, a = [], -1, b
+            while a >= 0:
+                if a in index:
+                    parent = index[a]
+                    break
+                if a in pivots:
+                    missing.append(a)
+                a = int(parents[a])
+            for a in reversed(missing):  # top down: a node's parent comes before it
+                index[a] = len(node_bone)
+                node_bone.append(a)
+                node_term.append(-1)
+                node_parent.append(parent)
+                parent = index[a]
             return index[b]
 
         for t in range(self.n_terms):
@@ -148,19 +157,14 @@ class ChainModel:
         n = len(node_bone)
         w = np.zeros(n)
         depth = np.zeros(n, dtype=np.int64)
-        for k in range(n):
-            d, p = 0, node_parent[k]
-            while p >= 0:
-                d, p = d + 1, node_parent[p]
-            depth[k] = d
-        for k in range(n):
+        for k in range(n):  # a node's parent comes before it: one pass each way
+            if node_parent[k] >= 0:
+                depth[k] = depth[node_parent[k]] + 1
             if node_term[k] >= 0:
-                wt = float(self.t_w[node_term[k]] ** 2)
-                w[k] += wt
-                p = node_parent[k]
-                while p >= 0:
-                    w[p] += wt
-                    p = node_parent[p]
+                w[k] += float(self.t_w[node_term[k]] ** 2)
+        for k in range(n - 1, -1, -1):
+            if node_parent[k] >= 0:
+                w[node_parent[k]] += w[k]
         order = np.argsort(depth, kind="stable").astype(np.int64)
         return (np.asarray(node_bone, np.int64), np.asarray(node_term, np.int64), np.asarray(node_parent, np.int64),
                 order, w, ori_node, ori_pos)

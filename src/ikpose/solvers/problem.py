@@ -36,6 +36,11 @@ class JacobianKind(str, Enum):
     NUMERIC = "numeric"  # forward differences, FK evaluated again per unknown
 
 
+#: the most iterations one solve (or one step of a render's frame) may be given: a run's history
+#: is kept per iteration, so a count near 10**12 must be refused before anything is allocated
+MAX_ITERATIONS = 1_000_000
+
+
 @dataclass(frozen=True)
 class IKSettings:
     """Settings of a solve. Each solver reads the options that concern it.
@@ -98,8 +103,9 @@ class IKSettings:
         def bad(msg):
             raise IKInputError(f"solver settings: {msg}")
 
-        if not isinstance(self.max_iterations, (int, np.integer)) or self.max_iterations < 1:
-            bad(f"max_iterations must be an integer >= 1, not {self.max_iterations!r}")
+        if (not isinstance(self.max_iterations, (int, np.integer)) or isinstance(self.max_iterations, bool)
+                or not 1 <= self.max_iterations <= MAX_ITERATIONS):
+            bad(f"max_iterations must be an integer in 1..{MAX_ITERATIONS}, not {self.max_iterations!r}")
         for name in ("tolerance", "max_delta", "max_dtheta", "damping", "max_angle"):
             v = getattr(self, name)
             if v is not None and not (isinstance(v, (int, float, np.number)) and math.isfinite(v) and v > 0):

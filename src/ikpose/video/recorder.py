@@ -422,6 +422,9 @@ _SINKS: dict[Format, Callable[..., Sink]] = {
     Format.PNG_SEQUENCE: lambda target, fps, crf, preset: PngSequenceSink(target),
 }
 
+#: the most frames one video may have (over 3 hours at 30 fps): a longer one is a slip of
+#: ``--motion-fps`` / ``--hold`` / a frame time, refused before its frames are computed
+MAX_VIDEO_FRAMES = 360_000
 DEFAULT_PRESET = "superfast"  # veryfast measured 52-68 fps at 1280x720 on 2 busy cores: below the 60 fps target
 DEFAULT_CRF = 23
 X264_PRESETS = (

@@ -16,13 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ikpose.errors import RecordError
-from ikpose.formats.textio import NEW_FILE_MODE, remove_stale, replaceable_target
+from ikpose.errors import RecordError, WriteError
+from ikpose.formats.textio import cut_name, kept_mode, remove_stale, replace_file, replaceable_target
 
 
 def partial_pattern(target: Path) -> re.Pattern:
     """The names of this module's temporary files for ``target``: ``<stem>.partial-XXXXXXXX<suffix>``."""
-    return re.compile(re.escape(f"{target.stem}.partial-") + r"[a-z0-9_]{8}" + re.escape(target.suffix))
+    return re.compile(re.escape(f"{cut_name(target.stem)}.partial-") + r"[a-z0-9_]{8}" + re.escape(target.suffix))
 
 
 def _partial_name(target: Path) -> Path:
@@ -34,12 +34,12 @@ def _partial_name(target: Path) -> Path:
     remove_stale(parent, partial_pattern(target))
     try:
         fd, name = tempfile.mkstemp(
-            prefix=f"{target.stem}.partial-", suffix=target.suffix, dir=parent
+            prefix=f"{cut_name(target.stem)}.partial-", suffix=target.suffix, dir=parent
         )
     except OSError as exc:
         raise RecordError(f"cannot record to {str(target)!r}: {exc.strerror or exc}") from exc
     os.close(fd)
-    os.chmod(name, NEW_FILE_MODE)  # the finished file gets the usual permissions, not 0600
+    os.chmod(name, kept_mode(target))  # the finished file: the replaced file's permissions or the usual, not 0600
     return Path(name)
 
 
@@ -299,8 +299,10 @@ class GifSink(Sink):
         os.fsync(self.fp.fileno())
         self.fp.close()
         self.fp = None
-        replaceable_target(self.target, RecordError)  # it may have become a fifo or a device meanwhile
-        os.replace(self.tmp, self.target)
+        try:
+            replace_file(self.tmp, self.target)  # it may have become a fifo or a device meanwhile
+        except WriteError as exc:
+            raise RecordError(str(exc)) from None
 
     def discard(self) -> None:
         fp, self.fp = self.fp, None

@@ -23,6 +23,9 @@ def main(payload):
     ob.data.display_type = "OCTAHEDRAL"
     ob.show_in_front = True
     bl_common.set_pose(ob, spec["pose"])
+    for b in spec["bones"]:
+        if "ikpose_name" in b:  # a name over Blender's 63 bytes: the bone was renamed; this maps it back
+            ob.data.bones[b["name"]]["ikpose_name"] = b["ikpose_name"]
     size = 0.04 * float(spec["height"])
     names = []
     for ik in spec["ik"]:

@@ -1,15 +1,16 @@
 """``ikpose export SKEL --out RIG.blend``: the rig (see :mod:`.rig_spec`) built and saved by
 Blender headless (``bl_rig``). The file is written beside the output under a temporary name
-and renamed over it only when Blender has finished, so a failed run leaves nothing half-made
-and never replaces anything but a regular file."""
+and renamed over it only when Blender has finished, so a failed run leaves nothing half-made;
+the output policy is the atomic writer's (:func:`~ikpose.formats.textio.replaceable_target`:
+a symlink written through, a read-only or non-regular file refused, an existing file's mode kept)."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import WriteError
+from ikpose.formats.textio import cut_name, replace_file, replaceable_target
 from ikpose.jobs.blender.rig_spec import rig_spec
 from ikpose.jobs.blender.runner import run_script
 
@@ -19,15 +20,17 @@ def export_rig(skel: Skeleton, pose: Pose | None, out, *, scale: float = 1.0, bl
     """Write the rig of ``skel`` in ``pose`` to ``out`` (.blend). Returns Blender's report
     (``bones``, ``ik``, ``blender_version``) plus ``seconds`` and the spec's ``warnings``."""
     out = Path(out)
-    if out.exists() and not out.is_file():
-        raise WriteError(f"cannot write {out}: it exists and is not a regular file")
+    target = replaceable_target(out)  # the output policy: a symlink is written through, never replaced
     spec = rig_spec(skel, pose, scale=scale)
-    tmp = out.with_name(f".{out.stem}.partial{out.suffix}")
+    tmp = target.with_name(f".{cut_name(target.stem)}.partial{target.suffix}")
     try:
         res = run_script("rig", {"spec": spec, "out": str(tmp.resolve())}, blender=blender, timeout=timeout)
         if not tmp.is_file():
             raise WriteError(f"cannot write {out}: Blender did not save the file")
-        os.replace(tmp, out)
+        try:
+            replace_file(tmp, target)
+        except OSError as exc:
+            raise WriteError(f"cannot write {out}: {exc.strerror or exc}") from None
     finally:
         for leftover in (tmp, tmp.with_name(tmp.name + "1")):  # Blender's backup of an earlier file
             try:

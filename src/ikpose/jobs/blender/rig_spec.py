@@ -258,5 +258,64 @@ def rig_spec(skel: Skeleton, pose: Pose | None = None, *, scale: float = 1.0, ha
     warnings: list[str] = []
     bones = _bones(skel, fr, scale, warnings)
     tips, iks = ik_spec(skel, pose, fr, scale, handles, poles=poles, warnings=warnings)
-    return {"name": name or skel.name or "ikpose", "bones": bones + tips, "pose": pose_spec(skel, pose, fr, scale),
-            "ik": iks, "scale": scale, "height": skel.height * scale, "warnings": warnings}
+    spec = {"name": _cut_bytes(name or skel.name or "ikpose", BLENDER_NAME_BYTES), "bones": bones + tips,
+            "pose": pose_spec(skel, pose, fr, scale), "ik": iks, "scale": scale, "height": skel.height * scale,
+            "warnings": warnings}
+    return _fit_names(spec)
+
+
+#: Blender cuts the names of its bones and objects to 63 bytes (UTF-8)
+BLENDER_NAME_BYTES = 63
+
+
+def _cut_bytes(name: str, limit: int) -> str:
+    data = name.encode("utf-8")
+    return name if len(data) <= limit else data[:limit].decode("utf-8", "ignore")
+
+
+def blender_names(names) -> dict[str, str]:
+    """``{name: Blender's name}`` for the names over :data:`BLENDER_NAME_BYTES` bytes: each cut
+    and given a ``~N`` tag so that it stays unique among all ``names`` (Blender would cut
+    them itself, silently, and two bones cut to one name would be one bone)."""
+    taken = set(names)
+    out: dict[str, str] = {}
+    for k, n in enumerate(names):
+        if len(n.encode("utf-8")) <= BLENDER_NAME_BYTES:
+            continue
+        j = k
+        while True:
+            tag = f"~{j}"
+            short = _cut_bytes(n, BLENDER_NAME_BYTES - len(tag)) + tag
+            if short not in taken:
+                break
+            j += len(names)
+        taken.add(short)
+        out[n] = short
+    return out
+
+
+def _fit_names(spec: dict) -> dict:
+    """The spec with every bone name Blender would cut renamed (:func:`blender_names`); the
+    originals go with the bones (``ikpose_name``, kept in the .blend as a custom property) and
+    in ``spec["renamed"]`` (``{Blender's name: ikpose's}``) to map Blender's answers back."""
+    rename = blender_names([b["name"] for b in spec["bones"]])
+    spec["renamed"] = {v: k for k, v in rename.items()}
+    if not rename:
+        return spec
+
+    def r(n):
+        return rename.get(n, n) if n is not None else None
+
+    for b in spec["bones"]:
+        if b["name"] in rename:
+            b["ikpose_name"] = b["name"]
+        b["name"], b["parent"] = r(b["name"]), r(b["parent"])
+    spec["pose"]["rotations"] = {r(k): v for k, v in spec["pose"]["rotations"].items()}
+    for ik in spec["ik"]:
+        ik["effector"], ik["bone"], ik["mid"] = r(ik["effector"]), r(ik["bone"]), r(ik.get("mid"))
+        ik["chain"] = [r(n) for n in ik["chain"]]
+    shown = ", ".join(f"{k[:30]!r}... -> {v!r}" for k, v in list(rename.items())[:3])
+    spec["warnings"].append(f"{len(rename)} bone name{'s' if len(rename) > 1 else ''} over Blender's "
+                            f"{BLENDER_NAME_BYTES}-byte limit renamed ({shown}{', ...' if len(rename) > 3 else ''}); "
+                            "each renamed bone keeps its ikpose name in the custom property 'ikpose_name'")
+    return spec

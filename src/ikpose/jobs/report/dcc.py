@@ -243,17 +243,20 @@ def run_dcc(skel: Skeleton, methods: list[str], *, targets: int, seed: int, max_
                 progress(f"dcc {p.key} / {spec.key}")
     handles = [Handle(p.key, p.effector, p.chain) for p in problems]
     armature = rig_spec(skel, start, handles=handles, poles=False, name="dcc")
+    to_blender = {v: k for k, v in armature["renamed"].items()}  # names over Blender's 63 bytes
     solvers = [{"key": m.key, "ik_solver": m.ik_solver, "iterations": m.iterations,
                 "itasc": {k: (tolerance if v is None else v) for k, v in m.itasc.items()}} for m in BLENDER_METHODS]
     payload = {"spec": armature, "problems": [{"ik": p.key, "targets": tgt[p.key].tolist()} for p in problems],
-               "solvers": solvers, "bones": list(skel.names)}
+               "solvers": solvers, "bones": [to_blender.get(n, n) for n in skel.names]}
     bl = run_script("dcc", payload, blender=blender)
     if progress:
         progress("dcc blender")
     for m in BLENDER_METHODS:
         labels[m.key] = m.label
         for p in problems:
-            raw[p.key][m.key] = [(np.asarray(r["tip"]), world_from_blender(skel, fr, r["matrices"]),
+            raw[p.key][m.key] = [(np.asarray(r["tip"]),
+                                  world_from_blender(skel, fr, {armature["renamed"].get(k, k): v
+                                                                for k, v in r["matrices"].items()}),
                                   1000.0 * r["seconds"]) for r in bl["runs"][m.key][p.key]]
     for p in problems:
         for key, solves in raw[p.key].items():

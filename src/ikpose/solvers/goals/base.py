@@ -8,6 +8,7 @@ from typing import ClassVar
 import numpy as np
 
 from ikpose.errors import IKInputError
+from ikpose.formats.bounds import MAX_COORDINATE
 
 #: default weight of a pin: 100 times an ordinary goal's, so when the goals conflict (a target
 #: out of reach) the pins hold and the effector gives way
@@ -15,13 +16,16 @@ PIN_WEIGHT = 100.0
 
 
 def as_point(value, what: str) -> tuple[float, float, float]:
-    """Three finite floats, or IKInputError naming ``what``."""
+    """Three finite floats within :data:`~ikpose.formats.bounds.MAX_COORDINATE` of the origin
+    (the bound every file's coordinates have), or IKInputError naming ``what``."""
     try:
         t = np.asarray(value, dtype=float).reshape(3)
-    except (TypeError, ValueError):
-        raise IKInputError(f"{what} must be 3 numbers, not {value!r}") from None
+    except (TypeError, ValueError, OverflowError):  # OverflowError: a 400-digit integer
+        raise IKInputError(f"{what} must be 3 numbers, not {str(value)[:80]}") from None
     if not np.all(np.isfinite(t)):
         raise IKInputError(f"{what} {t.tolist()} is not finite")
+    if np.any(np.abs(t) > MAX_COORDINATE):
+        raise IKInputError(f"{what} {t.tolist()} is farther than {MAX_COORDINATE:g} from the origin")
     return (float(t[0]), float(t[1]), float(t[2]))
 
 
