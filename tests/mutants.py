@@ -198,3 +198,53 @@ MUTATIONS = (
     _swap_tokens, _delete_line, _duplicate_line, _move_line, _cut, _cut_at_line, _odd_break, _odd_break_in_name,
     _bom, _crlf, _stray_char, _case, _frame_number,
 )
+
+
+# -- JSON (task files) ---------------------------------------------------------------------------
+#: what a JSON value may be replaced with: huge and long numbers, the constants JSON has not,
+#: strings where numbers go, wrong types, deep nesting, terminal escapes, long names
+JSON_VALUES = (
+    "9" * 400, "-" + "9" * 400, "9" * 5000, "1e999", "-1e999", "1e308", "1e-400", "NaN", "Infinity", "-Infinity",
+    '"inf"', '"nan"', '"12"', "true", "null", "[]", "{}", "[1, 2]", "[1, 2, 3, 4]", '"\\u001b]0;title\\u0007"',
+    '"' + "x" * 5000 + '"', "[" * 5000 + "]" * 5000, "[" * 60 + "1" + "]" * 60, "0", "-0", "1e6", "-1",
+)
+
+_JSON_NUMBER = re.compile(r"-?(?:0|[1-9]\d*)(?:\.\d+)?(?:[eE][+-]?\d+)?")
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+
+
+def _json_value(text, rng):
+    """A number or a string of the file replaced by one of :data:`JSON_VALUES`."""
+    spots = list(_JSON_NUMBER.finditer(text)) + [m for m in _JSON_STRING.finditer(text) if rng.random() < 0.3]
+    if not spots:
+        return _cut(text, rng)
+    m = rng.choice(spots)
+    new = rng.choice(JSON_VALUES)
+    return text[: m.start()] + new + text[m.end():], f"value {m.group()[:20]!r} -> {new[:20]!r}"
+
+
+def _json_key(text, rng):
+    """A key renamed (unknown key), removed with its value, or a handle duplicated."""
+    keys = list(re.finditer(r'"(\w+)"\s*:', text))
+    if not keys:
+        return _json_value(text, rng)
+    m = rng.choice(keys)
+    choice = rng.randrange(3)
+    if choice == 0:
+        return text[: m.start(1)] + m.group(1) + "x" + text[m.end(1):], f"key {m.group(1)!r} renamed"
+    if choice == 1:
+        handles = re.search(r"\{[^{}]*\"bone\"[^{}]*\}", text)
+        if handles:
+            return text[: handles.end()] + ", " + handles.group() + text[handles.end():], "handle duplicated"
+    return text[: m.start()] + '"' + "k" * 3000 + '":' + text[m.end():], "a 3000-character key"
+
+
+def mutate_json(text: str, rng: random.Random, kind: int | None = None) -> tuple[str, str]:
+    """One mutant of JSON ``text``: a JSON-aware edit (:data:`JSON_MUTATIONS`) half of the
+    time, else one of the text edits of :func:`mutate`."""
+    edits = JSON_MUTATIONS + MUTATIONS
+    edit = rng.choice(edits) if kind is None else edits[kind % len(edits)]
+    return edit(text, rng)
+
+
+JSON_MUTATIONS = (_json_value, _json_value, _json_value, _json_value, _json_key, _json_key) * 3

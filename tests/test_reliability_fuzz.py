@@ -1,10 +1,12 @@
-"""Issue 12: the attack, kept in the suite. Seeded, grammar-aware mutants of the shared ASF and
-AMC files (:mod:`mutants`) go through ``ikpose info``, ``fk`` and ``solve`` (in-process, through
-``ikpose.cli.main.main``), and mutants of the shared BVH through its reader and FK. Every run
-must exit 0 with finite output (strict JSON, no ``null`` where a number is promised), or 2 with
-exactly one line on stderr naming the file (and, where it names a line, one the file has);
-never a traceback, a numpy overflow warning or a hang (``signal.alarm`` per run). About
-half a minute in all."""
+"""Issues 12 and 20: the attack, kept in the suite. Seeded, grammar-aware mutants of the shared
+ASF and AMC files (:mod:`mutants`) go through ``ikpose info``, ``fk`` and ``solve`` (in-process,
+through ``ikpose.cli.main.main``); mutants of the shared BVH through its reader and FK and
+through ``info``, ``fk``, ``solve`` and ``export``; JSON-aware mutants of a task file (huge and
+long numbers, NaN, deep nesting, wrong types, escapes, long names) through ``solve --task``
+(and ``--save-task``). Every run must exit 0 with finite output (strict JSON, no ``null``
+where a number is promised), or 2 with exactly one line on stderr naming the file (and, where
+it names a line, one the file has), free of terminal escapes and short; never a traceback, a
+numpy overflow warning or a hang (``signal.alarm`` per run). About a minute in all."""
 
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ import pytest
 from conftest import AMC_PAIRS, ASF_FILES, MOCAP, need_mocap
 from ikpose.cli.main import main
 from ikpose.errors import BvhError
-from mutants import mutate
+from mutants import mutate, mutate_json
 
 #: mutants per seed group; groups are separate tests so that a failure names its seed
 MUTANTS_PER_GROUP = 90
@@ -72,29 +74,29 @@ def _strict(text: str):
     return json.loads(text, parse_constant=refuse)
 
 
-def missing_numbers(obj, key=None) -> list[str]:
+def missing_numbers(obj, key=None, allowed=NULL_ALLOWED) -> list[str]:
     """Where a JSON value that should be a number is null or not finite."""
-    if key in NULL_ALLOWED:
+    if key in allowed:
         return []
     if obj is None:
         return [str(key)]
     if isinstance(obj, float) and not np.isfinite(obj):
         return [str(key)]
     if isinstance(obj, dict):
-        return [m for k, v in obj.items() for m in missing_numbers(v, k)]
+        return [m for k, v in obj.items() for m in missing_numbers(v, k, allowed)]
     if isinstance(obj, list):
-        return [m for v in obj for m in missing_numbers(v, key)]
+        return [m for v in obj for m in missing_numbers(v, key, allowed)]
     return []
 
 
-def check_run(argv, rc, out, err, mutated, n_lines, effector) -> str | None:
+def check_run(argv, rc, out, err, mutated, n_lines, effector, null_allowed=NULL_ALLOWED) -> str | None:
     """Why this run breaks the contract, or None."""
     if rc in ("hang", "traceback"):
         return f"{rc}: {err.strip()[-800:]}"
     if rc == 0:
         if "--json" in argv:
             try:
-                bad = missing_numbers(_strict(out))
+                bad = missing_numbers(_strict(out), allowed=null_allowed)
             except ValueError as exc:
                 return f"exit 0 with bad JSON: {exc}"
             if bad:
@@ -108,6 +110,8 @@ def check_run(argv, rc, out, err, mutated, n_lines, effector) -> str | None:
     if len(lines) != 1:
         return f"exit 2 with {len(lines)} lines on stderr: {err.strip()[-500:]}"
     line = lines[0]
+    if "\x1b" in line or "\x9b" in line or len(line) > 2500:
+        return f"exit 2 with terminal escapes or {len(line)} characters on stderr: {line[:300]!r}"
     if str(mutated) not in line and effector not in line:  # or an error about the effector or its target
         return f"exit 2 without naming the file: {line}"
     m = re.search(re.escape(str(mutated)) + r":(\d+):", line)
@@ -208,4 +212,88 @@ def test_bvh_mutants_through_the_reader_and_its_fk(tmp_path):
         finally:
             signal.alarm(0)
             signal.signal(signal.SIGALRM, old)
+    assert not failures, "\n".join(failures[:10])
+
+
+BVH_GROUPS = range(2)
+#: BVH states no units and no version: ``info --json`` has null there, as documented
+BVH_NULL_ALLOWED = NULL_ALLOWED | {"units", "version"}
+BVH_MUTANTS_PER_GROUP = 40
+
+
+@pytest.mark.parametrize("group", BVH_GROUPS)
+def test_bvh_mutants_through_info_fk_solve_and_export(group, tmp_path):
+    m = need_mocap()
+    base = short_bvh((m / "bvh/imusim_16_15.bvh").read_bytes().decode("utf-8", "replace"), frames=8)
+    rng = random.Random(2000 + group)
+    failures = []
+    for k in range(BVH_MUTANTS_PER_GROUP):
+        text, what = mutate(base, rng, k)
+        path = tmp_path / f"m{k}.bvh"
+        path.write_bytes(text.encode("utf-8", "surrogatepass"))
+        n_lines = text.count("\n") + 1
+        effector = rng.choice(["lhand", "rfoot", "head"])
+        target = [str(rng.choice([-1e1, 5.0, 12.5, 0.0])) for _ in range(3)]
+        runs = [["info", str(path), "--json"], ["fk", str(path), "--all-frames", "--json"],
+                ["solve", str(path), "--effector", effector, "--target", *target, "--frame", "2", "--json",
+                 "--solver", rng.choice(["dls", "ccd", "fabrik"]), "--max-iterations", "20"]]
+        if k % 4 == 0:
+            runs.append(["export", str(path), "--out", str(tmp_path / f"out{k}.bvh")])
+        if k % 4 == 1:
+            runs.append(["info", str(path)])
+        for argv in runs:
+            rc, out, err = run_cli(argv)
+            why = check_run(argv, rc, out, err, path, n_lines, effector, BVH_NULL_ALLOWED)
+            if why:
+                failures.append(f"seed {2000 + group} mutant {k} ({what}) {argv[0]}: {why}")
+    assert not failures, "\n".join(failures[:10])
+
+
+def task_file_text() -> str:
+    """A task file of the CMU 16 skeleton with every kind of handle and option in it."""
+    import math
+
+    from ikpose.posing.handles import Handle, RootMotion, Task
+    from ikpose.posing.taskfile import task_text
+
+    handles = (Handle("lhand", (10.0, 20.0, 5.0), pole=(12.0, 15.0, -8.0), twist=10.0),
+               Handle("rfoot", (-3.1, 0.4, 1.2), pinned=True, orientation=np.eye(3).tolist()),
+               Handle("head", None, aim=(0.0, 30.0, 40.0)),
+               Handle("rhand", (-10.0, 18.0, 4.0), weight=2.0, chain=3))
+    task = Task(handles, RootMotion.NONE, "limb", {"lowerback": 6.0}, {"ltibia.rx": math.radians(25)}, 1.0)
+    return task_text(task, "16.asf")
+
+
+TASK_GROUPS = range(2)
+TASK_MUTANTS_PER_GROUP = 60
+
+
+@pytest.mark.parametrize("group", TASK_GROUPS)
+def test_task_file_mutants_through_solve(group, tmp_path):
+    asf = need_mocap("cmu/16.asf")
+    base = task_file_text()
+    rng = random.Random(3000 + group)
+    failures = []
+    for k in range(TASK_MUTANTS_PER_GROUP):
+        text, what = mutate_json(base, rng, k)
+        path = tmp_path / f"t{k}.json"
+        path.write_bytes(text.encode("utf-8", "surrogatepass"))
+        n_lines = text.count("\n") + 1
+        saved = tmp_path / f"saved{k}.json"
+        argv = ["solve", str(asf), "--task", str(path), "--json", "--max-iterations", "20",
+                "--solver", rng.choice(["dls", "jacobian", "sdls"])]  # methods that take every goal kind
+        if k % 3 == 0:
+            argv += ["--save-task", str(saved)]
+        rc, out, err = run_cli(argv)
+        why = check_run(argv, rc, out, err, path, n_lines, "\0")
+        if not why and rc == 0 and saved.exists():
+            try:
+                _strict(saved.read_text())  # what --save-task wrote is strict JSON, read back the same
+                from ikpose.posing.taskfile import load_task
+
+                load_task(saved)
+            except Exception as exc:  # noqa: BLE001
+                why = f"--save-task wrote a file that does not read back: {type(exc).__name__}: {exc}"
+        if why:
+            failures.append(f"seed {3000 + group} mutant {k} ({what}): {why}")
     assert not failures, "\n".join(failures[:10])

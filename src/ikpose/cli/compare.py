@@ -9,12 +9,17 @@ same problems (:mod:`ikpose.jobs.report.dcc`).
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 from ikpose.cli.common import add_skeleton_argument, check_out, load_inputs
 from ikpose.errors import UsageError
+from ikpose.formats.textio import check_folder, write_folder
 from ikpose.jobs.progress import Progress
 from ikpose.solvers.methods import method_keys
+
+#: what a report folder holds (an existing folder with anything else is not replaced)
+REPORT_FILES = re.compile(r"report\.(?:md|html)|results\.json|[A-Za-z0-9_.-]+\.png")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -75,10 +80,7 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"--solvers names a method twice: {args.solvers}")
     check_out(args.out, args=args, folder=True)
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {args.out!r} exists and is not a directory")
-    if not out.parent.is_dir():
-        raise UsageError(f"--out: directory {str(out.parent)!r} does not exist")
+    check_folder(out, REPORT_FILES)  # a new folder, or an earlier report's: before the work
     loaded = load_inputs(args)
     skel = loaded.skeleton
     effectors = [b for group in args.effector for b in group]
@@ -100,11 +102,8 @@ def run(args: argparse.Namespace) -> int:
     res = run_comparison(skel, config, progress=progress)
     if bar is not None:
         bar.finish()
-    try:
-        out.mkdir(exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"cannot create {args.out!r}: {exc.strerror or exc}") from None
-    write_report(skel, res, out, config, pictures=not args.no_pictures)
+    # written whole into a folder beside it, then swapped in: two runs into one --out never mix
+    write_folder(out, lambda tmp: write_report(skel, res, tmp, config, pictures=not args.no_pictures), REPORT_FILES)
     if not args.quiet:
         for e, er in res["effectors"].items():
             row = ", ".join(f"{k} {100 * m['summary']['success_rate']:.0f}%" for k, m in er["methods"].items())

@@ -146,8 +146,10 @@ def run(args: argparse.Namespace) -> int:
     solving = check_target_args(args)
     from ikpose.video.recorder import Format
 
+    check_out(args.out, args=args, folder=True)  # its name and the inputs first: Format looks at the path
     fmt = Format.for_path(args.out)  # RecordError (exit 2) for an unknown suffix, before any work
-    check_out(args.out, args=args, folder=fmt is Format.PNG_SEQUENCE)
+    if fmt is not Format.PNG_SEQUENCE:
+        check_out(args.out, args=args)
     loaded = load_inputs(args, whole_motion=not solving)
     if not solving and loaded.motion is None:
         raise UsageError("give --effector BONE --target X Y Z to render a solve, or --amc MOTION.amc (or a .bvh "

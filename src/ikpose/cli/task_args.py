@@ -11,8 +11,9 @@ import numpy as np
 
 from ikpose.cli.common import pinned_bones, root_motion
 from ikpose.core.rotations import euler_to_matrix
-from ikpose.errors import UsageError
+from ikpose.errors import IkposeError, TaskFileError, UsageError
 from ikpose.posing import Handle, Task, bend_for, pin_handle
+from ikpose.posing.build import check_task
 from ikpose.posing.taskfile import load_task
 
 
@@ -60,6 +61,11 @@ def _bone(skel, name: str) -> str:
 def task_from_args(args: argparse.Namespace, skel, pose) -> Task:
     """The task of a solve: ``--task`` (if any), then each flag in order of kind."""
     task = load_task(args.task) if args.task else Task()
+    if args.task:
+        try:  # a bone the skeleton lacks, a point far off: the error names the task file
+            check_task(skel, task)
+        except IkposeError as exc:
+            raise TaskFileError(args.task, None, str(exc)) from None
     task = replace(task, chain=args.chain if args.chain is not None else task.chain)
     if args.root is not None or args.move_root:
         task = replace(task, root=root_motion(args))

@@ -23,8 +23,11 @@ from typing import NamedTuple
 import numpy as np
 
 from ikpose.core import kernels as K
+from ikpose.core import numba_cache
 from ikpose.core.skeleton import DofKind, Pose, Skeleton
 from ikpose.errors import check_argument
+
+numba_cache.install()  # before the first kernel call: a broken disk cache means compiling, not a traceback
 
 #: frames per call of the kernel
 CHUNK = 65536

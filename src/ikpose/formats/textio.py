@@ -13,8 +13,8 @@ import re
 import stat
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from ikpose.errors import ParseError, UsageError, WriteError
 
@@ -488,6 +488,90 @@ def replace_file(tmp: str | os.PathLike, target: str | os.PathLike) -> None:
     os.chmod(tmp, kept_mode(target))
     replaceable_target(target)
     os.replace(tmp, target)
+
+
+def _folder_target(path: str | os.PathLike) -> Path:
+    p = Path(path)
+    check_name_length(p)
+    return Path(os.path.realpath(p))  # a symlink to a folder: the folder it points to; "." has a name
+
+
+def check_folder(path: str | os.PathLike, ours: re.Pattern) -> Path:
+    """Where :func:`write_folder` would put a folder of outputs, checked before any work:
+    :class:`~ikpose.errors.WriteError` when it exists and is not a folder, or holds anything
+    but files whose names match ``ours`` (an earlier run's outputs: a folder of the user's is
+    never replaced), or its parent folder is missing."""
+    target = _folder_target(path)
+    if not target.parent.is_dir():
+        raise WriteError(f"cannot write {path}: folder {target.parent} does not exist")
+    try:
+        entries = list(os.scandir(target))
+    except FileNotFoundError:
+        return target
+    except NotADirectoryError:
+        raise WriteError(f"cannot write {path}: it exists and is not a folder") from None
+    except OSError as exc:
+        raise WriteError(f"cannot write {path}: {exc.strerror or exc}") from None
+    for e in entries:
+        if ours.fullmatch(e.name) and not e.is_file(follow_symlinks=False):
+            raise WriteError(f"cannot write {Path(path) / e.name}: it exists and is not a regular file; ikpose "
+                             "replaces only regular files")
+    foreign = [e.name for e in entries if not ours.fullmatch(e.name)]
+    if foreign:
+        n = len(foreign)
+        raise WriteError(f"cannot write {path}: the folder holds {n} file{'s' if n > 1 else ''} this command "
+                         f"did not write (e.g. {foreign[0][:60]!r}); ikpose replaces only a folder it wrote "
+                         "(choose a new or empty folder)")
+    return target
+
+
+def write_folder(path: str | os.PathLike, write: Callable[[Path], None], ours: re.Pattern) -> Path:
+    """Write a folder of outputs whole, then swap it in (the output policy for folders):
+    ``write(tmp)`` fills a fresh folder beside ``path``; then, holding a lock on the parent
+    folder (two runs take turns), the old folder (checked by :func:`check_folder`) is renamed
+    aside, the new one renamed to ``path`` and the old removed. Readers see one run's folder,
+    never a mix of two runs; a failed or killed run leaves the old folder as it was (a killed
+    run's partial folder is swept by the next run after :data:`STALE_SECONDS`)."""
+    import fcntl
+    import shutil
+
+    target = check_folder(path, ours)
+    parent, stem = target.parent, f".{cut_name(target.name)}."
+    partial = re.compile(re.escape(stem) + r"[a-z0-9_]{8}\.(?:partial|old)")
+    now = time.time()
+    for e in os.scandir(parent):
+        try:
+            stale = e.is_dir(follow_symlinks=False) and now - e.stat().st_mtime > STALE_SECONDS
+            if stale and partial.fullmatch(e.name):
+                shutil.rmtree(e.path, ignore_errors=True)
+        except OSError:
+            pass
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=stem, suffix=".partial", dir=parent))
+        os.chmod(tmp, 0o777 & ~_read_umask())
+    except OSError as exc:
+        raise WriteError(f"cannot write {path}: {exc.strerror or exc}") from None
+    try:
+        write(tmp)
+        fd = os.open(parent, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            check_folder(path, ours)
+            old = None
+            if target.exists():
+                old = Path(tempfile.mkdtemp(prefix=stem, suffix=".old", dir=parent))
+                os.rename(target, old / "x")
+            os.rename(tmp, target)
+        finally:
+            os.close(fd)  # releases the lock
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except OSError as exc:
+        raise WriteError(f"cannot write {path}: {exc.strerror or exc}") from None
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return target
 
 
 def parse_size(text: str, *, what: str = "size", low: int = 16, high: int = 8192) -> tuple[int, int]:

@@ -71,12 +71,16 @@ def preferred_pose(skel: Skeleton, task: Task) -> Pose | None:
 
 def check_task(skel: Skeleton, task: Task) -> None:
     """IKInputError naming the handle if a bone is not in ``skel`` or a point (target, pole,
-    aim) is not finite or absurdly far from the skeleton (a typing error in a file)."""
+    aim) is not finite or absurdly far from the skeleton (a typing error in a file), or a
+    stiffness or a preferred angle names a bone or a dof the skeleton has not."""
     for h in task.handles:
         _bone(skel, h.bone)
         for what, p in (("target", h.target), ("pole", h.pole), ("aim point", h.aim)):
             if p is not None:
                 check_point(p, skel.height, f"handle {h.bone}: {what}")
+    if task.stiffness:
+        stiffness_per_dof(skel, task.stiffness)
+    preferred_pose(skel, task)
 
 
 def _bone(skel: Skeleton, name: str) -> int:

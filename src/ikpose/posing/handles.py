@@ -160,8 +160,8 @@ class Task:
         if not (_number(self.posture) and 0 <= self.posture <= MAX_WEIGHT):
             raise IKInputError(f"task: posture weight must be in [0, {MAX_WEIGHT:g}], not {_shown(self.posture)}")
         for bone, v in dict(self.stiffness).items():
-            if not (_number(v) and 0 < v <= MAX_WEIGHT):
-                raise IKInputError(f"task: stiffness of {str(bone)[:80]} must be in (0, {MAX_WEIGHT:g}], "
+            if not (_number(v) and 0 <= v <= MAX_WEIGHT):
+                raise IKInputError(f"task: stiffness of {str(bone)[:80]} must be in [0, {MAX_WEIGHT:g}], "
                                    f"not {_shown(v)}")
         for dof, v in dict(self.preferred).items():
             if not (_number(v) and abs(v) <= MAX_PREFERRED_RAD):

@@ -25,7 +25,7 @@ def as_point(value, what: str) -> tuple[float, float, float]:
     if not np.all(np.isfinite(t)):
         raise IKInputError(f"{what} {t.tolist()} is not finite")
     if np.any(np.abs(t) > MAX_COORDINATE):
-        raise IKInputError(f"{what} {t.tolist()} is farther than {MAX_COORDINATE:g} from the origin")
+        raise IKInputError(f"{what} {t.tolist()} is absurdly far (more than {MAX_COORDINATE:g} from the origin)")
     return (float(t[0]), float(t[1]), float(t[2]))
 
 
