@@ -110,6 +110,7 @@ if TYPE_CHECKING:  # what editors and checkers see; at run time each name loads 
         AsfError as AsfError,
         AmcError as AmcError,
         BvhError as BvhError,
+        ArgumentError as ArgumentError,
         WriteError as WriteError,
         SkeletonError as SkeletonError,
         MirrorError as MirrorError,

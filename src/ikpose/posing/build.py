@@ -28,7 +28,7 @@ import numpy as np
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.limbs import chain_bones
 from ikpose.core.skeleton import Pose, Skeleton
-from ikpose.errors import IKInputError, IkposeError
+from ikpose.errors import IKInputError, IkposeError, check_argument
 from ikpose.posing.handles import Handle, Task
 from ikpose.posing.poles import auto_pole, swivel_to, twisted_pole
 from ikpose.posing.preferred import bend_for, bend_to, bends, knee_side, preferred_side, seed_bends
@@ -73,12 +73,16 @@ def preferred_pose(skel: Skeleton, task: Task) -> Pose | None:
 
 def check_task(skel: Skeleton, task: Task) -> None:
     """IKInputError naming the handle if a bone is not in ``skel`` or a point (target, pole,
-    aim) is not finite or absurdly far from the skeleton (a typing error in a file)."""
+    aim) is not finite or absurdly far from the skeleton (a typing error in a file), or a
+    stiffness or a preferred angle names a bone or a dof the skeleton has not."""
     for h in task.handles:
         _bone(skel, h.bone)
         for what, p in (("target", h.target), ("pole", h.pole), ("aim point", h.aim)):
             if p is not None:
                 check_point(p, skel.height, f"handle {h.bone}: {what}")
+    if task.stiffness:
+        stiffness_per_dof(skel, task.stiffness)
+    preferred_pose(skel, task)
 
 
 def _bone(skel: Skeleton, name: str) -> int:
@@ -119,6 +123,11 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
                reference: Pose | None = None, base: IKSettings | None = None) -> Built:
     """Goal terms, settings and start pose of ``task`` from ``pose`` for method
     ``method_key``; ``reference`` the pose the posture pulls toward (default ``pose``)."""
+    call = "solve_task(skeleton, pose, task)"
+    check_argument(skel, Skeleton, call, "skeleton", "a Skeleton")
+    check_argument(pose, Pose, call, "pose", "a Pose (skeleton.rest_pose())")
+    check_argument(task, Task, call, "task", "a Task (ikpose.Task(handles=...))")
+    check_argument(method_key, str, call, "method_key", "a method key such as 'dls' (ikpose.method_keys())")
     if not task.handles:
         raise IKInputError("a task needs at least one handle")
     check_task(skel, task)
