@@ -1,0 +1,168 @@
+"""Foot-skate clean-up of one clip: contacts, locks, the solve, and what it changed.
+
+:func:`clean_clip` detects the contacts (:mod:`ikpose.anim.contacts`), locks each at its mean
+position and solves the legs per frame (:mod:`ikpose.anim.footlock`), then measures the
+result (:mod:`ikpose.anim.sliding`): sliding before and after on the contacts found in the
+clip, the largest change of the joints outside the legs and the median change above the hips,
+new limit violations, and bones whose largest frame-to-frame move grew past the clip's own.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ikpose.anim.contacts import Contacts, ContactSettings, detect_contacts, foot_points, point_positions
+from ikpose.anim.footlock import HipsMove, Lock, SolveStats, lock_solve, lock_targets, locks_from_contacts
+from ikpose.anim.sliding import angle_changes, largest_steps, limit_violations, sliding_mm
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.limbs import limbs
+from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.errors import IkposeError
+
+
+@dataclass(frozen=True)
+class CleanSettings:
+    """``contacts`` the detection's thresholds; ``blend`` the fade in and out of each lock
+    (seconds); ``max_hips`` the largest move of the hips where a leg cannot reach (a
+    fraction of the skeleton's height); ``max_iterations`` of each frame's solve."""
+
+    contacts: ContactSettings = field(default_factory=ContactSettings)
+    blend: float = 0.1
+    max_hips: float = 0.02
+    max_iterations: int = 30
+
+    def __post_init__(self):
+        for name in ("blend", "max_hips"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise IkposeError(f"clean-up settings: {name} must be a number >= 0, not {v!r}")
+
+    def blend_frames(self, fps: float) -> int:
+        return max(2, int(round(self.blend * fps))) if self.blend > 0 else 0
+
+
+@dataclass(frozen=True, eq=False)
+class CleanResult:
+    """A cleaned clip: ``poses`` (batched, ``(F, n_dofs)``), the ``contacts`` found in the
+    input, the ``locks``, the ``hips`` move, the solve's ``stats``, the measures (sliding in
+    mm per frame, angles in degrees) and ``times`` per stage (ms)."""
+
+    poses: Pose
+    contacts: Contacts
+    locks: tuple
+    hips: HipsMove
+    stats: SolveStats
+    sliding_before: float
+    sliding_after: float
+    largest_other_change: float
+    median_above_hips: float
+    largest_leg_change: float
+    limit_violations: int
+    jumps: tuple
+    times: dict
+
+    @property
+    def reduction(self) -> float:
+        """Sliding removed, as a fraction of the input's (1.0 when there was none)."""
+        return 1.0 - self.sliding_after / self.sliding_before if self.sliding_before > 0 else 1.0
+
+    def summary(self) -> dict:
+        """The numbers of the one-line report and of ``--json``."""
+        c = self.contacts
+        return {"frames": int(len(c.down)), "contacts": c.count,
+                "contacts_per_point": {p.name: len(iv) for p, iv in zip(c.points, c.intervals, strict=True)},
+                "sliding_before_mm": round(self.sliding_before, 4), "sliding_after_mm": round(self.sliding_after, 4),
+                "reduction": round(self.reduction, 4),
+                "largest_other_change_deg": round(self.largest_other_change, 4),
+                "median_above_hips_deg": round(self.median_above_hips, 4),
+                "largest_leg_change_deg": round(self.largest_leg_change, 4),
+                "limit_violations": self.limit_violations, "jumps": list(self.jumps),
+                "hips_moved_frames": self.hips.frames, "hips_largest_move": round(self.hips.largest, 6),
+                "solved_frames": self.stats.frames, "unmet_frames": self.stats.unmet,
+                "solve_ms": round(self.stats.time_ms, 3), "ground": round(c.ground, 6)}
+
+
+def leg_bones(skel: Skeleton) -> set[int]:
+    """Every bone of a leg's chain and below it (the feet, the toes)."""
+    chains = set()
+    for m in limbs(skel):
+        if m.kind == "leg":
+            chains.update(int(b) for b in m.chain)
+    out = set(chains)
+    for b in range(1, skel.n_bones):  # children come after parents
+        if int(skel.parents[b]) in out:
+            out.add(b)
+    return out
+
+
+def above_hips(skel: Skeleton) -> list[int]:
+    """The bones that are neither the root nor in (or below) a leg."""
+    legs = leg_bones(skel)
+    return [b for b in range(1, skel.n_bones) if b not in legs]
+
+
+def detect(skel: Skeleton, poses: Pose, fps: float, settings: CleanSettings | None = None) -> Contacts:
+    """The contacts alone (``ikpose clean --dry-run``)."""
+    s = settings or CleanSettings()
+    return detect_contacts(skel, poses, fps, s.contacts)
+
+
+def clean_clip(skel: Skeleton, poses: Pose, fps: float, settings: CleanSettings | None = None) -> CleanResult:
+    """Remove the foot skate of the clip ``poses`` (batched, F frames) at ``fps``."""
+    s = settings or CleanSettings()
+    times = {}
+    t0 = time.perf_counter()
+    points = foot_points(skel)
+    before = point_positions(skel, poses, points) if points else np.zeros((len(poses.dofs), 0, 3))
+    contacts = detect_contacts(skel, poses, fps, s.contacts, positions=before)
+    times["detect_ms"] = (time.perf_counter() - t0) * 1e3
+    t0 = time.perf_counter()
+    blend = s.blend_frames(fps)
+    locks = tuple(locks_from_contacts(contacts, before, blend))
+    targets, moved = lock_targets(points, before, list(locks))
+    times["plan_ms"] = (time.perf_counter() - t0) * 1e3
+    t0 = time.perf_counter()
+    out, hips, stats = lock_solve(skel, poses, points, targets, moved, max_hips=s.max_hips, smooth=blend,
+                                  max_iterations=s.max_iterations)
+    times["solve_ms"] = (time.perf_counter() - t0) * 1e3
+    t0 = time.perf_counter()
+    measures = measure(skel, poses, out, contacts, points, before)
+    times["measure_ms"] = (time.perf_counter() - t0) * 1e3
+    return CleanResult(out, contacts, locks, hips, stats, **measures, times=times)
+
+
+def measure(skel: Skeleton, before_poses: Pose, after_poses: Pose, contacts: Contacts, points,
+            before: np.ndarray) -> dict:
+    """Sliding before and after (on the input's contacts), changes, violations, jumps."""
+    rest = np.array([p.rest_height for p in points])
+    fk_b = forward_kinematics(skel, before_poses)
+    fk_a = forward_kinematics(skel, after_poses)
+    after = np.asarray(fk_a.ends)[:, [p.bone for p in points]] if points else before
+    mpu = skel.metres_per_unit
+    slide_b = sliding_mm(before, contacts.heights, contacts.down, mpu)
+    slide_a = sliding_mm(after, after[:, :, 1] - contacts.ground - rest, contacts.down, mpu) if points else 0.0
+    ang = angle_changes(skel, before_poses, after_poses)
+    others = above_hips(skel)
+    legs = sorted(leg_bones(skel))
+    steps_b = largest_steps(np.asarray(fk_b.starts), np.asarray(fk_b.ends))
+    steps_a = largest_steps(np.asarray(fk_a.starts), np.asarray(fk_a.ends))
+    grew = np.flatnonzero(steps_a > steps_b.max() + 1e-9 * skel.height)
+    return {"sliding_before": slide_b, "sliding_after": slide_a,
+            "largest_other_change": float(ang[:, others].max(initial=0.0)) if others else 0.0,
+            "median_above_hips": float(np.median(ang[:, others])) if others else 0.0,
+            "largest_leg_change": float(ang[:, legs].max(initial=0.0)) if legs else 0.0,
+            "limit_violations": limit_violations(skel, before_poses, after_poses),
+            "jumps": tuple(skel.names[int(b)] for b in grew)}
+
+
+def fk_positions(skel: Skeleton, poses: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """``(starts, ends)`` ``(F, n_bones, 3)`` of a clip (for figures and checks)."""
+    fk = forward_kinematics(skel, poses)
+    return np.asarray(fk.starts), np.asarray(fk.ends)
+
+
+__all__ = ["CleanResult", "CleanSettings", "Lock", "clean_clip", "detect", "measure"]

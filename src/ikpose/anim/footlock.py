@@ -1,0 +1,305 @@
+"""The per-frame foot-lock solve of a clean-up (Kovar, Schreiner and Gleicher 2002).
+
+Each contact of a foot point is locked at its mean horizontal position over the contact (its
+height follows the clip, so a heel that lifts at toe-off still lifts). Inside a contact the
+point's correction is the lock less where the clip has it; for ``blend`` frames before and
+after, the correction at the contact's first (last) frame fades in (out) with a smooth ease;
+between two contacts closer than two blends the correction eases from one to the next. A
+point outside its own contact rides with its partner (the heel with a planted toe), and the
+two are kept as far apart as the foot is long (:func:`lock_targets`).
+
+Where a leg cannot reach its corrected ankle, the hips move toward it by at most
+``max_hips`` (a fraction of the skeleton's height), smoothed over the blend; the solve then
+moves each leg's limb chain (the damped least-squares kernel through
+:func:`~ikpose.solvers.batch.solve_batch`, from the clip's own frame) on the frames where
+its targets differ from the clip. A clip already outside its ASF limits on a leg dof may
+stay as far out as it was on each frame, no further (clamping it in would snap).
+
+This is the solve the animation layer's plant bake can take over; its input is the
+per-frame targets (:func:`lock_targets`), its output a batch of poses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.limbs import limb_segments, limbs
+from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.solvers.batch import solve_batch
+from ikpose.solvers.goals import Position
+from ikpose.solvers.problem import IKProblem, IKSettings
+
+
+def ease(s: np.ndarray) -> np.ndarray:
+    """Smoothstep ``3s^2 - 2s^3`` of ``s`` clipped to [0, 1]: no velocity jump at either end."""
+    s = np.clip(s, 0.0, 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+@dataclass(frozen=True)
+class Lock:
+    """One contact of foot point ``point`` (an index into the clip's foot points) locked at
+    ``target (3,)`` (x and z used; the height follows the clip) on frames ``first..last``
+    (0-based, inclusive), fading over ``blend`` frames either side."""
+
+    point: int
+    first: int
+    last: int
+    target: tuple
+    blend: int
+
+
+def locks_from_contacts(contacts, positions: np.ndarray, blend: int) -> list[Lock]:
+    """A :class:`Lock` at each contact's mean position (``positions (F, P, 3)``)."""
+    out = []
+    for k, intervals in enumerate(contacts.intervals):
+        for a, b in intervals:
+            mean = positions[a:b + 1, k].mean(axis=0)
+            out.append(Lock(k, int(a), int(b), tuple(float(x) for x in mean), int(blend)))
+    return out
+
+
+def point_corrections(positions: np.ndarray, locks: list[Lock]) -> tuple[np.ndarray, np.ndarray]:
+    """``(raw (F, P, 3), weight (F, P))``: each point's horizontal correction toward its locks
+    and how much of it applies (1 in a contact and between close ones, eased in the blends)."""
+    F, P, _ = positions.shape
+    raw = np.zeros((F, P, 3))
+    w = np.zeros((F, P))
+    t = np.arange(F)
+    for k in range(P):
+        mine = sorted((lk for lk in locks if lk.point == k), key=lambda lk: lk.first)
+        for i, lk in enumerate(mine):
+            a, b = lk.first, lk.last
+            c = np.array(lk.target, float)[None] - positions[a:b + 1, k]
+            raw[a:b + 1, k], w[a:b + 1, k] = c, 1.0
+            nxt = mine[i + 1] if i + 1 < len(mine) else None
+            if nxt is not None and nxt.first - b - 1 <= lk.blend + nxt.blend:  # ease from this lock to the next
+                c2 = np.array(nxt.target, float) - positions[nxt.first, k]
+                gap = np.arange(b + 1, nxt.first)
+                s = ease((gap - b) / (nxt.first - b))[:, None]
+                raw[gap, k], w[gap, k] = c[-1] * (1 - s) + c2 * s, 1.0
+                continue
+            if lk.blend > 0:
+                after = t[b + 1:b + 1 + lk.blend]
+                fade = ease(1.0 - (after - b) / (lk.blend + 1))
+                raw[after, k], w[after, k] = c[-1], np.maximum(w[after, k], fade)
+            if nxt is not None and nxt.blend > 0:
+                c2 = np.array(nxt.target, float) - positions[nxt.first, k]
+                before = t[max(0, nxt.first - nxt.blend):nxt.first]
+                fade = ease(1.0 - (nxt.first - before) / (nxt.blend + 1))
+                raw[before, k], w[before, k] = c2, fade
+        if mine and mine[0].blend > 0:
+            first = mine[0]
+            c0 = np.array(first.target, float) - positions[first.first, k]
+            before = t[max(0, first.first - first.blend):first.first]
+            fade = ease(1.0 - (first.first - before) / (first.blend + 1))
+            raw[before, k], w[before, k] = c0, fade
+    return raw, w
+
+
+def lock_targets(points, positions: np.ndarray, locks: list[Lock]) -> tuple[np.ndarray, np.ndarray]:
+    """``(targets (F, P, 3), moved (F, P) bool)``: where each foot point goes on each frame,
+    and whether that differs from the clip. A point outside its own locks rides with its leg
+    partner's correction (the heel with a planted toe); then the two points of a leg are
+    moved along the line between them, the one held less the more, until they are as far
+    apart as on the clip's frame (the foot is rigid: two locks at means of different frames
+    would stretch or squash it)."""
+    raw, w = point_corrections(positions, locks)
+    own = raw * w[..., None]
+    corr = own.copy()
+    for k, p in enumerate(points):
+        for j, q in enumerate(points):
+            if j != k and q.leg == p.leg:
+                corr[:, k] += (1.0 - w[:, k])[:, None] * own[:, j]
+    targets = positions + corr
+    for leg in dict.fromkeys(p.leg for p in points):
+        mine = [k for k, p in enumerate(points) if p.leg == leg]
+        if len(mine) != 2:
+            continue
+        a, b = mine
+        length = np.linalg.norm(positions[:, b] - positions[:, a], axis=-1)
+        v = targets[:, b] - targets[:, a]
+        d = np.linalg.norm(v, axis=-1)
+        u = v / np.maximum(d, 1e-12)[:, None]
+        stretch = (length - d)[:, None] * u  # what the pair must lengthen by, along their line
+        wa, wb = w[:, a], w[:, b]
+        share_b = np.where(wa + wb > 0, wa / np.maximum(wa + wb, 1e-12), 0.5)[:, None]
+        targets[:, b] += share_b * stretch
+        targets[:, a] -= (1.0 - share_b) * stretch
+    moved = np.abs(targets - positions).max(axis=-1) > 0
+    return targets, moved
+
+
+@dataclass(frozen=True)
+class HipsMove:
+    """The hips' move where a leg could not reach: ``offset (F, 3)`` added to the root's
+    translation (raw units), ``frames`` how many frames moved, ``largest`` the largest move."""
+
+    offset: np.ndarray
+    frames: int
+    largest: float
+
+
+#: how far a leg may stretch, as a fraction of its full length (a straight knee is a singularity)
+REACH = 0.995
+
+
+def leg_reach(skel: Skeleton, poses: Pose, points) -> list[tuple[int, list[int], np.ndarray, np.ndarray]]:
+    """Per leg with an ankle point: ``(ankle point index, the leg's point indices, hip (F, 3),
+    reach (F,))``: the hip joint on each frame and how far the ankle may be from it (:data:`REACH`
+    of the leg's length, or the clip's own stretch on that frame if longer)."""
+    fk = forward_kinematics(skel, poses)
+    starts, ends = np.asarray(fk.starts), np.asarray(fk.ends)
+    out = []
+    for leg in [m for m in limbs(skel) if m.kind == "leg"]:
+        seg = limb_segments(skel, leg)
+        mine = [k for k, p in enumerate(points) if p.leg == leg.name]
+        ankle = [k for k in mine if seg is not None and points[k].bone == seg[1]]
+        if not ankle:
+            continue
+        upper, lower = seg
+        hip = starts[:, upper]
+        length = float(skel.lengths[upper] + skel.lengths[lower])
+        out.append((ankle[0], mine, hip, np.maximum(REACH * length, np.linalg.norm(ends[:, lower] - hip, axis=-1))))
+    return out
+
+
+def reach_need(skel: Skeleton, poses: Pose, points, targets: np.ndarray) -> np.ndarray:
+    """``(F, 3)`` the move of the hips that brings every leg's ankle target within reach."""
+    need = np.zeros((len(targets), 3))
+    for k, _, hip, limit in leg_reach(skel, poses, points):
+        v = targets[:, k] - hip
+        d = np.linalg.norm(v, axis=-1)
+        need += v / np.maximum(d, 1e-12)[:, None] * np.maximum(d - limit, 0.0)[:, None]
+    return need
+
+
+def within_reach(skel: Skeleton, poses: Pose, points, targets: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """``targets`` with each leg's foot moved (as one piece) toward its hip, moved by
+    ``offset (F, 3)``, where the ankle would be out of reach: the foot gives way smoothly
+    instead of the knee snapping straight."""
+    out = targets.copy()
+    for k, mine, hip, limit in leg_reach(skel, poses, points):
+        v = targets[:, k] - (hip + offset)
+        d = np.linalg.norm(v, axis=-1)
+        back = v / np.maximum(d, 1e-12)[:, None] * np.maximum(d - limit, 0.0)[:, None]
+        out[:, mine] -= back[:, None]
+    return out
+
+
+def smooth_offsets(need: np.ndarray, cap: float, smooth: int) -> np.ndarray:
+    """``need (F, 3)`` capped at length ``cap`` and spread smoothly: the largest need within
+    ``smooth`` frames of each frame, averaged over a Hann window of that width (each frame
+    gets at least what it needs, up to the cap; nothing jumps)."""
+    F = len(need)
+
+    def capped(x):
+        n = np.linalg.norm(x, axis=-1)
+        return x * np.minimum(1.0, cap / np.maximum(n, 1e-300))[:, None]
+
+    need = capped(need)
+    if smooth <= 0 or not need.any():
+        return need
+    idx = np.arange(F)[:, None] + np.arange(2 * smooth + 1)[None]
+    pad = np.pad(need, ((smooth, smooth), (0, 0)))
+    pick = pad[idx[np.arange(F), np.linalg.norm(pad, axis=-1)[idx].argmax(axis=1)]]
+    win = np.hanning(2 * smooth + 3)[1:-1]
+    win /= win.sum()
+    return capped(np.einsum("fwc,w->fc", np.pad(pick, ((smooth, smooth), (0, 0)), mode="edge")[idx], win))
+
+
+def widened(skel: Skeleton, poses: Pose, dofs: np.ndarray) -> Skeleton:
+    """``skel`` with the limits of ``dofs`` widened to take in the clip's own range."""
+    lim = np.array(skel.limits, dtype=float)
+    v = np.atleast_2d(poses.dofs)[:, dofs]
+    lim[dofs, 0] = np.minimum(lim[dofs, 0], v.min(axis=0))
+    lim[dofs, 1] = np.maximum(lim[dofs, 1], v.max(axis=0))
+    return replace(skel, limits=lim)
+
+
+@dataclass(frozen=True)
+class SolveStats:
+    """What the foot-lock solve did: ``frames`` solved (per leg, summed), ``time_ms`` in the
+    kernels, ``iterations`` (mean), ``unmet`` frames whose targets were not met to tolerance."""
+
+    frames: int
+    time_ms: float
+    iterations: float
+    unmet: int
+
+
+def solve_locks(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: np.ndarray,
+                hips: np.ndarray | None = None, *, max_iterations: int = 30) -> tuple[Pose, SolveStats]:
+    """The clip ``poses`` with the root moved by ``hips (F, 3)`` and each leg's limb chain
+    solved toward its foot points' ``targets (F, P, 3)`` on the frames where they ``moved
+    (F, P)`` (or the hips did)."""
+    out = Pose(np.array(poses.root_translation, float), np.array(poses.dofs, float))
+    if hips is not None:
+        out.root_translation[:] += hips
+    hips_moved = np.zeros(len(targets), bool) if hips is None else np.abs(hips).max(axis=-1) > 0
+    frames, time_ms, iters, unmet = 0, 0.0, 0.0, 0
+    for leg in [m for m in limbs(skel) if m.kind == "leg"]:
+        mine = [k for k, p in enumerate(points) if p.leg == leg.name]
+        if not mine:
+            continue
+        rows = np.flatnonzero(moved[:, mine].any(axis=1) | hips_moved)
+        if not len(rows):
+            continue
+        chain_dofs = np.concatenate([np.arange(skel.dof_slice(b).start, skel.dof_slice(b).stop)
+                                     for b in leg.chain]).astype(np.int64)
+        wide = widened(skel, poses, chain_dofs)
+        goals = [Position(skel.names[points[k].bone], (0.0, 0.0, 0.0), 1.0, False, "limb") for k in mine]
+        settings = IKSettings(max_iterations=max_iterations, chain_length="limb", restarts=0)
+        problem = IKProblem.build(wide, goals, settings)
+        start = Pose(out.root_translation[rows], out.dofs[rows])
+        res = solve_batch(problem, targets[rows][:, mine], start, method="dls")
+        solved = np.array(res.poses.dofs[:, chain_dofs])
+        orig = np.asarray(poses.dofs)[rows][:, chain_dofs]
+        lim = np.asarray(skel.limits)[chain_dofs]
+        # no value further outside the ASF limits than the clip's own on that frame
+        solved = np.clip(solved, np.minimum(lim[:, 0], orig), np.maximum(lim[:, 1], orig))
+        out.dofs[np.ix_(rows, chain_dofs)] = solved
+        frames += len(rows)
+        time_ms += res.time_ms
+        iters += float(res.iterations.sum())
+        unmet += int((~res.converged).sum())
+    return out, SolveStats(frames, time_ms, iters / max(frames, 1), unmet)
+
+
+def lock_solve(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: np.ndarray, *, max_hips: float,
+               smooth: int, passes: int = 3, max_iterations: int = 30) -> tuple[Pose, HipsMove, SolveStats]:
+    """The foot-lock solve with the hips' help: the hips first move where a leg cannot
+    reach (:func:`reach_need`), then, for up to ``passes - 1`` more solves, by what the feet
+    still miss (a limit stopped the leg), always capped at ``max_hips`` x the skeleton's
+    height and smoothed over ``smooth`` frames."""
+    cap = max_hips * skel.height
+    offset = smooth_offsets(reach_need(skel, poses, points, targets), cap, smooth)
+    total = SolveStats(0, 0.0, 0.0, 0)
+    tol = 1e-4 * skel.height
+    for k in range(max(1, passes)):
+        reachable = within_reach(skel, poses, points, targets, offset)
+        out, stats = solve_locks(skel, poses, points, reachable, moved, offset, max_iterations=max_iterations)
+        total = SolveStats(stats.frames, total.time_ms + stats.time_ms, stats.iterations, stats.unmet)
+        if k == passes - 1 or cap <= 0:
+            break
+        miss = reachable - point_positions_of(skel, out, points)
+        miss[~moved] = 0.0
+        if np.abs(miss).max(initial=0.0) <= tol:
+            break
+        legs = dict.fromkeys(p.leg for p in points)
+        need = sum(miss[:, [i for i, p in enumerate(points) if p.leg == leg]].mean(axis=1) for leg in legs)
+        new = smooth_offsets(offset + need, cap, smooth)
+        if np.abs(new - offset).max() <= tol:
+            break
+        offset = new
+    norms = np.linalg.norm(offset, axis=-1)
+    hips = HipsMove(offset, int((norms > 1e-12 * skel.height).sum()), float(norms.max(initial=0.0)))
+    return out, hips, total
+
+
+def point_positions_of(skel: Skeleton, poses: Pose, points) -> np.ndarray:
+    """``(F, P, 3)`` the ends of the foot points' bones."""
+    return np.asarray(forward_kinematics(skel, poses).ends)[:, [p.bone for p in points]]
