@@ -23,6 +23,11 @@ from ikpose.core.limbs import limbs
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IkposeError
 
+#: a bone's largest frame-to-frame move after the clean-up may pass the clip's own largest
+#: (over every bone) by this factor before it counts as a jump (1%: the hips' smooth move
+#: adds a hair to the fastest frame)
+JUMP_SLACK = 1.01
+
 
 @dataclass(frozen=True)
 class CleanSettings:
@@ -150,7 +155,7 @@ def measure(skel: Skeleton, before_poses: Pose, after_poses: Pose, contacts: Con
     legs = sorted(leg_bones(skel))
     steps_b = largest_steps(np.asarray(fk_b.starts), np.asarray(fk_b.ends))
     steps_a = largest_steps(np.asarray(fk_a.starts), np.asarray(fk_a.ends))
-    grew = np.flatnonzero(steps_a > steps_b.max() + 1e-9 * skel.height)
+    grew = np.flatnonzero(steps_a > JUMP_SLACK * steps_b.max(initial=0.0) + 1e-9 * skel.height)
     return {"sliding_before": slide_b, "sliding_after": slide_a,
             "largest_other_change": float(ang[:, others].max(initial=0.0)) if others else 0.0,
             "median_above_hips": float(np.median(ang[:, others])) if others else 0.0,

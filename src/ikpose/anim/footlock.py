@@ -143,6 +143,8 @@ class HipsMove:
     largest: float
 
 
+#: how near a foot point must come to its target, times the skeleton's height
+TOLERANCE = 1e-5
 #: how far a leg may stretch, as a fraction of its full length (a straight knee is a singularity)
 REACH = 0.995
 
@@ -232,10 +234,12 @@ class SolveStats:
 
 
 def solve_locks(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: np.ndarray,
-                hips: np.ndarray | None = None, *, max_iterations: int = 30) -> tuple[Pose, SolveStats]:
+                hips: np.ndarray | None = None, *, max_iterations: int = 30, smooth: int = 6
+                ) -> tuple[Pose, SolveStats]:
     """The clip ``poses`` with the root moved by ``hips (F, 3)`` and each leg's limb chain
     solved toward its foot points' ``targets (F, P, 3)`` on the frames where they ``moved
-    (F, P)`` (or the hips did)."""
+    (F, P)`` (or the hips did). Around frames whose targets the leg could not meet, its
+    change from the clip is smoothed over ``smooth`` frames (:func:`smoothed_near`)."""
     out = Pose(np.array(poses.root_translation, float), np.array(poses.dofs, float))
     if hips is not None:
         out.root_translation[:] += hips
@@ -252,21 +256,45 @@ def solve_locks(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved:
                                      for b in leg.chain]).astype(np.int64)
         wide = widened(skel, poses, chain_dofs)
         goals = [Position(skel.names[points[k].bone], (0.0, 0.0, 0.0), 1.0, False, "limb") for k in mine]
-        settings = IKSettings(max_iterations=max_iterations, chain_length="limb", restarts=0)
+        settings = IKSettings(max_iterations=max_iterations, chain_length="limb", restarts=0,
+                              tolerance=TOLERANCE * skel.height)
         problem = IKProblem.build(wide, goals, settings)
         start = Pose(out.root_translation[rows], out.dofs[rows])
         res = solve_batch(problem, targets[rows][:, mine], start, method="dls")
-        solved = np.array(res.poses.dofs[:, chain_dofs])
-        orig = np.asarray(poses.dofs)[rows][:, chain_dofs]
+        orig = np.asarray(poses.dofs)[:, chain_dofs]
+        change = np.zeros_like(orig)
+        change[rows] = np.array(res.poses.dofs[:, chain_dofs]) - orig[rows]
+        short = np.zeros(len(orig), bool)
+        short[rows] = ~res.converged
+        change = smoothed_near(change, short, smooth)
         lim = np.asarray(skel.limits)[chain_dofs]
         # no value further outside the ASF limits than the clip's own on that frame
-        solved = np.clip(solved, np.minimum(lim[:, 0], orig), np.maximum(lim[:, 1], orig))
-        out.dofs[np.ix_(rows, chain_dofs)] = solved
+        solved = np.clip(orig + change, np.minimum(lim[:, 0], orig), np.maximum(lim[:, 1], orig))
+        out.dofs[:, chain_dofs] = np.where(change != 0.0, solved, out.dofs[:, chain_dofs])
         frames += len(rows)
         time_ms += res.time_ms
         iters += float(res.iterations.sum())
         unmet += int((~res.converged).sum())
     return out, SolveStats(frames, time_ms, iters / max(frames, 1), unmet)
+
+
+def smoothed_near(change: np.ndarray, short: np.ndarray, smooth: int) -> np.ndarray:
+    """``change (F, n)`` (a leg's dofs less the clip's) with the frames within ``smooth`` of
+    a ``short (F,)`` frame (its solve fell short of the targets: a limit or the reach stopped
+    it, and the best fit can swing from frame to frame) eased toward the change averaged
+    over a Hann window of ``smooth`` frames either side: the foot gives a little there rather
+    than the knee jumping."""
+    if smooth <= 0 or not short.any():
+        return change
+    F = len(change)
+    idx = np.clip(np.arange(F)[:, None] + np.arange(-smooth, smooth + 1)[None], 0, F - 1)
+    win = np.hanning(2 * smooth + 3)[1:-1]
+    win /= win.sum()
+    avg = np.einsum("fwn,w->fn", change[idx], win)
+    near = short[idx].any(axis=1).astype(float)  # within `smooth` of a short frame
+    mix = np.einsum("fw,w->f", near[idx], win)  # eased in and out over the window
+    mix = np.minimum(1.0, mix * 2.0)
+    return change + mix[:, None] * (avg - change)
 
 
 def lock_solve(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: np.ndarray, *, max_hips: float,
@@ -281,7 +309,8 @@ def lock_solve(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: 
     tol = 1e-4 * skel.height
     for k in range(max(1, passes)):
         reachable = within_reach(skel, poses, points, targets, offset)
-        out, stats = solve_locks(skel, poses, points, reachable, moved, offset, max_iterations=max_iterations)
+        out, stats = solve_locks(skel, poses, points, reachable, moved, offset, max_iterations=max_iterations,
+                                 smooth=max(2, smooth // 2))
         total = SolveStats(stats.frames, total.time_ms + stats.time_ms, stats.iterations, stats.unmet)
         if k == passes - 1 or cap <= 0:
             break

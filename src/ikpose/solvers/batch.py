@@ -17,10 +17,22 @@ from ikpose.errors import IKInputError
 from ikpose.solvers.kernels import layout as L
 from ikpose.solvers.problem import IKProblem
 
+#: environment variable: at most this many threads per batch (a worker of a process pool
+#: that already has one process per core sets it to 1)
+THREADS_ENV = "IKPOSE_THREADS"
+
 
 @functools.lru_cache(maxsize=1)
 def threads() -> int:
-    """Threads a batch uses: the cores this process may run on (read once)."""
+    """Threads a batch uses: the cores this process may run on, or ``$IKPOSE_THREADS`` if
+    smaller (read once; ``threads.cache_clear()`` reads again)."""
+    cap = os.environ.get(THREADS_ENV, "").strip()
+    if cap.isdigit() and int(cap) >= 1:
+        return min(int(cap), _cores())
+    return _cores()
+
+
+def _cores() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
