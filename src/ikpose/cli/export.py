@@ -5,6 +5,8 @@ the tools animators use.
   honoured, so BVH forward kinematics equals ikpose's), with every frame of ``--amc`` (or of a
   ``.bvh`` skeleton), or one frame: ``--frame N`` of it, the ``--pose`` file's first frame, or
   the rest pose.
+* a folder (``ikpose export DIR --out DIR2``): every clip of it as BVH (an AMC with the
+  ``NN.asf`` beside it, or ``--skeleton``), by the folder runner (:mod:`ikpose.jobs.folder`).
 * ``.blend`` (through Blender, headless): the rig: an armature whose bones' local axes are the
   ASF joint axes, dofs as IK locks, limits as IK limits, IK constraints with pole targets on
   both legs and both arms, in the pose (``--pose``, ``--amc``/``--frame``, or rest).
@@ -19,6 +21,7 @@ import math
 from pathlib import Path
 
 from ikpose.cli.common import add_motion_arguments, add_skeleton_argument, load_inputs
+from ikpose.cli.folder_args import add_folder_arguments, run_folder_command
 from ikpose.errors import UsageError
 
 SUFFIXES = (".bvh", ".blend")
@@ -35,10 +38,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="BVH frame rate (default: a BVH skeleton's own, else 120 as CMU)")
     parser.add_argument("--blender", default=None, metavar="PATH",
                         help="Blender executable for .blend (default: on PATH)")
-    parser.add_argument("--out", required=True, metavar="FILE.bvh|FILE.blend", help="output file")
+    parser.add_argument("--out", required=True, metavar="FILE.bvh|FILE.blend|DIR",
+                        help="output file (a folder for a folder input)")
+    parser.add_argument("--skeleton", dest="folder_skeleton", type=Path, default=None, metavar="S.asf",
+                        help="for a folder input: the ASF of every .amc (default: NN.asf beside NN_MM.amc)")
+    add_folder_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.skeleton.is_dir():
+        return _folder(args)
     out = Path(args.out)
     suffix = out.suffix.lower()
     if suffix not in SUFFIXES:
@@ -83,3 +92,14 @@ def run(args: argparse.Namespace) -> int:
     for w in info.get("warnings", ()):
         print(f"note: {w}")
     return 0
+
+
+def _folder(args: argparse.Namespace) -> int:
+    if args.amc is not None or args.frame is not None or args.pose is not None or args.blender is not None:
+        raise UsageError("a folder input exports every clip as BVH: --amc, --frame, --pose and --blender do not apply")
+    if Path(args.out).suffix.lower() in SUFFIXES:
+        raise UsageError(f"a folder input needs --out FOLDER, not {args.out!r}")
+    if args.fps is not None and not (math.isfinite(args.fps) and 0 < args.fps <= 10000):
+        raise UsageError(f"--fps must be in (0, 10000], not {args.fps}")
+    return run_folder_command("export", args, skeleton=args.folder_skeleton,
+                              options={"fps": args.fps, "scale": args.scale})

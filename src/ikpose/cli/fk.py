@@ -3,16 +3,21 @@
 ``--all-frames`` streams: forward kinematics runs on chunks of frames and each frame is
 written as soon as it is computed, so memory holds the motion's arrays and one chunk, not
 every position of every frame (a 200 MB AMC gives about 1 GB of JSON).
+
+A folder (``ikpose fk DIR --out DIR2``): every clip's positions as ``.npz`` by the folder
+runner (:mod:`ikpose.jobs.folder`).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from ikpose.cli.common import add_motion_arguments, add_skeleton_argument, load_inputs
+from ikpose.cli.folder_args import add_folder_arguments, run_folder_command
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.skeleton import Pose
 from ikpose.errors import IkposeError, UsageError
@@ -29,9 +34,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--units", choices=("file", "m"), default="file",
                         help="raw file units (default) or metres by the CMU rule (raw / :units length * 0.0254)")
     parser.add_argument("--json", action="store_true", help="print the stable JSON form")
+    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+                        help="for a folder input: where each clip's positions go (NAME.npz: frames, starts, ends, "
+                             "bones, units)")
+    parser.add_argument("--skeleton", dest="folder_skeleton", type=Path, default=None, metavar="S.asf",
+                        help="for a folder input: the ASF of every .amc (default: NN.asf beside NN_MM.amc)")
+    add_folder_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.skeleton.is_dir():
+        if args.amc is not None or args.frame is not None or args.all_frames:
+            raise UsageError("a folder input takes every frame of every clip: --amc, --frame, --all-frames do not apply")
+        return run_folder_command("fk", args, skeleton=args.folder_skeleton, options={"units": args.units})
+    if args.out is not None:
+        raise UsageError("--out is for a folder input (one skeleton prints its positions on stdout)")
     if args.all_frames and args.frame is not None:
         raise UsageError("--all-frames and --frame exclude each other")
     loaded = load_inputs(args, whole_motion=args.all_frames)

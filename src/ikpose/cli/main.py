@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "screenshot": ("screenshot", "render one frame to a PNG, offscreen"),
     "compare": ("compare", "write a report comparing every IK solver"),
     "export": ("export", "write a skeleton and its motion or pose as BVH, or a Blender rig (.blend)"),
+    "clean": ("clean", "remove foot skate from a clip, or from every clip of a folder"),
 }
 
 

@@ -64,27 +64,31 @@ def npz_bytes(arrays: dict) -> bytes:
         for name, a in arrays.items():
             info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
             data = io.BytesIO()
-            np.lib.format.write_array(data, np.ascontiguousarray(a), allow_pickle=False)
+            np.lib.format.write_array(data, np.require(a, requirements="C"), allow_pickle=False)
             z.writestr(info, data.getvalue())
     return buf.getvalue()
 
 
-def _clean(item: Item, skel, motion, options: dict) -> dict:
-    from ikpose.anim.cleanup import clean_clip
+def cleaned_text(out: str, skel, motion, poses, fps: float) -> str:
+    """The cleaned clip as the text of ``out``'s format (``.bvh``, else AMC with the clip's
+    frame numbers)."""
     from ikpose.formats.amc import format_amc
     from ikpose.formats.bvh import format_bvh
     from ikpose.formats.bvh_export import skeleton_to_bvh
     from ikpose.formats.loading import is_bvh
 
+    if is_bvh(out):
+        return format_bvh(skeleton_to_bvh(skel, poses, frame_time=1.0 / fps))
+    return format_amc(skel, poses, frame_numbers=motion.frame_numbers, comment="cleaned by ikpose clean (foot skate removed)")
+
+
+def _clean(item: Item, skel, motion, options: dict) -> dict:
+    from ikpose.anim.cleanup import clean_clip
+
     fps = fps_of(motion, options.get("fps"))
     res = clean_clip(skel, motion.poses, fps, options.get("settings"))
     t0 = time.perf_counter()
-    if is_bvh(item.output):
-        text = format_bvh(skeleton_to_bvh(skel, res.poses, frame_time=1.0 / fps))
-    else:
-        text = format_amc(skel, res.poses, frame_numbers=motion.frame_numbers,
-                          comment="cleaned by ikpose clean (foot skate removed)")
-    _write(item.output, text.encode("utf-8"))
+    _write(item.output, cleaned_text(item.output, skel, motion, res.poses, fps).encode("utf-8"))
     s = res.summary()
     times = dict(res.times, write_ms=(time.perf_counter() - t0) * 1e3)
     return {"contacts": s["contacts"], "sliding_before_mm": s["sliding_before_mm"],

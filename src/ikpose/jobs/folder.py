@@ -2,8 +2,8 @@
 
 - **What**: every ``.amc`` and ``.bvh`` under the input folder (sorted, subfolders kept in
   the output); an AMC finds its skeleton by CMU's naming beside it (``NN_MM.amc`` ->
-  ``NN.asf``; a lone ``.asf`` in its folder also serves) or takes ``skeleton``; a BVH is
-  self-contained.
+  ``NN.asf``; an AMC not named so takes the one ``.asf`` of its folder) or takes
+  ``skeleton``; a BVH is self-contained.
 - **Resumable**: an output that exists is a clip done earlier and is skipped (outputs are
   written atomically, so one that exists is whole); its row comes from the last summary.
 - **Where**: local processes, one per core (``concurrent.futures.ProcessPoolExecutor``; each
@@ -67,16 +67,16 @@ def skeleton_for(amc: Path, given: Path | None) -> tuple[str | None, str | None]
     if given is not None:
         return str(given), None
     m = _CMU.match(amc.name)
-    if m:
+    if m:  # CMU's naming says whose clip it is: that skeleton or none (never a neighbour's)
         for cand in (amc.with_name(m["subject"] + ".asf"), amc.with_name(m["subject"] + ".ASF")):
             if cand.is_file():
                 return str(cand), None
+        return None, f"{amc}: no skeleton: {m['subject']}.asf is not beside it (or give --skeleton)"
     asfs = sorted(p for p in amc.parent.iterdir() if p.suffix.lower() == ".asf" and p.is_file())
     if len(asfs) == 1:
         return str(asfs[0]), None
-    why = f"{amc}: no skeleton found (looked for {m['subject']}.asf beside it)" if m else \
-        f"{amc}: no skeleton found beside it (name it NN_MM.amc with NN.asf, or give --skeleton)"
-    return None, why
+    return None, (f"{amc}: no skeleton: {'no' if not asfs else 'more than one'} .asf beside it "
+                  "(name clips NN_MM.amc beside NN.asf, or give --skeleton)")
 
 
 def plan(kind: str, in_dir: Path, out_dir: Path, skeleton: Path | None = None) -> list[Item]:
@@ -110,9 +110,21 @@ def previous_rows(out_dir: Path) -> dict:
         return {}
     try:
         with open(p, newline="", encoding="utf-8") as f:
-            return {r["file"]: r for r in csv.DictReader(f) if r.get("file")}
+            return {r["file"]: _typed(r) for r in csv.DictReader(f) if r.get("file")}
     except (OSError, csv.Error, UnicodeDecodeError):
         return {}
+
+
+def _typed(row: dict) -> dict:
+    """A CSV row with its numbers as numbers again (empty: None; unreadable: None)."""
+    out = dict(row)
+    for k, kind in (("frames", int), ("contacts", int), ("sliding_before_mm", float), ("sliding_after_mm", float),
+                    ("time_s", float)):
+        try:
+            out[k] = kind(row[k]) if row.get(k) not in (None, "") else None
+        except ValueError:
+            out[k] = None
+    return out
 
 
 def summary_csv(rows: list) -> str:
@@ -174,7 +186,7 @@ def run_folder(kind: str, in_dir, out_dir, *, skeleton=None, options: dict | Non
     for item in items:
         if os.path.isfile(item.output):
             prev = old.get(item.name, {})
-            rows[item.name] = {**{k: prev.get(k) or None for k in COLUMNS}, "file": item.name,
+            rows[item.name] = {**{k: prev.get(k) for k in COLUMNS}, "file": item.name,
                                "output": os.path.basename(item.output), "status": "skipped", "error": ""}
         else:
             todo.append(item)
