@@ -13,7 +13,7 @@ The public face, no GL::
 
 Names load on first use, so ``import ikpose`` is cheap; the layers underneath are
 ``ikpose.core`` (numpy), ``ikpose.formats`` (files), ``ikpose.solvers`` (IK), ``ikpose.posing``
-(handles and the posing aids) and, above them,
+(handles and the posing aids), ``ikpose.anim`` (keys, constraints, baking) and, above them,
 rendering, video, jobs, the app and the CLI (see docs/ARCHITECTURE.md).
 """
 
@@ -77,6 +77,13 @@ _EXPORTS = {
     "default_stiffness": "ikpose.posing",
     "load_task": "ikpose.posing.taskfile",
     "save_task": "ikpose.posing.taskfile",
+    # animation: keys, constraints, layered edits, baking
+    "Animation": "ikpose.anim",
+    "Key": "ikpose.anim",
+    "Constraint": "ikpose.anim",
+    "bake": "ikpose.anim",
+    "load_animation": "ikpose.anim",
+    "save_animation": "ikpose.anim",
     # errors
     "IkposeError": "ikpose.errors",
     "ParseError": "ikpose.errors",
@@ -88,6 +95,8 @@ _EXPORTS = {
     "MirrorError": "ikpose.errors",
     "IKInputError": "ikpose.errors",
     "TaskFileError": "ikpose.errors",
+    "AnimationError": "ikpose.errors",
+    "AnimationFileError": "ikpose.errors",
     "RecordError": "ikpose.errors",
     "UsageError": "ikpose.errors",
 }

@@ -54,6 +54,11 @@ class TaskFileError(ParseError):
     """A malformed task (handles) file.  ``str()`` is ``path:line: message``."""
 
 
+class AnimationFileError(ParseError):
+    """A malformed animation file (:mod:`ikpose.anim.animfile`). ``str()`` is ``path:line: message``;
+    the message names the field (``keys[2].frame: ...``)."""
+
+
 class WriteError(IkposeError):
     """A file could not be written (bad folder, no permission, disk full, not a regular file)."""
 
@@ -66,6 +71,11 @@ class SkeletonError(IkposeError):
 class MirrorError(SkeletonError):
     """A skeleton with nothing to mirror: no bone names pair up left and right and no two
     bones mirror each other in the rest pose."""
+
+
+class AnimationError(IkposeError):
+    """A bad animation (:mod:`ikpose.anim`): an unknown bone, a frame outside the range, two keys
+    on one frame, overlapping constraints on one bone. The message names the field."""
 
 
 class IKInputError(IkposeError):
