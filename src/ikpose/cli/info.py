@@ -1,4 +1,5 @@
-"""``ikpose info SKELETON.asf|.bvh``: the bone tree with dofs and limits, and the units."""
+"""``ikpose info SKELETON.asf|.bvh``: the bone tree with dofs and limits, and the units;
+``ikpose info ANIM.json``: an animation's skeleton, base, range, keys and constraints."""
 
 from __future__ import annotations
 
@@ -41,6 +42,10 @@ def _file_facts(skel) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ikpose.cli.anim_info import is_animation, run_animation
+
+    if is_animation(args.skeleton):
+        return run_animation(args)
     skel = load_inputs(args).skeleton
     facts = _file_facts(skel)
     units = facts["units"]

@@ -16,12 +16,13 @@ from ikpose.errors import IkposeError
 #: sub-command name -> (module under ikpose.cli, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "gui": ("gui", "open the interactive posing app (the default)"),
-    "info": ("info", "print a skeleton's bone tree, dofs, limits and units"),
+    "info": ("info", "print a skeleton's bone tree, dofs, limits and units, or summarise an animation"),
     "fk": ("fk", "forward kinematics: world positions of every bone"),
     "solve": ("solve", "solve inverse kinematics for a target, headless"),
     "render": ("render", "render a solve or a motion to video, offscreen"),
     "screenshot": ("screenshot", "render one frame to a PNG, offscreen"),
     "compare": ("compare", "write a report comparing every IK solver"),
+    "bake": ("bake", "bake an animation file (keys, layers, plants) to AMC or BVH"),
     "export": ("export", "write a skeleton and its motion or pose as BVH, or a Blender rig (.blend)"),
 }
 

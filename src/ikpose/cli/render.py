@@ -8,6 +8,9 @@ methods side by side, each labelled with its name, iteration and error.
 Without ``--effector``: plays the ``--amc`` motion, or a ``.bvh`` skeleton's own frames (from
 ``--frame`` if given), to video.
 
+``ikpose render ANIM.json --out clip.mp4``: the animation baked and played frame by frame at
+its own fps (``--fps`` resamples it).
+
 Output by suffix: ``.mp4`` (H.264), ``.gif``, or a directory (PNG sequence). A text progress
 bar goes to stderr. Ctrl+C or SIGTERM stops early and still leaves a valid file.
 """
@@ -82,7 +85,8 @@ def add_target_arguments(parser: argparse.ArgumentParser, *, compare: bool) -> N
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_skeleton_argument(parser)
     add_target_arguments(parser, compare=True)
-    parser.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
+    parser.add_argument("--fps", type=float, default=None,
+                        help="video frame rate (default 30; an animation's own)")
     parser.add_argument("--iterations-per-frame", type=int, default=1, metavar="K",
                         help="solver iterations per video frame (default 1)")
     parser.add_argument("--hold", type=float, default=1.0, metavar="SECONDS",
@@ -132,7 +136,11 @@ def check_target_args(args) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     size = parse_size(args.size)
-    if not (math.isfinite(args.fps) and 0 < args.fps <= 240):
+    from ikpose.cli.anim_info import is_animation
+
+    if args.fps is None and not is_animation(args.skeleton):
+        args.fps = 30.0
+    if args.fps is not None and not (math.isfinite(args.fps) and 0 < args.fps <= 240):
         raise UsageError(f"--fps must be in (0, 240], not {args.fps}")
     if args.iterations_per_frame < 1:
         raise UsageError(f"--iterations-per-frame must be >= 1, not {args.iterations_per_frame}")
@@ -148,6 +156,8 @@ def run(args: argparse.Namespace) -> int:
 
     check_out(args.out)
     Format.for_path(args.out)  # RecordError (exit 2) for an unknown suffix, before any work
+    if is_animation(args.skeleton):
+        return _render_animation(args, size, samples, solving)
     loaded = load_inputs(args, whole_motion=not solving)
     if not solving and loaded.motion is None:
         raise UsageError("give --effector BONE --target X Y Z to render a solve, or --amc MOTION.amc (or a .bvh "
@@ -173,6 +183,31 @@ def run(args: argparse.Namespace) -> int:
         stats = render_motion(skel, loaded.motion, args.out, fps=args.fps, motion_fps=motion_fps,
                               start_frame=args.frame, size=size, samples=samples, preset=args.preset,
                               crf=args.crf, progress=not quiet)
+    print(f"wrote {args.out}: {stats.frames} frames, {stats.width}x{stats.height} at {stats.fps:g} fps "
+          f"({stats.frames / stats.fps:.2f} s of video) in {stats.seconds:.1f} s")
+    return 0
+
+
+def _render_animation(args: argparse.Namespace, size, samples: int, solving: bool) -> int:
+    """``ikpose render ANIM.json``: bake it, then one video frame per animation frame."""
+    if solving or args.amc is not None or args.frame is not None:
+        raise UsageError("an animation file is rendered whole: --effector, --target, --amc and --frame do not apply")
+    from ikpose.anim import bake, load_animation
+    from ikpose.jobs.anim_export import render_baked
+
+    anim = load_animation(args.skeleton)
+    args.warnings = list(anim.warnings)
+    baked = bake(anim)
+    fps = anim.fps if args.fps is None else args.fps
+    if fps > 240:
+        raise UsageError(f"the animation's {anim.fps:g} fps is more than video takes (240): give --fps")
+    if fps == anim.fps:
+        stats = render_baked(baked, args.out, size=size, samples=samples, preset=args.preset, crf=args.crf,
+                             progress=not args.quiet)
+    else:
+        stats = render_motion(anim.skeleton, baked.motion(str(args.skeleton)), args.out, fps=fps,
+                              motion_fps=anim.fps, size=size, samples=samples, preset=args.preset, crf=args.crf,
+                              progress=not args.quiet)
     print(f"wrote {args.out}: {stats.frames} frames, {stats.width}x{stats.height} at {stats.fps:g} fps "
           f"({stats.frames / stats.fps:.2f} s of video) in {stats.seconds:.1f} s")
     return 0
