@@ -77,7 +77,9 @@ def _interp(value, what: str) -> Interpolation:
 class Constraint:
     """``kind`` (plant or goal) on ``bone`` over ``frames (first, last)`` (inclusive), fading
     in over ``blend`` frames before and out over ``blend`` frames after; ``target (3,)`` the
-    goal's world point (raw units; plants have none)."""
+    goal's world point (raw units); a plant's is optional: without one its bone stays where
+    it is on the range's first frame, with one it is held there (a foot locked at the mean
+    of its contact)."""
 
     kind: ConstraintKind
     bone: str
@@ -102,8 +104,11 @@ class Constraint:
             if t is None or len(t) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in t):
                 raise AnimationError(f"target: a goal needs a finite point [x, y, z], not {t!r}")
             object.__setattr__(self, "target", tuple(float(v) for v in t))
-        elif self.target is not None:
-            raise AnimationError("target: a plant has no target (its bone stays where it is on its first frame)")
+        elif self.target is not None:  # a plant at a given point (a clean-up's lock at a contact's mean)
+            t = self.target
+            if len(t) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in t):
+                raise AnimationError(f"target: a plant's target is a finite point [x, y, z], not {t!r}")
+            object.__setattr__(self, "target", tuple(float(v) for v in t))
 
     @property
     def reach(self) -> tuple[int, int]:
