@@ -170,4 +170,41 @@ def fk_positions(skel: Skeleton, poses: Pose) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(fk.starts), np.asarray(fk.ends)
 
 
-__all__ = ["CleanResult", "CleanSettings", "Lock", "clean_clip", "detect", "measure"]
+__all__ = ["CleanResult", "CleanSettings", "Lock", "clean_animation", "clean_clip", "detect", "measure", "plants"]
+
+
+def plants(skel: Skeleton, result: CleanResult, frame_numbers) -> tuple:
+    """The locks of ``result`` as the animation layer's plant constraints: on each foot
+    point's bone, over its contact (the clip's frame numbers), at its lock's point, with the
+    lock's blend shortened where two contacts of one point are closer than two blends (the
+    animation refuses overlapping plants on one bone)."""
+    from ikpose.anim.model import Constraint
+
+    nums = np.asarray(frame_numbers, dtype=np.int64)
+    out = []
+    by_point: dict = {}
+    for lk in sorted(result.locks, key=lambda lk: (lk.point, lk.first)):
+        by_point.setdefault(lk.point, []).append(lk)
+    for k, locks in sorted(by_point.items()):
+        bone = skel.names[result.contacts.points[k].bone]
+        for i, lk in enumerate(locks):
+            room = [lk.blend]
+            if i > 0:
+                room.append((lk.first - locks[i - 1].last - 1) // 2)
+            if i + 1 < len(locks):
+                room.append((locks[i + 1].first - lk.last - 1) // 2)
+            out.append(Constraint("plant", bone, (int(nums[lk.first]), int(nums[lk.last])), max(0, min(room)),
+                                  lk.target))
+    return tuple(out)
+
+
+def clean_animation(skel: Skeleton, motion, fps: float, result: CleanResult, *, skeleton_path: str | None = None,
+                    base_path: str | None = None):
+    """The clean-up as an :class:`~ikpose.anim.model.Animation` over the input clip (its
+    base) with a plant per contact: what ``ikpose clean --out OUT.json`` saves, for the GUI
+    to show on the timeline and a user to move, delete and bake."""
+    from ikpose.anim.model import Animation
+
+    nums = np.asarray(motion.frame_numbers)
+    return Animation(skel, float(fps), int(nums[0]), int(nums[-1]), base=motion,
+                     constraints=plants(skel, result, nums), skeleton_path=skeleton_path, base_path=base_path)

@@ -10,13 +10,15 @@ two are kept as far apart as the foot is long (:func:`lock_targets`).
 
 Where a leg cannot reach its corrected ankle, the hips move toward it by at most
 ``max_hips`` (a fraction of the skeleton's height), smoothed over the blend; the solve then
-moves each leg's limb chain (the damped least-squares kernel through
-:func:`~ikpose.solvers.batch.solve_batch`, from the clip's own frame) on the frames where
-its targets differ from the clip. A clip already outside its ASF limits on a leg dof may
+moves each leg's limb chain (a posing task of pinned handles, :func:`plant_problem`, solved
+by the damped least-squares kernel through :func:`~ikpose.solvers.batch.solve_batch`, each
+frame from its own pose) on the frames where its targets differ from the clip. A clip already outside its ASF limits on a leg dof may
 stay as far out as it was on each frame, no further (clamping it in would snap).
 
-This is the solve the animation layer's plant bake can take over; its input is the
-per-frame targets (:func:`lock_targets`), its output a batch of poses.
+The animation layer's plant bake (:func:`ikpose.anim.bake`) solves the same plants, frame
+group by frame group, about fifty times slower; this solve takes the per-frame targets
+(:func:`lock_targets`) and gives a batch of poses, so either can stand behind
+:func:`ikpose.anim.cleanup.clean_clip`.
 """
 
 from __future__ import annotations
@@ -28,8 +30,9 @@ import numpy as np
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.limbs import limb_segments, limbs
 from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.posing.build import build_task
+from ikpose.posing.handles import Handle, RootMotion, Task
 from ikpose.solvers.batch import solve_batch
-from ikpose.solvers.goals import Position
 from ikpose.solvers.problem import IKProblem, IKSettings
 
 
@@ -233,6 +236,17 @@ class SolveStats:
     unmet: int
 
 
+def plant_problem(skel: Skeleton, poses: Pose, bones: list[str], max_iterations: int) -> IKProblem:
+    """The posing task of one leg's planted points: a pinned handle on each bone's end, limb
+    chains, the root still, no aids (no pole, posture or seeded bend: each frame starts from
+    its own pose, which already bends the knee its way), as one problem for every frame."""
+    task = Task(tuple(Handle(b, (0.0, 0.0, 0.0), pinned=True, chain="limb") for b in bones), RootMotion.NONE,
+                "limb", posture=0.0)
+    base = IKSettings(max_iterations=max_iterations, restarts=0, tolerance=TOLERANCE * skel.height)
+    first = Pose(np.asarray(poses.root_translation)[0], np.asarray(poses.dofs)[0])
+    return build_task(skel, first, task, "dls", aids=False, base=base).problem
+
+
 def solve_locks(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: np.ndarray,
                 hips: np.ndarray | None = None, *, max_iterations: int = 30, smooth: int = 6
                 ) -> tuple[Pose, SolveStats]:
@@ -255,10 +269,7 @@ def solve_locks(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved:
         chain_dofs = np.concatenate([np.arange(skel.dof_slice(b).start, skel.dof_slice(b).stop)
                                      for b in leg.chain]).astype(np.int64)
         wide = widened(skel, poses, chain_dofs)
-        goals = [Position(skel.names[points[k].bone], (0.0, 0.0, 0.0), 1.0, False, "limb") for k in mine]
-        settings = IKSettings(max_iterations=max_iterations, chain_length="limb", restarts=0,
-                              tolerance=TOLERANCE * skel.height)
-        problem = IKProblem.build(wide, goals, settings)
+        problem = plant_problem(wide, poses, [skel.names[points[k].bone] for k in mine], max_iterations)
         start = Pose(out.root_translation[rows], out.dofs[rows])
         res = solve_batch(problem, targets[rows][:, mine], start, method="dls")
         orig = np.asarray(poses.dofs)[:, chain_dofs]

@@ -1,8 +1,9 @@
 """``ikpose clean IN.amc|IN.bvh|DIR --out OUT``: remove foot skate from a clip, or from every
 clip of a folder.
 
-One clip: ``--out OUT.amc|OUT.bvh`` the cleaned frames (an ``.amc`` input writes AMC, or BVH
-by the suffix); prints one line: contacts, sliding before -> after (mm per frame), the
+One clip: ``--out OUT.amc|OUT.bvh`` the cleaned frames (AMC or BVH by the suffix), or
+``--out OUT.json`` the animation file: the input clip as its base and a plant constraint per
+contact (at the lock's point), for the GUI to show and a user to edit and bake; prints one line: contacts, sliding before -> after (mm per frame), the
 largest change of the joints outside the legs, the hips' move; ``--json`` the same as an
 object; ``--dry-run`` only detects the contacts. A folder: the folder runner
 (:mod:`ikpose.jobs.folder`), local processes or a Dask cluster, a ``summary.csv``.
@@ -24,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("input", type=Path, help="an .amc or .bvh clip, or a folder of them")
     parser.add_argument("--skeleton", type=Path, default=None, metavar="S.asf",
                         help="the ASF of an .amc (default: NN.asf beside NN_MM.amc, or the folder's one .asf)")
-    parser.add_argument("--out", type=Path, default=None, metavar="OUT.amc|OUT.bvh|DIR", help="where to write")
+    parser.add_argument("--out", type=Path, default=None, metavar="OUT.amc|OUT.bvh|OUT.json|DIR",
+                        help="where to write (OUT.json: the animation with its plant constraints)")
     parser.add_argument("--dry-run", action="store_true", help="detect the contacts only; write nothing")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.add_argument("--fps", type=float, default=None, help="frame rate (default: a BVH's own, else 120 as CMU)")
@@ -73,8 +75,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--out OUT.amc|OUT.bvh is needed (or --dry-run)")
     out = None if args.dry_run else Path(args.out)
     if out is not None:
-        if out.suffix.lower() not in SUFFIXES:
-            raise UsageError(f"--out must end in .amc or .bvh, not {str(out)!r}")
+        if out.suffix.lower() not in SUFFIXES + (".json",):
+            raise UsageError(f"--out must end in .amc, .bvh or .json, not {str(out)!r}")
         if not out.parent.is_dir():
             raise UsageError(f"--out: directory {str(out.parent)!r} does not exist")
         if out.resolve() == args.input.resolve():
@@ -100,7 +102,14 @@ def _one(args: argparse.Namespace, clean, out: Path | None) -> int:
     from ikpose.anim.cleanup import clean_clip
 
     res = clean_clip(skel, motion.poses, fps, clean)
-    _write(out, skel, motion, res.poses, fps)
+    if out.suffix.lower() == ".json":
+        from ikpose.anim.animfile import save_animation
+        from ikpose.anim.cleanup import clean_animation
+
+        save_animation(out, clean_animation(skel, motion, fps, res, skeleton_path=asf or str(args.input),
+                                            base_path=str(args.input)))
+    else:
+        _write(out, skel, motion, res.poses, fps)
     s = res.summary()
     if args.json:
         print_json({"input": str(args.input), "out": str(out), "fps": fps, **s,
