@@ -12,8 +12,9 @@ Where a leg cannot reach its corrected ankle, the hips move toward it by at most
 ``max_hips`` (a fraction of the skeleton's height), smoothed over the blend; the solve then
 moves each leg's limb chain (a posing task of pinned handles, :func:`plant_problem`, solved
 by the damped least-squares kernel through :func:`~ikpose.solvers.batch.solve_batch`, each
-frame from its own pose) on the frames where its targets differ from the clip. A clip already outside its ASF limits on a leg dof may
-stay as far out as it was on each frame, no further (clamping it in would snap).
+frame from its own pose) on the frames where its targets differ from the clip. A clip
+already outside its ASF limits on a leg dof may stay as far out as it was on each frame, no
+further (clamping it in would snap).
 
 The animation layer's plant bake (:func:`ikpose.anim.bake`) solves the same plants, frame
 group by frame group, about fifty times slower; this solve takes the per-frame targets

@@ -3,10 +3,11 @@ clip of a folder.
 
 One clip: ``--out OUT.amc|OUT.bvh`` the cleaned frames (AMC or BVH by the suffix), or
 ``--out OUT.json`` the animation file: the input clip as its base and a plant constraint per
-contact (at the lock's point), for the GUI to show and a user to edit and bake; prints one line: contacts, sliding before -> after (mm per frame), the
-largest change of the joints outside the legs, the hips' move; ``--json`` the same as an
-object; ``--dry-run`` only detects the contacts. A folder: the folder runner
-(:mod:`ikpose.jobs.folder`), local processes or a Dask cluster, a ``summary.csv``.
+contact (at the lock's point), for the GUI to show and a user to edit and bake. It prints
+one line: contacts, sliding before -> after (mm per frame), the largest change of the joints
+outside the legs, the hips' move; ``--json`` the same as an object; ``--dry-run`` only
+detects the contacts. A folder: the folder runner (:mod:`ikpose.jobs.folder`), local
+processes or a Dask cluster, a ``summary.csv``.
 """
 
 from __future__ import annotations

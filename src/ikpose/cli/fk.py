@@ -45,7 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.skeleton.is_dir():
         if args.amc is not None or args.frame is not None or args.all_frames:
-            raise UsageError("a folder input takes every frame of every clip: --amc, --frame, --all-frames do not apply")
+            raise UsageError("a folder input takes every frame of every clip: --amc, --frame and --all-frames "
+                             "do not apply")
         return run_folder_command("fk", args, skeleton=args.folder_skeleton, options={"units": args.units})
     if args.out is not None:
         raise UsageError("--out is for a folder input (one skeleton prints its positions on stdout)")

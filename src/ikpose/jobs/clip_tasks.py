@@ -79,7 +79,8 @@ def cleaned_text(out: str, skel, motion, poses, fps: float) -> str:
 
     if is_bvh(out):
         return format_bvh(skeleton_to_bvh(skel, poses, frame_time=1.0 / fps))
-    return format_amc(skel, poses, frame_numbers=motion.frame_numbers, comment="cleaned by ikpose clean (foot skate removed)")
+    return format_amc(skel, poses, frame_numbers=motion.frame_numbers,
+                      comment="cleaned by ikpose clean (foot skate removed)")
 
 
 def _clean(item: Item, skel, motion, options: dict) -> dict:
