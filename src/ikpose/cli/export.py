@@ -42,12 +42,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output file (a folder for a folder input)")
     parser.add_argument("--skeleton", dest="folder_skeleton", type=Path, default=None, metavar="S.asf",
                         help="for a folder input: the ASF of every .amc (default: NN.asf beside NN_MM.amc)")
+    parser.add_argument("--json", action="store_true", help="for a folder input: print the summary as JSON")
     add_folder_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     if args.skeleton.is_dir():
         return _folder(args)
+    if args.json:
+        raise UsageError("--json is for a folder input (the summary of its clips)")
     out = Path(args.out)
     suffix = out.suffix.lower()
     if suffix not in SUFFIXES:
