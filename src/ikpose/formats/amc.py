@@ -150,12 +150,26 @@ def format_amc(skel: Skeleton, poses: Pose, *, frame_numbers=None, comment: str 
     if comment:
         out.extend(f"# {line}" for line in comment.splitlines())
     out += [":FULLY-SPECIFIED", ":DEGREES"]
-    for number, r, d in zip(frame_numbers, rt, dofs):
-        root, bones = pose_values(skel, Pose(r, d))
-        out.append(str(int(number)))
-        out.append("root " + " ".join(_num(v) for v in root))
-        out.extend(f"{name} " + " ".join(_num(v) for v in vals) for name, vals in bones.items())
+    values, template = _frame_table(skel, rt, dofs)
+    out.extend(template % (int(number), *row) for number, row in zip(frame_numbers, values.tolist(), strict=False))
     return "\n".join(out) + "\n"
+
+
+def _frame_table(skel: Skeleton, rt: np.ndarray, dofs: np.ndarray) -> tuple[np.ndarray, str]:
+    """``(values (F, n), template)``: every frame's AMC numbers (as :func:`pose_values` gives
+    them) in one array, and the ``%`` template of one frame's lines (``%.15g``: the same
+    digits as :func:`_num`), so a long clip is written without a Python loop per value."""
+    cols = [rt[:, k] if is_t else np.degrees(dofs[:, k]) for is_t, k in skel.root_columns()]
+    lines = ["%d", "root" + " %.15g" * len(cols)]
+    for b in skel.file_order[1:]:
+        sl = skel.dof_slice(b)
+        if sl.stop == sl.start:
+            continue
+        vals = np.where(_angle_mask(skel, sl), np.degrees(dofs[:, sl]), dofs[:, sl])
+        cols.extend(vals.T)
+        lines.append(skel.names[b].replace("%", "%%") + " %.15g" * (sl.stop - sl.start))
+    table = np.stack(cols, axis=1) if cols else np.zeros((len(dofs), 0))
+    return table, "\n".join(lines)
 
 
 def _num(v: float) -> str:
