@@ -248,46 +248,76 @@ def plant_problem(skel: Skeleton, poses: Pose, bones: list[str], max_iterations:
     return build_task(skel, first, task, "dls", aids=False, base=base).problem
 
 
+@dataclass(frozen=True, eq=False)
+class LegPlan:
+    """One leg's solve, built once for every pass: ``name``, its foot ``points`` (indices),
+    the ``dofs`` of its limb chain and the ``problem`` (:func:`plant_problem`)."""
+
+    name: str
+    points: tuple
+    dofs: np.ndarray
+    problem: IKProblem
+
+
+def leg_plans(skel: Skeleton, poses: Pose, points, max_iterations: int = 30) -> list[LegPlan]:
+    """A :class:`LegPlan` for every leg with foot points."""
+    out = []
+    for leg in [m for m in limbs(skel) if m.kind == "leg"]:
+        mine = tuple(k for k, p in enumerate(points) if p.leg == leg.name)
+        if not mine:
+            continue
+        dofs = np.concatenate([np.arange(skel.dof_slice(b).start, skel.dof_slice(b).stop)
+                               for b in leg.chain]).astype(np.int64)
+        problem = plant_problem(widened(skel, poses, dofs), poses, [skel.names[points[k].bone] for k in mine],
+                                max_iterations)
+        out.append(LegPlan(leg.name, mine, dofs, problem))
+    return out
+
+
 def solve_locks(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: np.ndarray,
-                hips: np.ndarray | None = None, *, max_iterations: int = 30, smooth: int = 6
-                ) -> tuple[Pose, SolveStats]:
+                hips: np.ndarray | None = None, *, plans: list | None = None, max_iterations: int = 30,
+                smooth: int = 6, previous: dict | None = None, only: np.ndarray | None = None
+                ) -> tuple[Pose, SolveStats, dict]:
     """The clip ``poses`` with the root moved by ``hips (F, 3)`` and each leg's limb chain
     solved toward its foot points' ``targets (F, P, 3)`` on the frames where they ``moved
     (F, P)`` (or the hips did). Around frames whose targets the leg could not meet, its
-    change from the clip is smoothed over ``smooth`` frames (:func:`smoothed_near`)."""
+    change from the clip is smoothed over ``smooth`` frames (:func:`smoothed_near`).
+    ``previous`` (the third value of an earlier call) and ``only (F,)``: solve again only
+    those frames, keep the earlier solve elsewhere. Returns ``(poses, stats, raw)``, ``raw``
+    ``{leg: (change (F, n), short (F,))}`` before smoothing."""
     out = Pose(np.array(poses.root_translation, float), np.array(poses.dofs, float))
     if hips is not None:
         out.root_translation[:] += hips
     hips_moved = np.zeros(len(targets), bool) if hips is None else np.abs(hips).max(axis=-1) > 0
+    plans = leg_plans(skel, poses, points, max_iterations) if plans is None else plans
     frames, time_ms, iters, unmet = 0, 0.0, 0.0, 0
-    for leg in [m for m in limbs(skel) if m.kind == "leg"]:
-        mine = [k for k, p in enumerate(points) if p.leg == leg.name]
-        if not mine:
-            continue
-        rows = np.flatnonzero(moved[:, mine].any(axis=1) | hips_moved)
-        if not len(rows):
-            continue
-        chain_dofs = np.concatenate([np.arange(skel.dof_slice(b).start, skel.dof_slice(b).stop)
-                                     for b in leg.chain]).astype(np.int64)
-        wide = widened(skel, poses, chain_dofs)
-        problem = plant_problem(wide, poses, [skel.names[points[k].bone] for k in mine], max_iterations)
-        start = Pose(out.root_translation[rows], out.dofs[rows])
-        res = solve_batch(problem, targets[rows][:, mine], start, method="dls")
-        orig = np.asarray(poses.dofs)[:, chain_dofs]
-        change = np.zeros_like(orig)
-        change[rows] = np.array(res.poses.dofs[:, chain_dofs]) - orig[rows]
-        short = np.zeros(len(orig), bool)
-        short[rows] = ~res.converged
-        change = smoothed_near(change, short, smooth)
-        lim = np.asarray(skel.limits)[chain_dofs]
+    raw = {}
+    for plan in plans:
+        mine, dofs = list(plan.points), plan.dofs
+        orig = np.asarray(poses.dofs)[:, dofs]
+        todo = moved[:, mine].any(axis=1) | hips_moved
+        if previous is not None and plan.name in previous:
+            change, short = (x.copy() for x in previous[plan.name])
+            change[~todo], short[~todo] = 0.0, False
+        else:
+            change, short = np.zeros_like(orig), np.zeros(len(orig), bool)
+        rows = np.flatnonzero(todo if only is None or previous is None else todo & only)
+        if len(rows):
+            start = Pose(out.root_translation[rows], out.dofs[rows])
+            res = solve_batch(plan.problem, targets[rows][:, mine], start, method="dls")
+            change[rows] = np.array(res.poses.dofs[:, dofs]) - orig[rows]
+            short[rows] = ~res.converged
+            frames += len(rows)
+            time_ms += res.time_ms
+            iters += float(res.iterations.sum())
+        raw[plan.name] = (change, short)
+        unmet += int(short.sum())
+        eased = smoothed_near(change, short, smooth)
+        lim = np.asarray(skel.limits)[dofs]
         # no value further outside the ASF limits than the clip's own on that frame
-        solved = np.clip(orig + change, np.minimum(lim[:, 0], orig), np.maximum(lim[:, 1], orig))
-        out.dofs[:, chain_dofs] = np.where(change != 0.0, solved, out.dofs[:, chain_dofs])
-        frames += len(rows)
-        time_ms += res.time_ms
-        iters += float(res.iterations.sum())
-        unmet += int((~res.converged).sum())
-    return out, SolveStats(frames, time_ms, iters / max(frames, 1), unmet)
+        solved = np.clip(orig + eased, np.minimum(lim[:, 0], orig), np.maximum(lim[:, 1], orig))
+        out.dofs[:, dofs] = np.where(eased != 0.0, solved, out.dofs[:, dofs])
+    return out, SolveStats(frames, time_ms, iters / max(frames, 1), unmet), raw
 
 
 def smoothed_near(change: np.ndarray, short: np.ndarray, smooth: int) -> np.ndarray:
@@ -317,13 +347,16 @@ def lock_solve(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: 
     height and smoothed over ``smooth`` frames."""
     cap = max_hips * skel.height
     offset = smooth_offsets(reach_need(skel, poses, points, targets), cap, smooth)
-    total = SolveStats(0, 0.0, 0.0, 0)
+    plans = leg_plans(skel, poses, points, max_iterations)
     tol = 1e-4 * skel.height
+    raw, only = None, None
+    frames, time_ms, iters = 0, 0.0, 0.0
     for k in range(max(1, passes)):
         reachable = within_reach(skel, poses, points, targets, offset)
-        out, stats = solve_locks(skel, poses, points, reachable, moved, offset, max_iterations=max_iterations,
-                                 smooth=max(2, smooth // 2))
-        total = SolveStats(stats.frames, total.time_ms + stats.time_ms, stats.iterations, stats.unmet)
+        out, stats, raw = solve_locks(skel, poses, points, reachable, moved, offset, plans=plans,
+                                      smooth=max(2, smooth // 2), previous=raw, only=only)
+        frames, time_ms = frames + stats.frames, time_ms + stats.time_ms
+        iters += stats.iterations * stats.frames
         if k == passes - 1 or cap <= 0:
             break
         miss = reachable - point_positions_of(skel, out, points)
@@ -333,9 +366,11 @@ def lock_solve(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: 
         legs = dict.fromkeys(p.leg for p in points)
         need = sum(miss[:, [i for i, p in enumerate(points) if p.leg == leg]].mean(axis=1) for leg in legs)
         new = smooth_offsets(offset + need, cap, smooth)
-        if np.abs(new - offset).max() <= tol:
+        only = np.abs(new - offset).max(axis=-1) > TOLERANCE * skel.height  # the frames the hips moved on
+        if not only.any():
             break
         offset = new
+    total = SolveStats(frames, time_ms, iters / max(frames, 1), stats.unmet)
     norms = np.linalg.norm(offset, axis=-1)
     hips = HipsMove(offset, int((norms > 1e-12 * skel.height).sum()), float(norms.max(initial=0.0)))
     return out, hips, total
