@@ -312,12 +312,32 @@ def solve_locks(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved:
             iters += float(res.iterations.sum())
         raw[plan.name] = (change, short)
         unmet += int(short.sum())
-        eased = smoothed_near(change, short, smooth)
+        eased = smoothed_near(change, short | popped(change), smooth)
         lim = np.asarray(skel.limits)[dofs]
         # no value further outside the ASF limits than the clip's own on that frame
         solved = np.clip(orig + eased, np.minimum(lim[:, 0], orig), np.maximum(lim[:, 1], orig))
         out.dofs[:, dofs] = np.where(eased != 0.0, solved, out.dofs[:, dofs])
     return out, SolveStats(frames, time_ms, iters / max(frames, 1), unmet), raw
+
+
+#: a step of a leg's change from the clip larger than this (radians) and :data:`POP_RATIO`
+#: times the steps either side of it is a pop: the solve found another way to reach (a knee
+#: swung over); it is eased like a frame the solve fell short on
+POP = np.radians(5.0)
+POP_RATIO = 4.0
+
+
+def popped(change: np.ndarray) -> np.ndarray:
+    """``(F,)`` the frames on either side of a pop in ``change (F, n)`` (see :data:`POP`)."""
+    out = np.zeros(len(change), bool)
+    if len(change) < 3:
+        return out
+    step = np.abs(np.diff(change, axis=0)).max(axis=1)  # (F-1,)
+    side = np.maximum(np.concatenate([[0.0], step[:-1]]), np.concatenate([step[1:], [0.0]]))
+    pop = (step > POP) & (step > POP_RATIO * side)
+    out[:-1] |= pop
+    out[1:] |= pop
+    return out
 
 
 def smoothed_near(change: np.ndarray, short: np.ndarray, smooth: int) -> np.ndarray:
