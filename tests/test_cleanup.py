@@ -128,7 +128,7 @@ SHORT_OF_THE_AIMS = {
     "02_02.amc": "sliding only ~32% less: the hips' move that lets one leg reach pulls the other off its lock",
     "02_05.amc": "the left toes' largest step is 1.3x the clip's largest: the clip's own 31-degree toe glitch "
                  "(frame 538) lands while the cleaned foot moves",
-    "135_10.amc": "sliding ~76% less: the toes miss their locks by 1-4 mm on many frames (not analysed further)",
+    "135_10.amc": "sliding ~76% less: the toes miss their locks by up to ~13 mm on many frames (not analysed further)",
     "49_08.amc": "sliding ~79% less: the left toes out of reach at frames 513-527",
 }
 

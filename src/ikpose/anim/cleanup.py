@@ -150,7 +150,7 @@ def measure(skel: Skeleton, before_poses: Pose, after_poses: Pose, contacts: Con
     mpu = skel.metres_per_unit
     slide_b = sliding_mm(before, contacts.heights, contacts.down, mpu)
     slide_a = sliding_mm(after, after[:, :, 1] - contacts.ground - rest, contacts.down, mpu) if points else 0.0
-    ang = angle_changes(skel, before_poses, after_poses)
+    ang = angle_changes(skel, before_poses, after_poses, world=(fk_b.R_world, fk_a.R_world))
     others = above_hips(skel)
     legs = sorted(leg_bones(skel))
     steps_b = largest_steps(np.asarray(fk_b.starts), np.asarray(fk_b.ends))

@@ -173,22 +173,23 @@ def leg_reach(skel: Skeleton, poses: Pose, points) -> list[tuple[int, list[int],
     return out
 
 
-def reach_need(skel: Skeleton, poses: Pose, points, targets: np.ndarray) -> np.ndarray:
-    """``(F, 3)`` the move of the hips that brings every leg's ankle target within reach."""
+def reach_need(legs: list, targets: np.ndarray) -> np.ndarray:
+    """``(F, 3)`` the move of the hips that brings every leg's ankle target within reach
+    (``legs``: :func:`leg_reach`)."""
     need = np.zeros((len(targets), 3))
-    for k, _, hip, limit in leg_reach(skel, poses, points):
+    for k, _, hip, limit in legs:
         v = targets[:, k] - hip
         d = np.linalg.norm(v, axis=-1)
         need += v / np.maximum(d, 1e-12)[:, None] * np.maximum(d - limit, 0.0)[:, None]
     return need
 
 
-def within_reach(skel: Skeleton, poses: Pose, points, targets: np.ndarray, offset: np.ndarray) -> np.ndarray:
+def within_reach(legs: list, targets: np.ndarray, offset: np.ndarray) -> np.ndarray:
     """``targets`` with each leg's foot moved (as one piece) toward its hip, moved by
-    ``offset (F, 3)``, where the ankle would be out of reach: the foot gives way smoothly
-    instead of the knee snapping straight."""
+    ``offset (F, 3)``, where the ankle would be out of reach (``legs``: :func:`leg_reach`):
+    the foot gives way smoothly instead of the knee snapping straight."""
     out = targets.copy()
-    for k, mine, hip, limit in leg_reach(skel, poses, points):
+    for k, mine, hip, limit in legs:
         v = targets[:, k] - (hip + offset)
         d = np.linalg.norm(v, axis=-1)
         back = v / np.maximum(d, 1e-12)[:, None] * np.maximum(d - limit, 0.0)[:, None]
@@ -366,13 +367,14 @@ def lock_solve(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: 
     still miss (a limit stopped the leg), always capped at ``max_hips`` x the skeleton's
     height and smoothed over ``smooth`` frames."""
     cap = max_hips * skel.height
-    offset = smooth_offsets(reach_need(skel, poses, points, targets), cap, smooth)
+    legs = leg_reach(skel, poses, points)
+    offset = smooth_offsets(reach_need(legs, targets), cap, smooth)
     plans = leg_plans(skel, poses, points, max_iterations)
     tol = 1e-4 * skel.height
     raw, only = None, None
     frames, time_ms, iters = 0, 0.0, 0.0
     for k in range(max(1, passes)):
-        reachable = within_reach(skel, poses, points, targets, offset)
+        reachable = within_reach(legs, targets, offset)
         out, stats, raw = solve_locks(skel, poses, points, reachable, moved, offset, plans=plans,
                                       smooth=max(2, smooth // 2), previous=raw, only=only)
         frames, time_ms = frames + stats.frames, time_ms + stats.time_ms
@@ -383,8 +385,7 @@ def lock_solve(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved: 
         miss[~moved] = 0.0
         if np.abs(miss).max(initial=0.0) <= tol:
             break
-        legs = dict.fromkeys(p.leg for p in points)
-        need = sum(miss[:, [i for i, p in enumerate(points) if p.leg == leg]].mean(axis=1) for leg in legs)
+        need = sum(miss[:, list(plan.points)].mean(axis=1) for plan in plans)
         new = smooth_offsets(offset + need, cap, smooth)
         only = np.abs(new - offset).max(axis=-1) > TOLERANCE * skel.height  # the frames the hips moved on
         if not only.any():

@@ -45,12 +45,15 @@ def sliding_mm(positions: np.ndarray, heights: np.ndarray, down: np.ndarray, met
     return float((step * w)[pairs].mean() * 1000.0)
 
 
-def angle_changes(skel: Skeleton, before: Pose, after: Pose) -> np.ndarray:
-    """``(F, n_bones)`` the angle (degrees) of the change of each bone's local rotation."""
+def angle_changes(skel: Skeleton, before: Pose, after: Pose, *, world=None) -> np.ndarray:
+    """``(F, n_bones)`` the angle (degrees) of the change of each bone's local rotation;
+    ``world`` the two clips' world rotations ``(F, n_bones, 3, 3)`` if already computed."""
     from ikpose.core.fk import forward_kinematics
 
-    a = _local(skel, np.asarray(forward_kinematics(skel, before).R_world))
-    b = _local(skel, np.asarray(forward_kinematics(skel, after).R_world))
+    if world is None:
+        world = (forward_kinematics(skel, before).R_world, forward_kinematics(skel, after).R_world)
+    a = _local(skel, np.asarray(world[0]))
+    b = _local(skel, np.asarray(world[1]))
     rel = np.einsum("...ji,...jk->...ik", a, b)
     cos = np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
     return np.degrees(np.arccos(cos))
