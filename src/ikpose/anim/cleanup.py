@@ -116,8 +116,11 @@ def detect(skel: Skeleton, poses: Pose, fps: float, settings: CleanSettings | No
     return detect_contacts(skel, poses, fps, s.contacts)
 
 
-def clean_clip(skel: Skeleton, poses: Pose, fps: float, settings: CleanSettings | None = None) -> CleanResult:
-    """Remove the foot skate of the clip ``poses`` (batched, F frames) at ``fps``."""
+def clean_clip(skel: Skeleton, poses: Pose, fps: float, settings: CleanSettings | None = None, *,
+               measures: bool = True) -> CleanResult:
+    """Remove the foot skate of the clip ``poses`` (batched, F frames) at ``fps``.
+    ``measures=False``: only the sliding before and after (the folder runner's summary); the
+    other measures are NaN (violations -1, jumps empty)."""
     s = settings or CleanSettings()
     times = {}
     t0 = time.perf_counter()
@@ -135,9 +138,23 @@ def clean_clip(skel: Skeleton, poses: Pose, fps: float, settings: CleanSettings 
                                   max_iterations=s.max_iterations)
     times["solve_ms"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()
-    measures = measure(skel, poses, out, contacts, points, before)
+    found = measure(skel, poses, out, contacts, points, before) if measures else sliding_only(
+        skel, out, contacts, points, before)
     times["measure_ms"] = (time.perf_counter() - t0) * 1e3
-    return CleanResult(out, contacts, locks, hips, stats, **measures, times=times)
+    return CleanResult(out, contacts, locks, hips, stats, **found, times=times)
+
+
+def sliding_only(skel: Skeleton, after_poses: Pose, contacts: Contacts, points, before: np.ndarray) -> dict:
+    """The sliding before and after; the other measures left unmeasured (NaN, -1, ())."""
+    rest = np.array([p.rest_height for p in points])
+    mpu = skel.metres_per_unit
+    after = point_positions(skel, after_poses, points) if points else before
+    nan = float("nan")
+    return {"sliding_before": sliding_mm(before, contacts.heights, contacts.down, mpu),
+            "sliding_after": sliding_mm(after, after[:, :, 1] - contacts.ground - rest, contacts.down, mpu)
+            if points else 0.0,
+            "largest_other_change": nan, "median_above_hips": nan, "largest_leg_change": nan,
+            "limit_violations": -1, "jumps": ()}
 
 
 def measure(skel: Skeleton, before_poses: Pose, after_poses: Pose, contacts: Contacts, points,

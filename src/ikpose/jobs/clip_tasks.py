@@ -87,7 +87,7 @@ def _clean(item: Item, skel, motion, options: dict) -> dict:
     from ikpose.anim.cleanup import clean_clip
 
     fps = fps_of(motion, options.get("fps"))
-    res = clean_clip(skel, motion.poses, fps, options.get("settings"))
+    res = clean_clip(skel, motion.poses, fps, options.get("settings"), measures=False)
     t0 = time.perf_counter()
     _write(item.output, cleaned_text(item.output, skel, motion, res.poses, fps).encode("utf-8"))
     s = res.summary()
