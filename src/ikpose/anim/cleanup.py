@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ikpose.anim.contacts import Contacts, ContactSettings, detect_contacts, foot_points, point_positions
-from ikpose.anim.footlock import HipsMove, Lock, SolveStats, lock_solve, lock_targets, locks_from_contacts
+from ikpose.anim.footlock import Lock, SolveStats, lock_solve, lock_targets, locks_from_contacts
+from ikpose.anim.reach import HipsMove
 from ikpose.anim.sliding import angle_changes, largest_steps, limit_violations, sliding_mm
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.limbs import limbs
