@@ -1,23 +1,26 @@
 """The per-frame foot-lock solve of a clean-up (Kovar, Schreiner and Gleicher 2002).
 
-Each contact of a foot point is locked at its mean horizontal position over the contact (its
-height follows the clip, so a heel that lifts at toe-off still lifts). Inside a contact the
-point's correction is the lock less where the clip has it; for ``blend`` frames before and
-after, the correction at the contact's first (last) frame fades in (out) with a smooth ease;
-between two contacts closer than two blends the correction eases from one to the next. A
-point outside its own contact rides with its partner (the heel with a planted toe), and the
-two are kept as far apart as the foot is long (:func:`lock_targets`).
+Each contact of a foot point is locked at its mean position over the contact. Inside a
+contact the point's correction is the lock less where the clip has it; for ``blend`` frames
+before and after, the correction at the contact's first (last) frame fades in (out) with a
+smooth ease; between two contacts closer than two blends the correction eases from one to
+the next. A point outside its own contact rides with its partner (the heel with a planted
+toe), and the two are kept as far apart as the foot is long (:func:`lock_targets`).
 
-Where a leg cannot reach its corrected ankle, the hips move toward it by at most
-``max_hips`` (a fraction of the skeleton's height), smoothed over the blend; the solve then
-moves each leg's limb chain (a posing task of pinned handles, :func:`plant_problem`, solved
-by the damped least-squares kernel through :func:`~ikpose.solvers.batch.solve_batch`, each
-frame from its own pose) on the frames where its targets differ from the clip. A clip
-already outside its ASF limits on a leg dof may stay as far out as it was on each frame, no
-further (clamping it in would snap).
+Where a leg cannot reach its corrected ankle, and then by what the feet still miss after a
+solve, the hips move by at most ``max_hips`` (a fraction of the skeleton's height), smoothed
+over the blend (:mod:`ikpose.anim.reach`); the solve moves each leg's limb chain (a posing
+task of pinned handles, :func:`plant_problem`, solved by the damped least-squares kernel
+through :func:`~ikpose.solvers.batch.solve_batch`, each frame from its own pose) on the
+frames where its targets differ from the clip. A clip already outside its ASF limits on a
+leg dof may stay as far out as it was on each frame, no further (clamping it in would snap).
+Around a frame the solve fell short on, or a pop (the knee found another way), the leg's
+change from the clip is eased over a few frames.
 
-The animation layer's plant bake (:func:`ikpose.anim.bake`) solves the same plants, frame
-group by frame group, about fifty times slower; this solve takes the per-frame targets
+The animation layer's plant bake (:func:`ikpose.anim.bake`) can solve the same plants (the
+clean-up's animation file); on CMU 16_15 it took 1.4 s of solve against this solve's 0.05 s
+and bent the legs up to 48 degrees from the clip against 17 (it holds a planted foot flat
+at its first frame's orientation). This solve takes the per-frame targets
 (:func:`lock_targets`) and gives a batch of poses, so either can stand behind
 :func:`ikpose.anim.cleanup.clean_clip`.
 """
