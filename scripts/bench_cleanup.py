@@ -52,6 +52,7 @@ def solve_part(pairs) -> dict:
     stages = {"read_ms": 0.0, "detect_ms": 0.0, "plan_ms": 0.0, "solve_ms": 0.0, "measure_ms": 0.0, "write_ms": 0.0}
     kernel_ms, solved, frames = 0.0, 0, 0
     skels = {}
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     for asf, amc in pairs:
         t0 = time.perf_counter()
         skel = skels.get(asf) or skels.setdefault(asf, load_skeleton(asf))
@@ -67,7 +68,12 @@ def solve_part(pairs) -> dict:
         solved += res.stats.frames
         frames += len(motion)
     total = sum(stages.values())
-    return {"clips": len(pairs), "frames": frames, "solved_frames": solved, "kernel_ms": kernel_ms,
+    # the share of a core this process got (other jobs may share the cores): CPU time over wall time
+    share = (time.process_time() - cpu0) / max(time.perf_counter() - wall0, 1e-9)
+    kernel_cpu_ms = kernel_ms * min(share, 1.0)
+    return {"core_share": share, "kernel_cpu_ms": kernel_cpu_ms,
+            "solved_per_cpu_s": solved / (kernel_cpu_ms / 1e3), "clip_frames_per_cpu_s": frames / (kernel_cpu_ms / 1e3),
+            "clips": len(pairs), "frames": frames, "solved_frames": solved, "kernel_ms": kernel_ms,
             "solved_per_s_per_core": solved / (kernel_ms / 1e3),
             "clip_frames_per_s_per_core": frames / (kernel_ms / 1e3),
             "stages_ms": stages, "total_ms": total, "clip_frames_per_s_all_stages": frames / (total / 1e3)}
@@ -102,7 +108,11 @@ def table(solve: dict, runs: list) -> str:
              f"in {s['kernel_ms']:.0f} ms of kernel time:",
              f"  {s['solved_per_s_per_core']:,.0f} solved leg-frames/s per core, "
              f"{s['clip_frames_per_s_per_core']:,.0f} clip frames/s per core (solve time)",
-             f"  all stages: {s['clip_frames_per_s_all_stages']:,.0f} clip frames/s per core", "",
+             f"  all stages: {s['clip_frames_per_s_all_stages']:,.0f} clip frames/s per core",
+             f"  this process got {100 * s['core_share']:.0f}% of a core (CPU time / wall time); per CPU-second of "
+             f"solve: {s['solved_per_cpu_s']:,.0f} solved leg-frames/s, "
+             f"{s['clip_frames_per_cpu_s']:,.0f} clip frames/s",
+             "",
              "| stage | ms | share |", "|---|---:|---:|"]
     lines += [f"| {k[:-3]} | {v:.0f} | {100 * v / s['total_ms']:.0f}% |" for k, v in s["stages_ms"].items()]
     lines += ["", "| workers | wall s | frames | frames/s | ok | errors | load before -> after |",
