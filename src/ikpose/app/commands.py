@@ -58,6 +58,7 @@ from ikpose.app.posing_commands import (
 )
 from ikpose.app.resolve import RESOLVE_LABEL, push_resolve, resolve, set_settings
 from ikpose.app.state import AppState, Drag, Mode
+from ikpose.app.timeline import restore as restore_timeline
 from ikpose.app.view import bone_pixels, frame_all, pick, pole_under, rect_at, set_view, view_rects
 from ikpose.core.skeleton import Pose
 from ikpose.errors import IkposeError
@@ -284,6 +285,7 @@ def cancel_drag(state: AppState) -> None:
     snap = state.history.drop_last()  # the step begin_drag pushed
     if snap is not None:
         state.restore(snap)
+        restore_timeline(state, snap.timeline)
         sync_compare(state)
     state.status = "drag cancelled"
     state.touch()
@@ -496,6 +498,7 @@ def undo(state: AppState) -> bool:
         state.status = "nothing to undo"
         return False
     state.restore(snap)
+    restore_timeline(state, snap.timeline)
     sync_compare(state)
     state.status = f"undid {snap.label}" if snap.label else "undo"
     return True
@@ -507,6 +510,7 @@ def redo(state: AppState) -> bool:
         state.status = "nothing to redo"
         return False
     state.restore(snap)
+    restore_timeline(state, snap.timeline)
     sync_compare(state)
     state.status = "redo"
     return True

@@ -1,5 +1,6 @@
 """Opening and saving files from the app: a skeleton (ASF, or BVH with its frames), a motion
-frame, the pose, and BVH exports of the pose or the motion (pure: no GL).
+frame, the pose, and BVH exports of the pose or the motion (pure: no GL). An opened motion
+becomes the base clip of a new animation (:func:`ikpose.app.timeline.animate_motion`).
 
 Errors go to the window's banner (``state.error``) and leave everything as it was.
 """
@@ -11,6 +12,7 @@ from pathlib import Path
 
 from ikpose.app.compare import compare_stop, sync_compare
 from ikpose.app.state import AppState, SolveStats
+from ikpose.app.timeline import animate_motion, show
 from ikpose.app.view import frame_all, frame_if_outside
 from ikpose.errors import IkposeError
 from ikpose.formats.amc import save_amc
@@ -50,6 +52,7 @@ def load_skeleton_file(state: AppState, path, now: float = 0.0) -> bool:
     state.solve_pending = False
     state.solver_state = None
     frame_all(state)
+    animate_motion(state)  # a BVH's frames are the base of a new animation (none: no timeline)
     frames = f", {len(state.motion)} frames" if state.motion is not None else ""
     state.info(f"loaded {path} ({skel.n_bones} bones, {skel.n_dofs} dofs{frames})", now)
     state.touch()
@@ -72,6 +75,7 @@ def load_amc_file(state: AppState, path, frame: int | None = None, now: float = 
     state.push_undo(f"load {Path(path).name}")
     state.motion, state.motion_path, state.frame = motion, path, int(frame)
     _show_frame(state, pose)
+    animate_motion(state)  # the clip is the base of a new animation
     state.info(f"loaded {path} frame {frame}", now)
     return True
 
@@ -102,6 +106,10 @@ def show_motion_frame(state: AppState, frame: int, now: float = 0.0) -> bool:
         state.error(str(exc), now, kept=True)
         return False
     state.push_undo(f"frame {frame}")
+    tl = state.timeline
+    if tl is not None and tl.anim.base is state.motion:  # the animation's frame: keys and plants shown
+        show(state, int(frame))
+        return True
     state.frame = int(frame)
     _show_frame(state, pose)
     return True

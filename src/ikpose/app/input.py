@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 from ikpose.app import commands as C
+from ikpose.app import timeline as T
 from ikpose.app.state import AppState
 
 BINDINGS = (
@@ -38,6 +39,10 @@ BINDINGS = (
     ("Ctrl+R", "start / stop recording the view to a video (Record panel: path, fps, size, panels)"),
     ("R / Shift+R", "reset to rest / to the loaded AMC frame"),
     ("Esc", "deselect; cancel a drag"),
+    ("I / Shift+I / Alt+I", "key the pose at the current frame / key the selected bone / delete the key"),
+    ("Space", "play / pause the animation (loops at its fps)"),
+    ("Left / Right, Shift+Left / Shift+Right", "previous / next frame, first / last frame"),
+    ("Up / Down", "next / previous key"),
     ("F1", "this help"),
 )
 
@@ -159,8 +164,35 @@ def _keys(state: AppState, inp: InputFrame, ist: InputState) -> None:
         _key(state, press, ist)
 
 
+def _timeline_key(state: AppState, press: KeyPress) -> bool:
+    """Blender's timeline keys; True if ``press`` was one."""
+    k = press.name
+    if press.ctrl:
+        return False
+    if k == "i":
+        if press.alt:
+            T.delete_key(state)
+        else:
+            T.insert_key(state, bone_only=press.shift)
+        return True
+    if state.timeline is None or k not in ("space", "left", "right", "up", "down"):
+        return False
+    if k == "space":
+        T.toggle_play(state)
+    elif k in ("left", "right"):
+        if press.shift:
+            T.to_end(state, k == "right")
+        else:
+            T.step(state, 1 if k == "right" else -1)
+    else:
+        T.jump_key(state, 1 if k == "up" else -1)
+    return True
+
+
 def _key(state: AppState, press: KeyPress, ist: InputState) -> None:
     k, ctrl, shift = press.name, press.ctrl, press.shift
+    if _timeline_key(state, press):
+        return
     if ctrl:
         if k == "z":
             C.redo(state) if shift else C.undo(state)

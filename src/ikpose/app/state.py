@@ -126,6 +126,7 @@ class AppState:
     version: int = 0  # bumped on every change the state file reports
     units: str = "raw"  # raw | metres (display only)
     status: str = ""
+    timeline: object = None  # ikpose.app.timeline.Timeline: the animation, its baked frames, the current frame
     _fk: tuple = field(default=(None, None), repr=False)
 
     # -- derived ---------------------------------------------------------------------------
@@ -187,9 +188,11 @@ class AppState:
         return sorted(set(int(b) for b in chain_bones(skel, skel.index(bone), spec)) | {skel.index(bone)})
 
     def snapshot(self, label: str = "") -> Snapshot:
+        tl = self.timeline
         return Snapshot(self.skeleton, self.skeleton_path, self.motion, self.motion_path, self.frame,
                         self.start_pose.copy(), self.pose.copy(), tuple(self.goals), self.effector, label,
-                        (dict(self.preferred), dict(self.stiffness), float(self.posture)))
+                        (dict(self.preferred), dict(self.stiffness), float(self.posture)),
+                        None if tl is None else (tl.anim, tl.frame, tl.path))
 
     def push_undo(self, label: str) -> None:
         """Record the state as it is now as one undo step (before a change)."""

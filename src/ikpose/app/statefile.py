@@ -21,6 +21,9 @@ read it)::
      "compare": {"enabled": bool, "runs": [{"method", "aids", "iterations", "error", "time_ms"}]},
      "undo": {"undo": n, "redo": n}, "skeleton": path, "motion": path or null, "frame": n or null,
      "messages": [last few error / info texts], "fps": f, "frame_count": n, "version": n,
+     "timeline": null or {"frame", "first", "last", "fps", "playing", "loop", "onion", "auto_key",
+                  "keys": [frames], "interpolations": [...], "blends": [...],
+                  "constraints": [{"kind", "bone", "frames", "blend"}], "base", "path", "rebaked"},
      "ui": {the GUI panels' own fields: record fps, paths, ...}}   # written by the GUI (app/gui/outputs.py)
 
 It is written atomically: a temporary file in the same directory, then ``os.replace``.
@@ -35,6 +38,7 @@ from enum import Enum
 import numpy as np
 
 from ikpose.app.state import AppState
+from ikpose.app.timeline import timeline_json
 from ikpose.app.view import bone_pixels, view_rects
 from ikpose.errors import IkposeError
 from ikpose.formats.amc import pose_json
@@ -106,6 +110,7 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
         "solvers_ready": warmup.ready(),
         "frame_count": int(frame_count),
         "version": int(state.version),
+        "timeline": timeline_json(state),
     }
 
 

@@ -29,6 +29,7 @@ class Snapshot:
     effector: str | None
     label: str = ""
     posing: tuple = ()
+    timeline: Any = None  # (Animation, frame, path) of the app's timeline, or None
 
 @dataclass
 class UndoStack(Generic[T]):

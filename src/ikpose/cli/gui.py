@@ -1,4 +1,6 @@
-"""``ikpose gui``: the interactive posing app (also what ``ikpose`` with no arguments runs)."""
+"""``ikpose gui``: the interactive posing app (also what ``ikpose`` with no arguments runs).
+``ikpose gui ANIM.json`` opens an animation (its skeleton, base clip, keys and plants) on the
+timeline; a motion (``--amc``, or a BVH's frames) becomes the base clip of a new animation."""
 
 from __future__ import annotations
 
@@ -44,7 +46,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     check_out(args.state_out, "--state-out")
     check_out(args.screenshot, "--screenshot")
-    loaded = load_inputs(args)
+    from ikpose.cli.anim_info import is_animation
+
+    anim = None
+    if is_animation(args.skeleton):
+        if args.amc is not None or args.frame is not None:
+            raise UsageError("an animation file brings its own skeleton and base clip: --amc and --frame do not apply")
+        from ikpose.anim import load_animation
+
+        anim = load_animation(args.skeleton)
+        args.warnings = list(anim.warnings)
+    loaded = load_inputs(args) if anim is None else None
     if args.frames is not None and args.frames < 1:
         raise UsageError("--frames must be >= 1")
     from ikpose.app import commands as C
@@ -60,9 +72,18 @@ def run(args: argparse.Namespace) -> int:
         from ikpose.errors import WindowError
     except ImportError as exc:  # pragma: no cover - missing GUI dependencies
         raise UsageError(f"the GUI needs moderngl, glfw and imgui-bundle: {exc}") from None
-    state = C.new_state(loaded.skeleton, loaded.pose, skeleton_path=str(loaded.skeleton.path),
-                        motion=loaded.motion, motion_path=args.amc, frame=loaded.frame, window=args.size,
-                        method=args.solver)
+    from ikpose.app import timeline as T
+
+    if anim is not None:
+        state = C.new_state(anim.skeleton, None, skeleton_path=anim.skeleton_path or "", motion=anim.base,
+                            motion_path=anim.base_path, frame=anim.first if anim.base is not None else None,
+                            window=args.size, method=args.solver)
+        T.start(state, anim, path=str(args.skeleton))
+    else:
+        state = C.new_state(loaded.skeleton, loaded.pose, skeleton_path=str(loaded.skeleton.path),
+                            motion=loaded.motion, motion_path=args.amc, frame=loaded.frame, window=args.size,
+                            method=args.solver)
+        T.animate_motion(state)  # a motion is the base clip of a new animation
     if args.bare:
         C.set_aids(state, False)
     if args.task is not None:

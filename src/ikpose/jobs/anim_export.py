@@ -23,19 +23,27 @@ def check_suffix(out: str | os.PathLike) -> str:
 def write_baked(baked: Baked, out: str | os.PathLike) -> str:
     """Write every baked frame to ``out`` (``.amc``: the animation's frame numbers; ``.bvh``:
     frame time ``1 / fps``), atomically. Returns the suffix written."""
+    return write_frames(baked.animation, baked.states, out, baked.frames)
+
+
+def write_frames(anim, states, out: str | os.PathLike, frames=None) -> str:
+    """Write ``states (F, n_dofs + 3)`` of ``anim`` (its frames ``first..last`` unless
+    ``frames``) to ``out`` by its suffix; returns the suffix."""
+    from ikpose.core.skeleton import Pose
+
     suffix = check_suffix(out)
-    anim = baked.animation
     skel = anim.skeleton
+    poses = Pose(states[:, -3:].copy(), states[:, :-3].copy())
     if suffix == ".amc":
         from ikpose.formats.amc import save_amc
 
-        save_amc(out, skel, baked.poses, frame_numbers=baked.frames,
+        save_amc(out, skel, poses, frame_numbers=anim.frames if frames is None else frames,
                  comment=f"baked by ikpose: frames {anim.first}..{anim.last} at {anim.fps:g} fps")
     else:
         from ikpose.formats.bvh import write_bvh
         from ikpose.formats.bvh_export import skeleton_to_bvh
 
-        write_bvh(skeleton_to_bvh(skel, baked.poses, frame_time=1.0 / anim.fps), out)
+        write_bvh(skeleton_to_bvh(skel, poses, frame_time=1.0 / anim.fps), out)
     return suffix
 
 

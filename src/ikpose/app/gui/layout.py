@@ -1,8 +1,8 @@
 """The fixed layout of the window, so nothing floats over the 3D view: a menu bar; the
 Skeleton panel on the left (files, units, the bone tree); the Inspector on the right
-(Solver, Goals, Bone / FK, Stats, Compare, Record); the 3D view in between, with an error
-banner at its top and a status line at its bottom. Panels are toggled from the View menu;
-the view grows to fill.
+(Solver, Goals, Bone / FK, Stats, Compare, Animation, Record); the 3D view in between, with an error
+banner at its top and a status line at its bottom; with an animation, the timeline strip
+under it. Panels are toggled from the View menu; the view grows to fill.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ from ikpose.app.gui.panels.menu import menu_bar
 from ikpose.app.gui.panels.overlays import error_banner, view_overlays
 from ikpose.app.gui.panels.record import toggle_record
 from ikpose.app.gui.panels.skeleton import skeleton_panel
+from ikpose.app.gui.panels.timeline import HEIGHT as TIMELINE_H
+from ikpose.app.gui.panels.timeline import timeline_strip
 from ikpose.app.gui.ui import UiState
 from ikpose.app.gui.widgets import panel_widths
 from ikpose.app.state import AppState
@@ -25,14 +27,16 @@ _FIXED = (imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize | imgui.Wind
           | imgui.WindowFlags_.no_title_bar | imgui.WindowFlags_.no_saved_settings)
 
 
-def view_rect(ui: UiState, w: int, h: int) -> tuple[int, int, int, int]:
-    """Window rect (x, y-top, w, h) of the 3D view for this frame."""
+def view_rect(ui: UiState, w: int, h: int, timeline: bool = False) -> tuple[int, int, int, int]:
+    """Window rect (x, y-top, w, h) of the 3D view for this frame (with a ``timeline``, the
+    strip's height below it is not the view's)."""
     ui.menu_h = imgui.get_frame_height()
     lw, rw = panel_widths(w)
     x0 = lw if ui.show_left else 0
     x1 = w - (rw if ui.show_right else 0)
     y0 = int(math.ceil(ui.menu_h))
-    return (int(x0), y0, max(int(x1 - x0), 1), max(int(h - y0), 1))
+    y1 = h - (TIMELINE_H if timeline else 0)
+    return (int(x0), y0, max(int(x1 - x0), 1), max(int(y1 - y0), 1))
 
 
 def draw_ui(ui: UiState, st: AppState) -> None:
@@ -55,6 +59,9 @@ def draw_ui(ui: UiState, st: AppState) -> None:
         imgui.begin("Inspector##panel", None, _FIXED)
         inspector(ui, st)
         imgui.end()
+    if st.timeline is not None:
+        x, y, vw, vh = st.viewport
+        timeline_strip(ui, st, (x, y + vh, vw, TIMELINE_H))
     view_overlays(ui, st)
     error_banner(ui, st)
     save_popup(ui, st)

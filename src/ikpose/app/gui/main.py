@@ -32,10 +32,12 @@ from imgui_bundle import imgui, imguizmo, implot
 from ikpose.app import commands as C
 from ikpose.app import input as I
 from ikpose.app import solving
+from ikpose.app import timeline as T
 from ikpose.app.gui.glfw_calls import glfw_key_names, glfw_reason, quiet_glfw
 from ikpose.app.gui.layout import draw_ui, run_action, view_rect
 from ikpose.app.gui.outputs import StateFileWriter, save_picture
 from ikpose.app.gui.panels.record import next_record_path
+from ikpose.app.gui.panels.timeline import begin_recording, finish_recording
 from ikpose.app.gui.ui import FRAME_TIMES_KEPT, UiState
 from ikpose.app.recording import RecordingController
 from ikpose.app.state import AppState
@@ -74,6 +76,7 @@ class App:
         self.istate = I.InputState()
         self.rec = RecordingController()
         self._rec_reported = None
+        self._last_t = time.perf_counter()
         self._init_window()
         # the solver kernels load from numba's cache in a fraction of a second, or compile
         # (about half a minute, first run only) in a child process while the window shows a notice
@@ -245,7 +248,7 @@ class App:
         if self.font is not None:
             imgui.push_font(self.font, 15.0)
         # the panels decide where the 3D view is (between the side panels)
-        st.viewport = view_rect(self.ui, w, h)
+        st.viewport = view_rect(self.ui, w, h, st.timeline is not None)
         if self.opt.script is not None:
             self.opt.script(self, self.frame_count)
         if self.opt.script is None:
@@ -253,6 +256,11 @@ class App:
         for a in self.istate.actions:
             run_action(self.ui, st, a)
         self.istate.actions.clear()
+        # the timeline: playback at the animation's fps (1/fps a frame while recording), auto-key
+        wall_dt, self._last_t = t0 - self._last_t, t0
+        finish_recording(self.ui, st)
+        T.tick(st, self.rec.frame_dt(min(wall_dt, 0.25)))
+        begin_recording(self.ui, st)
         ts = time.perf_counter()
         shown = self.rec.begin_frame()  # "solve and record": the poses of this video frame
         if shown is not None:
@@ -378,6 +386,20 @@ class App:
             scene.draw_skeleton(self.renderer, st.camera, skel, st.fk(), self.gl_rect(rects[0]),
                                 effector=st.effector, chain=chain, pinned=pinned, hover=st.hover, targets=targets,
                                 framebuffer=fbo, lines=lines)
+            self._draw_onion(fbo, self.gl_rect(rects[0]))
+
+    def _draw_onion(self, fbo, vp) -> None:
+        """Onion skin: ghosts of the keys before and after the current frame (red before,
+        green after)."""
+        st = self.state
+        tl = st.timeline
+        if tl is None or not tl.onion:
+            return
+        for f, colour in zip(tl.neighbour_keys(), ONION_COLOURS, strict=True):
+            if f is not None:
+                fk = forward_kinematics(st.skeleton, tl.pose_at(f))
+                scene.draw_skeleton(self.renderer, st.camera, st.skeleton, fk, vp, clear=False, ghost=True,
+                                    bone_color=colour, grid=False, show_axes=False, framebuffer=fbo)
 
     def _signature(self, fields):
         st = self.state
@@ -427,6 +449,10 @@ class App:
         glfw.destroy_window(self.window)
         self.window = None
         glfw.terminate()
+
+
+#: onion skin ghosts: the key before (warm) and after (cool) the current frame
+ONION_COLOURS = ((0.95, 0.45, 0.35, 1.0), (0.40, 0.85, 0.55, 1.0))
 
 
 def _tint(rgba):

@@ -66,6 +66,14 @@ class UiState:
     gizmo_busy: bool = False  # the mouse is on the gizmo (the view does not pick bones)
     gizmo_dragging: bool = False
     reveal: set = field(default_factory=set)  # Inspector sections to open next frame ("Record", ...)
+    anim_path: str = ""  # the animation file Save / Open use
+    export_path: str = ""  # where Export baked AMC / BVH write (the suffix is theirs)
+    plant_until: int = 1  # the Constraints list: plant the selected foot from here to this frame
+    plant_blend: int = 6
+    drag_key: int | None = None  # the key marker being dragged (its frame), and where to
+    drag_key_to: int | None = None
+    menu_key: int | None = None  # the key whose context menu is open
+    record_anim_pending: bool = False  # Record the animation: starts at the next frame's beginning
 
     def fields(self, state: AppState) -> dict:
         """The values of the panels' number and text fields that are not solver settings
@@ -74,7 +82,8 @@ class UiState:
                 "record_fps": int(self.rec_fps), "record_iterations_per_frame": int(self.rec_ipf),
                 "record_hold": float(self.rec_hold), "record_size": self.rec_size, "record_path": self.rec_path,
                 "save_path": self.save_path, "asf_path": self.asf_path, "amc_path": self.amc_path,
-                "task_path": self.task_path}
+                "task_path": self.task_path, "anim_path": self.anim_path, "export_path": self.export_path,
+                "plant_until": int(self.plant_until)}
 
     def follow_skeleton(self, state: AppState) -> None:
         """After another skeleton was opened: the default paths made for the old one (not
@@ -88,6 +97,10 @@ class UiState:
 
     @classmethod
     def for_state(cls, state: AppState, rec: RecordingController) -> "UiState":
+        base = default_save_path(state).rsplit("_pose.amc", 1)[0]
+        tl = state.timeline
         return cls(rec=rec, asf_path=state.skeleton_path, amc_path=state.motion_path or "",
                    amc_frame=int(state.frame or 1), save_path=default_save_path(state), rec_path=default_record_path(),
-                   task_path=default_task_path(state), paths_for=state.skeleton_path)
+                   task_path=default_task_path(state), paths_for=state.skeleton_path,
+                   anim_path=(tl.path if tl is not None and tl.path else base + "_animation.json"),
+                   export_path=base + "_baked.bvh", plant_until=int(tl.anim.last if tl is not None else 1))

@@ -15,6 +15,7 @@ from ikpose.app.gui.panels.dialogs import save_choice
 from ikpose.app.gui.panels.posing import posing_panel
 from ikpose.app.gui.panels.record import record_panel
 from ikpose.app.gui.panels.solver import solver_panel
+from ikpose.app.gui.panels.timeline import animation_panel
 from ikpose.app.gui.ui import UiState
 from ikpose.app.gui.widgets import (
     button_width,
@@ -56,6 +57,8 @@ def inspector(ui: UiState, st: AppState) -> None:
         bone_panel(ui, st)
     if section(ui, "Pose", default_open=False):
         pose_panel(ui, st)
+    if section(ui, "Animation", default_open=st.timeline is not None):
+        animation_panel(ui, st)
     if section(ui, "Record", default_open=ui.rec.active):
         record_panel(ui, st)
 

@@ -1,0 +1,470 @@
+"""The app's animation timeline (pure: no GL): an :class:`~ikpose.anim.Animation`, its baked
+frames (:class:`~ikpose.anim.BakeCache`: playback and scrubbing read arrays, an edit re-bakes
+only the frames it reaches) and the current frame, with every command the timeline strip,
+the keys and the Animation panel use.
+
+Scrubbing shows the baked frame (the handles of the previous frame go: they were an edit of
+that frame). ``I`` keys the pose on screen at the current frame, ``Shift+I`` only the
+selected bone, ``Alt+I`` deletes the key; with auto-key on, an IK or FK edit that has come to
+rest becomes a key. On a base clip a key's edit fades into the clip over :data:`KEY_BLEND`
+frames (its blend, set per key).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from ikpose.anim import Animation, BakeCache, Constraint, Key
+from ikpose.anim.model import Interpolation
+from ikpose.app.state import AppState
+from ikpose.core.skeleton import Pose
+from ikpose.errors import IkposeError
+
+#: frames over which a key's edit of a base clip fades in and out (a new key's blend)
+KEY_BLEND = 12
+#: a plant's fade in and out (frames), the Constraints list's default
+PLANT_BLEND = 6
+#: a new animation without a base: this many frames at this fps
+NEW_FRAMES, NEW_FPS = 120, 30.0
+
+
+@dataclass
+class Timeline:
+    """``anim``, its baked ``cache``, the current ``frame``; playback (``playing``, ``loop``,
+    ``clock``: seconds not yet turned into frames), ``onion`` skin, ``auto_key``, ``path``
+    (where it was opened or saved), ``recording`` (Record: play once, one frame per video
+    frame), ``shown`` (the state the timeline last put on screen: an edit differs from it)."""
+
+    anim: Animation
+    cache: BakeCache
+    frame: int
+    playing: bool = False
+    loop: bool = True
+    onion: bool = False
+    auto_key: bool = False
+    path: str | None = None
+    clock: float = 0.0
+    recording: bool = False
+    hold: bool = False  # the next tick shows the current frame before advancing (Record's first frame)
+    shown: np.ndarray | None = field(default=None, repr=False)
+
+    @classmethod
+    def of(cls, anim: Animation, frame: int | None = None, path: str | None = None) -> Timeline:
+        f = anim.first if frame is None else int(np.clip(int(frame), anim.first, anim.last))
+        return cls(anim, BakeCache(anim), f, path=path)
+
+    def state_at(self, frame: int) -> np.ndarray:
+        return self.cache.state(frame)
+
+    def pose_at(self, frame: int) -> Pose:
+        q = self.state_at(frame)
+        return Pose(q[-3:].copy(), q[:-3].copy())
+
+    @property
+    def key_frames(self) -> list[int]:
+        return [k.frame for k in self.anim.keys]
+
+    def neighbour_keys(self) -> tuple[int | None, int | None]:
+        """The key frames before and after the current frame (onion skin)."""
+        kf = self.key_frames
+        prev = max((f for f in kf if f < self.frame), default=None)
+        nxt = min((f for f in kf if f > self.frame), default=None)
+        return prev, nxt
+
+
+def _state(pose: Pose) -> np.ndarray:
+    return np.concatenate([np.asarray(pose.dofs, float), np.asarray(pose.root_translation, float)])
+
+
+# ---------------------------------------------------------------------------------- opening
+
+
+def start(state: AppState, anim: Animation, *, frame: int | None = None, path: str | None = None) -> None:
+    """Make ``anim`` the app's animation and show ``frame`` (default its first)."""
+    state.timeline = Timeline.of(anim, frame, path)
+    show(state, state.timeline.frame)
+
+
+def animate_motion(state: AppState) -> None:
+    """The loaded motion becomes the base clip of a new animation (its own frame numbers,
+    fps from a BVH's frame time, else CMU's 120), at the frame shown."""
+    m = state.motion
+    if m is None or len(m) == 0:
+        state.timeline = None
+        return
+    ft = getattr(m, "frame_time", 0.0)
+    fps = 1.0 / ft if ft else 120.0
+    anim = Animation(state.skeleton, float(fps), int(m.frame_numbers[0]), int(m.frame_numbers[-1]), base=m,
+                     skeleton_path=state.skeleton_path or None, base_path=state.motion_path)
+    start(state, anim, frame=state.frame)
+
+
+def new_animation(state: AppState, now: float = 0.0) -> None:
+    """A new animation without a base: :data:`NEW_FRAMES` frames at :data:`NEW_FPS`, the pose
+    on screen keyed at its first frame."""
+    state.push_undo("new animation")
+    anim = Animation(state.skeleton, NEW_FPS, 1, NEW_FRAMES, keys=(Key.of_pose(1, state.pose),),
+                     skeleton_path=state.skeleton_path or None)
+    start(state, anim)
+    state.info(f"new animation: frames 1..{NEW_FRAMES} at {NEW_FPS:g} fps, the pose keyed at frame 1", now)
+
+
+def open_animation(state: AppState, path, now: float = 0.0) -> bool:
+    """Open an animation file: its skeleton, base clip and keys (errors to the banner; nothing changes)."""
+    from ikpose.anim import load_animation
+    from ikpose.app.view import frame_all
+
+    path = os.path.expanduser(str(path).strip())
+    try:
+        anim = load_animation(path)
+    except (IkposeError, OSError) as exc:
+        state.error(str(exc), now, kept=True)
+        return False
+    state.push_undo(f"open {Path(path).name}")
+    state.skeleton, state.skeleton_path = anim.skeleton, anim.skeleton_path or ""
+    state.motion, state.motion_path = anim.base, anim.base_path
+    state.frame = anim.first if anim.base is not None else None
+    state.goals, state.effector, state.hover, state.drag = [], None, None, None
+    state.preferred, state.stiffness, state.poles, state.notes = {}, {}, {}, ()
+    state.solve_pending, state.solver_state, state.solve_start = False, None, None
+    start(state, anim, path=path)
+    frame_all(state)
+    for w in anim.warnings:
+        state.info(f"warning: {w}", now)
+    state.info(f"opened {path}: {len(anim.keys)} keys, {len(anim.constraints)} constraints, "
+               f"frames {anim.first}..{anim.last} at {anim.fps:g} fps", now)
+    return True
+
+
+def save_animation(state: AppState, path, now: float = 0.0) -> bool:
+    from ikpose.anim import save_animation as save
+
+    tl = state.timeline
+    if tl is None:
+        state.error("no animation to save: open a motion or start a new animation", now)
+        return False
+    path = os.path.expanduser(str(path).strip())
+    try:
+        save(path, tl.anim)
+    except (IkposeError, OSError) as exc:
+        state.error(f"cannot save {path}: {exc}", now)
+        return False
+    tl.path = path
+    state.info(f"saved the animation to {path}", now)
+    return True
+
+
+def export_baked(state: AppState, path, now: float = 0.0) -> bool:
+    """Every baked frame as AMC or BVH (by the suffix)."""
+    from ikpose.jobs.anim_export import write_frames
+
+    tl = state.timeline
+    if tl is None:
+        state.error("no animation to export", now)
+        return False
+    path = os.path.expanduser(str(path).strip())
+    try:
+        write_frames(tl.anim, tl.cache.all(), path)
+    except (IkposeError, OSError) as exc:
+        state.error(f"cannot export {path}: {exc}", now)
+        return False
+    state.info(f"exported {tl.anim.n_frames} baked frames to {path}", now)
+    return True
+
+
+# ---------------------------------------------------------------------------------- frames
+
+
+def show(state: AppState, frame: int) -> None:
+    """Show ``frame`` (clamped into the range): its baked pose; the handles go."""
+    tl = state.timeline
+    if tl is None:
+        return
+    tl.frame = int(np.clip(int(frame), tl.anim.first, tl.anim.last))
+    pose = tl.pose_at(tl.frame)
+    state.pose, state.start_pose = pose, pose.copy()
+    tl.shown = _state(pose)
+    if tl.anim.base is not None:
+        state.frame = tl.frame
+    state.goals = []
+    state.drag = None
+    state.solve_pending = False
+    state.solver_state = None
+    state.touch()
+
+
+def step(state: AppState, n: int) -> None:
+    """``n`` frames on (back when negative), stopping at the ends."""
+    if state.timeline is not None:
+        state.timeline.playing = False
+        show(state, state.timeline.frame + int(n))
+
+
+def jump_key(state: AppState, direction: int) -> None:
+    """The next key (``direction`` 1) or the previous one (-1); the range's end if none."""
+    tl = state.timeline
+    if tl is None:
+        return
+    kf = tl.key_frames
+    if direction > 0:
+        f = min((k for k in kf if k > tl.frame), default=tl.anim.last)
+    else:
+        f = max((k for k in kf if k < tl.frame), default=tl.anim.first)
+    tl.playing = False
+    show(state, f)
+
+
+def to_end(state: AppState, last: bool) -> None:
+    tl = state.timeline
+    if tl is not None:
+        tl.playing = False
+        show(state, tl.anim.last if last else tl.anim.first)
+
+
+def toggle_play(state: AppState) -> None:
+    tl = state.timeline
+    if tl is None:
+        return
+    tl.playing = not tl.playing
+    tl.clock = 0.0
+    if tl.playing and tl.frame >= tl.anim.last and not tl.loop:
+        show(state, tl.anim.first)
+    state.touch()
+
+
+def tick(state: AppState, dt: float) -> None:
+    """Once per app frame: playback (``dt`` seconds: wall time, or ``1/fps`` while
+    recording) and auto-key."""
+    tl = state.timeline
+    if tl is None:
+        return
+    if tl.playing:
+        if tl.hold:
+            tl.hold = False
+            return
+        if tl.recording and tl.frame >= tl.anim.last:
+            tl.playing = False
+            return
+        tl.clock += max(float(dt), 0.0)
+        n = int(tl.clock * tl.anim.fps + 1e-9)
+        if n:
+            tl.clock -= n / tl.anim.fps
+            f = tl.frame + n
+            if f > tl.anim.last:
+                if tl.loop and not tl.recording:
+                    f = tl.anim.first + (f - tl.anim.first) % tl.anim.n_frames
+                else:
+                    f, tl.playing = tl.anim.last, False
+            show(state, f)
+        return
+    if tl.auto_key and state.drag is None and not state.solve_pending and tl.shown is not None and \
+            not np.array_equal(_state(state.pose), tl.shown):
+        insert_key(state, undo=False)
+
+
+# ---------------------------------------------------------------------------------- keys
+
+
+def _set_anim(state: AppState, anim: Animation) -> None:
+    tl = state.timeline
+    tl.anim = anim
+    tl.cache.update(anim)
+    state.touch()
+
+
+def insert_key(state: AppState, *, bone_only: bool = False, undo: bool = True, now: float = 0.0) -> bool:
+    """Key the pose on screen at the current frame (``bone_only``: only the selected bone).
+    A key already there keeps its interpolation and blend."""
+    tl = state.timeline
+    if tl is None:
+        state.error("no animation: open a motion or start a new animation (Animation panel)", now)
+        return False
+    bones = None
+    if bone_only:
+        if state.effector is None:
+            state.error("Shift+I keys the selected bone: select one first", now)
+            return False
+        bones = frozenset({state.effector})
+    old = tl.anim.key_at(tl.frame)
+    interp = old.interpolation if old is not None else Interpolation.SMOOTH
+    blend = old.blend if old is not None else (KEY_BLEND if tl.anim.base is not None else 0)
+    if bones is not None and old is not None:
+        # a bone keyed onto an existing key joins it (whole stays whole)
+        bones = None if old.bones is None else old.bones | bones
+    q = _state(state.pose)
+    if old is not None and bones is not None:
+        from ikpose.anim.model import bone_mask
+
+        m = bone_mask(state.skeleton, {state.effector})
+        q = np.where(m, q, old.state)
+    try:
+        anim = tl.anim.with_key(Key(tl.frame, q, bones, interp, blend))
+    except IkposeError as exc:
+        state.error(str(exc), now)
+        return False
+    if undo:
+        state.push_undo(f"key frame {tl.frame}")
+    _set_anim(state, anim)
+    tl.shown = _state(state.pose)
+    state.status = f"keyed frame {tl.frame}" + (f" ({state.effector})" if bone_only else "")
+    return True
+
+
+def delete_key(state: AppState, frame: int | None = None, now: float = 0.0) -> bool:
+    tl = state.timeline
+    if tl is None:
+        return False
+    f = tl.frame if frame is None else int(frame)
+    if tl.anim.key_at(f) is None:
+        state.status = f"no key on frame {f}"
+        return False
+    state.push_undo(f"delete key {f}")
+    _set_anim(state, tl.anim.without_key(f))
+    show(state, tl.frame)
+    state.status = f"deleted the key on frame {f}"
+    return True
+
+
+def move_key(state: AppState, src: int, dst: int, now: float = 0.0) -> bool:
+    """Move the key on frame ``src`` to ``dst`` (clamped into the range; refused onto another key)."""
+    tl = state.timeline
+    if tl is None or tl.anim.key_at(src) is None:
+        return False
+    dst = int(np.clip(int(dst), tl.anim.first, tl.anim.last))
+    if dst == src:
+        return True
+    if tl.anim.key_at(dst) is not None:
+        state.error(f"frame {dst} has a key already", now)
+        return False
+    key = tl.anim.key_at(src)
+    state.push_undo(f"move key {src} -> {dst}")
+    _set_anim(state, tl.anim.without_key(src).with_key(replace(key, frame=dst)))
+    show(state, tl.frame)
+    return True
+
+
+def set_key(state: AppState, frame: int, *, interpolation=None, blend: int | None = None, now: float = 0.0) -> bool:
+    """A key's interpolation (step / linear / smooth) or blend (frames)."""
+    tl = state.timeline
+    key = None if tl is None else tl.anim.key_at(frame)
+    if key is None:
+        return False
+    try:
+        new = replace(key, interpolation=Interpolation(interpolation) if interpolation is not None else
+                      key.interpolation, blend=int(blend) if blend is not None else key.blend)
+        anim = tl.anim.with_key(new)
+    except (IkposeError, ValueError) as exc:
+        state.error(str(exc), now)
+        return False
+    state.push_undo(f"key {frame}")
+    _set_anim(state, anim)
+    show(state, tl.frame)
+    return True
+
+
+def set_option(state: AppState, *, onion: bool | None = None, auto_key: bool | None = None,
+               loop: bool | None = None) -> None:
+    tl = state.timeline
+    if tl is None:
+        return
+    if onion is not None:
+        tl.onion = bool(onion)
+    if auto_key is not None:
+        tl.auto_key = bool(auto_key)
+        tl.shown = _state(state.pose)
+    if loop is not None:
+        tl.loop = bool(loop)
+    state.touch()
+
+
+# ---------------------------------------------------------------------------------- constraints
+
+
+def add_plant(state: AppState, bone: str | None, until: int, blend: int = PLANT_BLEND, now: float = 0.0) -> bool:
+    """Plant ``bone`` (default the selected one) from the current frame to frame ``until``."""
+    tl = state.timeline
+    bone = bone or state.effector
+    if tl is None or bone is None:
+        state.error("plant: select a foot (or a hand) first" if tl is not None else "no animation", now)
+        return False
+    a, b = sorted((tl.frame, int(until)))
+    try:
+        anim = tl.anim.with_constraint(Constraint("plant", bone, (a, b), int(blend)))
+    except IkposeError as exc:
+        state.error(f"plant {bone}: {exc}", now)
+        return False
+    state.push_undo(f"plant {bone}")
+    _set_anim(state, anim)
+    show(state, tl.frame)
+    state.status = f"{bone} planted on frames {a}..{b}"
+    return True
+
+
+def remove_constraint(state: AppState, index: int) -> None:
+    tl = state.timeline
+    if tl is None or not 0 <= index < len(tl.anim.constraints):
+        return
+    state.push_undo("delete constraint")
+    _set_anim(state, tl.anim.without_constraint(index))
+    show(state, tl.frame)
+
+
+def set_constraint_blend(state: AppState, index: int, blend: int, now: float = 0.0) -> bool:
+    tl = state.timeline
+    if tl is None or not 0 <= index < len(tl.anim.constraints):
+        return False
+    cons = list(tl.anim.constraints)
+    try:
+        cons[index] = replace(cons[index], blend=int(blend))
+        anim = replace(tl.anim, constraints=tuple(cons), warnings=())
+    except IkposeError as exc:
+        state.error(str(exc), now)
+        return False
+    state.push_undo("constraint blend")
+    _set_anim(state, anim)
+    show(state, tl.frame)
+    return True
+
+
+# ---------------------------------------------------------------------------------- undo, state file
+
+
+def snapshot(state: AppState):
+    """What an undo step keeps of the timeline: ``(anim, frame, path)`` or None."""
+    tl = state.timeline
+    return None if tl is None else (tl.anim, tl.frame, tl.path)
+
+
+def restore(state: AppState, snap) -> None:
+    """Back to a :func:`snapshot` (the pose is the undo step's own, not re-shown)."""
+    if snap is None:
+        state.timeline = None
+        return
+    anim, frame, path = snap
+    tl = state.timeline
+    if tl is None or tl.anim.skeleton is not anim.skeleton:
+        state.timeline = Timeline.of(anim, frame, path)
+    else:
+        tl.anim, tl.path = anim, path
+        tl.cache.update(anim)
+        tl.frame = frame
+    state.timeline.playing = False
+    state.timeline.shown = _state(state.pose)
+
+
+def timeline_json(state: AppState) -> dict | None:
+    """The state file's ``"timeline"`` object (None without an animation)."""
+    tl = state.timeline
+    if tl is None:
+        return None
+    a = tl.anim
+    return {"frame": tl.frame, "first": a.first, "last": a.last, "fps": a.fps, "playing": tl.playing,
+            "loop": tl.loop, "onion": tl.onion, "auto_key": tl.auto_key, "keys": tl.key_frames,
+            "interpolations": [k.interpolation.value for k in a.keys], "blends": [k.blend for k in a.keys],
+            "constraints": [{"kind": c.kind.value, "bone": c.bone, "frames": list(c.frames), "blend": c.blend}
+                            for c in a.constraints],
+            "base": a.base_path, "path": tl.path, "rebaked": tl.cache.rebaked}
