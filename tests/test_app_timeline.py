@@ -3,6 +3,8 @@ animation's fps, loops, auto-key, plants from the Constraints list, undo, the st
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -13,7 +15,7 @@ from ikpose.app import timeline as T
 from ikpose.app.statefile import state_dict
 from ikpose.formats.loading import load_skeleton
 
-WALK = __import__("pathlib").Path(__file__).resolve().parents[1] / "docs" / "animation" / "walk.json"
+WALK = Path(__file__).resolve().parents[1] / "docs" / "animation" / "walk.json"
 
 
 @pytest.fixture()

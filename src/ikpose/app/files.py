@@ -109,6 +109,7 @@ def show_motion_frame(state: AppState, frame: int, now: float = 0.0) -> bool:
     tl = state.timeline
     if tl is not None and tl.anim.base is state.motion:  # the animation's frame: keys and plants shown
         show(state, int(frame))
+        frame_if_outside(state)
         return True
     state.frame = int(frame)
     _show_frame(state, pose)

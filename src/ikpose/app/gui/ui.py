@@ -74,6 +74,7 @@ class UiState:
     drag_key_to: int | None = None
     menu_key: int | None = None  # the key whose context menu is open
     record_anim_pending: bool = False  # Record the animation: starts at the next frame's beginning
+    track: tuple = ()  # the timeline track as drawn: (x of the first frame, x of the last, y of the key markers)
 
     def fields(self, state: AppState) -> dict:
         """The values of the panels' number and text fields that are not solver settings
@@ -83,7 +84,7 @@ class UiState:
                 "record_hold": float(self.rec_hold), "record_size": self.rec_size, "record_path": self.rec_path,
                 "save_path": self.save_path, "asf_path": self.asf_path, "amc_path": self.amc_path,
                 "task_path": self.task_path, "anim_path": self.anim_path, "export_path": self.export_path,
-                "plant_until": int(self.plant_until)}
+                "plant_until": int(self.plant_until), "track": [float(v) for v in self.track]}
 
     def follow_skeleton(self, state: AppState) -> None:
         """After another skeleton was opened: the default paths made for the old one (not

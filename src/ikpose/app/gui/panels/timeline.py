@@ -141,6 +141,7 @@ def _track(ui: UiState, st: AppState) -> None:
             dl.add_quad_filled(imgui.ImVec2(kx, ky - r), imgui.ImVec2(kx + r, ky), imgui.ImVec2(kx, ky + r),
                                imgui.ImVec2(kx - r, ky), u32(col, 1.0 if k.interpolation.value == "smooth" else 0.7))
     # the current frame
+    ui.track = (x0, x1, ky)
     nx = frame_x(tl, x0, x1, tl.frame)
     dl.add_line(imgui.ImVec2(nx, y0), imgui.ImVec2(nx, y1), u32(_NOW, 1.0), 2.0)
     _track_mouse(ui, st, x0, x1, ky)
