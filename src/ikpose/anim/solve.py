@@ -33,13 +33,16 @@ from ikpose.posing.handles import Handle, RootMotion, Task
 from ikpose.posing.poles import auto_pole
 from ikpose.posing.preferred import bends
 from ikpose.solvers.batch import solve_batch
-from ikpose.solvers.goals import Orientation
+from ikpose.solvers.goals import Orientation, Pole
 from ikpose.solvers.problem import IKProblem, IKSettings
 
 #: the method that solves the constraints (a kernel method: batched over frames)
 METHOD = "dls"
-#: position tolerance of the per-frame solves, times the skeleton height
-TOLERANCE = 1e-6
+#: position tolerance of the per-frame solves, times the skeleton height (the tests hold
+#: plants to 1e-4 of it)
+TOLERANCE = 1e-5
+#: iteration cap of a frame's solve (no restarts: each frame starts from its own pose)
+MAX_ITERATIONS = 60
 #: a knee or elbow straighter than this starts the solve bent this far (radians) toward its
 #: preferred side, so a solve that must fold it can (a continuous function of the pose)
 SEED = np.radians(5.0)
@@ -107,31 +110,99 @@ def _seeded(skel: Skeleton, Q: np.ndarray, moving: set) -> np.ndarray:
     return out
 
 
-def _position_first(problem: IKProblem) -> IKProblem:
-    """``problem`` with its orientation holds soft and the pins first (``priority``): where
-    a flat foot cannot be kept (the hips have moved on past it) the foot stays put and
-    tilts, as a real foot rolls onto its ball, rather than both giving way."""
+def _soft_orientation(problem: IKProblem) -> IKProblem:
+    """The first pass: the pins first and the orientation holds soft in their null space
+    (``priority``): where a flat foot cannot be kept (the hips have moved on past it) the
+    foot stays put and tilts as little as it must, as a real foot rolls onto its ball, and
+    the pose stays a continuous function of the frame. No pole where an orientation is held
+    (the foot's frame and the no-hyperextension bounds already fix the knee: three rows less)."""
     if not any(isinstance(t, Orientation) for t in problem.terms):
         return problem
-    goals = [replace(t, pinned=False, weight=1.0) if isinstance(t, Orientation) else t for t in problem.terms]
+    goals = [replace(t, pinned=False, weight=1.0) if isinstance(t, Orientation) else t
+             for t in problem.terms if not isinstance(t, Pole)]
     return IKProblem.build(problem.skeleton, goals, replace(problem.settings, priority=True))
 
 
+def _position_only(problem: IKProblem) -> IKProblem | None:
+    """The second pass, for the few frames whose first pass stopped short of the position
+    (stalled on the orientation): the position alone, with the pole, from the first pass's
+    pose (a small correction). None if there is no orientation."""
+    if not any(isinstance(t, Orientation) for t in problem.terms):
+        return None
+    goals = [t for t in problem.terms if not isinstance(t, Orientation)]
+    return IKProblem.build(problem.skeleton, goals, problem.settings)
+
+
+def clusters(anchors: list) -> list[list[int]]:
+    """Groups (indices into ``anchors``) of constraints whose limbs share dofs: each group is
+    one solve (limb chains stop at the trunk and the root stays, so groups are independent)."""
+    out: list[tuple[set, list]] = []
+    for k, an in enumerate(anchors):
+        d = set(int(x) for x in an.dofs)
+        hit = [c for c in out if c[0] & d]
+        for c in hit:
+            d |= c[0]
+            out.remove(c)
+        out.append((d, sorted([k] + [m for c in hit for m in c[1]])))
+    return [c[1] for c in out]
+
+
+def _batch(problem: IKProblem, starts: np.ndarray):
+    targets = problem.model.t_f[problem.position_terms, 0:3]
+    T = np.broadcast_to(targets, (len(starts),) + targets.shape)
+    res = solve_batch(problem, T, Pose(starts[:, -3:], starts[:, :-3]), method=METHOD)
+    return T, res, np.concatenate([res.poses.dofs, res.poses.root_translation], axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class ClusterSolve:
+    """One cluster's problems: ``first`` (soft orientation, no pole), ``second`` (position
+    and pole, for frames where the first falls short; None without an orientation)."""
+
+    first: IKProblem
+    second: IKProblem | None
+
+
+def cluster_solve(skel: Skeleton, task: Task, q: np.ndarray, settings: IKSettings) -> ClusterSolve:
+    """The problems of ``task`` (one cluster's pinned handles), built from state ``q``."""
+    built = build_task(skel, state_pose(q), task, METHOD, aids=True, base=settings)
+    return ClusterSolve(_soft_orientation(built.problem), _position_only(built.problem))
+
+
+def solve_cluster(cs: ClusterSolve, Q: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, float]:
+    """``cs`` solved on every frame of ``Q (R, n_dofs + 3)`` (each from its own pose;
+    ``frames (R,)`` their numbers): ``(states (R, n_dofs + 3), ms in solve_batch)``."""
+    first = cs.first
+    starts = _seeded(first.skeleton, Q, set(int(d) for d in first.active))
+    t0 = time.perf_counter()
+    T, res, ik = _batch(first, starts)
+    bad = np.flatnonzero(res.error > first.tolerance)
+    if len(bad) and cs.second is not None:
+        _, res2, q2 = _batch(cs.second, ik[bad])
+        better = res2.error < res.error[bad]
+        ik[bad[better]] = q2[better]
+        err = res.error.copy()
+        err[bad[better]] = res2.error[better]
+        res = res._replace(error=err, converged=err <= first.tolerance)
+        first = cs.second
+    ik = _retry(first, T, starts, ik, res, frames)
+    return ik, (time.perf_counter() - t0) * 1e3
+
+
 def _retry(problem: IKProblem, T: np.ndarray, starts: np.ndarray, ik: np.ndarray, res,
-           rows: np.ndarray) -> tuple[np.ndarray, float]:
+           frames: np.ndarray) -> np.ndarray:
     """Frames whose solve fell short solved again from their own pose with the moving dofs
     of the solution of the frame next to them (the one before, else after: the motion is
     coherent); the better of the two kept."""
-    bad = np.flatnonzero(~res.converged)
-    if not len(bad) or len(rows) < 2:
-        return ik, 0.0
-    good = res.converged
+    bad = np.flatnonzero(res.error > problem.tolerance)
+    if not len(bad) or len(ik) < 2:
+        return ik
+    good = res.error <= problem.tolerance
     src = np.where(bad > 0, bad - 1, bad + 1)
-    ok = good[src] & (np.abs(rows[src] - rows[bad]) == 1)
+    ok = good[src] & (np.abs(frames[src] - frames[bad]) == 1)
     bad, src = bad[ok], src[ok]
     if not len(bad):
-        return ik, 0.0
-    t0 = time.perf_counter()
+        return ik
     moving = np.asarray(problem.active, dtype=np.int64)
     start = starts[bad].copy()
     start[:, moving] = ik[src][:, moving]
@@ -140,13 +211,13 @@ def _retry(problem: IKProblem, T: np.ndarray, starts: np.ndarray, ik: np.ndarray
     out = ik.copy()
     q = np.concatenate([again.poses.dofs, again.poses.root_translation], axis=1)
     out[bad[better]] = q[better]
-    return out, (time.perf_counter() - t0) * 1e3
+    return out
 
 
 @dataclass(frozen=True)
 class SolveStats:
-    """``frames_solved`` (frames with a constraint on them), ``solve_ms`` (in solve_batch),
-    ``groups`` (one task each)."""
+    """``frames_solved`` (frames with a constraint on them), ``solve_ms`` (the solves, in
+    solve_batch), ``groups`` (solves: one per set of active constraints and limb cluster)."""
 
     frames_solved: int
     solve_ms: float
@@ -167,28 +238,27 @@ def constrain(anim: Animation, frames: np.ndarray, Q: np.ndarray, anchors: dict)
         return out, SolveStats(0, 0.0, 0)
     code = np.packbits(active, axis=0).T.copy()  # (F, bytes): one row per frame's active set
     keys, inverse = np.unique(code.view([("", code.dtype)] * code.shape[1]).ravel(), return_inverse=True)
-    settings = IKSettings(tolerance=TOLERANCE * skel.height, max_iterations=100)
+    settings = IKSettings(tolerance=TOLERANCE * skel.height, max_iterations=MAX_ITERATIONS, restarts=0)
     solved, solve_ms, groups = 0, 0.0, 0
+    built: dict[tuple, ClusterSolve] = {}  # a cluster's problems serve every group it is in
     for g in range(len(keys)):
         rows = np.flatnonzero(inverse == g)
         on = [k for k in range(len(idx)) if active[k, rows[0]]]
         if not on:
             continue
-        cons = [anim.constraints[idx[k]] for k in on]
-        task = Task(tuple(_handle(skel, c, anchors[idx[k]]) for c, k in zip(cons, on, strict=True)), RootMotion.NONE,
-                    "limb", posture=0.0)
-        built = build_task(skel, state_pose(Q[rows[0]]), task, METHOD, aids=True, base=settings)
-        problem = _position_first(built.problem)
-        moving = set(int(d) for d in problem.active)
-        starts = _seeded(skel, Q[rows], moving)
-        targets = problem.model.t_f[problem.position_terms, 0:3]
-        T = np.broadcast_to(targets, (len(rows),) + targets.shape)
-        t0 = time.perf_counter()
-        res = solve_batch(problem, T, Pose(starts[:, -3:], starts[:, :-3]), method=METHOD)
-        solve_ms += (time.perf_counter() - t0) * 1e3
-        ik = np.concatenate([res.poses.dofs, res.poses.root_translation], axis=1)
-        ik, t_ms = _retry(problem, T, starts, ik, res, rows)
-        solve_ms += t_ms
+        ik = Q[rows].copy()
+        for cl in clusters([anchors[idx[k]] for k in on]):
+            ks = [on[j] for j in cl]
+            key = tuple(idx[k] for k in ks)
+            if key not in built:
+                task = Task(tuple(_handle(skel, anim.constraints[i], anchors[i]) for i in key),
+                            RootMotion.NONE, "limb", posture=0.0)
+                built[key] = cluster_solve(skel, task, Q[rows[0]], settings)
+            q, ms = solve_cluster(built[key], Q[rows], frames[rows])
+            solve_ms += ms
+            d = np.unique(np.concatenate([anchors[idx[k]].dofs for k in ks]))
+            ik[:, d] = q[:, d]
+            groups += 1
         w = np.zeros((len(rows), Q.shape[1]))
         for k in on:
             d = anchors[idx[k]].dofs
@@ -196,5 +266,4 @@ def constrain(anim: Animation, frames: np.ndarray, Q: np.ndarray, anchors: dict)
         q0 = Q[rows]
         out[rows] = np.where(w >= 1.0, ik, np.where(w <= 0.0, q0, q0 + w * (ik - q0)))
         solved += len(rows)
-        groups += 1
     return out, SolveStats(solved, solve_ms, groups)
