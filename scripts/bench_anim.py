@@ -158,6 +158,86 @@ def baseline(skel, motion: Motion, n: int) -> dict:
             "max_slip_of_height": float("nan")}
 
 
+def catmull_rom(kf: np.ndarray, vals: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """Cardinal (Catmull-Rom) tangents, not clamped: the usual smooth curve that overshoots."""
+    m = np.zeros_like(vals)
+    m[1:-1] = (vals[2:] - vals[:-2]) / (kf[2:] - kf[:-2])[:, None]
+    i = np.clip(np.searchsorted(kf, frames, side="right") - 1, 0, len(kf) - 2)
+    h = (kf[i + 1] - kf[i]).astype(float)
+    t = ((frames - kf[i]) / h)[:, None]
+    t2, t3 = t * t, t * t * t
+    return ((2 * t3 - 3 * t2 + 1) * vals[i] + (t3 - 2 * t2 + t) * h[:, None] * m[i] + (-2 * t3 + 3 * t2) * vals[i + 1]
+            + (t3 - t2) * h[:, None] * m[i + 1])
+
+
+def slerp_dofs(skel, kf: np.ndarray, vals: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """Per-joint rotation slerp between keys (joints with ``dof rx ry rz``), back to their dofs."""
+    from ikpose.core.rotations import axis_angle_matrix, euler_to_matrix, matrix_to_euler, rotation_vector
+
+    out = np.zeros((len(frames), vals.shape[1]))
+    i = np.clip(np.searchsorted(kf, frames, side="right") - 1, 0, len(kf) - 2)
+    t = (frames - kf[i]) / (kf[i + 1] - kf[i])
+    for col in range(0, vals.shape[1], 3):
+        for r, (k, tt) in enumerate(zip(i, t, strict=True)):
+            a, b = euler_to_matrix(vals[k, col:col + 3], "xyz"), euler_to_matrix(vals[k + 1, col:col + 3], "xyz")
+            v = rotation_vector(a.T @ b)
+            n = float(np.linalg.norm(v))
+            m = a if n < 1e-12 else a @ axis_angle_matrix(v / n, tt * n)
+            out[r, col:col + 3] = matrix_to_euler(m, "xyz")
+    return out
+
+
+def interpolation(skel, motion: Motion, every: int = 30, *, at_limits: bool = False) -> list[dict]:
+    """Keys every ``every`` frames of a real clip (its 3-dof joints), the frames between
+    rebuilt by each method: how far from the clip, overshoot of the keys around, frames out
+    of the ASF limits, the velocity change across keys. ``at_limits``: every other key's
+    values pushed onto the nearer limit (a pose keyed against its limits)."""
+    from ikpose.anim.curves import interpolate
+
+    cols = []
+    for b in range(1, skel.n_bones):
+        sl = skel.dof_slice(b)
+        if skel.dof_tokens[b] == ("rx", "ry", "rz"):
+            cols += list(range(sl.start, sl.stop))
+    dofs = np.asarray(motion.poses.dofs, float)[:, cols]
+    n = (len(dofs) - 1) // every * every + 1
+    frames = np.arange(n, dtype=float)
+    kf = np.arange(0, n, every)
+    vals = dofs[kf].copy()
+    lim = skel.limits[cols]
+    if at_limits:
+        near = np.where(np.abs(vals - lim[:, 0]) < np.abs(vals - lim[:, 1]), lim[:, 0], lim[:, 1])
+        vals[1::2] = np.where(np.isfinite(near[1::2]), near[1::2], vals[1::2])
+    lo, hi = np.minimum(lim[:, 0], vals.min(0)), np.maximum(lim[:, 1], vals.max(0))  # the keys' own values allowed
+    methods = {"linear": lambda: interpolate(kf, vals, ["linear"] * len(kf), frames),
+               "smooth (monotone cubic, auto-clamped)": lambda: interpolate(kf, vals, ["smooth"] * len(kf), frames),
+               "Catmull-Rom cubic (unclamped)": lambda: catmull_rom(kf, vals, frames),
+               "quaternion slerp per joint": lambda: slerp_dofs(skel, kf, vals, frames)}
+    i = np.clip(np.searchsorted(kf, frames, side="right") - 1, 0, len(kf) - 2)
+    klo, khi = np.minimum(vals[i], vals[i + 1]), np.maximum(vals[i], vals[i + 1])
+    rows = []
+    for name, f in methods.items():
+        v = f()
+        over = np.maximum(v - khi, klo - v)
+        out_lim = (v < lo - 1e-9) | (v > hi + 1e-9)
+        vel = np.diff(v, axis=0)
+        jump = np.abs(vel[kf[1:-1]] - vel[kf[1:-1] - 1]).max()
+        rows.append({"method": name, "rms_deg": float(np.degrees(np.sqrt(np.mean((v - dofs[:n]) ** 2)))),
+                     "overshoot_deg": float(np.degrees(max(over.max(), 0.0))),
+                     "frames_out_of_limits": int(out_lim.any(axis=1).sum()), "frames": n,
+                     "velocity_jump_deg": float(np.degrees(jump))})
+    return rows
+
+
+def interp_table(rows: list[dict]) -> str:
+    out = ["| method | rms from the clip (deg) | worst overshoot of its keys (deg) | frames out of limits | "
+           "velocity change across a key (deg/frame) |", "|---|---:|---:|---:|---:|"]
+    for r in rows:
+        out.append(f"| {r['method']} | {r['rms_deg']:.2f} | {r['overshoot_deg']:.2f} | "
+                   f"{r['frames_out_of_limits']} of {r['frames']} | {r['velocity_jump_deg']:.3f} |")
+    return "\n".join(out)
+
+
 def table(rows: list[dict]) -> str:
     head = "| case | frames | solved | solve s | solve frames/s | total s | total frames/s | max slip / height |"
     out = [head, "|---|---:|---:|---:|---:|---:|---:|---:|"]
@@ -196,6 +276,12 @@ def main(argv: list[str] | None = None) -> int:
                                       Animation(skel, 120.0, 1, n, base=walk, constraints=tuple(cons))))
         out["bakes"].append(baseline(skel, motion, n))
         print(table(out["bakes"]))
+        out["interpolation"] = interpolation(skel, motion)
+        print(f"\nkeys every 30 frames of {Path(clip[1]).name} (its 3-dof joints), the frames between rebuilt:")
+        print(interp_table(out["interpolation"]))
+        out["interpolation_at_limits"] = interpolation(skel, motion, at_limits=True)
+        print("\nthe same with every other key on its joints' limits:")
+        print(interp_table(out["interpolation_at_limits"]))
     out["playback"] = p = playback(args.quick)
     print(f"\nbundled skeleton, walk.json ({p['frames']} frames) with two plants: cold bake {p['cold_bake_ms']:.1f} ms "
           f"(solve {p['cold_solve_ms']:.1f} ms)")

@@ -18,6 +18,7 @@ blend of two in-limit poses stays in the limits.
 
 from __future__ import annotations
 
+import collections
 import time
 from dataclasses import dataclass, replace
 
@@ -41,6 +42,9 @@ METHOD = "dls"
 #: position tolerance of the per-frame solves, times the skeleton height (the tests hold
 #: plants to 1e-4 of it)
 TOLERANCE = 1e-5
+#: a frame's moving dofs may change this much (radians) more than its pose before constraints
+#: does before it counts as a pop and is solved again from the frame before it
+POP = np.radians(2.0)
 #: iteration cap of a frame's solve (no restarts: each frame starts from its own pose)
 MAX_ITERATIONS = 60
 #: a knee or elbow straighter than this starts the solve bent this far (radians) toward its
@@ -163,10 +167,27 @@ class ClusterSolve:
     second: IKProblem | None
 
 
+#: clusters' problems kept between bakes (the timeline re-bakes after every edit; most edits
+#: leave the plants' anchors where they were): {key: (skeleton, ClusterSolve)}
+_BUILT: collections.OrderedDict = collections.OrderedDict()
+_BUILT_KEPT = 64
+
+
 def cluster_solve(skel: Skeleton, task: Task, q: np.ndarray, settings: IKSettings) -> ClusterSolve:
-    """The problems of ``task`` (one cluster's pinned handles), built from state ``q``."""
+    """The problems of ``task`` (one cluster's pinned handles), built from state ``q`` (its
+    seeding is not used: each frame starts from its own pose), or the ones built before for
+    the same handles on the same skeleton."""
+    key = (id(skel), task.handles, settings)
+    hit = _BUILT.get(key)
+    if hit is not None and hit[0] is skel:
+        _BUILT.move_to_end(key)
+        return hit[1]
     built = build_task(skel, state_pose(q), task, METHOD, aids=True, base=settings)
-    return ClusterSolve(_soft_orientation(built.problem), _position_only(built.problem))
+    out = ClusterSolve(_soft_orientation(built.problem), _position_only(built.problem))
+    _BUILT[key] = (skel, out)
+    while len(_BUILT) > _BUILT_KEPT:
+        _BUILT.popitem(last=False)
+    return out
 
 
 def solve_cluster(cs: ClusterSolve, Q: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, float]:
@@ -176,6 +197,7 @@ def solve_cluster(cs: ClusterSolve, Q: np.ndarray, frames: np.ndarray) -> tuple[
     starts = _seeded(first.skeleton, Q, set(int(d) for d in first.active))
     t0 = time.perf_counter()
     T, res, ik = _batch(first, starts)
+    ik, res = _follow(first, T, starts, ik, res, frames)  # no frame pops
     bad = np.flatnonzero(res.error > first.tolerance)
     if len(bad) and cs.second is not None:
         _, res2, q2 = _batch(cs.second, ik[bad])
@@ -187,6 +209,49 @@ def solve_cluster(cs: ClusterSolve, Q: np.ndarray, frames: np.ndarray) -> tuple[
         first = cs.second
     ik = _retry(first, T, starts, ik, res, frames)
     return ik, (time.perf_counter() - t0) * 1e3
+
+
+def _follow(problem: IKProblem, T: np.ndarray, starts: np.ndarray, ik: np.ndarray, res, frames: np.ndarray):
+    """Frames that pop, solved again one after another, each from the solution of the frame
+    before it, so they follow one continuous path. A frame pops when its first pass did not
+    converge (the foot cannot stay flat: the pose there is a compromise, and a solve from each
+    frame's own pose may land on another compromise than its neighbour's) or when its moving
+    dofs jump from the frame before by :data:`POP` more than its own pose does. A re-solved
+    frame is kept if it converged, or if, not converged either way, it is nearer the frame
+    before; the following frame is then looked at again. Returns ``(ik, res)`` with the new
+    errors."""
+    n = len(frames)
+    if n < 2:
+        return ik, res
+    moving = np.asarray(problem.active, dtype=np.int64)
+    ik, err, conv = ik.copy(), res.error.copy(), np.asarray(res.converged, bool).copy()
+    adjacent = np.r_[False, np.diff(frames) == 1]
+    own = np.r_[0.0, np.abs(np.diff(starts[:, moving], axis=0)).max(axis=1)]
+
+    def pops(r: int) -> bool:
+        return bool(adjacent[r] and (not conv[r] or np.abs(ik[r, moving] - ik[r - 1, moving]).max() > own[r] + POP))
+
+    jump = np.r_[0.0, np.abs(np.diff(ik[:, moving], axis=0)).max(axis=1)]
+    todo = np.flatnonzero(adjacent & (~conv | (jump > own + POP)))
+    r, k = 0, 0
+    while k < len(todo):
+        r = max(r, int(todo[k]))
+        k += 1
+        while r < n and pops(r):
+            start = starts[r:r + 1].copy()
+            start[:, moving] = ik[r - 1, moving]
+            one = solve_batch(problem, T[r:r + 1], Pose(start[:, -3:], start[:, :-3]), method=METHOD)
+            q = np.concatenate([one.poses.dofs[0], one.poses.root_translation[0]])
+            before = np.abs(ik[r, moving] - ik[r - 1, moving]).max()
+            if one.converged[0] or (not conv[r] and np.abs(q[moving] - ik[r - 1, moving]).max() < before):
+                ik[r] = q  # (a position it left short, the position-only pass finishes from here)
+                err[r], conv[r] = one.error[0], bool(one.converged[0])
+            r += 1
+            if r < n and not pops(r):
+                break
+        while k < len(todo) and todo[k] < r:
+            k += 1
+    return ik, res._replace(error=err, converged=conv)
 
 
 def _retry(problem: IKProblem, T: np.ndarray, starts: np.ndarray, ik: np.ndarray, res,
@@ -226,44 +291,48 @@ class SolveStats:
 
 def constrain(anim: Animation, frames: np.ndarray, Q: np.ndarray, anchors: dict) -> tuple[np.ndarray, SolveStats]:
     """``Q (F, n_dofs + 3)`` the states at ``frames`` before constraints -> after them, with
-    ``anchors`` ``{constraint index: Anchor}`` of every constraint that reaches them."""
+    ``anchors`` ``{constraint index: Anchor}`` of every constraint that reaches them.
+
+    Constraints whose limbs share no dofs are solved apart (limb chains stop at the trunk and
+    the root stays), each over every frame it reaches in one batch, so another constraint
+    starting or ending elsewhere never splits its frames (and its path stays continuous);
+    constraints on one limb are solved together, a batch per set of them that is on."""
     skel = anim.skeleton
     out = Q.copy()
-    idx = [i for i in anchors]
+    idx = list(anchors)
     if not idx:
         return out, SolveStats(0, 0.0, 0)
     W = np.array([weights(anim.constraints[i], frames) for i in idx])  # (C, F)
     active = W > 0
     if not active.any():
         return out, SolveStats(0, 0.0, 0)
-    code = np.packbits(active, axis=0).T.copy()  # (F, bytes): one row per frame's active set
-    keys, inverse = np.unique(code.view([("", code.dtype)] * code.shape[1]).ravel(), return_inverse=True)
     settings = IKSettings(tolerance=TOLERANCE * skel.height, max_iterations=MAX_ITERATIONS, restarts=0)
-    solved, solve_ms, groups = 0, 0.0, 0
-    built: dict[tuple, ClusterSolve] = {}  # a cluster's problems serve every group it is in
-    for g in range(len(keys)):
-        rows = np.flatnonzero(inverse == g)
-        on = [k for k in range(len(idx)) if active[k, rows[0]]]
-        if not on:
-            continue
-        ik = Q[rows].copy()
-        for cl in clusters([anchors[idx[k]] for k in on]):
-            ks = [on[j] for j in cl]
-            key = tuple(idx[k] for k in ks)
-            if key not in built:
-                task = Task(tuple(_handle(skel, anim.constraints[i], anchors[i]) for i in key),
-                            RootMotion.NONE, "limb", posture=0.0)
-                built[key] = cluster_solve(skel, task, Q[rows[0]], settings)
-            q, ms = solve_cluster(built[key], Q[rows], frames[rows])
+    ik = Q.copy()
+    w = np.zeros_like(Q)
+    solve_ms, groups = 0.0, 0
+    for cl in clusters([anchors[i] for i in idx]):
+        sub = active[cl]  # (members, F)
+        on_rows = np.flatnonzero(sub.any(axis=0))
+        code = np.packbits(sub[:, on_rows], axis=0).T.copy()
+        keys, inverse = np.unique(code.view([("", code.dtype)] * code.shape[1]).ravel(), return_inverse=True)
+        for g in range(len(keys)):
+            rows = on_rows[inverse.ravel() == g]
+            members = [idx[cl[j]] for j in range(len(cl)) if sub[j, rows[0]]]
+            cs = _cluster_solve(skel, anim, anchors, members, Q[rows[0]], settings)
+            q, ms = solve_cluster(cs, Q[rows], frames[rows])
             solve_ms += ms
-            d = np.unique(np.concatenate([anchors[idx[k]].dofs for k in ks]))
-            ik[:, d] = q[:, d]
+            d = np.unique(np.concatenate([anchors[i].dofs for i in members]))
+            ik[np.ix_(rows, d)] = q[:, d]
             groups += 1
-        w = np.zeros((len(rows), Q.shape[1]))
-        for k in on:
-            d = anchors[idx[k]].dofs
-            w[:, d] = np.maximum(w[:, d], W[k, rows][:, None])
-        q0 = Q[rows]
-        out[rows] = np.where(w >= 1.0, ik, np.where(w <= 0.0, q0, q0 + w * (ik - q0)))
-        solved += len(rows)
-    return out, SolveStats(solved, solve_ms, groups)
+        for j in cl:
+            d = anchors[idx[j]].dofs
+            w[:, d] = np.maximum(w[:, d], W[j][:, None])
+    out = np.where(w >= 1.0, ik, np.where(w <= 0.0, Q, Q + w * (ik - Q)))
+    return out, SolveStats(int(active.any(axis=0).sum()), solve_ms, groups)
+
+
+def _cluster_solve(skel: Skeleton, anim: Animation, anchors: dict, members: list, q: np.ndarray,
+                   settings: IKSettings) -> ClusterSolve:
+    task = Task(tuple(_handle(skel, anim.constraints[i], anchors[i]) for i in members), RootMotion.NONE, "limb",
+                posture=0.0)
+    return cluster_solve(skel, task, q, settings)
