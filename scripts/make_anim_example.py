@@ -19,11 +19,11 @@ ROOT = Path(__file__).resolve().parents[1]
 #: leg under the body, right knee up), contact (right forward), passing (the mirror).
 POSES = [
     {"lfemur.rx": -28, "ltibia.rx": 5, "lfoot.rx": -10, "rfemur.rx": 18, "rtibia.rx": 20, "rfoot.rx": 15,
-     "lhumerus.rx": 25, "rhumerus.rx": -25, "lradius.rx": 20, "rradius.rx": 30, "root.ty": -0.8},
+     "lhumerus.rx": 12, "rhumerus.rx": -12, "lradius.rx": 20, "rradius.rx": 30, "root.ty": -0.8},
     {"lfemur.rx": 0, "ltibia.rx": 8, "rfemur.rx": -25, "rtibia.rx": 60, "rfoot.rx": 10,
      "lhumerus.rx": 0, "rhumerus.rx": 0, "lradius.rx": 20, "rradius.rx": 20, "root.ty": 0.0},
     {"rfemur.rx": -28, "rtibia.rx": 5, "rfoot.rx": -10, "lfemur.rx": 18, "ltibia.rx": 20, "lfoot.rx": 15,
-     "rhumerus.rx": 25, "lhumerus.rx": -25, "rradius.rx": 20, "lradius.rx": 30, "root.ty": -0.8},
+     "rhumerus.rx": 12, "lhumerus.rx": -12, "rradius.rx": 20, "lradius.rx": 30, "root.ty": -0.8},
     {"rfemur.rx": 0, "rtibia.rx": 8, "lfemur.rx": -25, "ltibia.rx": 60, "lfoot.rx": 10,
      "rhumerus.rx": 0, "lhumerus.rx": 0, "rradius.rx": 20, "lradius.rx": 20, "root.ty": 0.0},
 ]

@@ -12,8 +12,10 @@ is reached at ``T(k) = T_total * log(1 + k/c) / log(1 + K/c)`` (K the most itera
 method needs), so the first steps, where the methods differ most, are slow enough to follow
 and the long tail is quicker. A caption states the problem; the video holds at the start and
 the end and closes on a card with each method's iterations, final error and time per solve
-(the median of repeated solves). Rendered offscreen (EGL) with ikpose's own renderer and
-recorder.
+(the median of repeated solves). Then a short animated section: the four-pose walk cycle of
+docs/animation/walk.json baked by ``ikpose.anim`` and played at its fps, twice round, with
+smooth keys (monotone cubic) beside the same keys as steps (blocking). Rendered offscreen
+(EGL) with ikpose's own renderer and recorder.
 """
 
 from __future__ import annotations
@@ -131,6 +133,46 @@ def time_per_solve(skel, start, target, key, repeats: int = 25) -> float:
     return float(np.median([solver.solve(problem, start).time_ms for _ in range(repeats)]))
 
 
+def animation_section(rec, w: int, h: int, fps: float, loops: int = 2) -> int:
+    """The walk cycle, smooth keys beside step keys, played ``loops`` times at the video's fps
+    (the animation's own fps resampled: a video frame shows the animation frame at its time)."""
+    from dataclasses import replace
+
+    from ikpose.anim import bake, load_animation
+
+    anim = load_animation(ROOT / "docs" / "animation" / "walk.json")
+    stepped = replace(anim, keys=tuple(replace(k, interpolation="step") for k in anim.keys), warnings=())
+    smooth, step = bake(anim).states, bake(stepped).states
+    lines = ["Animation: four keyed poses of a walk (the first repeated to close the loop), baked by ikpose.anim "
+             f"and played at {anim.fps:g} fps",
+             "left: smooth keys (monotone cubic, auto-clamped: exact at keys, no overshoot, within the joint limits);"
+             " right: the same keys as steps"]
+    bar = caption_bar(w, h, lines)
+    fr = FrameRenderer(w, h - bar.shape[0], samples=4)
+    skel = anim.skeleton
+    poses = [ikpose.Pose(q[-3:], q[:-3]) for q in smooth]
+    pts = scene_points(skel, poses)
+    vp = panel_viewports(fr.width, fr.height, 2)[0]
+    cam = clip_camera(skel, pts, vp[2] / vp[3], yaw=0.9, pitch=0.12, margin=1.1)
+    fr.set_grid(skel, pts)
+    grid_y = float(pts[:, 1].min())
+    keys = {k.frame for k in anim.keys}
+    n = int(round(loops * (anim.n_frames - 1) / anim.fps * fps))
+    from ikpose.render.frames import Panel
+
+    for i in range(n):
+        f = anim.first + int(round(i * anim.fps / fps)) % (anim.n_frames - 1)
+        k = f - anim.first
+        tag = "  (key)" if f in keys else ""
+        panels = [Panel(skel, ikpose.Pose(smooth[k, -3:], smooth[k, :-3]), title="smooth keys",
+                        lines=[f"frame {f} of {anim.last}{tag}"], accent=(120, 200, 140)),
+                  Panel(skel, ikpose.Pose(step[k, -3:], step[k, :-3]), title="step keys (blocking)",
+                        lines=[f"frame {f} of {anim.last}{tag}"], accent=(230, 170, 80))]
+        rec.write(np.concatenate([fr.render(panels, cam, grid_y=grid_y), bar], axis=0))
+    fr.release()
+    return n
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out-dir", default=str(ROOT / "docs"))
@@ -199,6 +241,7 @@ def main() -> int:
                         f"{plan.problem.tolerance:.2g}; time per solve: median of 25 solves on this machine")
         for _ in range(n_card):
             rec.write(card)
+        n_anim = animation_section(rec, w, h, a.fps)
     except BaseException:
         rec.abort()
         raise
@@ -213,7 +256,7 @@ def main() -> int:
     fr.release()
     for name in ("demo.mp4", "demo.gif"):
         print(f"{out / name}: {(out / name).stat().st_size / 1e6:.2f} MB", file=sys.stderr)
-    print(f"{n_move + n_card} frames in {time.perf_counter() - t0:.1f} s; iterations "
+    print(f"{n_move + n_card + n_anim} frames in {time.perf_counter() - t0:.1f} s; iterations "
           + ", ".join(f"{t.method.key} {t.iterations[-1]}" for t in plan.tracks), file=sys.stderr)
     return 0
 
