@@ -222,3 +222,15 @@ def test_values_outside_the_limits_are_clamped_with_a_warning(skel):
     anim = Animation(skel, 30.0, 1, 10, keys=(Key(1, q),))
     assert anim.keys[0].state[knee] == skel.limits[knee, 1]
     assert any("ltibia.rx" in w and "clamped" in w for w in anim.warnings)
+
+
+def test_the_public_names_stay_the_functions_after_every_module_is_imported():
+    import importlib
+
+    import ikpose
+    import ikpose.anim as A
+
+    for name in ("model", "curves", "layers", "solve", "baking", "cache", "animfile"):
+        importlib.import_module(f"ikpose.anim.{name}")
+    assert callable(A.bake) and callable(ikpose.bake) and A.bake.__module__ == "ikpose.anim.baking"
+    assert A.Animation is ikpose.Animation and callable(A.load_animation)

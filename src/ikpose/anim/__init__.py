@@ -11,7 +11,7 @@ The public API::
     baked.slips                  # per constraint: the largest distance from its target
 
 Modules: model (Animation, Key, Constraint, checks), curves (interpolation), layers (keys over
-the base), solve (constraints through posing + solve_batch), bake, cache (the GUI's baked
+the base), solve (constraints through posing + solve_batch), baking (bake), cache (the GUI's baked
 frames, re-baked where an edit reaches), animfile (the JSON file).
 """
 
@@ -25,9 +25,9 @@ _EXPORTS = {
     "Constraint": "ikpose.anim.model",
     "ConstraintKind": "ikpose.anim.model",
     "Interpolation": "ikpose.anim.model",
-    "bake": "ikpose.anim.bake",
-    "Baked": "ikpose.anim.bake",
-    "Slip": "ikpose.anim.bake",
+    "bake": "ikpose.anim.baking",
+    "Baked": "ikpose.anim.baking",
+    "Slip": "ikpose.anim.baking",
     "BakeCache": "ikpose.anim.cache",
     "load_animation": "ikpose.anim.animfile",
     "save_animation": "ikpose.anim.animfile",

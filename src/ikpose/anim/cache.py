@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ikpose.anim.bake import Baked, bake
+from ikpose.anim.baking import Baked, bake
 from ikpose.anim.model import Animation
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ikpose.anim.bake import Baked
+from ikpose.anim.baking import Baked
 from ikpose.errors import UsageError
 
 SUFFIXES = (".amc", ".bvh")
