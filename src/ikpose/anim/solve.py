@@ -213,10 +213,10 @@ def solve_cluster(cs: ClusterSolve, Q: np.ndarray, frames: np.ndarray) -> tuple[
 
 def _follow(problem: IKProblem, T: np.ndarray, starts: np.ndarray, ik: np.ndarray, res, frames: np.ndarray):
     """Frames that pop, solved again one after another, each from the solution of the frame
-    before it, so they follow one continuous path. A frame pops when its first pass did not
-    converge (the foot cannot stay flat: the pose there is a compromise, and a solve from each
-    frame's own pose may land on another compromise than its neighbour's) or when its moving
-    dofs jump from the frame before by :data:`POP` more than its own pose does. A re-solved
+    before it, so they follow one continuous path. A frame pops when its moving dofs jump
+    from the frame before by :data:`POP` more than its own pose does: where the foot cannot
+    stay flat the pose is a compromise, and a solve from each frame's own pose may land on
+    another compromise than its neighbour's. A re-solved
     frame is kept if it converged, or if, not converged either way, it is nearer the frame
     before; the following frame is then looked at again. Returns ``(ik, res)`` with the new
     errors."""
@@ -229,10 +229,10 @@ def _follow(problem: IKProblem, T: np.ndarray, starts: np.ndarray, ik: np.ndarra
     own = np.r_[0.0, np.abs(np.diff(starts[:, moving], axis=0)).max(axis=1)]
 
     def pops(r: int) -> bool:
-        return bool(adjacent[r] and (not conv[r] or np.abs(ik[r, moving] - ik[r - 1, moving]).max() > own[r] + POP))
+        return bool(adjacent[r] and np.abs(ik[r, moving] - ik[r - 1, moving]).max() > own[r] + POP)
 
     jump = np.r_[0.0, np.abs(np.diff(ik[:, moving], axis=0)).max(axis=1)]
-    todo = np.flatnonzero(adjacent & (~conv | (jump > own + POP)))
+    todo = np.flatnonzero(adjacent & (jump > own + POP))
     r, k = 0, 0
     while k < len(todo):
         r = max(r, int(todo[k]))
