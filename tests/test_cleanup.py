@@ -184,3 +184,15 @@ def _above(skel):
     from ikpose.anim.cleanup import above_hips
 
     return above_hips(skel)
+
+
+def test_the_animation_bake_can_stand_behind_the_cleanup():
+    """``solver="bake"``: the same locks as plants of an animation over the clip, baked by
+    the animation layer, meet the aims on a walk too (the hips stay where the clip has them)."""
+    skel = load_skeleton(need_mocap("cmu/16.asf"))
+    motion = load_motion(need_mocap("cmu/16_15.amc"), skel)
+    res = clean_clip(skel, motion.poses, 120.0, CleanSettings(solver="bake"))
+    assert res.reduction >= 0.8 and res.limit_violations == 0 and res.jumps == ()
+    assert np.array_equal(res.poses.root_translation, motion.poses.root_translation)
+    above = [d for b in _above(skel) for d in range(skel.dof_slice(b).start, skel.dof_slice(b).stop)]
+    assert np.array_equal(res.poses.dofs[:, above], motion.poses.dofs[:, above])

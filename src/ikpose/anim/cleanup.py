@@ -24,6 +24,9 @@ from ikpose.core.limbs import limbs
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IkposeError
 
+#: the solves that can stand behind :func:`clean_clip`
+SOLVERS = ("locks", "bake")
+
 #: a bone's largest frame-to-frame move after the clean-up may pass the clip's own largest
 #: (over every bone) by this factor before it counts as a jump (1%: the hips' smooth move
 #: adds a hair to the fastest frame)
@@ -34,14 +37,19 @@ JUMP_SLACK = 1.01
 class CleanSettings:
     """``contacts`` the detection's thresholds; ``blend`` the fade in and out of each lock
     (seconds); ``max_hips`` the largest move of the hips where a leg cannot reach (a
-    fraction of the skeleton's height); ``max_iterations`` of each frame's solve."""
+    fraction of the skeleton's height); ``max_iterations`` of each frame's solve; ``solver``
+    ``"locks"`` (the foot-lock solve, :mod:`ikpose.anim.footlock`) or ``"bake"`` (the same
+    locks as plants of an animation, baked by :func:`ikpose.anim.bake`; the hips stay)."""
 
     contacts: ContactSettings = field(default_factory=ContactSettings)
     blend: float = 0.1
     max_hips: float = 0.02
     max_iterations: int = 30
+    solver: str = "locks"
 
     def __post_init__(self):
+        if self.solver not in SOLVERS:
+            raise IkposeError(f"clean-up settings: solver must be one of {', '.join(SOLVERS)}, not {self.solver!r}")
         for name in ("blend", "max_hips"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
@@ -135,8 +143,11 @@ def clean_clip(skel: Skeleton, poses: Pose, fps: float, settings: CleanSettings 
     targets, moved = lock_targets(points, before, list(locks))
     times["plan_ms"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()
-    out, hips, stats = lock_solve(skel, poses, points, targets, moved, max_hips=s.max_hips, smooth=blend,
-                                  max_iterations=s.max_iterations)
+    if s.solver == "bake":
+        out, hips, stats = bake_locks(skel, poses, fps, points, locks)
+    else:
+        out, hips, stats = lock_solve(skel, poses, points, targets, moved, max_hips=s.max_hips, smooth=blend,
+                                      max_iterations=s.max_iterations)
     times["solve_ms"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()
     found = measure(skel, poses, out, contacts, points, before) if measures else sliding_only(
@@ -156,6 +167,21 @@ def sliding_only(skel: Skeleton, after_poses: Pose, contacts: Contacts, points, 
             if points else 0.0,
             "largest_other_change": nan, "median_above_hips": nan, "largest_leg_change": nan,
             "limit_violations": -1, "jumps": ()}
+
+
+def bake_locks(skel: Skeleton, poses: Pose, fps: float, points, locks) -> tuple:
+    """The locks as plants of an animation over the clip, baked by the animation layer:
+    ``(poses, HipsMove (none), SolveStats)``."""
+    from ikpose.anim import Animation, bake
+    from ikpose.formats.amc import Motion
+
+    F = len(np.atleast_2d(poses.dofs))
+    nums = np.arange(1, F + 1)
+    base = Motion("clip", nums, poses, True)
+    anim = Animation(skel, float(fps), 1, F, base=base, constraints=plants_of(skel, locks, points, nums))
+    baked = bake(anim)
+    none = HipsMove(np.zeros((F, 3)), 0, 0.0)
+    return baked.poses, none, SolveStats(int(baked.stats.frames_solved), float(baked.stats.solve_ms), 0.0, 0)
 
 
 def measure(skel: Skeleton, before_poses: Pose, after_poses: Pose, contacts: Contacts, points,
@@ -196,15 +222,20 @@ def plants(skel: Skeleton, result: CleanResult, frame_numbers) -> tuple:
     point's bone, over its contact (the clip's frame numbers), at its lock's point, with the
     lock's blend shortened where two contacts of one point are closer than two blends (the
     animation refuses overlapping plants on one bone)."""
+    return plants_of(skel, result.locks, result.contacts.points, frame_numbers)
+
+
+def plants_of(skel: Skeleton, all_locks, points, frame_numbers) -> tuple:
+    """:func:`plants` of ``all_locks`` on the foot ``points``."""
     from ikpose.anim.model import Constraint
 
     nums = np.asarray(frame_numbers, dtype=np.int64)
     out = []
     by_point: dict = {}
-    for lk in sorted(result.locks, key=lambda lk: (lk.point, lk.first)):
+    for lk in sorted(all_locks, key=lambda lk: (lk.point, lk.first)):
         by_point.setdefault(lk.point, []).append(lk)
     for k, locks in sorted(by_point.items()):
-        bone = skel.names[result.contacts.points[k].bone]
+        bone = skel.names[points[k].bone]
         for i, lk in enumerate(locks):
             room = [lk.blend]
             if i > 0:

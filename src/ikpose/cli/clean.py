@@ -38,6 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-hips", type=float, default=None, metavar="FRACTION",
                         help="largest move of the hips where a leg cannot reach, times the skeleton's height "
                              "(default 0.02)")
+    parser.add_argument("--solver", choices=("locks", "bake"), default="locks",
+                        help="locks: the clean-up's own foot-lock solve (the default); bake: the same locks as "
+                             "plants of an animation, baked by the animation layer (slower; the hips stay)")
     add_folder_arguments(parser)
 
 
@@ -46,7 +49,7 @@ def settings(args: argparse.Namespace):
 
     from ikpose.anim.cleanup import CleanSettings
 
-    s = CleanSettings()
+    s = CleanSettings(solver=args.solver)
     for name in ("fps", "ground", "blend", "max_hips"):
         v = getattr(args, name)
         if v is not None and not math.isfinite(v):
