@@ -17,11 +17,11 @@ leg dof may stay as far out as it was on each frame, no further (clamping it in 
 Around a frame the solve fell short on, or a pop (the knee found another way), the leg's
 change from the clip is eased over a few frames.
 
-The animation layer's plant bake (:func:`ikpose.anim.bake`) can solve the same plants (the
-clean-up's animation file); on CMU 16_15 it took 1.4 s of solve against this solve's 0.05 s
-and bent the legs up to 48 degrees from the clip against 17 (it holds a planted foot flat
-at its first frame's orientation). This solve takes the per-frame targets
-(:func:`lock_targets`) and gives a batch of poses, so either can stand behind
+The animation layer's plant bake (:func:`ikpose.anim.bake`) can solve the same locks as
+plants (``CleanSettings(solver="bake")``): it removes more sliding but bends the legs much
+further from the clip, jumps on about half the shared clips and is about five times slower
+(docs/cleanup.md has the numbers). This solve takes the per-frame targets
+(:func:`lock_targets`) and gives a batch of poses; either stands behind
 :func:`ikpose.anim.cleanup.clean_clip`.
 """
 
