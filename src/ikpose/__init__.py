@@ -13,7 +13,7 @@ The public face, no GL::
 
 Names load on first use, so ``import ikpose`` is cheap; the layers underneath are
 ``ikpose.core`` (numpy), ``ikpose.formats`` (files), ``ikpose.solvers`` (IK), ``ikpose.posing``
-(handles and the posing aids) and, above them,
+(handles and the posing aids), ``ikpose.anim`` (keys, constraints, baking) and, above them,
 rendering, video, jobs, the app and the CLI (see docs/ARCHITECTURE.md).
 """
 
@@ -103,6 +103,15 @@ if TYPE_CHECKING:  # what editors and checkers see; at run time each name loads 
         load_task as load_task,
         save_task as save_task,
     )
+    # animation: keys, constraints, layered edits, baking
+    from ikpose.anim import (
+        Animation as Animation,
+        Key as Key,
+        Constraint as Constraint,
+        bake as bake,
+        load_animation as load_animation,
+        save_animation as save_animation,
+    )
     # errors
     from ikpose.errors import (
         IkposeError as IkposeError,
@@ -116,6 +125,8 @@ if TYPE_CHECKING:  # what editors and checkers see; at run time each name loads 
         MirrorError as MirrorError,
         IKInputError as IKInputError,
         TaskFileError as TaskFileError,
+        AnimationError as AnimationError,
+        AnimationFileError as AnimationFileError,
         RecordError as RecordError,
         UsageError as UsageError,
     )
