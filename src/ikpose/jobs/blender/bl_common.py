@@ -6,8 +6,10 @@ An armature *spec* (built by ikpose's :mod:`ikpose.jobs.blender.rig_spec`) is a 
      "bones": [{"name", "parent" (name or null), "head" [3], "tail" [3], "z_axis" [3],
                 "locks" [bool x, y, z], "limits" [[lo, hi] or null per axis, radians]}],
      "pose": {"root_location" [3], "rotations": {bone: [w, x, y, z]}},
+     "ik_start": {bone: [w, x, y, z]} (optional: basis rotations IK starts from, see rig_bends),
      "ik": [{"name", "bone" (the tip bone carrying the constraint), "chain_count",
-             "chain" [bone names, effector first], "target" [3], "pole" [3] or null}]}
+             "chain" [bone names, effector first], "target" [3], "pole" [3] or null,
+             "follow" (a bone that copies the target's rotation) or null}]}
 
 Vectors are in armature space (ikpose's world frame, Y up, already scaled). A bone's rest
 frame has its Y axis head -> tail and its Z axis ``z_axis``.
@@ -117,6 +119,12 @@ def set_pose(ob, pose):
         ob.pose.bones[name].rotation_quaternion = Quaternion(q)
 
 
+def set_rotations(ob, rotations):
+    """Basis quaternions of the named pose bones (``{bone: [w, x, y, z]}``)."""
+    for name, q in rotations.items():
+        ob.pose.bones[name].rotation_quaternion = Quaternion(q)
+
+
 def add_empty(name, location, parent, size):
     e = bpy.data.objects.new(name, None)
     e.empty_display_type = "SPHERE"
@@ -127,24 +135,27 @@ def add_empty(name, location, parent, size):
     return e
 
 
-def _chain_points(ob, names):
+def chain_points(ob, names):
+    """Armature-space heads and tails of the pose bones ``names``, evaluated now."""
     bpy.context.view_layer.update()
     return [v.copy() for n in names for v in (ob.pose.bones[n].head, ob.pose.bones[n].tail)]
 
 
-def fit_pole_angle(ob, c, chain):
+def fit_pole_angle(ob, c, chain, want=None):
     """The ``pole_angle`` of constraint ``c`` that leaves ``chain`` (bone names) where the
-    pose puts it while the target is at the effector: found by evaluating Blender's own IK
-    (a coarse scan of the circle, then golden-section refinement), so it does not depend on
-    Blender's internal pole convention. Returns the largest point offset left (armature units)."""
-    c.mute = True
-    want = _chain_points(ob, chain)
-    c.mute = False
+    pose puts it (or at ``want``, :func:`chain_points` of the pose to keep) while the target
+    is at the effector: found by evaluating Blender's own IK (a coarse scan of the circle,
+    then golden-section refinement), so it does not depend on Blender's internal pole
+    convention. Returns the largest point offset left (armature units)."""
+    if want is None:
+        c.mute = True
+        want = chain_points(ob, chain)
+        c.mute = False
 
     def cost(a):
         c.pole_angle = a
-        got = _chain_points(ob, chain)
-        return max((g - w).length for g, w in zip(got, want))
+        got = chain_points(ob, chain)
+        return max((g - w).length for g, w in zip(got, want, strict=True))
 
     steps = 72
     scan = [(cost(-math.pi + 2 * math.pi * k / steps), -math.pi + 2 * math.pi * k / steps) for k in range(steps)]
@@ -167,10 +178,19 @@ def fit_pole_angle(ob, c, chain):
     return cost(a)
 
 
-def add_ik(ob, ik, *, size=0.05, pole=True):
+def add_ik(ob, ik, *, size=0.05, pole=True, want=None, turn=None):
     """One IK constraint (on ``ik["bone"]``, its tail reaching an empty at ``ik["target"]``),
-    with an empty as its pole target where ``ik["pole"]`` is given and ``pole``."""
+    with an empty as its pole target where ``ik["pole"]`` is given and ``pole`` (its angle
+    fitted to keep the chain at ``want``, see :func:`fit_pole_angle`). The bone
+    ``ik["follow"]`` copies the target's rotation, which starts at ``turn`` (a quaternion in
+    armature space: that bone's own)."""
     target = add_empty(f"{ik['name']} target", ik["target"], ob, size)
+    if ik.get("follow"):
+        target.rotation_mode = "QUATERNION"
+        target.rotation_quaternion = turn if turn is not None else ob.pose.bones[ik["follow"]].matrix.to_quaternion()
+        cr = ob.pose.bones[ik["follow"]].constraints.new("COPY_ROTATION")
+        cr.name = f"{ik['name']} turn"
+        cr.target = target
     c = ob.pose.bones[ik["bone"]].constraints.new("IK")
     c.name = f"IK {ik['name']}"
     c.target = target
@@ -180,7 +200,7 @@ def add_ik(ob, ik, *, size=0.05, pole=True):
     if pole and ik.get("pole") is not None:
         p = add_empty(f"{ik['name']} pole", ik["pole"], ob, size * 0.7)
         c.pole_target = p
-        ik["pole_fit"] = fit_pole_angle(ob, c, ik["chain"])
+        ik["pole_fit"] = fit_pole_angle(ob, c, ik["chain"], want)
     return c, target
 
 

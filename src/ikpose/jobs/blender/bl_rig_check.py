@@ -1,15 +1,18 @@
-"""Blender side: open a saved rig and report what it holds and how its IK behaves.
+"""Blender side: open saved rigs and report what they hold and how their IK behaves.
 
-Payload: ``{"path": RIG.blend, "moves": [{"ik": handle name, "target": [x, y, z]}]}``
-(targets in armature space). Result::
+Payload: ``{"path": RIG.blend, "moves": [{"ik": handle name, "target": [x, y, z],
+"pole": [x, y, z] (optional: the pole target moved too), "bones": [names] (optional: report
+only these)}]}`` (points in armature space), or ``{"rigs": [payload, ...]}`` to check many
+rigs in one launch. Result::
 
     {"rest": {bone: {"matrix", "head"}}, "basis": {bone: state}, "evaluated": {bone: state},
      "constraints": [{"name", "bone", "chain_count", "target", "pole", "pole_angle", "use_tail"}],
      "locks": {bone: [x, y, z]}, "limits": {bone: [[lo, hi] or null] * 3},
      "moves": [{"ik", "target", "bones": {bone: state}}], "object_rotation": [x, y, z]}
 
-``basis`` is the pose with every constraint muted (the stored pose), ``evaluated`` with the
-IK constraints on at their saved targets; a state is ``{"head", "tail", "matrix"}``.
+(batched: ``{"rigs": [result, ...]}``). ``basis`` is the pose with every constraint muted (the
+stored basis: a straight limb's small pre-bend shows there), ``evaluated`` with the IK
+constraints on at their saved targets; a state is ``{"head", "tail", "matrix"}``.
 """
 
 import os
@@ -31,7 +34,7 @@ def _constraints(ob):
     return out
 
 
-def main(payload):
+def check(payload):
     bpy.ops.wm.open_mainfile(filepath=payload["path"])
     ob = next(o for o in bpy.data.objects if o.type == "ARMATURE")
     cons = _constraints(ob)
@@ -56,10 +59,23 @@ def main(payload):
         c = by_name["IK " + mv["ik"]]
         old = Vector(c.target.location)
         c.target.location = Vector(mv["target"])
-        moves.append({"ik": mv["ik"], "target": mv["target"], "bones": bl_common.bone_state(ob)})
+        old_pole = None
+        if mv.get("pole") is not None and c.pole_target is not None:
+            old_pole = Vector(c.pole_target.location)
+            c.pole_target.location = Vector(mv["pole"])
+        names = set(mv["bones"]) if mv.get("bones") else None
+        moves.append({"ik": mv["ik"], "target": mv["target"], "bones": bl_common.bone_state(ob, names)})
         c.target.location = old
+        if old_pole is not None:
+            c.pole_target.location = old_pole
     result["moves"] = moves
     return result
+
+
+def main(payload):
+    if "rigs" in payload:
+        return {"rigs": [check(r) for r in payload["rigs"]]}
+    return check(payload)
 
 
 bl_common.run(main)

@@ -1,7 +1,8 @@
 """``ikpose export SKEL --out RIG.blend``: the rig (see :mod:`.rig_spec`) built and saved by
-Blender headless (``bl_rig``). The file is written beside the output under a temporary name
+Blender headless (``bl_rig``). Each file is written beside its output under a temporary name
 and renamed over it only when Blender has finished, so a failed run leaves nothing half-made
-and never replaces anything but a regular file."""
+and never replaces anything but a regular file. :func:`export_rigs` saves many rigs in one
+Blender launch."""
 
 from __future__ import annotations
 
@@ -14,31 +15,50 @@ from ikpose.jobs.blender.rig_spec import rig_spec
 from ikpose.jobs.blender.runner import run_script
 
 
+def _partial(out: Path) -> Path:
+    return out.with_name(f".{out.stem}.partial{out.suffix}")
+
+
+def export_rigs(items, *, scale: float = 1.0, blender=None, timeout: float = 300.0) -> list[dict]:
+    """Write each ``(skeleton, pose or None, out)`` of ``items`` as a rig (.blend) in one
+    Blender launch. Returns Blender's report per rig (``bones``, ``ik``, ``blender_version``)
+    plus ``seconds`` (the whole launch) and the spec's ``warnings``."""
+    jobs = []
+    for skel, pose, out in items:
+        out = Path(out)
+        if out.exists() and not out.is_file():
+            raise WriteError(f"cannot write {out}: it exists and is not a regular file")
+        jobs.append((out, rig_spec(skel, pose, scale=scale)))
+    try:
+        res = run_script("rig", {"rigs": [{"spec": spec, "out": str(_partial(out).resolve())} for out, spec in jobs]},
+                         blender=blender, timeout=timeout)
+        for out, _ in jobs:
+            if not _partial(out).is_file():
+                raise WriteError(f"cannot write {out}: Blender did not save the file")
+        for out, _ in jobs:
+            os.replace(_partial(out), out)
+    finally:
+        for out, _ in jobs:
+            tmp = _partial(out)
+            for leftover in (tmp, tmp.with_name(tmp.name + "1")):  # Blender's backup of an earlier file
+                try:
+                    leftover.unlink()
+                except OSError:
+                    pass
+    reports = []
+    for (_, spec), one in zip(jobs, res["rigs"], strict=True):
+        one["seconds"] = res["_seconds"]
+        one["warnings"] = list(spec["warnings"])
+        for name, moved in (one.get("pole_fit") or {}).items():
+            if moved is not None and moved > 1e-4 * spec["height"]:
+                one["warnings"].append(f"{name}: Blender's IK limits (swing-twist, not the ASF's Euler ranges) do not "
+                                       f"hold this pose exactly: at its saved target the limb settles up to "
+                                       f"{moved:.3g} units ({100 * moved / spec['height']:.2g}% of the height) away")
+        reports.append(one)
+    return reports
+
+
 def export_rig(skel: Skeleton, pose: Pose | None, out, *, scale: float = 1.0, blender=None,
                timeout: float = 300.0) -> dict:
-    """Write the rig of ``skel`` in ``pose`` to ``out`` (.blend). Returns Blender's report
-    (``bones``, ``ik``, ``blender_version``) plus ``seconds`` and the spec's ``warnings``."""
-    out = Path(out)
-    if out.exists() and not out.is_file():
-        raise WriteError(f"cannot write {out}: it exists and is not a regular file")
-    spec = rig_spec(skel, pose, scale=scale)
-    tmp = out.with_name(f".{out.stem}.partial{out.suffix}")
-    try:
-        res = run_script("rig", {"spec": spec, "out": str(tmp.resolve())}, blender=blender, timeout=timeout)
-        if not tmp.is_file():
-            raise WriteError(f"cannot write {out}: Blender did not save the file")
-        os.replace(tmp, out)
-    finally:
-        for leftover in (tmp, tmp.with_name(tmp.name + "1")):  # Blender's backup of an earlier file
-            try:
-                leftover.unlink()
-            except OSError:
-                pass
-    res["seconds"] = res.pop("_seconds")
-    res["warnings"] = list(spec["warnings"])
-    for name, moved in (res.get("pole_fit") or {}).items():
-        if moved is not None and moved > 1e-4 * spec["height"]:
-            res["warnings"].append(f"{name}: Blender's IK limits (swing-twist, not the ASF's Euler ranges) do not hold "
-                                   f"this pose exactly: at its saved target the limb settles up to {moved:.3g} units "
-                                   f"({100 * moved / spec['height']:.2g}% of the height) away")
-    return res
+    """Write the rig of ``skel`` in ``pose`` to ``out`` (.blend): :func:`export_rigs` of one."""
+    return export_rigs([(skel, pose, out)], scale=scale, blender=blender, timeout=timeout)[0]

@@ -13,12 +13,21 @@
 * **Pose.** Each bone's basis rotation is ``B^T (C M C^-1) B``; the root's location moves it
   from the rest position. Lengths are times ``scale``.
 * **IK handles.** A limb (:func:`ikpose.core.limbs.limbs`) gets a locked *tip* bone
-  ``<effector>.ik`` whose tail is the effector's end (the point ikpose moves), carrying the IK
-  constraint; its chain runs up to the limb chain's topmost bone with dofs
-  (:func:`ikpose.core.limbs.limb_chain`). The pole target sits off the knee (elbow) on the
-  side the limb bends in the pose, or for a straight limb the side its preferred angle bends
-  it to (:mod:`ikpose.posing.preferred`: into a one-sided range, else knee forward and elbow
+  ``<effector>.ik`` carrying the IK constraint; its chain runs up to the limb chain's topmost
+  bone with dofs (:func:`ikpose.core.limbs.limb_chain`). A leg or arm with a preferred bend is
+  rigged as animators rig them: a two-bone chain (thigh and shin, upper arm and forearm; the
+  clavicle is turned by hand) whose tip's tail is the ankle (wrist), the end of the bend bone,
+  and the foot (hand) below copies the target's rotation (``follow``; the target starts at the
+  foot's own turn), so moving the target moves the ankle and turning it turns the foot.
+  Other handles (the DCC comparison's chains) end at the effector's end, the point ikpose
+  moves. The pole target sits off the knee (elbow) on the side the limb bends in the pose, or
+  for a straight limb the side its preferred angle bends it to (:mod:`ikpose.posing.preferred`: into a one-sided range, else knee forward and elbow
   back), as the app's automatic poles do.
+* **Natural bends** (:mod:`.rig_bends`): each handle's knee (elbow) IK limit stops at straight
+  on the side away from its preferred bend, and a straight limb starts Blender's IK from a
+  small bend toward it (``ik_start``: basis rotations that replace the pose's for IK; its pole
+  angle is fitted with the limb at its preferred bend, ``ik_fit``), so a foot moved forward
+  and up folds the knee forward from the rest pose too.
 """
 
 from __future__ import annotations
@@ -32,6 +41,7 @@ from ikpose.core.fk import forward_kinematics
 from ikpose.core.limbs import Limb, limb_chain, limbs
 from ikpose.core.rotations import axis_angle_matrix
 from ikpose.core.skeleton import DofKind, Pose, Skeleton
+from ikpose.jobs.blender.rig_bends import NaturalBend, ik_start, natural_bend, natural_limit
 
 #: a bone shorter than this fraction of the height is drawn this long (Blender drops zero-length bones)
 MIN_BONE = 0.02
@@ -122,7 +132,8 @@ def dof_axes(skel: Skeleton, b: int, frame: BoneFrame) -> list[tuple[int, int, f
     return out
 
 
-def _bones(skel: Skeleton, fr: list[BoneFrame], scale: float, warnings: list[str]) -> list[dict]:
+def _bones(skel: Skeleton, fr: list[BoneFrame], scale: float, warnings: list[str],
+           natural: dict[int, NaturalBend] | None = None) -> list[dict]:
     starts, _ = rest_geometry(skel)
     out = []
     min_len = MIN_BONE * skel.height
@@ -141,6 +152,10 @@ def _bones(skel: Skeleton, fr: list[BoneFrame], scale: float, warnings: list[str
                                     f"deg widened to {math.degrees(bl_lo):.0f}..{math.degrees(bl_hi):.0f} (Blender's "
                                     "IK limits include 0)")
                 limits[axis] = [bl_lo, bl_hi]
+        if natural and b in natural:
+            nb = natural[b]
+            limits[nb.axis] = natural_limit(nb, limits[nb.axis])
+            locks = [a != nb.axis for a in range(3)]  # a hinge for IK (FK still turns it freely)
         head = starts[b] * scale
         out.append({"name": skel.names[b], "parent": skel.names[int(skel.parents[b])] if b else None,
                     "head": head.tolist(), "tail": (head + length * scale * f.B[:, 1]).tolist(),
@@ -210,8 +225,19 @@ def _is_straight(skel: Skeleton, fk, h: Handle) -> bool:
     return float(np.linalg.norm(off)) < 1e-3 * skel.height
 
 
+def natural_bends(skel: Skeleton, fr: list[BoneFrame], handles: list[Handle]) -> dict[int, NaturalBend]:
+    """The :class:`~.rig_bends.NaturalBend` of each handle's bend bone that has one, by bone."""
+    out = {}
+    for h in handles:
+        nb = natural_bend(skel, h.effector, h.mid, fr[h.mid].axis_of, fr[h.mid].sign_of) if h.mid >= 0 else None
+        if nb is not None:
+            out[h.mid] = nb
+    return out
+
+
 def ik_spec(skel: Skeleton, pose: Pose, fr: list[BoneFrame], scale: float, handles: list[Handle], *,
-            poles: bool = True, warnings: list[str] | None = None) -> tuple[list[dict], list[dict]]:
+            poles: bool = True, warnings: list[str] | None = None,
+            natural: dict[int, NaturalBend] | None = None) -> tuple[list[dict], list[dict]]:
     """The tip bones (one per effector) and IK constraints of ``handles`` (see module doc)."""
     fk = forward_kinematics(skel, pose)
     _, rest_ends = rest_geometry(skel)
@@ -220,19 +246,23 @@ def ik_spec(skel: Skeleton, pose: Pose, fr: list[BoneFrame], scale: float, handl
     tips, iks = [], []
     for h in handles:
         e = h.effector
-        if e not in tip_of:
+        # a limb with a natural bend is solved to its ankle (wrist); the foot (hand) below copies the target's turn
+        ankle = natural is not None and h.mid in natural
+        at = h.mid if ankle else e
+        chain = h.chain[h.chain.index(h.mid): h.chain.index(natural[h.mid].bend.upper) + 1] if ankle else h.chain
+        if at not in tip_of:
             tip = f"{skel.names[e]}.ik"
             while tip in names:
                 tip += "_"
             names.add(tip)
-            tip_of[e] = tip
-            f = fr[e]
+            tip_of[at] = tip
+            f = fr[at]
             tip_len = max(0.25 * float(skel.lengths[e]), 0.5 * MIN_BONE * skel.height) * scale
-            end = rest_ends[e] * scale
-            tips.append({"name": tip, "parent": skel.names[e], "head": (end - tip_len * f.B[:, 1]).tolist(),
+            end = rest_ends[at] * scale
+            tips.append({"name": tip, "parent": skel.names[at], "head": (end - tip_len * f.B[:, 1]).tolist(),
                          "tail": end.tolist(), "z_axis": f.B[:, 2].tolist(), "locks": [True, True, True],
                          "limits": [None, None, None]})
-        if warnings is not None and _is_straight(skel, fk, h):
+        if warnings is not None and not ankle and _is_straight(skel, fk, h):
             warnings.append(f"{h.name}: {skel.names[h.mid]} is straight in this pose; Blender's IK cannot tell "
                             "from a straight limb which way it bends (bend it a little before exporting)")
         pole = None
@@ -240,10 +270,12 @@ def ik_spec(skel: Skeleton, pose: Pose, fr: list[BoneFrame], scale: float, handl
         if bend is not None:
             reach = float(sum(skel.lengths[b] for b in h.chain))
             pole = ((fk.starts[h.mid] + 0.5 * reach * bend) * scale).tolist()
-        iks.append({"name": h.name, "effector": skel.names[e], "bone": tip_of[e],
-                    "chain_count": len(h.chain) + 1, "chain": [skel.names[b] for b in h.chain],
-                    "target": (fk.ends[e] * scale).tolist(), "pole": pole,
-                    "mid": skel.names[h.mid] if h.mid >= 0 else None})
+        below = [b for b in h.chain[: h.chain.index(h.mid)] if int(skel.parents[b]) == h.mid] if ankle else []
+        iks.append({"name": h.name, "effector": skel.names[e], "bone": tip_of[at],
+                    "chain_count": len(chain) + 1, "chain": [skel.names[b] for b in chain],
+                    "target": (fk.ends[at] * scale).tolist(), "pole": pole,
+                    "mid": skel.names[h.mid] if h.mid >= 0 else None,
+                    "follow": skel.names[below[0]] if below else None})
     return tips, iks
 
 
@@ -256,7 +288,12 @@ def rig_spec(skel: Skeleton, pose: Pose | None = None, *, scale: float = 1.0, ha
         handles = limb_handles(skel, [m for m in limbs(skel) if m.kind in ("leg", "arm")])
     fr = frames(skel)
     warnings: list[str] = []
-    bones = _bones(skel, fr, scale, warnings)
-    tips, iks = ik_spec(skel, pose, fr, scale, handles, poles=poles, warnings=warnings)
+    natural = natural_bends(skel, fr, handles)
+    bones = _bones(skel, fr, scale, warnings, natural)
+    tips, iks = ik_spec(skel, pose, fr, scale, handles, poles=poles, warnings=warnings, natural=natural)
+    start, fit = ik_start(skel, pose, list(natural.values()))
+    changed = sorted({skel.names[int(skel.layout.bone[d])] for d in np.flatnonzero(start.dofs != pose.dofs)})
+    start_rot, fit_rot = pose_spec(skel, start, fr, scale)["rotations"], pose_spec(skel, fit, fr, scale)["rotations"]
     return {"name": name or skel.name or "ikpose", "bones": bones + tips, "pose": pose_spec(skel, pose, fr, scale),
+            "ik_start": {n: start_rot[n] for n in changed}, "ik_fit": {n: fit_rot[n] for n in changed},
             "ik": iks, "scale": scale, "height": skel.height * scale, "warnings": warnings}
