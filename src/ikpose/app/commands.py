@@ -56,7 +56,7 @@ from ikpose.app.posing_commands import (
     stiffness_of,
     turn_handle,
 )
-from ikpose.app.resolve import RESOLVE_LABEL, push_resolve, resolve, set_settings
+from ikpose.app.resolve import RESOLVE_LABEL, hold_widget, push_resolve, resolve, set_settings
 from ikpose.app.state import AppState, Drag, Mode
 from ikpose.app.view import bone_pixels, frame_all, pick, pole_under, rect_at, set_view, view_rects
 from ikpose.core.skeleton import Pose
@@ -70,7 +70,7 @@ __all__ = [  # the re-exported commands and queries, besides the ones defined he
     "apply_task", "assume_preferred_angle", "begin_turn", "has_bend", "hold_orientation", "load_handles", "mirror", "mirror_drag",
     "pole_guides", "rotate_bone", "save_handles", "set_aids", "set_pole", "set_posture", "set_preferred_angle", "set_root_motion", "set_stiffness",
     "set_symmetric", "set_twist", "stiffness_of", "turn_handle", "pole_under",
-    "RESOLVE_LABEL", "set_settings",
+    "RESOLVE_LABEL", "hold_widget", "set_settings",
     "add_run", "bone_pixels", "compare_restart", "compare_start", "compare_stop", "export_bvh", "frame_all",
     "load_amc_file",
     "load_skeleton_file", "pick", "rect_at", "remove_run", "run_colour", "run_label", "save_pose", "set_overlay", "set_run_aids",
@@ -363,6 +363,7 @@ def set_goal_weight(state: AppState, bone: str, weight: float) -> None:
     g = state.goal_for(bone)
     if g is None or not (math.isfinite(weight) and weight > 0):
         return
+    push_resolve(state)
     state.put(replace(g, weight=float(weight)))
     state.solve_pending = True
     state.touch()

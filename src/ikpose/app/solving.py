@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from ikpose.app.resolve import took_resolve_step
 from ikpose.app.state import AppState, Mode, SolveStats
 from ikpose.errors import IkposeError
 from ikpose.posing import build_task, drag_solve, solve_task
@@ -100,7 +101,7 @@ def advance(state: AppState, now: float = 0.0) -> bool:
     before = state.resolve_before
     if before is not None and not np.allclose(res.pose.dofs, before.pose.dofs, rtol=0.0, atol=MOVED):
         state.history.push(before)  # the re-solve after a solver / settings change moved the pose
-        state.resolve_before = None
+        took_resolve_step(state)
     _took(state, built)
     state.pose = res.pose
     state.solver_state = res.state

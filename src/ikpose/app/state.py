@@ -110,6 +110,9 @@ class AppState:
     solver_state: object = None  # SolveState carried between incremental steps
     solve_start: Pose | None = None  # the pose the goals' solve started from (a drag's first pose): "solve and record" plays from it
     resolve_before: object = None  # Snapshot before a solver / settings change, kept as an undo step if the re-solve moves the pose
+    held: bool = False  # a widget (a slider) is held: its whole drag is one undo step
+    held_before: object = None  # Snapshot from the grab of the held widget
+    held_pushed: bool = False  # the held widget's undo step is on the stack already
     compare: CompareState = field(default_factory=CompareState)
     aids: bool = True  # the posing aids (preferred angles, automatic poles, posture); off: the bare method
     posture: float = 1.0  # weight of the pull toward the pose at the drag's start (0: off)

@@ -272,6 +272,7 @@ class App:
             self.ctx.viewport = (0, 0, fw, fh)
         # ---- UI
         draw_ui(self.ui, st)
+        C.hold_widget(st, imgui.is_any_item_active())  # one slider drag, one undo step
         if self.ui.quit_requested:
             self.request_quit()
         if self.font is not None:

@@ -1,0 +1,66 @@
+"""The first session's interaction faults (issue 20, items 19-25), in the GUI's model (no GL):
+one slider drag is one undo step, handles stay until deleted, the gizmo pivots at the joint,
+a pole drag keeps the foot's turn, incremental restarts do not fling the limb, a crouch keeps
+the feet planted, and the polish list's model parts."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ikpose.app import commands as C
+from ikpose.app import solving
+
+
+def settle(st, n=60):
+    for _ in range(n):
+        if not solving.advance(st):
+            break
+
+
+def drag(st, bone, dx, dy, steps=8):
+    px, _ = C.bone_pixels(st)
+    x, y = px[st.skeleton.index(bone)]
+    C.begin_drag(st, bone, x, y)
+    for k in range(1, steps + 1):
+        C.move_drag(st, x + dx * k / steps, y + dy * k / steps)
+        settle(st, 5)
+    C.end_drag(st)
+    settle(st)
+
+
+def _slide(st, set_value, values, *, held=True):
+    """A slider dragged through ``values``: the GUI's frames (the widget changes the value, the
+    frame's solve runs, the app says whether a widget is held)."""
+    for v in values:
+        set_value(v)
+        C.hold_widget(st, held)
+        settle(st, 3)
+    C.hold_widget(st, False)
+    settle(st)
+
+
+def test_one_slider_drag_is_one_undo_step_for_every_slider(st):
+    """Twist, posture, stiffness, a solver option and a handle's weight: ten changes of one held
+    slider leave one undo step, and one Ctrl+Z gives back the pose from before the grab."""
+    drag(st, "lhand", -40, -60)
+    sliders = [
+        ("twist", lambda v: C.set_twist(st, "lhand", v), np.linspace(8, 80, 10)),
+        ("posture", lambda v: C.set_posture(st, v), np.linspace(0.9, 0.0, 10)),
+        ("stiffness", lambda v: C.set_stiffness(st, "lhumerus", v), np.linspace(2.0, 9.0, 10)),
+        ("damping", lambda v: C.set_settings(st, damping=v), np.geomspace(0.05, 2.0, 10)),
+        ("weight", lambda v: C.set_goal_weight(st, "lhand", v), np.geomspace(2.0, 0.02, 10)),
+    ]
+    for name, set_value, values in sliders:
+        before, steps = st.pose.copy(), len(st.history)
+        _slide(st, set_value, values)
+        assert len(st.history) <= steps + 1, f"{name}: {len(st.history) - steps} undo steps for one drag"
+        if not np.allclose(st.pose.dofs, before.dofs, atol=1e-6):
+            assert len(st.history) == steps + 1, name
+            C.undo(st)
+            assert np.allclose(st.pose.dofs, before.dofs, atol=1e-9), name
+    # not held (a typed value, a key), each change is its own step as before
+    steps = len(st.history)
+    for v in (20.0, 40.0):
+        C.set_twist(st, "lhand", v)
+        settle(st)
+    assert len(st.history) == steps + 2
