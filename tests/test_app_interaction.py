@@ -64,3 +64,40 @@ def test_one_slider_drag_is_one_undo_step_for_every_slider(st):
         C.set_twist(st, "lhand", v)
         settle(st)
     assert len(st.history) == steps + 2
+
+
+def test_selecting_another_bone_keeps_the_previous_limbs_handle_until_deleted(st):
+    """A hand dragged, its pole twisted, then the other hand dragged: the first hand's handle
+    stays (pinned, its twist kept) and its hand does not move; Delete takes it away (one undo
+    step), and R deletes every handle."""
+    drag(st, "lhand", -40, -60)
+    C.set_twist(st, "lhand", 30.0)
+    settle(st)
+    held = st.fk().ends[st.skeleton.index("lhand")].copy()
+    drag(st, "rhand", 40, -60)
+    g = st.goal_for("lhand")
+    assert g is not None and g.pinned and g.twist == 30.0
+    assert np.linalg.norm(st.fk().ends[st.skeleton.index("lhand")] - held) < 1e-3 * st.skeleton.height
+    assert st.goal_for("rhand") is not None
+    steps = len(st.history)
+    assert C.delete_handle(st, "lhand") and st.goal_for("lhand") is None and len(st.history) == steps + 1
+    C.undo(st)
+    assert st.goal_for("lhand") is not None
+    assert not C.delete_handle(st, "lfemur")  # no handle there: nothing happens, the status says so
+    assert "no handle" in st.status
+    C.reset_rest(st)
+    assert st.goals == []
+
+
+def test_delete_and_x_keys_delete_the_hovered_handle(st):
+    from ikpose.app import input as I
+
+    drag(st, "lhand", -40, -60)
+    drag(st, "rhand", 40, -60)
+    px, _ = C.bone_pixels(st)
+    ist = I.InputState()
+    at_hand = tuple(float(v) for v in px[st.skeleton.index("lhand")])
+    I.handle(st, I.InputFrame(pos=at_hand, keys=(I.KeyPress("x", False, False),)), ist)
+    assert st.goal_for("lhand") is None and st.goal_for("rhand") is not None
+    I.handle(st, I.InputFrame(pos=(260.0, 30.0), keys=(I.KeyPress("delete", False, False),)), ist)
+    assert st.goal_for("rhand") is None

@@ -322,9 +322,11 @@ def test_esc_cancels_a_drag_with_nothing_to_redo(st):
     assert st.history.redo_count == 0 and len(st.history) == 0
 
 
-def test_letting_go_of_a_handle_with_a_placed_pole_says_so(st):
+def test_selecting_another_bone_keeps_a_handle_with_a_placed_pole_and_says_so(st):
     raised_left_foot(st)
-    C.set_pole(st, "lfoot", st.poles["lfoot"] + np.array([2.0, 0.0, 0.0]))
+    pole = st.poles["lfoot"] + np.array([2.0, 0.0, 0.0])
+    C.set_pole(st, "lfoot", pole)
     settle(st)
     C.select(st, "lhand")
-    assert "lfoot" in st.status and st.goal_for("lfoot") is None
+    g = st.goal_for("lfoot")
+    assert "lfoot" in st.status and g is not None and g.pinned and np.allclose(g.pole, pole)

@@ -120,19 +120,44 @@ def _push(state: AppState, label: str) -> None:
 
 
 def select(state: AppState, bone: str | None) -> None:
-    """Make ``bone`` the end effector (None: deselect). The previous effector's unpinned
-    goal is dropped (the pose stays as it is)."""
+    """Make ``bone`` the end effector (None: deselect). The previous effector's handle stays,
+    as a rig's control does: pinned where its bone is now, with its pole, twist and
+    orientation hold (:func:`delete_handle` takes it away)."""
     if bone is not None:
         state.skeleton.index(bone)  # SkeletonError for an unknown name
     if bone == state.effector:
         return
-    dropped = [g.bone for g in state.goals if not g.pinned and (g.pole is not None or g.twist or g.orientation)]
-    if dropped:  # a free handle goes with the selection: say so when it held more than a target
-        state.status = f"the handle on {dropped[0]} (its pole, twist or orientation) was let go; pin a bone (P) to keep it"
-    state.goals = [g for g in state.goals if g.pinned]
+    kept = [g for g in state.goals if not g.pinned and g.target is not None]
+    for g in kept:
+        _keep_pinned(state, g)
+    if kept:
+        state.status = f"the handle on {kept[0].bone} stays (pinned); Delete or X deletes it"
     state.effector = bone
     state.solve_pending = False
     state.touch()
+
+
+def _keep_pinned(state: AppState, g: Handle) -> None:
+    """``g`` becomes a pin where its bone is now (a foot: flat), keeping its pole, twist,
+    chain and orientation hold."""
+    pin = pin_handle(state.skeleton, state.pose, g.bone)
+    pin = replace(pin, pole=g.pole, twist=g.twist, chain=g.chain)
+    if g.orientation is not None:
+        pin = pin.turned(np.asarray(g.orientation, float).reshape(3, 3))
+    state.goals[state.goals.index(g)] = pin
+
+
+def delete_handle(state: AppState, bone: str | None = None) -> bool:
+    """Delete ``bone``'s handle (default: the hovered bone's, else the selected one's): one
+    undo step; the pose stays. Returns whether there was one (Delete / X, the Handles panel's
+    "Delete handle")."""
+    bone = bone if bone is not None else (state.hover if state.goal_for(state.hover) else state.effector)
+    if bone is None or state.goal_for(bone) is None:
+        state.status = "no handle to delete here"
+        return False
+    remove_goal(state, bone)
+    state.status = f"deleted the handle on {bone}"
+    return True
 
 
 def end_position(state: AppState, bone: str) -> np.ndarray:

@@ -19,6 +19,7 @@ BINDINGS = (
     ("Left click a bone", "select it as the end effector and drag its target (camera-facing plane)"),
     ("Ctrl + drag (or wheel while dragging)", "move the target in depth (toward / away from the camera)"),
     ("Hover + P", "pin / unpin the bone under the cursor (or the selected one)"),
+    ("Delete / X", "delete the handle under the cursor (or the selected one's); selecting another bone keeps it"),
     ("Alt + LMB / Alt + MMB / Alt + RMB", "orbit / pan / dolly (Maya)"),
     ("MMB / Shift + MMB / wheel", "orbit / pan / zoom (Blender)"),
     ("RMB drag", "orbit (trackpad friendly)"),
@@ -36,7 +37,7 @@ BINDINGS = (
     ("Ctrl+Z, Ctrl+Shift+Z or Ctrl+Y", "undo, redo"),
     ("Ctrl+S", "save the pose as AMC"),
     ("Ctrl+R", "start / stop recording the view to a video (Record panel: path, fps, size, panels)"),
-    ("R / Shift+R", "reset to rest / to the loaded AMC frame"),
+    ("R / Shift+R", "reset to rest / to the loaded AMC frame: deletes every handle (one undo step)"),
     ("Esc", "deselect; cancel a drag"),
     ("F1", "this help"),
 )
@@ -184,6 +185,8 @@ def _key(state: AppState, press: KeyPress, ist: InputState) -> None:
         C.frame_all(state)
     elif k == "p":
         C.toggle_pin(state)
+    elif k in ("delete", "x"):
+        C.delete_handle(state)
     elif k == "escape":
         if state.drag is not None:
             C.cancel_drag(state)

@@ -29,8 +29,9 @@ def glfw_reason(default: str) -> str:
 
 def glfw_key_names() -> dict[int, str]:
     """glfw key code -> the names :mod:`ikpose.app.input` understands."""
-    names = {getattr(glfw, f"KEY_{c.upper()}"): c for c in "zysofpmcrgn"}
+    names = {getattr(glfw, f"KEY_{c.upper()}"): c for c in "zysofpmcrgnx"}
     names.update({glfw.KEY_1: "1", glfw.KEY_3: "3", glfw.KEY_7: "7", glfw.KEY_KP_1: "kp1", glfw.KEY_KP_3: "kp3",
                   glfw.KEY_KP_7: "kp7", glfw.KEY_TAB: "tab", glfw.KEY_ESCAPE: "escape", glfw.KEY_F1: "f1",
+                  glfw.KEY_DELETE: "delete",
                   glfw.KEY_LEFT_BRACKET: "[", glfw.KEY_RIGHT_BRACKET: "]", glfw.KEY_BACKSLASH: "\\"})
     return names
