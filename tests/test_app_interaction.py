@@ -101,3 +101,29 @@ def test_delete_and_x_keys_delete_the_hovered_handle(st):
     assert st.goal_for("lhand") is None and st.goal_for("rhand") is not None
     I.handle(st, I.InputFrame(pos=(260.0, 30.0), keys=(I.KeyPress("delete", False, False),)), ist)
     assert st.goal_for("rhand") is None
+
+
+def test_the_gizmo_turns_a_held_hand_about_its_wrist(st):
+    """A held hand turned 40 degrees by the rotate gizmo (begin_turn, turn_handle) pivots about
+    its joint: the wrist stays (the issue saw the elbow and wrist shift: it pivoted about the
+    hand's far end) and the hand takes the turn."""
+    from ikpose.core.rotations import axis_angle_matrix, rotation_angle
+
+    skel = st.skeleton
+    b = skel.index("lhand")
+    drag(st, "lhand", -30, -50)
+    C.hold_orientation(st, "lhand", True)
+    settle(st)
+    fk0 = st.fk()
+    wrist0, elbow0 = fk0.starts[b].copy(), fk0.starts[skel.index("lradius")].copy()
+    C.begin_turn(st, "lhand")
+    for k in range(1, 9):  # the ring dragged round in steps
+        r = axis_angle_matrix(np.array([0.0, 0.0, 1.0]), np.radians(5.0 * k)) @ fk0.R_world[b]
+        C.turn_handle(st, "lhand", r)
+        settle(st, 5)
+    settle(st)
+    fk = st.fk()
+    h = skel.height
+    assert np.linalg.norm(fk.starts[b] - wrist0) < 2e-3 * h, np.linalg.norm(fk.starts[b] - wrist0) / h
+    assert np.linalg.norm(fk.starts[skel.index("lradius")] - elbow0) < 5e-3 * h
+    assert np.degrees(rotation_angle(fk.R_world[b] @ r.T)) < 4.0  # it turned with the ring

@@ -13,6 +13,7 @@ import numpy as np
 
 from ikpose.app.resolve import push_resolve, resolve, set_settings
 from ikpose.app.state import AppState
+from ikpose.core.fk import forward_kinematics
 from ikpose.core.mirror import mirror_bone, mirror_map, mirror_point, mirror_pose, mirror_rotation
 from ikpose.core.skeleton import Pose
 from ikpose.errors import IkposeError
@@ -95,7 +96,8 @@ def begin_turn(state: AppState, bone: str) -> None:
 def turn_handle(state: AppState, bone: str, rotation) -> None:
     """Set the world orientation ``rotation (3, 3)`` ``bone``'s handle turns the bone to (the
     rotate gizmo, after :func:`begin_turn`); a bone without a handle gets an
-    orientation-only one."""
+    orientation-only one. The bone turns about its joint (a hand about the wrist, as in Maya
+    and Blender): a handle's target, at the bone's end, swings round the joint with it."""
     r = np.asarray(rotation, float).reshape(3, 3)
     g = state.goal_for(bone)
     if g is None:
@@ -103,11 +105,22 @@ def turn_handle(state: AppState, bone: str, rotation) -> None:
 
         g = Handle(bone, orientation=r.tolist())
     else:
+        if g.target is not None:
+            g = g.moved(turn_about_joint(state, bone, r))
         g = g.turned(r)
     state.put(g)
     state.solver_state = None
     state.solve_pending = True
     state.touch()
+
+
+def turn_about_joint(state: AppState, bone: str, rotation) -> np.ndarray:
+    """Where ``bone``'s end goes ``(3,)`` when the bone turns to world ``rotation`` about its
+    joint (its start), from the pose the turn began at (:func:`begin_turn`)."""
+    b = state.skeleton.index(bone)
+    fk0 = forward_kinematics(state.skeleton, state.solve_start if state.solve_start is not None else state.pose)
+    joint, r0 = fk0.starts[b], fk0.R_world[b]
+    return joint + np.asarray(rotation, float) @ r0.T @ (fk0.ends[b] - joint)
 
 
 # -- root motion, aids, stiffness, posture ----------------------------------------------------

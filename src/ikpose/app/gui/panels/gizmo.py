@@ -1,6 +1,6 @@
-"""The rotate gizmo (ImGuizmo, in imgui-bundle) on the selected bone: with a handle it
-turns the handle's orientation target (the IK solves to it); without one it rotates the
-bone itself (FK). G shows or hides it."""
+"""The rotate gizmo (ImGuizmo, in imgui-bundle) on the selected bone, at its joint: with a
+handle it turns the handle's orientation target about the joint (the IK solves to it);
+without one it rotates the bone itself (FK). G shows or hides it."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ def draw_gizmo(ui: UiState, st: AppState) -> None:
     fk = st.fk()
     g = st.goal_for(st.effector)
     rot = np.asarray(g.orientation, float) if g is not None and g.orientation is not None else fk.R_world[b]
-    where = np.asarray(g.target, float) if g is not None and g.target is not None else fk.ends[b]
+    where = fk.starts[b]  # the bone turns about its joint (a hand about the wrist)
     obj = np.eye(4)
     obj[:3, :3], obj[:3, 3] = rot, where
     x, y, w, h = st.viewport
