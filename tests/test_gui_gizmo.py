@@ -26,10 +26,9 @@ def hook(app, frame):
             C.select(st, {bone!r})
             C.set_target(st, {bone!r}, C.end_position(st, {bone!r}))
             C.hold_orientation(st, {bone!r}, True)
-            where = np.asarray(st.goal_for({bone!r}).target)
         else:
             C.select(st, {bone!r})
-            where = st.fk().ends[b]
+        where = st.fk().starts[b]  # the gizmo sits at the bone's joint, its pivot
         ui.show_gizmo = True
         x, y, w, h = st.viewport
         p, _ = st.camera.project(where[None], w, h)
