@@ -127,3 +127,38 @@ def test_the_gizmo_turns_a_held_hand_about_its_wrist(st):
     assert np.linalg.norm(fk.starts[b] - wrist0) < 2e-3 * h, np.linalg.norm(fk.starts[b] - wrist0) / h
     assert np.linalg.norm(fk.starts[skel.index("lradius")] - elbow0) < 5e-3 * h
     assert np.degrees(rotation_angle(fk.R_world[b] @ r.T)) < 4.0  # it turned with the ring
+
+
+def _toes(st):
+    """The left foot's direction (unit, world): where its toes point."""
+    fk = st.fk()
+    b = st.skeleton.index("lfoot")
+    d = fk.ends[b] - fk.starts[b]
+    return d / np.linalg.norm(d)
+
+
+def test_dragging_a_legs_pole_keeps_the_foot_turned_as_it_was(st):
+    """The pole marker of a raised leg dragged 200 px sideways: the knee swings round, the
+    foot's target holds and its toes do not swing with the knee (the issue: they did)."""
+    from ikpose.posing import bend_for
+    from ikpose.posing.preferred import knee_side
+
+    C.toggle_pin(st, "rfoot")
+    drag(st, "lfoot", 0, -110)
+    skel = st.skeleton
+    bd = bend_for(skel, "lfoot")
+    knee0, toes0 = knee_side(st.fk(), bd), _toes(st)
+    x, y, w, h = C.view_rects(st)[0]
+    p, _ = st.camera.project(np.asarray(st.poles["lfoot"])[None], w, h)
+    px, py = p[0, 0] + x, p[0, 1] + y
+    assert C.click(st, px, py) == "lfoot" and st.drag.kind == "pole"
+    for k in range(1, 21):
+        C.move_drag(st, px + 10 * k, py)
+        settle(st, 3)
+    C.end_drag(st)
+    settle(st)
+    swung = np.degrees(np.arccos(np.clip(knee_side(st.fk(), bd) @ knee0, -1, 1)))
+    turned = np.degrees(np.arccos(np.clip(_toes(st) @ toes0, -1, 1)))
+    assert swung > 12.0, swung
+    assert turned < 0.1 * swung, (swung, turned)  # before: 3.7 degrees of toes for 9.7 of knee
+    assert st.goal_for("lfoot").orientation is None  # the handle itself is unchanged: only the drag kept the turn
