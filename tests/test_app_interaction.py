@@ -162,3 +162,25 @@ def test_dragging_a_legs_pole_keeps_the_foot_turned_as_it_was(st):
     assert swung > 12.0, swung
     assert turned < 0.1 * swung, (swung, turned)  # before: 3.7 degrees of toes for 9.7 of knee
     assert st.goal_for("lfoot").orientation is None  # the handle itself is unchanged: only the drag kept the turn
+
+
+def test_incremental_mode_never_shows_a_restart_jump(st):
+    """A hand sent in front of the chest in incremental mode (one step a frame) stalls short of
+    its target; the kernel then nudges or restarts from a perturbed pose. The issue saw the
+    error go 1.8 -> 18 -> 8.8 -> 1.8 on screen; the shown pose never jumps away from the best
+    one so far (its error at most 1.25x the best), and the pose that stays is the best."""
+    from ikpose.app.state import Mode
+
+    C.set_mode(st, Mode.INCREMENTAL)
+    C.select(st, "lhand")
+    C.set_target(st, "lhand", np.array([0.0, 12.0, 12.0]))
+    shown = []
+    for _ in range(300):
+        if not solving.advance(st):
+            break
+        shown.append(st.stats.error)
+    shown = np.array(shown)
+    assert len(shown) > 10
+    best = np.minimum.accumulate(shown)
+    assert (shown <= 1.25 * best + 1e-9).all(), shown.round(3).tolist()
+    assert shown[-1] <= 1.05 * shown.min()

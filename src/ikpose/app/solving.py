@@ -65,7 +65,9 @@ def _run_one(state: AppState, method: Method, pose, prev_state, *, aids: bool | 
         problem = getattr(prev_state, "problem", None)
         if problem is not None:
             return solver_for(method).step(problem, pose, iterations=n, state=prev_state), None
-        built = build_task(skel, pose, task, method.key, aids=aids, reference=start, base=base)
+        # every iteration is shown: a restart from a perturbed pose would fling the limb mid-drag, so
+        # incremental steps never restart (converge mode restarts unseen, keeping the best pose)
+        built = build_task(skel, pose, task, method.key, aids=aids, reference=start, base=replace(base, restarts=0))
         return solver_for(method).step(built.problem, built.start, iterations=n), built
     if state.pole_moved:  # the limb swings round to the pole from where it is
         return solve_task(skel, pose, task, method.key, aids=aids, reference=start, base=base, swivel=True)
@@ -119,14 +121,33 @@ def advance(state: AppState, now: float = 0.0) -> bool:
         state.history.push(before)  # the re-solve after a solver / settings change moved the pose
         took_resolve_step(state)
     _took(state, built)
-    state.pose = res.pose
+    state.pose = _shown(state, res, fresh=built is not None)
     state.solver_state = res.state
     state.pole_moved = False
     state.stats = _stats(res, state.stats.total_iterations)
+    if state.pose is not res.pose:  # the best pose shown through a jump: its error is the one shown
+        state.stats = replace(state.stats, error=state.incremental_best[0])
     if res.done:
         state.solve_pending = False  # a new target (cursor position) sets it again
     state.touch()
     return True
+
+
+#: an incremental step whose error jumps above this times the best so far (a nudge off a
+#: singular pose, a restart) is not shown: the best pose stays, and the next step goes on from it
+JUMP = 1.25
+
+
+def _shown(state: AppState, res, *, fresh: bool):
+    """The pose to show after a solve: in incremental mode never one that jumped away from the
+    best pose of this solve (every iteration is watched: a jump would fling the limb)."""
+    if state.mode is not Mode.INCREMENTAL:
+        return res.pose
+    best = None if fresh else state.incremental_best
+    if best is not None and res.error > JUMP * best[0] + 1e-12:
+        return best[1].copy()
+    state.incremental_best = (float(res.error), res.pose.copy())
+    return res.pose
 
 
 def _advance_compare(state: AppState, now: float) -> bool:

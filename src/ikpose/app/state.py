@@ -111,6 +111,7 @@ class AppState:
     solver_state: object = None  # SolveState carried between incremental steps
     solve_start: Pose | None = None  # the pose the goals' solve started from (a drag's first pose): "solve and record" plays from it
     resolve_before: object = None  # Snapshot before a solver / settings change, kept as an undo step if the re-solve moves the pose
+    incremental_best: object = None  # (error, Pose): incremental mode's best pose of this solve, shown through a jump
     held: bool = False  # a widget (a slider) is held: its whole drag is one undo step
     held_before: object = None  # Snapshot from the grab of the held widget
     held_pushed: bool = False  # the held widget's undo step is on the stack already
