@@ -184,3 +184,34 @@ def test_incremental_mode_never_shows_a_restart_jump(st):
     best = np.minimum.accumulate(shown)
     assert (shown <= 1.25 * best + 1e-9).all(), shown.round(3).tolist()
     assert shown[-1] <= 1.05 * shown.min()
+
+
+def test_a_deep_crouch_with_both_feet_pinned_keeps_them_flat_and_in_place(st):
+    """Both feet pinned, the hips dragged down 150 px (two thirds of a leg): the issue saw the
+    feet slide 0.15 units and the toes lift under an upright trunk. The pins hold (in place
+    and flat), the hips go back and the trunk leans forward over the feet, and the status
+    says what gave way."""
+    from ikpose.core.fk import forward_kinematics
+    from ikpose.core.rotations import rotation_angle
+
+    skel = st.skeleton
+    C.set_view(st, "left")
+    C.frame_all(st)
+    C.toggle_pin(st, "lfoot")
+    C.toggle_pin(st, "rfoot")
+    fk0 = st.fk()
+    feet = {b: (fk0.ends[skel.index(b)].copy(), fk0.R_world[skel.index(b)].copy()) for b in ("lfoot", "rfoot")}
+    drag(st, "root", 0, 150)
+    fk = st.fk()
+    leg = float(skel.lengths[skel.index("lfemur")] + skel.lengths[skel.index("ltibia")])
+    drop = forward_kinematics(skel, skel.rest_pose()).starts[0][1] - fk.starts[0][1]
+    assert drop > 0.4 * leg, drop / leg
+    for b, (end, rot) in feet.items():
+        i = skel.index(b)
+        assert np.linalg.norm(fk.ends[i] - end) < 1e-3 * skel.height, (b, np.linalg.norm(fk.ends[i] - end))
+        assert np.degrees(rotation_angle(fk.R_world[i] @ rot.T)) < 1.0, b
+    # the character faces +z: the hips went back, the chest is ahead of them
+    assert fk.starts[0][2] < fk0.starts[0][2] - 0.05 * leg
+    chest = fk.ends[skel.index("upperback")]
+    assert chest[2] > fk.starts[0][2] + 0.1 * leg
+    assert "pinned feet hold" in st.status

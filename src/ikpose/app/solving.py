@@ -19,6 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ikpose.app.planted import hold_planted
 from ikpose.app.resolve import took_resolve_step
 from ikpose.app.state import AppState, Mode, SolveStats
 from ikpose.errors import IkposeError
@@ -71,7 +72,13 @@ def _run_one(state: AppState, method: Method, pose, prev_state, *, aids: bool | 
         return solver_for(method).step(built.problem, built.start, iterations=n), built
     if state.pole_moved:  # the limb swings round to the pole from where it is
         return solve_task(skel, pose, task, method.key, aids=aids, reference=start, base=base, swivel=True)
-    return drag_solve(skel, start, pose, task, method.key, aids=aids, base=base)
+    result = drag_solve(skel, start, pose, task, method.key, aids=aids, base=base)
+    # hips placed over pinned feet: the hips give way (back, then short), never the pins
+    result, note = hold_planted(skel, task, lambda t, s: drag_solve(skel, s, pose, t, method.key, aids=aids,
+                                                                    base=base), start, result)
+    if note:
+        state.status = note
+    return result
 
 
 def _task(state: AppState, method: Method):
