@@ -215,3 +215,83 @@ def test_a_deep_crouch_with_both_feet_pinned_keeps_them_flat_and_in_place(st):
     chest = fk.ends[skel.index("upperback")]
     assert chest[2] > fk.starts[0][2] + 0.1 * leg
     assert "pinned feet hold" in st.status
+
+
+# -- the polish list (item 25) ----------------------------------------------------------------
+
+def _motion(st, path, first, frames=3):
+    """A small AMC of ``st``'s skeleton numbered from ``first``."""
+    import ikpose
+
+    poses = ikpose.Pose(np.tile(st.skeleton.rest.root_translation, (frames, 1)),
+                        np.zeros((frames, st.skeleton.n_dofs)))
+    poses.dofs[:, st.skeleton.dof_index("ltibia.rx")] = np.linspace(0.1, 0.5, frames)
+    ikpose.save_motion(path, st.skeleton, poses)
+    text = path.read_text().splitlines()
+    n = 0
+    for i, line in enumerate(text):  # renumber the frames from `first`
+        if line.strip().isdigit():
+            text[i] = str(first + n)
+            n += 1
+    path.write_text("\n".join(text) + "\n")
+    return path
+
+
+def test_a_new_motion_starts_at_its_first_frame_and_loads_say_what_they_loaded(st, tmp_path):
+    a, b = _motion(st, tmp_path / "a.amc", 1, 40), _motion(st, tmp_path / "b.amc", 100, 3)
+    assert C.load_motion_field(st, a, 30, typed=True)  # frame 30 typed for a
+    assert st.frame == 30 and "40 frames" in st.messages[-1].text and "showing frame 30" in st.messages[-1].text
+    assert C.load_motion_field(st, b, 30)  # another file, the field still at a's 30: b's own first frame
+    assert st.frame == 100 and "b.amc" in st.messages[-1].text
+
+
+def test_return_in_the_path_field_then_a_click_loads_once(st, tmp_path):
+    a = _motion(st, tmp_path / "a.amc", 1, 5)
+    assert C.load_motion_field(st, a, 2, typed=True)
+    drag(st, "lhand", -30, -40)
+    steps, pose = len(st.history), st.pose.copy()
+    assert C.load_motion_field(st, a, 2)  # the click after Return: not a second load over the edit
+    assert len(st.history) == steps and np.array_equal(st.pose.dofs, pose.dofs)
+    assert "loaded already" in st.messages[-1].text
+    assert C.load_motion_field(st, a, 3) and st.frame == 3  # another frame loads
+
+
+def test_a_bvh_skeleton_fills_the_motion_field_with_its_file(st, tmp_path):
+    from ikpose.app.gui.ui import UiState
+    from ikpose.app.recording import RecordingController
+    from ikpose.formats.bvh import write_bvh
+    from ikpose.formats.bvh_export import skeleton_to_bvh
+
+    path = tmp_path / "walk.bvh"
+    write_bvh(skeleton_to_bvh(st.skeleton, st.skeleton.rest_pose()), path)
+    ui = UiState.for_state(st, RecordingController())
+    assert C.load_skeleton_file(st, path)
+    assert "walk.bvh" in st.messages[-1].text
+    ui.follow_motion(st)
+    assert ui.amc_path == str(path) and ui.amc_frame == st.frame
+
+
+def test_a_mirrored_handle_keeps_its_pole_marker(st):
+    drag(st, "lfoot", 0, -80)
+    assert "lfoot" in st.poles
+    C.mirror(st)
+    assert "rfoot" in st.poles and "lfoot" not in st.poles
+    assert st.poles["rfoot"][0] * st.fk().ends[st.skeleton.index("rfoot")][0] > 0  # on the right side now
+
+
+def test_no_minus_zero_degrees_and_a_zero_max_angle_says_no_limit():
+    from ikpose.app.gui.widgets import TWIST_DEG_PER_PX, shown_value
+    from ikpose.solvers.methods import MAX_ANGLE, STEP
+
+    assert "%.1f deg" % shown_value(-0.0) == "0.0 deg" and "%.1f deg" % shown_value(-0.04) == "0.0 deg"
+    assert shown_value(-0.2) == -0.2
+    assert MAX_ANGLE.widget_format(0.0) == "no limit" and MAX_ANGLE.widget_format(10.0) == MAX_ANGLE.fmt
+    assert STEP.widget_format(0.0) == STEP.fmt
+    assert 60 * TWIST_DEG_PER_PX <= 20.0  # the twist was 80 degrees for 60 pixels
+
+
+def test_open_skeleton_opens_bvh_too():
+    from ikpose.app.gui.panels.dialogs import FILTERS
+    from ikpose.app.gui.panels.skeleton import OPEN_LABEL
+
+    assert OPEN_LABEL == "Open skeleton" and "*.bvh" in FILTERS["asf"][1]

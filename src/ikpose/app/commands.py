@@ -32,7 +32,14 @@ from ikpose.app.compare import (
     sync_compare,
     toggle_compare,
 )
-from ikpose.app.files import export_bvh, load_amc_file, load_skeleton_file, save_pose, show_motion_frame
+from ikpose.app.files import (
+    export_bvh,
+    load_amc_file,
+    load_motion_field,
+    load_skeleton_file,
+    save_pose,
+    show_motion_frame,
+)
 from ikpose.app.posing_commands import (
     apply_task,
     assume_preferred_angle,
@@ -72,7 +79,7 @@ __all__ = [  # the re-exported commands and queries, besides the ones defined he
     "set_symmetric", "set_twist", "stiffness_of", "turn_handle", "pole_under",
     "RESOLVE_LABEL", "hold_widget", "set_settings",
     "add_run", "bone_pixels", "compare_restart", "compare_start", "compare_stop", "export_bvh", "frame_all",
-    "load_amc_file",
+    "load_amc_file", "load_motion_field",
     "load_skeleton_file", "pick", "rect_at", "remove_run", "run_colour", "run_label", "save_pose", "set_overlay", "set_run_aids",
     "set_run_method",
     "set_view", "show_motion_frame", "sync_compare", "toggle_compare", "view_rects",

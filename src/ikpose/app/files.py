@@ -61,6 +61,10 @@ def load_amc_file(state: AppState, path, frame: int | None = None, now: float = 
     its first) as the pose and the "reset to frame" pose. Errors go to the banner; nothing
     changes."""
     path = os.path.expanduser(str(path).strip())
+    if frame is not None and path == state.motion_path and frame == state.frame and state.motion is not None:
+        # (Return in the path field, then a click on Load: the second is not a reload)
+        state.info(f"{path} frame {frame} is loaded already (Reset to AMC frame puts it back)", now)
+        return True
     try:
         motion = load_motion(path, state.skeleton)
         if frame is None:
@@ -72,8 +76,17 @@ def load_amc_file(state: AppState, path, frame: int | None = None, now: float = 
     state.push_undo(f"load {Path(path).name}")
     state.motion, state.motion_path, state.frame = motion, path, int(frame)
     _show_frame(state, pose)
-    state.info(f"loaded {path} frame {frame}", now)
+    first, last = int(motion.frame_numbers[0]), int(motion.frame_numbers[-1])
+    state.info(f"loaded {path}: {len(motion)} frames ({first}..{last}), showing frame {frame}", now)
     return True
+
+
+def load_motion_field(state: AppState, path, frame: int | None, now: float = 0.0, *, typed: bool = False) -> bool:
+    """The motion field's Load: frame ``frame`` of the motion loaded now; a motion file not
+    loaded yet starts at its own first frame (the field still holds the previous file's
+    number), unless the user ``typed`` the frame."""
+    same = state.motion is not None and os.path.expanduser(str(path).strip()) == state.motion_path
+    return load_amc_file(state, path, frame if same or typed else None, now)
 
 
 def _show_frame(state: AppState, pose) -> None:

@@ -222,9 +222,12 @@ def mirror(state: AppState) -> None:
     new = mirror_pose(skel, old)
     state.pose = Pose(np.array(new.root_translation, float), np.array(new.dofs, float))
     state.goals = [mirror_handle(state, h, old) for h in state.goals]
+    mm = mirror_map(skel)
     if state.effector is not None:
-        state.effector = skel.names[int(mirror_bone(mirror_map(skel), skel.index(state.effector)))]
-    state.poles = {}
+        state.effector = skel.names[int(mirror_bone(mm, skel.index(state.effector)))]
+    # the pole markers go over with their handles (nothing re-solves to draw them again)
+    state.poles = {skel.names[int(mirror_bone(mm, skel.index(b)))]: np.asarray(mirror_point(mm, old, p), float)
+                   for b, p in state.poles.items()}
     state.solve_start = state.pose.copy()
     state.solve_pending = False
     state.solver_state = None

@@ -48,6 +48,11 @@ class Option:
             return 0.0 if self.off_at_zero else self.manual
         return math.degrees(value) if self.degrees else float(value)
 
+    def widget_format(self, shown: float) -> str:
+        """The widget's format for ``shown``: "no limit" where 0 switches the option off (CCD's
+        max angle 0), else :attr:`fmt`."""
+        return "no limit" if self.off_at_zero and shown <= 0 else self.fmt
+
     def stored(self, shown: float):
         """The settings value for a widget value."""
         if self.off_at_zero and shown <= 0:

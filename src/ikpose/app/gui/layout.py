@@ -52,7 +52,8 @@ def draw_ui(ui: UiState, st: AppState) -> None:
     if ui.show_right:
         imgui.set_next_window_pos(imgui.ImVec2(w - rw, top))
         imgui.set_next_window_size(imgui.ImVec2(rw, h - top))
-        imgui.begin("Inspector##panel", None, _FIXED)
+        # a scrollbar always there: opening a section never narrows the panel under the cursor
+        imgui.begin("Inspector##panel", None, _FIXED | imgui.WindowFlags_.always_vertical_scrollbar)
         inspector(ui, st)
         imgui.end()
     view_overlays(ui, st)

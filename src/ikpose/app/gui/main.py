@@ -188,8 +188,10 @@ class App:
         c(col.button, imgui.ImVec4(0.20, 0.22, 0.26, 1.0))
         c(col.button_hovered, imgui.ImVec4(0.27, 0.36, 0.50, 1.0))
         c(col.button_active, accent)
-        c(col.slider_grab, accent)
-        c(col.slider_grab_active, imgui.ImVec4(0.45, 0.72, 1.0, 1.0))
+        # a narrow, half-clear grab: the slider's value stays readable under it
+        st.grab_min_size = 6.0
+        c(col.slider_grab, imgui.ImVec4(0.30, 0.62, 0.98, 0.45))
+        c(col.slider_grab_active, imgui.ImVec4(0.45, 0.72, 1.0, 0.6))
         c(col.check_mark, accent)
         c(col.title_bg, imgui.ImVec4(0.09, 0.095, 0.105, 1.0))
         c(col.title_bg_active, imgui.ImVec4(0.12, 0.13, 0.15, 1.0))

@@ -66,6 +66,7 @@ class UiState:
     gizmo_busy: bool = False  # the mouse is on the gizmo (the view does not pick bones)
     gizmo_dragging: bool = False
     reveal: set = field(default_factory=set)  # Inspector sections to open next frame ("Record", ...)
+    motion_for: object = ""  # the motion file the motion field and frame were last filled from
 
     def fields(self, state: AppState) -> dict:
         """The values of the panels' number and text fields that are not solver settings
@@ -86,8 +87,17 @@ class UiState:
             self.task_path = default_task_path(state)
         self.paths_for = state.skeleton_path
 
+    def follow_motion(self, state: AppState) -> None:
+        """After a motion was loaded (an AMC, or a BVH skeleton's own frames): the motion
+        field shows its file and the frame field its frame."""
+        if state.motion_path != self.motion_for:
+            self.amc_path = state.motion_path or self.amc_path
+            if state.frame is not None:
+                self.amc_frame = int(state.frame)
+            self.motion_for = state.motion_path
+
     @classmethod
     def for_state(cls, state: AppState, rec: RecordingController) -> "UiState":
         return cls(rec=rec, asf_path=state.skeleton_path, amc_path=state.motion_path or "",
                    amc_frame=int(state.frame or 1), save_path=default_save_path(state), rec_path=default_record_path(),
-                   task_path=default_task_path(state), paths_for=state.skeleton_path)
+                   task_path=default_task_path(state), paths_for=state.skeleton_path, motion_for=state.motion_path)

@@ -20,6 +20,15 @@ def panel_widths(window_w: int) -> tuple[int, int]:
     return int(max(170, LEFT_W * f)), int(max(230, RIGHT_W * f))
 
 
+def shown_value(v: float, decimals: int = 1) -> float:
+    """``v`` as a widget shows it, with a value that rounds to zero shown as 0 (never "-0 deg")."""
+    return 0.0 if round(float(v), decimals) == 0 else float(v)
+
+
+#: the twist's drag speed, degrees per pixel (a slider over -180..180 gave 80 degrees for 60 pixels)
+TWIST_DEG_PER_PX = 0.25
+
+
 def v4(c, a=None):
     """An ImVec4 from an RGB(A) tuple of floats in 0..1."""
     alpha = a if a is not None else (c[3] if len(c) > 3 else 1.0)

@@ -13,7 +13,8 @@ from ikpose.app.gui.widgets import button_width, method_label, v4
 from ikpose.app.input import BINDINGS
 from ikpose.app.state import AppState
 
-FILTERS = {"asf": ["Acclaim skeleton", "*.asf", "All files", "*"], "amc": ["Acclaim motion", "*.amc", "All files", "*"]}
+FILTERS = {"asf": ["Skeleton (ASF, BVH)", "*.asf *.bvh", "All files", "*"],
+           "amc": ["Motion (AMC, BVH)", "*.amc *.bvh", "All files", "*"]}
 
 
 def save_choice(ui: UiState, st: AppState) -> int | None:
@@ -45,11 +46,12 @@ def save_popup(ui: UiState, st: AppState) -> None:
         imgui.set_next_item_width(420)
         _, ui.save_path = imgui.input_text("##savepath", ui.save_path)
         label = "Save" if run is None else f"Save the {method_label(st.compare.runs[run].method, short=True)} pose"
-        if imgui.button(label, imgui.ImVec2(max(100, button_width(label)), 0)):
+        enter = imgui.is_key_pressed(imgui.Key.enter) or imgui.is_key_pressed(imgui.Key.keypad_enter)
+        if imgui.button(label, imgui.ImVec2(max(100, button_width(label)), 0)) or enter:  # Enter confirms
             C.save_pose(st, ui.save_path, now=time.time(), run=run)
             imgui.close_current_popup()
         imgui.same_line()
-        if imgui.button("Cancel", imgui.ImVec2(100, 0)):
+        if imgui.button("Cancel", imgui.ImVec2(100, 0)) or imgui.is_key_pressed(imgui.Key.escape):  # Esc cancels
             imgui.close_current_popup()
         imgui.end_popup()
 
@@ -57,10 +59,14 @@ def save_popup(ui: UiState, st: AppState) -> None:
 def help_window(ui: UiState, st: AppState) -> None:
     if not ui.show_help:
         return
-    x, y, w, h = st.viewport
-    imgui.set_next_window_pos(imgui.ImVec2(x + w / 2, y + h / 2), imgui.Cond_.appearing, imgui.ImVec2(0.5, 0.5))
-    imgui.set_next_window_size(imgui.ImVec2(min(620, max(w - 20, 360)), 0), imgui.Cond_.appearing)
-    ok, opened = imgui.begin("Mouse and keys", True, imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_collapse)
+    w, h = st.window
+    imgui.set_next_window_pos(imgui.ImVec2(w / 2, h / 2), imgui.Cond_.appearing, imgui.ImVec2(0.5, 0.5))
+    # over the whole window, wide enough for a binding a line, as tall as its rows (a small window scrolls)
+    width = min(960, max(w - 40, 360))
+    imgui.set_next_window_size(imgui.ImVec2(width, 0), imgui.Cond_.appearing)
+    imgui.set_next_window_size_constraints(imgui.ImVec2(width, 0), imgui.ImVec2(width, max(h - 30, 200)))
+    ok, opened = imgui.begin("Mouse and keys", True, imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_collapse
+                             | imgui.WindowFlags_.always_auto_resize)
     if ok and imgui.begin_table("bindings", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop):
         for k, v in BINDINGS:
             imgui.table_next_row()

@@ -26,6 +26,7 @@ from ikpose.app.gui.widgets import (
     label_room,
     method_label,
     setup_error_plot,
+    shown_value,
     v4,
 )
 from ikpose.app.state import AppState
@@ -155,7 +156,7 @@ def bone_panel(ui: UiState, st: AppState) -> None:
         if kind.is_rotation:
             lo_d = math.degrees(lo) if math.isfinite(lo) else -180.0
             hi_d = math.degrees(hi) if math.isfinite(hi) else 180.0
-            ch, nv = imgui.slider_float(f"{kind.token}##dof{d}", math.degrees(v), lo_d, hi_d, "%.1f deg")
+            ch, nv = imgui.slider_float(f"{kind.token}##dof{d}", shown_value(math.degrees(v)), lo_d, hi_d, "%.1f deg")
             nv = math.radians(nv)
         else:
             span = 10.0 * max(1.0, abs(v))

@@ -10,7 +10,7 @@ from imgui_bundle import imgui
 
 from ikpose.app import commands as C
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import button_width, flow, hint, label_room
+from ikpose.app.gui.widgets import TWIST_DEG_PER_PX, button_width, flow, hint, label_room, shown_value
 from ikpose.app.state import AppState
 from ikpose.errors import IkposeError
 from ikpose.posing import RootMotion
@@ -102,7 +102,10 @@ def handle_panel(st: AppState) -> None:
             if imgui.button("Auto pole"):
                 _do(st, C.set_pole, bone, None)
         imgui.set_next_item_width(-label_room("twist"))
-        ch, v = imgui.slider_float("twist", float(g.twist), -180.0, 180.0, "%.0f deg")
+        ch, v = imgui.drag_float("twist", shown_value(float(g.twist)), TWIST_DEG_PER_PX, -180.0, 180.0, "%.1f deg",
+                                 imgui.SliderFlags_.always_clamp)
+        if imgui.is_item_hovered():
+            imgui.set_tooltip("drag sideways (a quarter degree a pixel); Ctrl+click to type a value")
         if ch:
             C.set_twist(st, bone, v)
     ch, v = imgui.checkbox("hold orientation", g.orientation is not None)

@@ -1,4 +1,5 @@
-"""The Skeleton panel (left): open an ASF and an AMC frame, the units, the bone tree."""
+"""The Skeleton panel (left): open a skeleton (ASF or BVH) and a motion frame, the units, the
+bone tree."""
 
 from __future__ import annotations
 
@@ -50,16 +51,22 @@ def motion_frame_row(ui: UiState, st: AppState, enter: bool) -> None:
         C.show_motion_frame(st, ui.amc_frame, now=time.time())
     flow(button_width("Load AMC"))
     if imgui.button("Load AMC") or enter:
-        C.load_amc_file(st, ui.amc_path, ui.amc_frame, now=time.time())
+        typed = ui.amc_frame != (st.frame if st.frame is not None else 1)
+        C.load_motion_field(st, ui.amc_path, ui.amc_frame, now=time.time(), typed=typed)
+
+
+#: the open button's label: it opens an ASF or a BVH
+OPEN_LABEL = "Open skeleton"
 
 
 def skeleton_panel(ui: UiState, st: AppState) -> None:
     skel = st.skeleton
+    ui.follow_motion(st)
     heading(ui, "Skeleton")
     hint(f"{skel.name or os.path.basename(st.skeleton_path)}: {skel.n_bones} bones, {skel.n_dofs} dofs")
     imgui.set_next_item_width(-1)
     enter, ui.asf_path = imgui.input_text("##asf", ui.asf_path, imgui.InputTextFlags_.enter_returns_true)
-    if imgui.button("Open ASF") or enter:
+    if imgui.button(OPEN_LABEL) or enter:
         C.load_skeleton_file(st, ui.asf_path, now=time.time())
     flow(button_width("Browse..."))
     if imgui.button("Browse...##asf"):

@@ -9,7 +9,7 @@ from imgui_bundle import imgui
 
 from ikpose.app import commands as C
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import combo_label, label_room
+from ikpose.app.gui.widgets import combo_label, label_room, shown_value
 from ikpose.app.state import AppState, Mode
 from ikpose.errors import IkposeError
 from ikpose.solvers.methods import Option, get_method, methods
@@ -36,7 +36,9 @@ def option_widget(st: AppState, opt: Option) -> None:
         ch, v = imgui.slider_int(opt.label, int(shown), int(opt.low), int(opt.high))
     else:
         flags = imgui.SliderFlags_.logarithmic if opt.log else 0
-        ch, v = imgui.slider_float(opt.label, float(shown), float(opt.low), float(opt.high), opt.fmt, flags)
+        value = shown_value(float(shown)) if opt.degrees else float(shown)  # no "-0.0 deg"
+        ch, v = imgui.slider_float(opt.label, value, float(opt.low), float(opt.high),
+                                   opt.widget_format(float(shown)), flags)
     if opt.tooltip and imgui.is_item_hovered():
         imgui.set_tooltip(opt.tooltip)
     if ch:
