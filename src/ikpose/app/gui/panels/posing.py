@@ -88,12 +88,6 @@ def handle_panel(st: AppState) -> None:
         hint("Drag or pin a hand or foot: its pole (violet) shows; drag the pole to turn the knee or elbow.")
         return
     imgui.text(f"handle {bone}")
-    flow(button_width("Delete handle"))
-    if imgui.button("Delete handle"):
-        _do(st, C.delete_handle, bone)
-        return
-    if imgui.is_item_hovered():
-        imgui.set_tooltip("Delete / X; a handle stays (pinned) when another bone is selected")
     if C.has_bend(st, bone):
         imgui.same_line()
         imgui.text_disabled("pole placed" if g.pole is not None else "pole automatic")
@@ -114,3 +108,8 @@ def handle_panel(st: AppState) -> None:
                           "G shows a rotate gizmo to turn it")
     if ch:
         C.hold_orientation(st, bone, v)
+    flow(button_width("Delete handle"))
+    if imgui.button("Delete handle"):
+        _do(st, C.delete_handle, bone)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("Delete / X; a handle stays (pinned) when another bone is selected")
