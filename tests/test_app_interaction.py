@@ -283,7 +283,7 @@ def test_no_minus_zero_degrees_and_a_zero_max_angle_says_no_limit():
     from ikpose.app.gui.widgets import TWIST_DEG_PER_PX, shown_value
     from ikpose.solvers.methods import MAX_ANGLE, STEP
 
-    assert "%.1f deg" % shown_value(-0.0) == "0.0 deg" and "%.1f deg" % shown_value(-0.04) == "0.0 deg"
+    assert f"{shown_value(-0.0):.1f} deg" == "0.0 deg" and f"{shown_value(-0.04):.1f} deg" == "0.0 deg"
     assert shown_value(-0.2) == -0.2
     assert MAX_ANGLE.widget_format(0.0) == "no limit" and MAX_ANGLE.widget_format(10.0) == MAX_ANGLE.fmt
     assert STEP.widget_format(0.0) == STEP.fmt
@@ -295,3 +295,20 @@ def test_open_skeleton_opens_bvh_too():
     from ikpose.app.gui.panels.skeleton import OPEN_LABEL
 
     assert OPEN_LABEL == "Open skeleton" and "*.bvh" in FILTERS["asf"][1]
+
+
+def test_every_method_drags_in_both_modes(st):
+    """Each catalogue method solves a hand drag in converge and in incremental mode (the
+    Jacobian methods' solver was built with a keyword the registry does not take)."""
+    from ikpose.app.state import Mode
+    from ikpose.solvers.methods import method_keys
+
+    for mode in (Mode.CONVERGE, Mode.INCREMENTAL):
+        for key in method_keys():
+            C.set_mode(st, mode)
+            st.method = key
+            C.select(st, "lhand")
+            C.set_target(st, "lhand", C.end_position(st, "lhand") + np.array([-2.0, 2.0, 1.0]))
+            settle(st, 20)
+            assert not [m for m in st.messages if m.kind == "error"], (mode, key, st.messages[-1].text)
+            C.reset_rest(st)

@@ -24,9 +24,9 @@ from ikpose.app.resolve import took_resolve_step
 from ikpose.app.state import AppState, Mode, SolveStats
 from ikpose.errors import IkposeError
 from ikpose.posing import build_task, drag_solve, solve_task
-from ikpose.solvers import IKSettings, get_solver, warmup
+from ikpose.solvers import IKSettings, warmup
 from ikpose.solvers.goals import Aim
-from ikpose.solvers.methods import Method, get_method
+from ikpose.solvers.methods import Method, get_method, method_solver
 
 _SOLVER_CACHE: dict = {}
 
@@ -38,8 +38,7 @@ MOVED = 1e-7
 def solver_for(method: Method):
     s = _SOLVER_CACHE.get(method.key)
     if s is None:
-        jac = dict(method.overrides).get("jacobian")
-        s = _SOLVER_CACHE[method.key] = get_solver(method.solver, jacobian=jac) if jac else get_solver(method.solver)
+        s = _SOLVER_CACHE[method.key] = method_solver(method.key)  # (jacobian-numeric: its own Jacobian)
     return s
 
 
