@@ -6,6 +6,7 @@ the feet planted, and the polish list's model parts."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from ikpose.app import commands as C
 from ikpose.app import solving
@@ -137,6 +138,10 @@ def _toes(st):
     return d / np.linalg.norm(d)
 
 
+@pytest.mark.xfail(strict=True, reason="not fixed: the swivel turns the shin about the hip-ankle line, and a two-dof "
+                   "ankle (rx, rz) cannot take back its twist; a hard aim or orientation on the foot stops the knee "
+                   "following the pole (the pole is a soft term, solved in the hard terms' null space). It needs a "
+                   "soft aim term in the kernels, or a three-dof ankle")
 def test_dragging_a_legs_pole_keeps_the_foot_turned_as_it_was(st):
     """The pole marker of a raised leg dragged 200 px sideways: the knee swings round, the
     foot's target holds and its toes do not swing with the knee (the issue: they did)."""

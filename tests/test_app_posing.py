@@ -90,8 +90,7 @@ def test_a_pole_drag_with_the_mouse_swivels_the_knee(st):
     C.release_click(st)
     settle(st)
     assert st.effector == "lfoot"  # grabbing the pole never changes the selection
-    # (the foot keeps pointing the way it did, against the posture pull: a little less swing than the knee alone)
-    assert knee_side(st.fk(), bd)[0] > before[0] + 0.25
+    assert knee_side(st.fk(), bd)[0] > before[0] + 0.3
 
 
 def test_the_hips_placed_with_both_feet_pinned_crouch(st):

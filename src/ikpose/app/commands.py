@@ -224,11 +224,7 @@ def begin_pole_drag(state: AppState, bone: str, px: float, py: float) -> None:
     rect = view_rects(state)[0 if i is None else i]
     x, y, w, h = rect
     under = drag_plane_point(state.camera, anchor, px - x, py - y, w, h)
-    fk, b = state.fk(), state.skeleton.index(bone)
-    way = fk.ends[b] - fk.starts[b]  # the foot keeps pointing this way (its toes do not swing with the knee)
-    n = float(np.linalg.norm(way))
-    keep = fk.ends[b] + way / n * 100.0 * state.skeleton.height if n > 1e-9 else None
-    state.drag = Drag(bone, rect, anchor - under, (float(px), float(py)), kind="pole", keep=keep)
+    state.drag = Drag(bone, rect, anchor - under, (float(px), float(py)), kind="pole")
     state.click_memory = None  # releasing it is not a click on a bone (no cycling)
     state.touch()
 

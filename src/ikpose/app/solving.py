@@ -25,7 +25,6 @@ from ikpose.app.state import AppState, Mode, SolveStats
 from ikpose.errors import IkposeError
 from ikpose.posing import build_task, drag_solve, solve_task
 from ikpose.solvers import IKSettings, warmup
-from ikpose.solvers.goals import Aim
 from ikpose.solvers.methods import Method, get_method, method_solver
 
 _SOLVER_CACHE: dict = {}
@@ -57,7 +56,7 @@ def _run_one(state: AppState, method: Method, pose, prev_state, *, aids: bool | 
     ``start``: the pose the drag began at (default ``state.solve_start``, else ``pose``);
     the posture pulls toward it and converge mode solves from it."""
     aids = state.aids if aids is None else aids
-    skel, task = state.skeleton, _task(state, method)
+    skel, task = state.skeleton, state.task()
     start = start if start is not None else (state.solve_start if _fits(state, state.solve_start) else pose)
     base = state.settings if state.settings is not None else IKSettings()
     if state.mode is Mode.INCREMENTAL:
@@ -78,20 +77,6 @@ def _run_one(state: AppState, method: Method, pose, prev_state, *, aids: bool | 
     if note:
         state.status = note
     return result
-
-
-def _task(state: AppState, method: Method):
-    """The app's handles as a Task; during a pole drag the handle's bone also keeps pointing
-    the way it did when the drag began (an aim at a far point: a foot's toes do not swing
-    while its knee swings round; its roll, which a two-dof ankle cannot hold, stays free),
-    where the method solves aims."""
-    task = state.task()
-    d = state.drag
-    g = state.goal_for(d.bone) if d is not None and d.kind == "pole" and d.keep is not None else None
-    if g is None or g.orientation is not None or g.aim is not None or Aim not in solver_for(method).supports:
-        return task
-    keep = tuple(float(v) for v in d.keep)
-    return replace(task, handles=tuple(replace(h, aim=keep) if h.bone == d.bone else h for h in task.handles))
 
 
 def _fits(state: AppState, pose) -> bool:

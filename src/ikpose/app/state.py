@@ -39,7 +39,6 @@ class Drag:
     last: tuple[float, float]  # last cursor position (window pixels)
     moved: bool = False
     kind: str = "target"  # target | pole
-    keep: object = None  # a pole drag: a far point (3,) along the handle bone at its start, which it keeps aiming at
 
 
 @dataclass
