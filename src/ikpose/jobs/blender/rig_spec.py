@@ -21,8 +21,8 @@
   foot's own turn), so moving the target moves the ankle and turning it turns the foot.
   Other handles (the DCC comparison's chains) end at the effector's end, the point ikpose
   moves. The pole target sits off the knee (elbow) on the side the limb bends in the pose, or
-  for a straight limb the side its preferred angle bends it to (:mod:`ikpose.posing.preferred`: into a one-sided range, else knee forward and elbow
-  back), as the app's automatic poles do.
+  for a straight limb the side its preferred angle bends it to (:mod:`ikpose.posing.preferred`:
+  into a one-sided range, else knee forward and elbow back), as the app's automatic poles do.
 * **Natural bends** (:mod:`.rig_bends`): each handle's knee (elbow) IK limit stops at straight
   on the side away from its preferred bend, and a straight limb starts Blender's IK from a
   small bend toward it (``ik_start``: basis rotations that replace the pose's for IK; its pole

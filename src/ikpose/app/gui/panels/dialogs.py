@@ -65,8 +65,9 @@ def help_window(ui: UiState, st: AppState) -> None:
     width = min(960, max(w - 40, 360))
     imgui.set_next_window_size(imgui.ImVec2(width, 0), imgui.Cond_.appearing)
     imgui.set_next_window_size_constraints(imgui.ImVec2(width, 0), imgui.ImVec2(width, max(h - 30, 200)))
-    ok, opened = imgui.begin("Mouse and keys", True, imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_collapse
-                             | imgui.WindowFlags_.always_auto_resize)
+    flags = (imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_collapse
+             | imgui.WindowFlags_.always_auto_resize)
+    ok, opened = imgui.begin("Mouse and keys", True, flags)
     if ok and imgui.begin_table("bindings", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop):
         for k, v in BINDINGS:
             imgui.table_next_row()
