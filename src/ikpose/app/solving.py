@@ -69,7 +69,11 @@ def _run_one(state: AppState, method: Method, pose, prev_state, *, aids: bool | 
         built = build_task(skel, pose, task, method.key, aids=aids, reference=start, base=replace(base, restarts=0))
         return solver_for(method).step(built.problem, built.start, iterations=n), built
     if state.pole_moved:  # the limb swings round to the pole from where it is
-        return solve_task(skel, pose, task, method.key, aids=aids, reference=start, base=base, swivel=True)
+        ref = start
+        if state.drag is not None and state.drag.kind == "pole":  # the foot keeps its turn, softly
+            ref = _foot_kept(state, start, pose)
+            task = replace(task, stiffness={**task.stiffness, state.drag.bone: KEEP_STIFFNESS})
+        return solve_task(skel, pose, task, method.key, aids=aids, reference=ref, base=base, swivel=True)
     result = drag_solve(skel, start, pose, task, method.key, aids=aids, base=base)
     # hips placed over pinned feet: the hips give way (back, then short), never the pins
     result, note = hold_planted(skel, task, lambda t, s: drag_solve(skel, s, pose, t, method.key, aids=aids,
@@ -77,6 +81,34 @@ def _run_one(state: AppState, method: Method, pose, prev_state, *, aids: bool | 
     if note:
         state.status = note
     return result
+
+
+#: the foot's stiffness (posture pull) toward its kept turn during a pole drag
+KEEP_STIFFNESS = 50.0
+
+
+def _foot_kept(state: AppState, start, pose):
+    """The posture's reference for a pole drag's solve: ``start`` with the handle bone's dofs
+    at the values that turn it back to its world orientation in ``start``, given where its
+    parent (the shin) is in ``pose``: a soft pull (the posture), so the knee follows the pole
+    first and the foot keeps its turn as far as the ankle's dofs and limits let it."""
+    from ikpose.core.fk import forward_kinematics
+    from ikpose.core.mirror_fit import fit_angles
+
+    skel = state.skeleton
+    b = skel.index(state.drag.bone)
+    dofs = [int(d) for d in skel.layout.rot_slot_dof[b] if d >= 0]
+    parent = int(skel.parents[b])
+    if not dofs or parent < 0:
+        return start
+    want = forward_kinematics(skel, start).R_world[b]
+    local = forward_kinematics(skel, pose).R_world[parent].T @ want
+    c = skel.C[b]
+    lim = skel.limits[dofs]
+    t, _ = fit_angles(c.T @ local @ c, [int(skel.layout.kind[d]) for d in dofs], pose.dofs[dofs], lim[:, 0], lim[:, 1])
+    ref = start.copy()
+    ref.dofs[dofs] = np.clip(t, lim[:, 0], lim[:, 1])
+    return ref
 
 
 def _fits(state: AppState, pose) -> bool:
