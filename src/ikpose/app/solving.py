@@ -15,14 +15,17 @@ posture pull toward the pose at the drag's start) unless ``state.aids`` is off.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
+from ikpose.app.planted import hold_planted
+from ikpose.app.resolve import took_resolve_step
 from ikpose.app.state import AppState, Mode, SolveStats
 from ikpose.errors import IkposeError
 from ikpose.posing import build_task, drag_solve, solve_task
-from ikpose.solvers import IKSettings, get_solver, warmup
-from ikpose.solvers.methods import Method, get_method
+from ikpose.solvers import IKSettings, warmup
+from ikpose.solvers.methods import Method, get_method, method_solver
 
 _SOLVER_CACHE: dict = {}
 
@@ -34,8 +37,7 @@ MOVED = 1e-7
 def solver_for(method: Method):
     s = _SOLVER_CACHE.get(method.key)
     if s is None:
-        jac = dict(method.overrides).get("jacobian")
-        s = _SOLVER_CACHE[method.key] = get_solver(method.solver, jacobian=jac) if jac else get_solver(method.solver)
+        s = _SOLVER_CACHE[method.key] = method_solver(method.key)  # (jacobian-numeric: its own Jacobian)
     return s
 
 
@@ -62,11 +64,51 @@ def _run_one(state: AppState, method: Method, pose, prev_state, *, aids: bool | 
         problem = getattr(prev_state, "problem", None)
         if problem is not None:
             return solver_for(method).step(problem, pose, iterations=n, state=prev_state), None
-        built = build_task(skel, pose, task, method.key, aids=aids, reference=start, base=base)
+        # every iteration is shown: a restart from a perturbed pose would fling the limb mid-drag, so
+        # incremental steps never restart (converge mode restarts unseen, keeping the best pose)
+        built = build_task(skel, pose, task, method.key, aids=aids, reference=start, base=replace(base, restarts=0))
         return solver_for(method).step(built.problem, built.start, iterations=n), built
     if state.pole_moved:  # the limb swings round to the pole from where it is
-        return solve_task(skel, pose, task, method.key, aids=aids, reference=start, base=base, swivel=True)
-    return drag_solve(skel, start, pose, task, method.key, aids=aids, base=base)
+        ref = start
+        if state.drag is not None and state.drag.kind == "pole":  # the foot keeps its turn, softly
+            ref = _foot_kept(state, start, pose)
+            task = replace(task, stiffness={**task.stiffness, state.drag.bone: KEEP_STIFFNESS})
+        return solve_task(skel, pose, task, method.key, aids=aids, reference=ref, base=base, swivel=True)
+    result = drag_solve(skel, start, pose, task, method.key, aids=aids, base=base)
+    # hips placed over pinned feet: the hips give way (back, then short), never the pins
+    result, note = hold_planted(skel, task, lambda t, s: drag_solve(skel, s, pose, t, method.key, aids=aids,
+                                                                    base=base), start, result)
+    if note:
+        state.status = note
+    return result
+
+
+#: the foot's stiffness (posture pull) toward its kept turn during a pole drag
+KEEP_STIFFNESS = 50.0
+
+
+def _foot_kept(state: AppState, start, pose):
+    """The posture's reference for a pole drag's solve: ``start`` with the handle bone's dofs
+    at the values that turn it back to its world orientation in ``start``, given where its
+    parent (the shin) is in ``pose``: a soft pull (the posture), so the knee follows the pole
+    first and the foot keeps its turn as far as the ankle's dofs and limits let it."""
+    from ikpose.core.fk import forward_kinematics
+    from ikpose.core.mirror_fit import fit_angles
+
+    skel = state.skeleton
+    b = skel.index(state.drag.bone)
+    dofs = [int(d) for d in skel.layout.rot_slot_dof[b] if d >= 0]
+    parent = int(skel.parents[b])
+    if not dofs or parent < 0:
+        return start
+    want = forward_kinematics(skel, start).R_world[b]
+    local = forward_kinematics(skel, pose).R_world[parent].T @ want
+    c = skel.C[b]
+    lim = skel.limits[dofs]
+    t, _ = fit_angles(c.T @ local @ c, [int(skel.layout.kind[d]) for d in dofs], pose.dofs[dofs], lim[:, 0], lim[:, 1])
+    ref = start.copy()
+    ref.dofs[dofs] = np.clip(t, lim[:, 0], lim[:, 1])
+    return ref
 
 
 def _fits(state: AppState, pose) -> bool:
@@ -100,16 +142,35 @@ def advance(state: AppState, now: float = 0.0) -> bool:
     before = state.resolve_before
     if before is not None and not np.allclose(res.pose.dofs, before.pose.dofs, rtol=0.0, atol=MOVED):
         state.history.push(before)  # the re-solve after a solver / settings change moved the pose
-        state.resolve_before = None
+        took_resolve_step(state)
     _took(state, built)
-    state.pose = res.pose
+    state.pose = _shown(state, res, fresh=built is not None)
     state.solver_state = res.state
     state.pole_moved = False
     state.stats = _stats(res, state.stats.total_iterations)
+    if state.pose is not res.pose:  # the best pose shown through a jump: its error is the one shown
+        state.stats = replace(state.stats, error=state.incremental_best[0])
     if res.done:
         state.solve_pending = False  # a new target (cursor position) sets it again
     state.touch()
     return True
+
+
+#: an incremental step whose error jumps above this times the best so far (a nudge off a
+#: singular pose, a restart) is not shown: the best pose stays, and the next step goes on from it
+JUMP = 1.25
+
+
+def _shown(state: AppState, res, *, fresh: bool):
+    """The pose to show after a solve: in incremental mode never one that jumped away from the
+    best pose of this solve (every iteration is watched: a jump would fling the limb)."""
+    if state.mode is not Mode.INCREMENTAL:
+        return res.pose
+    best = None if fresh else state.incremental_best
+    if best is not None and res.error > JUMP * best[0] + 1e-12:
+        return best[1].copy()
+    state.incremental_best = (float(res.error), res.pose.copy())
+    return res.pose
 
 
 def _advance_compare(state: AppState, now: float) -> bool:

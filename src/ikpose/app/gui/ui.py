@@ -75,6 +75,7 @@ class UiState:
     menu_key: int | None = None  # the key whose context menu is open
     record_anim_pending: bool = False  # Record the animation: starts at the next frame's beginning
     track: tuple = ()  # the timeline track as drawn: (x of the first frame, x of the last, y of the key markers)
+    motion_for: object = ""  # the motion file the motion field and frame were last filled from
 
     def fields(self, state: AppState) -> dict:
         """The values of the panels' number and text fields that are not solver settings
@@ -96,6 +97,15 @@ class UiState:
             self.task_path = default_task_path(state)
         self.paths_for = state.skeleton_path
 
+    def follow_motion(self, state: AppState) -> None:
+        """After a motion was loaded (an AMC, or a BVH skeleton's own frames): the motion
+        field shows its file and the frame field its frame."""
+        if state.motion_path != self.motion_for:
+            self.amc_path = state.motion_path or self.amc_path
+            if state.frame is not None:
+                self.amc_frame = int(state.frame)
+            self.motion_for = state.motion_path
+
     @classmethod
     def for_state(cls, state: AppState, rec: RecordingController) -> UiState:
         base = default_save_path(state).rsplit("_pose.amc", 1)[0]
@@ -104,4 +114,5 @@ class UiState:
                    amc_frame=int(state.frame or 1), save_path=default_save_path(state), rec_path=default_record_path(),
                    task_path=default_task_path(state), paths_for=state.skeleton_path,
                    anim_path=(tl.path if tl is not None and tl.path else base + "_animation.json"),
-                   export_path=base + "_baked.bvh", plant_until=int(tl.anim.last if tl is not None else 1))
+                   export_path=base + "_baked.bvh", plant_until=int(tl.anim.last if tl is not None else 1),
+                   motion_for=state.motion_path)
