@@ -1,0 +1,181 @@
+"""Train the learned pose prior shipped with ikpose (``src/ikpose/solvers/data/cmu_prior.npz``).
+
+A Gaussian mixture (full covariances) over the body's rotation dofs of CMU subjects, fitted with
+scikit-learn (a training-time dependency only: ikpose reads the saved arrays with numpy), plus a
+set of representative real poses (the medoids of a k-means of the training frames) for the
+nearest-neighbour start of a whole-body solve. Six subjects train, two are held out for the
+evaluation (``scripts/eval_prior.py``). Reproducible: the data files are named with their git blob
+ids (checked), the seed is fixed, and sklearn's fit is deterministic for a given seed.
+
+    python scripts/train_prior.py [--library ../shared/cmu-library] [--components 24] [--seed 0]
+
+Install scikit-learn into the venv first (``python -m pip install scikit-learn``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from ikpose import load_motion, load_skeleton  # noqa: E402
+from ikpose.formats.textio import atomic_write_bytes, atomic_write_text  # noqa: E402
+
+SUBJECTS = ("02", "03", "09", "16", "17", "49", "127", "135")
+HELD_OUT = ("02", "127")
+#: dofs left out of the prior: CMU's wrists, hands, thumbs and fingers are mostly noise (their
+#: values leave the ASF limits in most frames and wrap round by whole turns)
+LEFT_OUT = re.compile(r"^(root|[lr]wrist|[lr]hand|[lr]thumb|[lr]fingers)\.")
+#: every 4th frame of the 120 fps clips (30 fps): neighbouring frames add nothing
+STRIDE = 4
+VERSION = 1
+OUT = ROOT / "src" / "ikpose" / "solvers" / "data"
+
+
+def default_library() -> Path:
+    """IKPOSE_LIBRARY, else ``shared/cmu-library`` beside the checkout (or one level up: a worktree)."""
+    import os
+
+    if os.environ.get("IKPOSE_LIBRARY"):
+        return Path(os.environ["IKPOSE_LIBRARY"])
+    for up in (ROOT.parent, ROOT.parent.parent):
+        if (up / "shared" / "cmu-library").is_dir():
+            return up / "shared" / "cmu-library"
+    return ROOT.parent / "shared" / "cmu-library"
+
+
+def blob_id(path: Path) -> str:
+    """git's blob id of a file (``git hash-object``)."""
+    data = path.read_bytes()
+    return hashlib.sha1(b"blob %d\0" % len(data) + data).hexdigest()
+
+
+def listed_blobs(library: Path) -> dict[str, str]:
+    """``{file name: blob id}`` from the library's SOURCES.md."""
+    out = {}
+    for line in (library / "SOURCES.md").read_text().splitlines():
+        m = re.match(r"^\|\s*(\S+\.(?:asf|amc))\s*\|.*\|\s*([0-9a-f]{40})\s*\|\s*$", line)
+        if m:
+            out[m.group(1)] = m.group(2)
+    return out
+
+
+def load_subject(library: Path, subject: str, blobs: dict, stride: int = STRIDE):
+    """``(skeleton, dofs (frames, n_dofs) clipped into the ASF limits, files [(name, blob)])``."""
+    asf = library / f"{subject}.asf"
+    files = [asf] + sorted(library.glob(f"{subject}_*.amc"))
+    used = []
+    for f in files:
+        bid = blob_id(f)
+        if blobs.get(f.name) != bid:
+            raise SystemExit(f"{f}: blob {bid} is not the one SOURCES.md lists ({blobs.get(f.name)})")
+        used.append((f.name, bid))
+    skel = load_skeleton(asf)
+    frames = [load_motion(f, skel).poses.dofs[::stride] for f in files[1:]]
+    dofs = np.clip(np.concatenate(frames), skel.limits[:, 0], skel.limits[:, 1])
+    return skel, dofs, used
+
+
+def prior_dofs(names: list[str]) -> list[str]:
+    return [n for n in names if not LEFT_OUT.match(n)]
+
+
+def fit(x: np.ndarray, components: int, seed: int, reg: float):
+    from sklearn.mixture import GaussianMixture
+
+    gm = GaussianMixture(components, covariance_type="full", reg_covar=reg, random_state=seed, n_init=1,
+                         max_iter=300, init_params="kmeans")
+    gm.fit(x)
+    return gm
+
+
+def representatives(x: np.ndarray, count: int, seed: int) -> np.ndarray:
+    """Indices of ``count`` real frames of ``x`` spread over it: each k-means centre's nearest frame."""
+    from sklearn.cluster import MiniBatchKMeans
+
+    km = MiniBatchKMeans(count, random_state=seed, n_init=1, batch_size=4096, max_iter=100).fit(x)
+    d = ((x[:, None, :] - km.cluster_centers_[None]) ** 2).sum(-1) if len(x) * count < 4e7 else None
+    if d is None:
+        idx = np.empty(count, dtype=np.int64)
+        for k in range(count):
+            idx[k] = int(np.argmin(((x - km.cluster_centers_[k]) ** 2).sum(-1)))
+    else:
+        idx = np.argmin(d, axis=0)
+    return np.unique(idx)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--library", type=Path, default=default_library())
+    ap.add_argument("--components", type=int, default=24)
+    ap.add_argument("--reps", type=int, default=3000, help="representative poses kept for the nearest-neighbour start")
+    ap.add_argument("--reg", type=float, default=2e-3, help="added to every covariance's diagonal (rad^2)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--held-out", default=",".join(HELD_OUT))
+    ap.add_argument("--out", type=Path, default=OUT)
+    args = ap.parse_args(argv)
+    held = tuple(s for s in args.held_out.split(",") if s)
+    train = [s for s in SUBJECTS if s not in held]
+    blobs = listed_blobs(args.library)
+    t0 = time.perf_counter()
+    xs, files, names = [], [], None
+    for sub in train:
+        skel, dofs, used = load_subject(args.library, sub, blobs)
+        if names is None:
+            names = skel.dof_names()
+            keep = prior_dofs(names)
+            cols = [names.index(n) for n in keep]
+            body = [i for i, n in enumerate(names) if not n.startswith("root.")]
+        elif skel.dof_names() != names:
+            raise SystemExit(f"subject {sub}: other dofs than the first subject's")
+        xs.append(dofs)
+        files += used
+        print(f"subject {sub}: {len(dofs)} frames")
+    alldofs = np.concatenate(xs)
+    x = alldofs[:, cols]
+    print(f"{len(x)} training frames, {len(cols)} prior dofs ({time.perf_counter() - t0:.1f} s to load)")
+    gm = fit(x, args.components, args.seed, args.reg)
+    print(f"mixture of {args.components}: converged {gm.converged_}, mean log-likelihood {gm.score(x):.2f}")
+    # the max-mixture NLL's pieces: residual_k = U_k^T (x - mu_k) (U_k the precision's upper Cholesky
+    # factor, sklearn's precisions_cholesky_), constant_k = -log pi_k - log det U_k
+    U = gm.precisions_cholesky_
+    const = -np.log(gm.weights_) - np.log(np.abs(np.einsum("kii->ki", U))).sum(1)
+    rng_idx = representatives(x, args.reps, args.seed)
+    reps = alldofs[rng_idx][:, body].astype(np.float32)
+    print(f"{len(reps)} representative poses")
+    args.out.mkdir(parents=True, exist_ok=True)
+    body_names = [names[i] for i in body]
+    path = args.out / "cmu_prior.npz"
+    import io
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, dof_names=np.array(keep), means=gm.means_, factors=np.transpose(U, (0, 2, 1)).copy(),
+                        constants=const, weights=gm.weights_, rep_names=np.array(body_names), rep_dofs=reps)
+    atomic_write_bytes(path, buf.getvalue())
+    meta = {
+        "model": "Gaussian mixture (full covariances) over the body's rotation dofs (radians, ASF Euler values "
+                 "clipped into the ASF limits); max-mixture negative log-likelihood at run time",
+        "version": VERSION, "seed": args.seed, "components": args.components, "reg_covar": args.reg,
+        "stride": STRIDE, "training_frames": int(len(x)), "dofs": keep, "representatives": int(len(reps)),
+        "train_subjects": train, "held_out_subjects": list(held),
+        "source": "CMU Graphics Lab Motion Capture Database, via ../shared/cmu-library (SOURCES.md: "
+                  "maxxgx/motion-graphs at 45372d896ea84ca1b7f14b69f76d74f60106b8e3)",
+        "files": [{"file": f, "blob": b} for f, b in files],
+        "trainer": "scripts/train_prior.py (scikit-learn " + __import__("sklearn").__version__ + ")",
+    }
+    atomic_write_text(args.out / "cmu_prior.json", json.dumps(meta, indent=1) + "\n")
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB) and cmu_prior.json in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

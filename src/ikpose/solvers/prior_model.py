@@ -1,0 +1,101 @@
+"""The learned pose prior's data: a Gaussian mixture over a skeleton's rotation dofs (trained
+from CMU mocap by ``scripts/train_prior.py``) and representative real poses, read with numpy
+only (no scikit-learn, no torch at run time).
+
+The score of a pose is SMPLify's max-mixture negative log-likelihood over the model's dofs
+``x (d,)`` (radians): ``min_k c_k + |A_k (x - mu_k)|^2 / 2`` with ``A_k (d, d)`` lower
+triangular (``A_k^T A_k`` the precision) and ``c_k = -log pi_k + log det Sigma_k / 2``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from ikpose.errors import IKInputError
+
+DATA = Path(__file__).resolve().parent / "data"
+DEFAULT = DATA / "cmu_prior.npz"
+
+
+@dataclass(frozen=True, eq=False)
+class PriorModel:
+    """``dof_names (d,)`` the dofs it scores (``"bone.rx"``), ``means (K, d)``, ``factors (K, d, d)``
+    (lower triangular ``A_k``), ``constants (K,)``, ``weights (K,)``; ``rep_names (r,)`` and
+    ``rep_dofs (N, r)``: representative real poses (every non-root dof, radians); ``meta``."""
+
+    dof_names: tuple
+    means: np.ndarray
+    factors: np.ndarray
+    constants: np.ndarray
+    weights: np.ndarray
+    rep_names: tuple = ()
+    rep_dofs: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def n_components(self) -> int:
+        return len(self.constants)
+
+    @property
+    def n_dofs(self) -> int:
+        return len(self.dof_names)
+
+    def why_not(self, skel) -> str | None:
+        """One line saying why the prior cannot score ``skel`` (None: it can): the dofs it was
+        trained on must all be there (CMU's bone names and dofs)."""
+        missing = [n for n in self.dof_names if skel.dof_index(n) is None]
+        if not missing:
+            return None
+        return (f"the learned prior is off: the skeleton lacks {len(missing)} of the {self.n_dofs} CMU dofs "
+                f"it was trained on (e.g. {', '.join(missing[:3])})")
+
+    def dof_indices(self, skel) -> np.ndarray:
+        """``(d,)`` the skeleton's dof index of each model dof; IKInputError if one is missing."""
+        why = self.why_not(skel)
+        if why is not None:
+            raise IKInputError(why)
+        return np.asarray([skel.dof_index(n) for n in self.dof_names], dtype=np.int64)
+
+    def nll(self, x: np.ndarray) -> np.ndarray:
+        """Max-mixture negative log-likelihood (without the ``d/2 log 2 pi``) of ``x (..., d)``."""
+        x = np.asarray(x, dtype=float)
+        z = np.einsum("kij,...kj->...ki", self.factors, x[..., None, :] - self.means)
+        return np.min(self.constants + 0.5 * np.sum(z * z, axis=-1), axis=-1)
+
+    def component(self, x: np.ndarray) -> np.ndarray:
+        """The component with the lowest NLL at each ``x (..., d)``."""
+        x = np.asarray(x, dtype=float)
+        z = np.einsum("kij,...kj->...ki", self.factors, x[..., None, :] - self.means)
+        return np.argmin(self.constants + 0.5 * np.sum(z * z, axis=-1), axis=-1)
+
+
+def load_prior_model(path: str | Path) -> PriorModel:
+    """The model in ``path`` (an ``.npz`` written by ``scripts/train_prior.py``; its ``.json``
+    beside it is the metadata)."""
+    p = Path(path)
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise IKInputError(f"{p}: cannot read the prior model ({exc})") from None
+    meta_path = p.with_suffix(".json")
+    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+    factors = np.ascontiguousarray(arrays["factors"], dtype=float)
+    K, d = arrays["means"].shape
+    if factors.shape != (K, d, d) or len(arrays["dof_names"]) != d:
+        raise IKInputError(f"{p}: the prior model's arrays do not fit together")
+    return PriorModel(tuple(str(n) for n in arrays["dof_names"]), np.ascontiguousarray(arrays["means"], float),
+                      factors, np.asarray(arrays["constants"], float), np.asarray(arrays["weights"], float),
+                      tuple(str(n) for n in arrays.get("rep_names", ())),
+                      np.asarray(arrays.get("rep_dofs", np.zeros((0, 0))), float), meta)
+
+
+@lru_cache(maxsize=1)
+def default_prior_model() -> PriorModel:
+    """The model shipped with ikpose (trained on six CMU subjects; see its metadata)."""
+    return load_prior_model(DEFAULT)
