@@ -63,6 +63,7 @@ _EXPORTS = {
     "Aim": "ikpose.solvers.goals",
     "Pole": "ikpose.solvers.goals",
     "Posture": "ikpose.solvers.goals",
+    "Prior": "ikpose.solvers.goals",
     "hold_orientation": "ikpose.solvers.goals",
     # posing: handles, tasks and the aids
     "Handle": "ikpose.posing",

@@ -34,6 +34,7 @@ from ikpose.solvers.goals import (
     Pole,
     Position,
     Posture,
+    Prior,
     hold_orientation,
     pin,
 )
@@ -56,7 +57,7 @@ def solve(skel, goals, pose=None, *, solver: str = "dls", settings: IKSettings |
 
 __all__ = [
     "PIN_WEIGHT", "Aim", "BatchResult", "CCDSolver", "DLSSolver", "FABRIKSolver", "Goal", "GoalTerm", "IKInputError",
-    "IKProblem", "IKSettings", "JacobianKind", "JacobianSolver", "Orientation", "Pole", "Position", "Posture",
+    "IKProblem", "IKSettings", "JacobianKind", "JacobianSolver", "Orientation", "Pole", "Position", "Posture", "Prior",
     "SDLSSolver", "SOLVERS", "Solver", "SolveResult", "SolveState", "StopReason", "TwoBoneSolver", "get_solver", "hold_orientation",
     "make_problem", "method_solver", "numeric_jacobian", "pin", "register", "solve", "solve_batch", "solver_names",
 ]

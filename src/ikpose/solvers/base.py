@@ -12,7 +12,7 @@ import numpy as np
 
 from ikpose.core.skeleton import Pose
 from ikpose.errors import IKInputError
-from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture
+from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture, Prior
 from ikpose.solvers.kernels import layout as L
 from ikpose.solvers.problem import IKProblem, JacobianKind
 from ikpose.solvers.result import SolveResult, SolveState, StopReason
@@ -44,7 +44,7 @@ class Solver:
 
     name: ClassVar[str] = ""
     method: ClassVar[int] = L.M_DLS
-    supports: ClassVar[tuple] = (Position, Orientation, Aim, Pole, Posture)
+    supports: ClassVar[tuple] = (Position, Orientation, Aim, Pole, Posture, Prior)
     label: ClassVar[str] = ""
 
     def __init__(self, *, jacobian: str | None = None):

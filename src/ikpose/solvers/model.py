@@ -40,7 +40,8 @@ class ChainModel:
 
     def __init__(self, skel: Skeleton, term_rows: list, term_bones: list[tuple[int, ...]], unknowns: np.ndarray,
                  lower: np.ndarray, upper: np.ndarray, *, translation_scale: float, hard, tol, pinned,
-                 posture_w: np.ndarray, posture_ref: np.ndarray, reach, inner, top, pairs, pair_len):
+                 posture_w: np.ndarray, posture_ref: np.ndarray, reach, inner, top, pairs, pair_len,
+                 dims=None, prior=None):
         self.skel = skel
         self.term_bones = [tuple(b) for b in term_bones]
         nb = skel.n_bones
@@ -61,7 +62,7 @@ class ChainModel:
         self.terms: tuple = ()  # the GoalTerm objects, in row order (set by the problem)
         self.t_i = t_i
         rows = np.zeros(len(term_rows) + 1, dtype=np.int64)
-        rows[1:] = np.cumsum([3] * len(term_rows))
+        rows[1:] = np.cumsum([3] * len(term_rows) if dims is None else dims)  # a prior has more rows
         self.t_row = rows
         self.n_terms = len(term_rows)
         self.lower = np.asarray(lower, float) / self.uscale
@@ -72,18 +73,20 @@ class ChainModel:
         pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
         nodes = self.fab
         nbone = len(nodes[0])
+        pr_i, pr_f = prior if prior is not None else (np.zeros(0, np.int64), np.zeros(0))
         self.ib, self.fb = bundle.pack(
             {"nb": nb, "n_dofs": skel.n_dofs, "k": len(self.order), "n": len(self.unknowns), "T": len(term_rows),
-             "npairs": len(pairs), "nccd": len(self.ccd_order), "nnodes": nbone},
+             "npairs": len(pairs), "nccd": len(self.ccd_order), "nnodes": nbone,
+             "npri": len(pr_i), "nprf": len(pr_f)},
             {"sk_i": sk_i, "order": self.order, "anc": anc, "unk": self.unknowns, "unk_bone": self.unk_bone,
              "unk_kind": self.unk_kind, "t_i": t_i, "t_row": rows, "t_hard": np.asarray(hard, bool),
              "t_pin": np.asarray(pinned, bool), "top": np.asarray(top, np.int64), "pairs": pairs,
              "ccd_order": self.ccd_order, "node_bone": nodes[0], "node_term": nodes[1], "node_parent": nodes[2],
-             "node_order": nodes[3], "ori_node": nodes[5], "ori_pos": nodes[6]},
+             "node_order": nodes[3], "ori_node": nodes[5], "ori_pos": nodes[6], "pr_i": pr_i},
             {"sk_f": sk_f, "uscale": self.uscale, "lo": self.lower, "hi": self.upper, "t_w": self.t_w,
              "t_tol": np.asarray(tol, float), "p_w": np.asarray(posture_w, float), "p_ref": np.asarray(posture_ref, float),
              "reach": np.asarray(reach, float), "inner": np.asarray(inner, float), "pair_len": np.asarray(pair_len, float),
-             "node_w": nodes[4]})
+             "node_w": nodes[4], "pr_f": pr_f})
 
     # -- plans ----------------------------------------------------------------------------
     def _ccd_order(self) -> np.ndarray:

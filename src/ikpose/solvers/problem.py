@@ -292,7 +292,7 @@ class IKProblem:
         for t, (g, bones) in enumerate(zip(terms, term_bones)):
             chain = [int(x) for x in skel.chain(bones[0])]
             movers = [x for x in chain if x in moving]
-            if not movers and not rt and not g.pinned:
+            if not movers and not rt and not g.pinned and not g.reads_dofs:
                 raise IKInputError(f"goal {t} ({skel.names[bones[0]]}): no unlocked dof moves this bone (empty chain)")
             t_b = movers[-1] if movers else -1  # the topmost moving bone
             top.append(t_b)
@@ -333,6 +333,10 @@ class IKProblem:
         for g, bones in zip(terms, term_bones):
             ti, tf = g.pack(skel, bones, height)
             rows.append((ti, tf, float(g.weight)))
+        readers = [t for t, g in enumerate(terms) if g.reads_dofs]  # the learned prior: its own tables
+        if len(readers) > 1:
+            raise IKInputError(f"goal {readers[1]}: one prior term per problem")
+        prior = terms[readers[0]].kernel_data(skel, readers[0], unknowns, height) if readers else None
         tscale = 0.5 * height
         p_w, p_ref = np.zeros(len(unknowns)), np.zeros(len(unknowns))
         if posture is not None:
@@ -346,7 +350,7 @@ class IKProblem:
         model = ChainModel(skel, rows, term_bones, unknowns, lim[:, 0], lim[:, 1], translation_scale=tscale,
                            hard=[g.hard for g in terms], tol=t_tol, pinned=[g.pinned for g in terms],
                            posture_w=p_w, posture_ref=p_ref, reach=reach, inner=inner, top=top, pairs=pairs,
-                           pair_len=pair_len)
+                           pair_len=pair_len, dims=[g.row_count() for g in terms], prior=prior)
         model.terms = tuple(terms)
         if posture is not None and posture.reference is not None:
             ref = posture.reference

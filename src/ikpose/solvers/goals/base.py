@@ -41,6 +41,12 @@ class GoalTerm:
     hard: ClassVar[bool] = True
     #: its error is an angle (radians) rather than a distance
     angular: ClassVar[bool] = False
+    #: it reads dof values, not a bone's frame (the learned prior: kernels.prior_term)
+    reads_dofs: ClassVar[bool] = False
+
+    def row_count(self) -> int:
+        """Its residual rows (``dim``; a prior: one per dof it scores, and one)."""
+        return self.dim
 
     def check_weight(self, name: str) -> float:
         w = float(self.weight)

@@ -5,8 +5,8 @@ two arrays), and :func:`unpack` turns them back into views, inside compiled code
 Int blob: a 16-entry header ``[n_bones, n_dofs, n_order, n_unknowns, n_terms, n_pairs,
 n_ccd, n_nodes, ...]`` then ``sk_i, order, anc, unk, unk_bone, unk_kind, t_i, t_row, t_hard,
 t_pin, top, pairs, ccd_order, node_bone, node_term, node_parent, node_order, ori_node,
-ori_pos``.
-Float blob: ``sk_f, uscale, lo, hi, t_w, t_tol, p_w, p_ref, reach, inner, pair_len, node_w``.
+ori_pos, pr_i`` (header[8:10]: the prior's part sizes, :mod:`.prior_term`).
+Float blob: ``sk_f, uscale, lo, hi, t_w, t_tol, p_w, p_ref, reach, inner, pair_len, node_w, pr_f``.
 """
 
 from __future__ import annotations
@@ -16,14 +16,15 @@ from numba import njit
 
 HEADER = 16
 INT_PARTS = ("sk_i", "order", "anc", "unk", "unk_bone", "unk_kind", "t_i", "t_row", "t_hard", "t_pin", "top", "pairs",
-             "ccd_order", "node_bone", "node_term", "node_parent", "node_order", "ori_node", "ori_pos")
-FLOAT_PARTS = ("sk_f", "uscale", "lo", "hi", "t_w", "t_tol", "p_w", "p_ref", "reach", "inner", "pair_len", "node_w")
+             "ccd_order", "node_bone", "node_term", "node_parent", "node_order", "ori_node", "ori_pos", "pr_i")
+FLOAT_PARTS = ("sk_f", "uscale", "lo", "hi", "t_w", "t_tol", "p_w", "p_ref", "reach", "inner", "pair_len", "node_w",
+               "pr_f")
 
 
 def pack(sizes: dict, ints: dict, floats: dict) -> tuple[np.ndarray, np.ndarray]:
     """The two blobs from named arrays (see the module docstring for the order)."""
     head = np.zeros(HEADER, dtype=np.int64)
-    head[:8] = [sizes[k] for k in ("nb", "n_dofs", "k", "n", "T", "npairs", "nccd", "nnodes")]
+    head[:10] = [sizes.get(k, 0) for k in ("nb", "n_dofs", "k", "n", "T", "npairs", "nccd", "nnodes", "npri", "nprf")]
     ib = np.concatenate([head] + [np.asarray(ints[k], dtype=np.int64).reshape(-1) for k in INT_PARTS])
     fb = np.concatenate([np.asarray(floats[k], dtype=np.float64).reshape(-1) for k in FLOAT_PARTS])
     return ib, fb
@@ -71,6 +72,8 @@ def unpack(ib, fb):
     ori_node = ib[o:o + T]
     o += T
     ori_pos = ib[o:o + T]
+    o += T
+    pr_i = ib[o:o + ib[8]]
     f = 0
     sk_f = fb[f:f + nb * 22].reshape((nb, 22))
     f += nb * 22
@@ -95,6 +98,8 @@ def unpack(ib, fb):
     pair_len = fb[f:f + npr]
     f += npr
     node_w = fb[f:f + N]
+    f += N
+    pr_f = fb[f:f + ib[9]]
     P = (sk_i, sk_f, order, anc, nd, unk, unk_bone, unk_kind, uscale, lo, hi, t_i, t_w, t_row, t_hard, t_tol, t_pin,
-         p_w, p_ref, reach, inner, top, pairs, pair_len)
+         p_w, p_ref, reach, inner, top, pairs, pair_len, pr_i, pr_f)
     return P, ccd_order, (node_bone, node_term, node_parent, node_order, node_w, ori_node, ori_pos)

@@ -4,7 +4,7 @@ objective, the error measure; and the numeric (finite-difference) Jacobian.
 The problem bundle ``P`` is a tuple of arrays (built by :mod:`ikpose.solvers.model`)::
 
     P = (sk_i, sk_f, order, anc, n_dofs, unk, unk_bone, unk_kind, uscale, lo, hi,
-         t_i, t_w, t_row, t_hard, t_tol, t_pin, p_w, p_ref, reach, inner, top, pairs, pair_len)
+         t_i, t_w, t_row, t_hard, t_tol, t_pin, p_w, p_ref, reach, inner, top, pairs, pair_len, pr_i, pr_f)
 
 and the term floats ``t_f (T, 16)`` travel separately (the batched solver gives every item
 its own targets). ``Buf`` holds one FK: ``(R, S, E, AX, PV)``.
@@ -17,6 +17,7 @@ from numba import njit
 
 from ikpose.core.kernels import fk_bones
 from ikpose.solvers.kernels.layout import C_TOL, POSITION, TF_TARGET
+from ikpose.solvers.kernels.prior_term import prior_rows
 from ikpose.solvers.kernels.terms import eval_terms
 
 
@@ -56,6 +57,7 @@ def evaluate(P, t_f, q, buf, r, J, errs, huber):
     fk_bones(sk_i, sk_f, order, q, n_dofs, R, S, E, AX, PV)
     eval_terms(t_i, t_f, t_w, t_row, unk.shape[0], unk, unk_bone, unk_kind, uscale, anc, R, S, E, AX, PV,
                r, J, errs)
+    prior_rows(P[24], P[25], q, t_row, t_w, uscale, r, J, errs)
     f = 0.0
     for t in range(t_i.shape[0]):
         x2 = 0.0
@@ -81,6 +83,7 @@ def jacobian_at(P, t_f, q, buf, r, J, errs):
     R, S, E, AX, PV = buf
     eval_terms(t_i, t_f, t_w, t_row, unk.shape[0], unk, unk_bone, unk_kind, uscale, anc, R, S, E, AX, PV,
                r, J, errs)
+    prior_rows(P[24], P[25], q, t_row, t_w, uscale, r, J, errs)
 
 
 @njit(cache=True)

@@ -6,7 +6,8 @@ carried solve state ``st`` (so that :meth:`Solver.step` continues a solve exactl
 
 # -- goal term kinds (t_i[:, 0]) ------------------------------------------------------------
 POSITION, ORIENTATION, AIM, POLE = 0, 1, 2, 3
-KIND_NAMES = ("position", "orientation", "aim", "pole")
+PRIOR = 4  # the learned prior: its rows come from kernels.prior_term, not eval_terms
+KIND_NAMES = ("position", "orientation", "aim", "pole", "prior")
 
 # t_i columns: kind, bone 0, bone 1, bone 2 (pole: top bone, middle bone, effector bone)
 TI_KIND, TI_B0, TI_B1, TI_B2 = 0, 1, 2, 3

@@ -25,6 +25,7 @@ from numba import njit
 from ikpose.solvers.kernels.layout import (
     AIM,
     ORIENTATION,
+    POLE,
     POSITION,
     TF_AXIS,
     TF_EPS_POLE,
@@ -257,7 +258,7 @@ def eval_terms(t_i, t_f, t_w, t_row, n_unk, unk, unk_bone, unk_kind, uscale, anc
                     J[row, j] = w * L * (dv0 - dh0)
                     J[row + 1, j] = w * L * (dv1 - dh1)
                     J[row + 2, j] = w * L * (dv2 - dh2)
-        else:  # POLE
+        elif kind == POLE:
             bt, bm, be = t_i[t, TI_B0], t_i[t, TI_B1], t_i[t, TI_B2]
             L = t_f[t, TF_L_POLE]
             eps = t_f[t, TF_EPS_POLE]
