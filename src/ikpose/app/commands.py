@@ -46,6 +46,7 @@ from ikpose.app.posing_commands import (
     rotate_bone,
     save_handles,
     set_aids,
+    set_prior,
     set_pole,
     set_posture,
     set_preferred_angle,
@@ -68,7 +69,7 @@ from ikpose.solvers.methods import get_method, methods
 
 __all__ = [  # the re-exported commands and queries, besides the ones defined here
     "apply_task", "assume_preferred_angle", "begin_turn", "has_bend", "hold_orientation", "load_handles", "mirror", "mirror_drag",
-    "pole_guides", "rotate_bone", "save_handles", "set_aids", "set_pole", "set_posture", "set_preferred_angle", "set_root_motion", "set_stiffness",
+    "pole_guides", "rotate_bone", "save_handles", "set_aids", "set_pole", "set_posture", "set_preferred_angle", "set_prior", "set_root_motion", "set_stiffness",
     "set_symmetric", "set_twist", "stiffness_of", "turn_handle", "pole_under",
     "RESOLVE_LABEL", "set_settings",
     "add_run", "bone_pixels", "compare_restart", "compare_start", "compare_stop", "export_bvh", "frame_all",

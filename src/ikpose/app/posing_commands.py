@@ -128,6 +128,17 @@ def set_aids(state: AppState, on: bool) -> None:
     resolve(state)
 
 
+def set_prior(state: AppState, on: bool) -> None:
+    """The whole-body mode with the learned prior ("natural body (learned)") on or off: every
+    handle's chain runs to the root and the rest of the body responds as a person would
+    (a skeleton without CMU's bone names does without it; the notes say why)."""
+    if bool(on) == state.prior:
+        return
+    push_resolve(state)
+    state.prior = bool(on)
+    resolve(state)
+
+
 def set_posture(state: AppState, weight: float) -> None:
     if not (math.isfinite(weight) and weight >= 0) or float(weight) == state.posture:
         return

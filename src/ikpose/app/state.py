@@ -113,6 +113,7 @@ class AppState:
     compare: CompareState = field(default_factory=CompareState)
     aids: bool = True  # the posing aids (preferred angles, automatic poles, posture); off: the bare method
     posture: float = 1.0  # weight of the pull toward the pose at the drag's start (0: off)
+    prior: bool = False  # "natural body (learned)": the whole-body mode with the learned prior (CMU skeletons)
     stiffness: dict = field(default_factory=dict)  # {bone: stiffness} over the defaults
     preferred: dict = field(default_factory=dict)  # {dof name: radians} over the default preferred pose
     symmetric: bool = False  # a drag is mirrored live onto the other side's handle
@@ -161,8 +162,8 @@ class AppState:
     def task(self) -> Task:
         """The handles and posing options as a :class:`~ikpose.posing.Task` (what is solved
         and what "Save handles" writes)."""
-        return Task(tuple(self.goals), self.root_motion, self.chain_spec, dict(self.stiffness),
-                    dict(self.preferred), float(self.posture))
+        return Task(tuple(self.goals), self.root_motion, "root" if self.prior else self.chain_spec,
+                    dict(self.stiffness), dict(self.preferred), float(self.posture), 1.0 if self.prior else 0.0)
 
     @property
     def pinned(self) -> list[str]:

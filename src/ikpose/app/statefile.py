@@ -11,7 +11,7 @@ read it)::
                 "pinned": bool, "weight": w, "chain": "limb" | "root" | n,
                 "pole": [x, y, z] or null (in use: placed or automatic), "pole_auto": bool,
                 "pole_pixel": [px, py] or null, "twist": degrees, "orientation": 3x3 or null}],
-     "posing": {"aids": bool, "root": "none" | "translate" | "rotate" | "both", "symmetric": bool,
+     "posing": {"aids": bool, "prior": bool, "root": "none" | "translate" | "rotate" | "both", "symmetric": bool,
                 "posture": w, "preferred": {dof: radians}, "stiffness": {bone: s}, "notes": [...]},
      "pose": {"root": [...], "bones": {name: [degrees in ASF dof order]}},   # as `ikpose solve`
      "bones": {name: {"end": [x, y, z], "pixel": [px, py]}},  # window pixels, origin top-left
@@ -83,7 +83,7 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
         "mode": state.mode.value,
         "settings": settings_json(state.settings),
         "goals": [_goal(state, g) for g in state.goals],
-        "posing": {"aids": bool(state.aids), "root": state.root_motion.value, "symmetric": bool(state.symmetric),
+        "posing": {"aids": bool(state.aids), "prior": bool(state.prior), "root": state.root_motion.value, "symmetric": bool(state.symmetric),
                    "posture": float(state.posture), "preferred": dict(state.preferred),
                    "stiffness": dict(state.stiffness), "notes": list(state.notes)},
         "pose": pose_json(skel, state.pose),

@@ -35,7 +35,7 @@ from ikpose.errors import IkposeError, UsageError
 from ikpose.formats.amc import pose_json, save_amc
 from ikpose.posing import solve_task
 from ikpose.posing.taskfile import save_task
-from ikpose.solvers import Aim, Goal, JacobianKind, Orientation, Pole
+from ikpose.solvers import Aim, Goal, JacobianKind, Orientation, Pole, Prior
 from ikpose.solvers.methods import get_method, method_keys
 
 
@@ -110,6 +110,8 @@ def run(args: argparse.Namespace) -> int:
             continue
         if isinstance(g, Goal):
             print(f"  {'pin' if g.pinned else 'goal'} {name}: off by {e:.3g}")
+        elif isinstance(g, Prior):
+            print(f"  prior: {e:.3g} (whitened distance to the nearest likely pose)")
         else:
             print(f"  {type(g).__name__.lower()} {name}: off by {math.degrees(e):.3g} degrees")
     for note in built.notes:

@@ -38,6 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="turn BONE so its direction points from its start at the point; repeatable")
     parser.add_argument("--bare", action="store_true",
                         help="no posing aids (preferred angles, automatic poles, posture): the bare method")
+    parser.add_argument("--prior", nargs="?", const=1.0, default=None, type=float, metavar="WEIGHT",
+                        help="the learned pose prior (CMU mocap) pulls toward poses a person takes (weight, "
+                             "default 1); with --chain root: the whole body responds (CMU-named skeletons)")
     parser.add_argument("--save-task", default=None, metavar="FILE.json",
                         help="write the handles of this solve as a task file")
 
@@ -63,6 +66,10 @@ def task_from_args(args: argparse.Namespace, skel, pose) -> Task:
     task = replace(task, chain=args.chain if args.chain is not None else task.chain)
     if args.root is not None or args.move_root:
         task = replace(task, root=root_motion(args))
+    if getattr(args, "prior", None) is not None:
+        if not (math.isfinite(args.prior) and args.prior >= 0):
+            raise UsageError(f"--prior: the weight must be a finite number >= 0, not {args.prior}")
+        task = replace(task, prior=float(args.prior))
     if (args.effector is None) != (args.target is None):
         raise UsageError("--effector and --target go together (or use --goal BONE X Y Z)")
     goals = [(args.effector, list(args.target))] if args.effector is not None else []

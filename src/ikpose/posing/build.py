@@ -13,6 +13,13 @@ with ``aids=False``):
   started), weighted by the per-bone stiffness, so what need not move stays put and a drag
   loop returns the pose to where it began.
 
+The **learned prior** (``Task.prior > 0``; :mod:`ikpose.posing.prior`) is a control, with or
+without the aids: a :class:`~ikpose.solvers.goals.Prior` term, and with ``chain="root"`` the
+whole-body mode (every body dof moves; the solve may start from the nearest representative
+real pose, ``nearest``; the prior decides the bends and holds what need not move, so no
+automatic poles and no posture pull). A skeleton
+without CMU's bone names and dofs does without it, and the notes say why.
+
 A pole the user placed is a control, not an aid: it is used with or without the aids. A
 method that cannot solve a kind of term (CCD and FABRIK: poles and posture) does without
 it, and :attr:`Built.notes` says so.
@@ -31,8 +38,9 @@ from ikpose.errors import IKInputError, IkposeError
 from ikpose.posing.handles import Handle, Task
 from ikpose.posing.poles import auto_pole, swivel_to, twisted_pole
 from ikpose.posing.preferred import bend_for, bend_to, bends, knee_side, preferred_side, seed_bends
+from ikpose.posing.prior import nearest_start, prior_note
 from ikpose.posing.stiffness import stiffness_per_dof
-from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture
+from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture, Prior
 from ikpose.solvers.methods import get_method, method_solver
 from ikpose.solvers.problem import IKProblem, IKSettings, check_point
 
@@ -113,10 +121,25 @@ def task_settings(task: Task, method_key: str, base: IKSettings | None = None, s
     return get_method(method_key).settings(s)
 
 
+def _prior_term(skel: Skeleton, task: Task, supports, method_key: str, notes: list) -> Prior | None:
+    """The task's learned-prior term, or None (off, or not for this skeleton or method: a note says why)."""
+    if task.prior <= 0:
+        return None
+    why = prior_note(skel)
+    if why is not None:
+        notes.append(why)
+        return None
+    if Prior not in supports:
+        notes.append(f"{method_key} cannot use the learned prior: use dls, sdls or a jacobian method")
+        return None
+    return Prior(float(task.prior), whole_body=task.chain == "root")
+
+
 def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", *, aids: bool = True,
-               reference: Pose | None = None, base: IKSettings | None = None) -> Built:
+               reference: Pose | None = None, base: IKSettings | None = None, nearest: bool = True) -> Built:
     """Goal terms, settings and start pose of ``task`` from ``pose`` for method
-    ``method_key``; ``reference`` the pose the posture pulls toward (default ``pose``)."""
+    ``method_key``; ``reference`` the pose the posture pulls toward (default ``pose``);
+    ``nearest``: a whole-body prior solve may start from the nearest representative pose."""
     if not task.handles:
         raise IKInputError("a task needs at least one handle")
     check_task(skel, task)
@@ -124,6 +147,9 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     settings = task_settings(task, method_key, base, skel, aids=aids)
     preferred = preferred_pose(skel, task)
     goals, poles, notes = [], {}, []
+    prior = _prior_term(skel, task, supports, method_key, notes)
+    whole_body = prior is not None and prior.whole_body
+    aids_poles = aids and not whole_body  # (whole body: the prior decides where knees and elbows point)
     pole_bends = {}
     hips = next((h for h in task.handles if h.target is not None and _bone(skel, h.bone) == 0), None)
     if hips is not None:
@@ -154,7 +180,7 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
         if bend is None or not {bend.upper, bend.lower} <= moving or bend.lower in pole_bends:
             continue  # (two handles on one limb, a foot and its toes: the first one's pole steers it)
         point = h.pole
-        if point is None and aids:
+        if point is None and aids_poles:
             point = auto_pole(skel, pose, b, preferred)
         if point is None:
             continue
@@ -168,16 +194,24 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     if not goals:  # only the hips placed: the root holds where it was put (met from the start)
         goals.append(Position(skel.names[0], tuple(float(x) for x in pose.root_translation), 1.0, True))
         settings = replace(settings, root_translation=True)
-    if aids and task.posture > 0:
+    if aids and task.posture > 0 and not whole_body:  # (whole body: the prior's rows span what a posture would hold)
         if Posture in supports:
             ref = reference if reference is not None else pose
             goals.append(Posture(reference=ref, stiffness=stiffness_per_dof(skel, task.stiffness),
                                  weight=float(task.posture)))
         else:
             notes.append(f"{method_key} cannot use a posture pull: bones outside the handles' needs may drift")
+    if prior is not None:
+        goals.append(prior)
     problem = IKProblem.build(skel, goals, settings)
     start, seeded = pose, ()
-    if aids:
+    near = None
+    if whole_body and nearest:
+        near = nearest_start(skel, pose, {_bone(skel, h.bone): h.target for h in task.handles
+                                          if h.target is not None})
+    if near is not None:
+        start, seeded = near, ("nearest representative pose",)
+    elif aids:
         start, seeded = _seed(skel, pose, problem, preferred, pole_bends)
     return Built(problem, start, poles, seeded, tuple(dict.fromkeys(notes)), aids,
                  {skel.names[lower]: p for lower, p in pole_bends.items()}, preferred)
@@ -298,14 +332,15 @@ def _swivelled(skel: Skeleton, built: "Built") -> "Built":
 
 
 def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", *, aids: bool = True,
-               reference: Pose | None = None, base: IKSettings | None = None, swivel: bool = False):
+               reference: Pose | None = None, base: IKSettings | None = None, swivel: bool = False,
+               nearest: bool = True):
     """Build and solve ``task`` from ``pose``: ``(SolveResult, Built)``. With the aids, a
     knee or elbow without a one-sided range (nothing in its limits stops it) that ends bent
     backward, the wrong side of its pole, is swung round to its side (or, failing that,
     folded :data:`REFOLD` toward it from the start) and the task solved again from there;
     the second result is kept if it is as good and bent right.
     ``swivel``: first swing every bent limb round to its pole (a pole the user just moved)."""
-    built = build_task(skel, pose, task, method_key, aids=aids, reference=reference, base=base)
+    built = build_task(skel, pose, task, method_key, aids=aids, reference=reference, base=base, nearest=nearest)
     if swivel:
         built = _swivelled(skel, built)
     solver = method_solver(method_key)
@@ -356,8 +391,8 @@ def drag_solve(skel: Skeleton, start: Pose, previous: Pose | None, task: Task, m
     and a drag that comes back to where it began gives back the pose it began with (nothing
     drifts, whatever the path). Where that solve falls short, the solve from ``previous``
     (the last frame's pose) is used if it gets nearer. Returns ``(SolveResult, Built)``."""
-    res, built = solve_task(skel, start, task, method_key, aids=aids, reference=start, base=base)
+    res, built = solve_task(skel, start, task, method_key, aids=aids, reference=start, base=base, nearest=False)
     if res.converged or previous is None:
         return res, built
-    res2, built2 = solve_task(skel, previous, task, method_key, aids=aids, reference=start, base=base)
+    res2, built2 = solve_task(skel, previous, task, method_key, aids=aids, reference=start, base=base, nearest=False)
     return (res2, built2) if res2.error < res.error else (res, built)

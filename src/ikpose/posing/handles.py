@@ -109,7 +109,8 @@ class Task:
     ``chain`` the default chain of every handle, ``stiffness`` ``{bone: value}`` over the
     defaults (:func:`ikpose.posing.stiffness.default_stiffness`), ``preferred`` ``{dof name:
     radians}`` over the default preferred pose, ``posture`` the weight of the pull toward
-    the start pose (0: off)."""
+    the start pose (0: off), ``prior`` the weight of the learned pose prior (0: off; with
+    ``chain="root"`` it is the whole-body mode: every body dof responds)."""
 
     handles: tuple = ()
     root: RootMotion = RootMotion.NONE
@@ -117,6 +118,7 @@ class Task:
     stiffness: dict = field(default_factory=dict)
     preferred: dict = field(default_factory=dict)
     posture: float = 1.0
+    prior: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "handles", tuple(self.handles))
@@ -134,6 +136,8 @@ class Task:
             seen.add(h.bone)
         if not (isinstance(self.posture, (int, float)) and math.isfinite(self.posture) and self.posture >= 0):
             raise IKInputError(f"task: posture weight must be >= 0, not {self.posture!r}")
+        if not (isinstance(self.prior, (int, float)) and math.isfinite(self.prior) and self.prior >= 0):
+            raise IKInputError(f"task: prior weight must be >= 0, not {self.prior!r}")
 
     def handle(self, bone: str) -> Handle | None:
         return next((h for h in self.handles if h.bone == bone), None)

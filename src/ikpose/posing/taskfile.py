@@ -33,7 +33,7 @@ from ikpose.posing.handles import Handle, RootMotion, Task
 FORMAT = "ikpose-task"
 VERSION = 1
 _HANDLE_KEYS = {"bone", "target", "pinned", "weight", "orientation", "orient_deg", "pole", "twist", "chain", "aim"}
-_TOP_KEYS = {"format", "version", "skeleton", "root", "chain", "posture", "stiffness", "preferred_deg", "handles"}
+_TOP_KEYS = {"format", "version", "skeleton", "root", "chain", "posture", "prior", "stiffness", "preferred_deg", "handles"}
 
 
 def _handle_lines(text: str) -> list[int]:
@@ -132,7 +132,7 @@ def parse_task(text: str, path="<task>") -> Task:
         stiffness = {str(k): float(v) for k, v in dict(data.get("stiffness", {})).items()}
         preferred = {str(k): math.radians(float(v)) for k, v in dict(data.get("preferred_deg", {})).items()}
         return Task(tuple(handles), RootMotion(data.get("root", "none")), data.get("chain", "limb"), stiffness,
-                    preferred, float(data.get("posture", 1.0)))
+                    preferred, float(data.get("posture", 1.0)), float(data.get("prior", 0.0)))
     except (TypeError, ValueError, IkposeError) as exc:
         raise TaskFileError(path, None, str(exc)) from None
 
@@ -167,6 +167,8 @@ def task_json(task: Task, skeleton_name: str = "") -> dict:
     if skeleton_name:
         out["skeleton"] = skeleton_name
     out.update({"root": task.root.value, "chain": task.chain, "posture": task.posture})
+    if task.prior > 0:
+        out["prior"] = task.prior
     if task.stiffness:
         out["stiffness"] = dict(task.stiffness)
     if task.preferred:

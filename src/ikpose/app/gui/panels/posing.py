@@ -34,6 +34,14 @@ def posing_panel(ui: UiState, st: AppState) -> None:
                           "off: the bare method, as in the assignment's comparison")
     if ch:
         C.set_aids(st, v)
+    flow(imgui.get_frame_height() + label_room("natural body (learned)"))
+    ch, v = imgui.checkbox("natural body (learned)", st.prior)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("whole-body mode: every handle moves the body down to the hips, and the spine,\n"
+                          "legs and free arm respond as a person would (a pose prior learned from CMU mocap;\n"
+                          "CMU-named skeletons only); pins, limits and the handles stay exact")
+    if ch:
+        C.set_prior(st, v)
     flow(imgui.get_frame_height() + label_room("symmetric"))
     ch, v = imgui.checkbox("symmetric", st.symmetric)
     if imgui.is_item_hovered():
