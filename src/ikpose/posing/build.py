@@ -17,7 +17,7 @@ The **learned prior** (``Task.prior > 0``; :mod:`ikpose.posing.prior`) is a cont
 without the aids: a :class:`~ikpose.solvers.goals.Prior` term, and with ``chain="root"`` the
 whole-body mode (every body dof moves; the solve may start from the nearest representative
 real pose, ``nearest``; the prior decides the bends and holds what need not move, so no
-automatic poles and no posture pull). A skeleton
+automatic poles, and the posture pull holds only the hips' turn). A skeleton
 without CMU's bone names and dofs does without it, and the notes say why.
 
 A pole the user placed is a control, not an aid: it is used with or without the aids. A
@@ -194,11 +194,13 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     if not goals:  # only the hips placed: the root holds where it was put (met from the start)
         goals.append(Position(skel.names[0], tuple(float(x) for x in pose.root_translation), 1.0, True))
         settings = replace(settings, root_translation=True)
-    if aids and task.posture > 0 and not whole_body:  # (whole body: the prior's rows span what a posture would hold)
+    if aids and task.posture > 0:
         if Posture in supports:
             ref = reference if reference is not None else pose
-            goals.append(Posture(reference=ref, stiffness=stiffness_per_dof(skel, task.stiffness),
-                                 weight=float(task.posture)))
+            stiff = stiffness_per_dof(skel, task.stiffness)
+            if whole_body:  # the prior's rows span the body's dofs: the posture holds the hips' turn only
+                stiff = np.where(skel.layout.bone == 0, stiff, 0.0)
+            goals.append(Posture(reference=ref, stiffness=stiff, weight=float(task.posture)))
         else:
             notes.append(f"{method_key} cannot use a posture pull: bones outside the handles' needs may drift")
     if prior is not None:
