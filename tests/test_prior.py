@@ -128,7 +128,8 @@ skel = ikpose.load_skeleton(default_skeleton_path())
 fk = ikpose.forward_kinematics(skel, skel.rest_pose())
 task = Task((Handle("lhand", tuple(fk.ends[skel.index("lhand")] + [0.0, -3.0, 2.0])),), chain="root", prior=1.0)
 res, built = solve_task(skel, skel.rest_pose(), task)
-print(json.dumps({"converged": bool(res.converged), "prior": any(type(g).__name__ == "Prior" for g in built.problem.terms),
+used = any(type(g).__name__ == "Prior" for g in built.problem.terms)
+print(json.dumps({"converged": bool(res.converged), "prior": used,
                   "modules": sorted(m for m in sys.modules if m.split(".")[0] in ("sklearn", "torch"))}))
 """
 
@@ -213,7 +214,7 @@ def test_gui_whole_body_hand_to_the_floor_with_feet_pinned_bends_knees_and_back(
     lowest_foot = float(feet[:, 1].min())
     assert fk.ends[skel.index("rhand"), 1] < lowest_foot + 0.12 * skel.height  # the hand is down at the floor
     np.testing.assert_allclose(fk.ends[[skel.index("lfoot"), skel.index("rfoot")]], feet, atol=1e-3 * skel.height)
-    d = {n: float(np.degrees(v)) for n, v in zip(skel.dof_names(), st.pose.dofs)}
+    d = {n: float(np.degrees(v)) for n, v in zip(skel.dof_names(), st.pose.dofs, strict=True)}
     assert d["ltibia.rx"] > 15 and d["rtibia.rx"] > 15  # both knees bend (forward: never past straight)
     # the back bends: the spine (lowerback's start to thorax's end) leans over by more than 30 degrees,
     # toward the front (the bundled character faces +z)

@@ -281,6 +281,7 @@ def apply_task(state: AppState, task: Task) -> None:
     becomes the selection."""
     state.goals = list(task.handles)
     state.stiffness, state.preferred, state.posture = dict(task.stiffness), dict(task.preferred), float(task.posture)
+    state.prior = task.prior > 0
     free = [h.bone for h in task.handles if not h.pinned]
     state.effector = free[0] if free else state.effector
     chain = None if task.chain == "root" else task.chain

@@ -24,8 +24,9 @@ def prior_note(skel: Skeleton, model: PriorModel | None = None) -> str | None:
 
 @per_skeleton
 def _representatives(skel: Skeleton):
-    """``(dofs (N, n_dofs), ends (N, n_bones, 3))``: the model's representative poses on
-    ``skel`` (clipped into its limits; root unturned at the origin) and their bone ends."""
+    """``(dofs (N, n_dofs), ends (n_bones, N, 3))``: the model's representative poses on
+    ``skel`` (clipped into its limits; root unturned at the origin) and their bone ends (bone
+    by bone: the nearest search reads a few bones of every pose)."""
     m = default_prior_model()
     N = len(m.rep_dofs)
     dofs = np.zeros((N, skel.n_dofs))
@@ -35,7 +36,7 @@ def _representatives(skel: Skeleton):
             dofs[:, d] = m.rep_dofs[:, k]
     dofs = np.clip(dofs, skel.limits[:, 0], skel.limits[:, 1])
     fk = forward_kinematics(skel, Pose(np.zeros((N, 3)), dofs))
-    return dofs, fk.ends
+    return dofs, np.ascontiguousarray(fk.ends.transpose(1, 0, 2))
 
 
 def nearest_start(skel: Skeleton, pose: Pose, targets: dict) -> Pose | None:
@@ -52,7 +53,10 @@ def nearest_start(skel: Skeleton, pose: Pose, targets: dict) -> Pose | None:
     local = np.stack([R0.T @ (targets[b] - p0) for b in bones])  # (g, 3) in the root's frame
     # the representative poses' ends are in a root frame with its rotation dofs 0: the same
     # frame up to the root's axis offset, which FK of a zero-rotation root leaves as identity
-    cost = np.sum((ends[:, bones] - local[None]) ** 2, axis=(1, 2))
+    cost = np.zeros(len(dofs))
+    for b, p in zip(bones, local, strict=True):
+        d = ends[b] - p
+        cost += np.einsum("ij,ij->i", d, d)
     k = int(np.argmin(cost))
     now = float(np.sum((fk.ends[bones] - np.stack([targets[b] for b in bones])) ** 2))
     if cost[k] >= now:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +44,13 @@ class PriorModel:
     @property
     def n_dofs(self) -> int:
         return len(self.dof_names)
+
+    @cached_property
+    def packed(self) -> np.ndarray:
+        """``[scale (0 here), c_min, c (K), mu (K*d), A (K*d*d)]``: the kernel's ``pr_f``
+        (:mod:`ikpose.solvers.kernels.prior_term`) but for the scale."""
+        return np.concatenate([[0.0, float(np.min(self.constants))], self.constants, self.means.ravel(),
+                               self.factors.ravel()])
 
     def why_not(self, skel) -> str | None:
         """One line saying why the prior cannot score ``skel`` (None: it can): the dofs it was

@@ -61,6 +61,6 @@ class Prior(GoalTerm):
         where = {int(u): j for j, u in enumerate(unknowns)}
         col = np.asarray([where.get(int(u), -1) for u in dof], dtype=np.int64)
         pr_i = np.concatenate([[m.n_components, m.n_dofs, t], dof, col]).astype(np.int64)
-        s = self.scale if self.scale is not None else POSTURE_SCALE * height
-        pr_f = np.concatenate([[s, float(np.min(m.constants))], m.constants, m.means.ravel(), m.factors.ravel()])
+        pr_f = m.packed.copy()
+        pr_f[0] = self.scale if self.scale is not None else POSTURE_SCALE * height
         return pr_i, pr_f
