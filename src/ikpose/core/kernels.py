@@ -25,6 +25,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ikpose.core.numba_start import skip_blas_probe
+
+skip_blas_probe()
+
 #: column layout of the packed arrays
 I_PARENT, I_SLOT, I_TRANS, I_LEN = 0, 1, 4, 7
 F_LENGTH, F_DIR, F_SLOT_AXES, F_TRANS_AXES = 0, 1, 4, 13
