@@ -7,16 +7,29 @@ method solves the same targets one by one with the serial ``solve`` (timed solve
 as in the chain's table), and the methods take turns call by call (A B C A B C), so the
 two are measured under the same load. Per-solve time is the call's wall time over B; its
 ratio to the serial per-solve time of the same targets says whether batching pays.
+
+    python scripts/bench_batch.py [--skeleton ASF] [--targets N] [--sizes 1,100,10000] [--quick]
+                                  [--json FILE]
+
+runs it alone (``main``), with the numpy lock-step batched DLS (scripts/bench_numpy.py) on the
+same targets in the same run.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import os
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-import ikpose
-from bench_cases import Chain, IkposeSolve
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+import ikpose  # noqa: E402
+from bench_cases import Chain, IkposeSolve, make_chain  # noqa: E402
 
 
 def batch_plan(n_targets: int, size: int) -> list[np.ndarray]:
@@ -60,3 +73,64 @@ def run_batches(chain: Chain, serial: dict[str, IkposeSolve], sizes: list[int]) 
                               "per_solve_ms": 1e3 * spent[key] / solves, "serial_ms": 1e3 * spent_serial[key] / solves,
                               "success": float(np.concatenate(ok[key]).mean())}
     return out
+
+
+def table(batched: dict, fmt, markdown) -> str:
+    """The batched table (markdown) of :func:`run_batches`' result."""
+    rows = []
+    for key, per in batched.items():
+        if "unsupported" in per:
+            rows.append([key, "-", "-", "-", "-", f"not run: {per['unsupported']}"])
+            continue
+        for b, s in per.items():
+            rows.append([key, f"{b:,}", f"{s['solves_per_s']:,.0f}", fmt(s["per_solve_ms"]), fmt(s["serial_ms"]),
+                         fmt(s["per_solve_ms"] / s["serial_ms"]), f"{100 * s['success']:.1f}"])
+    return markdown(["method", "batch", "solves/s", "ms per solve", "serial ms per solve", "x serial", "success %"],
+                    rows)
+
+
+def main(argv=None) -> int:
+    """The batched solver alone: every method's ``solve_batch`` against its serial solve,
+    and DLS against the numpy lock-step batch; prints the tables, returns the exit status."""
+    import bench_numpy
+    from bench_solvers import DEFAULT_SKELETON, fmt, markdown
+
+    ap = argparse.ArgumentParser(description="ikpose.solve_batch against the serial solver and numpy")
+    ap.add_argument("--skeleton", default=str(DEFAULT_SKELETON))
+    ap.add_argument("--effector", default="lhand")
+    ap.add_argument("--targets", type=int, default=200)
+    ap.add_argument("--sizes", default="1,100,10000", help="batch sizes, comma separated")
+    ap.add_argument("--seed", type=int, default=2024)
+    ap.add_argument("--quick", action="store_true", help="8 targets, batches of 1 and 16")
+    ap.add_argument("--json", metavar="FILE", default=None, help="also write the results as JSON ('-': stdout)")
+    args = ap.parse_args(argv)
+    sizes = [1, 16] if args.quick else [int(x) for x in args.sizes.split(",") if x.strip()]
+    n = 8 if args.quick else args.targets
+    if not Path(args.skeleton).is_file():
+        print(f"bench_batch: skeleton {args.skeleton} not found (pass --skeleton ASF)", file=sys.stderr)
+        return 2
+    out = sys.stderr if args.json == "-" else sys.stdout
+    print(f"load average at the start: {list(os.getloadavg())}", file=out)
+    chain = make_chain(ikpose.load_skeleton(args.skeleton), args.effector, n, args.seed)
+    serial = {}
+    for m in ikpose.methods():
+        s = IkposeSolve(m.key, chain)
+        if not s.unsupported:
+            s.solve(0)
+            serial[m.key] = s
+    batched = run_batches(chain, serial, sizes)
+    print(f"\n## Batched: ikpose.solve_batch ({len(chain.dofs)} dofs, {n} targets)\n\n"
+          f"{table(batched, fmt, markdown)}", file=out)
+    ref = bench_numpy.run_references(chain, [s for s in sizes if s > 1] or sizes, 2 if args.quick else 20)
+    print(f"\n## Against plain numpy\n\n{bench_numpy.tables(ref, fmt, markdown)}", file=out)
+    print(f"\nload average at the end: {list(os.getloadavg())}", file=out)
+    report = {"batched": batched, "numpy_references": ref}
+    if args.json == "-":
+        print(json.dumps(report))
+    elif args.json:
+        Path(args.json).write_text(json.dumps(report))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -77,11 +77,12 @@ def naive_fk(skel, pose):
     return ends
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    """Parse times and FK figures; prints them (``--json``: one JSON object), returns the exit status."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--mocap", type=Path, default=ROOT.parent / "shared" / "mocap")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     report: dict = {"parse_ms": {}}
     if args.mocap.is_dir():
         for asf in sorted(args.mocap.glob("*/*.asf")):

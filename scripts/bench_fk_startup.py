@@ -90,3 +90,50 @@ def first_solve(chain: Chain, *, runs: int, cold: bool, timeout: float = 1200.0)
             ok.append(r["converged"])
     return {"runs": len(walls), "wall_s": float(np.median(walls)), "in_process_s": float(np.median(inside)),
             "converged": all(ok), "cold": cold}
+
+
+def main(argv=None) -> int:
+    """FK and the first solve of a new process (``--cold``: also with an empty numba cache);
+    prints the tables, returns the exit status."""
+    import argparse
+
+    from bench_cases import make_chain
+    from bench_solvers import DEFAULT_SKELETON, markdown
+
+    ap = argparse.ArgumentParser(description="FK speed and a new process's first solve")
+    ap.add_argument("--skeleton", default=str(DEFAULT_SKELETON))
+    ap.add_argument("--effector", default="lhand")
+    ap.add_argument("--quick", action="store_true", help="small loops, one warm start")
+    ap.add_argument("--cold", action="store_true", help="also one first solve with an empty numba cache")
+    ap.add_argument("--json", metavar="FILE", default=None, help="also write the results as JSON ('-': stdout)")
+    args = ap.parse_args(argv)
+    if not Path(args.skeleton).is_file():
+        print(f"bench_fk_startup: skeleton {args.skeleton} not found (pass --skeleton ASF)", file=sys.stderr)
+        return 2
+    out = sys.stderr if args.json == "-" else sys.stdout
+    print(f"load average at the start: {list(os.getloadavg())}", file=out)
+    chain = make_chain(ikpose.load_skeleton(args.skeleton), args.effector, 2, 2024)
+    fk = fk_timings(chain, loops=5 if args.quick else 30, number=20 if args.quick else 200,
+                    frames=1000 if args.quick else 100_000, seed=2024)
+    print("\n## Forward kinematics\n\n" + markdown(["what", "figure"], [
+        [f"one pose ({fk['bones']} bones, {fk['dofs']} dofs)", f"{fk['pose_us']:.3g} us a call"],
+        [f"motion ({fk['motion_frames']:,} frames)", f"{fk['motion_frames_per_s']:,.0f} frames/s"]]), file=out)
+    starts = {"warm": first_solve(chain, runs=1 if args.quick else 3, cold=False)}
+    if args.cold:
+        starts["cold"] = first_solve(chain, runs=1, cold=True)
+    rows = [[k, "-", "-", "-", s["error"]] if "error" in s else
+            [k, str(s["runs"]), f"{s['wall_s']:.3g}", f"{s['in_process_s']:.3g}", "yes" if s["converged"] else "no"]
+            for k, s in starts.items()]
+    print("\n## First solve of a new process\n\n" + markdown(
+        ["numba cache", "runs", "wall s (median)", "import to result s", "converged"], rows), file=out)
+    print(f"\nload average at the end: {list(os.getloadavg())}", file=out)
+    report = {"fk": fk, "first_solve": starts}
+    if args.json == "-":
+        print(json.dumps(report))
+    elif args.json:
+        Path(args.json).write_text(json.dumps(report))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

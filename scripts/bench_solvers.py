@@ -260,17 +260,8 @@ def main(argv=None) -> int:
     for key, why in unsupported.items():  # a method that refuses the chain (limbs only) is not batched either
         batched.setdefault(key, {"unsupported": why})
     report["batched"] = batched
-    rows = []
-    for key, per in batched.items():
-        if "unsupported" in per:
-            rows.append([key, "-", "-", "-", "-", f"not run: {per['unsupported']}"])
-            continue
-        for b, s in per.items():
-            rows.append([key, f"{b:,}", f"{s['solves_per_s']:,.0f}", fmt(s["per_solve_ms"]), fmt(s["serial_ms"]),
-                         fmt(s["per_solve_ms"] / s["serial_ms"]), f"{100 * s['success']:.1f}"])
     section("Batched: ikpose.solve_batch (each call followed by the serial solve of the same targets)",
-            markdown(["method", "batch", "solves/s", "ms per solve", "serial ms per solve", "x serial", "success %"],
-                     rows), out)
+            bench_batch.table(batched, fmt, markdown), out)
 
     import bench_fk_startup
 
