@@ -9,7 +9,8 @@ are ``2 w^2 s^2 (NLL - c_min)``; the Jacobian is ``w s A_k`` on the columns of t
 unknowns (the constant row's is zero). It is Posture with a full matrix.
 
 ``pr_i``: ``[K, d, t (the term's index), dof (d), column (d; -1: not an unknown)]``;
-``pr_f``: ``[s, c_min, c (K), mu (K*d), A (K*d*d)]``. Empty arrays: no prior in the problem.
+``pr_f``: ``[s, c_min, c (K), mu (K*d), A (K*d*d)]`` (the problem's tables of those names, see
+``layout.TABLES``). Empty tables: no prior in the problem.
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ PI_HEAD = 3
 
 
 @njit(cache=True)
-def prior_rows(pr_i, pr_f, q, t_row, t_w, uscale, r, J, errs):
+def prior_rows(P, q, r, J, errs):
     """Fill the prior term's rows of ``r (m,)`` (and of ``J (m, n)`` unless it is empty) and its
-    error ``errs[t]`` (the whitened distance ``sqrt(2 (NLL - c_min))``) at state ``q``."""
+    error ``errs[t]`` (the whitened distance ``sqrt(2 (NLL - c_min))``) at state ``q`` of the
+    problem ``P`` (:class:`~.bundle.Problem`: its tables ``pr_i``, ``pr_f``)."""
+    pr_i, pr_f, t_row, t_w, uscale = P.pr_i, P.pr_f, P.t_row, P.t_w, P.uscale
     if pr_i.shape[0] == 0:
         return
     K, d, t = pr_i[0], pr_i[1], pr_i[2]
