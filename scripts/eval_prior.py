@@ -97,7 +97,7 @@ def one(skel, true: Pose, bones, *, root_goal=False):
         t0 = time.perf_counter()
         res, built = solve_task(skel, start, task, "dls", aids=aids)
         wall = (time.perf_counter() - t0) * 1e3
-        pos = [float(e) for e, g in zip(res.errors, built.problem.terms) if hasattr(g, "target")]
+        pos = [float(e) for e, g in zip(res.errors, built.problem.terms, strict=True) if hasattr(g, "target")]
         out[name] = (mpjpe_cm(skel, res.pose, true), max(pos) * CM_PER_UNIT, violations(skel, res.pose),
                      res.time_ms, wall)
     fk = forward_kinematics(skel, true)
@@ -133,7 +133,8 @@ def evaluate(library: Path, subjects, frames: int, cli: int = 0, setups=("5", "3
             agg = {}
             for name in rows[0]:
                 a = np.asarray([r[name] for r in rows], dtype=float)
-                agg[name] = {"mpjpe_cm": float(a[:, 0].mean()), "worst_goal_cm": float(np.nanmax(a[:, 1])),
+                worst = float(np.nanmax(a[:, 1])) if np.isfinite(a[:, 1]).any() else float("nan")
+                agg[name] = {"mpjpe_cm": float(a[:, 0].mean()), "worst_goal_cm": worst,
                              "violations": int(a[:, 2].sum()), "median_ms": float(np.median(a[:, 3])),
                              "median_wall_ms": float(np.median(a[:, 4]))}
             res[(sub, setup)] = agg
