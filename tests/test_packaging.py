@@ -1,4 +1,5 @@
-"""The wheel ships the bundled skeleton where ``ikpose.formats.resources`` looks for it."""
+"""The wheel ships the bundled skeleton where ``ikpose.formats.resources`` looks for it, and the
+learned prior's model where ``ikpose.solvers.prior_model`` reads it."""
 
 import subprocess
 import sys
@@ -19,4 +20,8 @@ def test_wheel_contains_the_default_skeleton_and_entry_point(tmp_path):
         entry = next(n for n in names if n.endswith("entry_points.txt"))
         assert "ikpose = ikpose.cli.main:main" in z.read(entry).decode()
         asset = z.read("ikpose/assets/asf/ikpose_humanoid.asf")
+        # the learned pose prior's model and its metadata (ikpose.solvers.prior_model)
+        data = ROOT / "src" / "ikpose" / "solvers" / "data"
+        for name in ("cmu_prior.npz", "cmu_prior.json"):
+            assert z.read(f"ikpose/solvers/data/{name}") == (data / name).read_bytes()
     assert asset == (ROOT / "assets" / "asf" / "ikpose_humanoid.asf").read_bytes()
