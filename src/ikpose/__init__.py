@@ -84,6 +84,7 @@ if TYPE_CHECKING:  # what editors and checkers see; at run time each name loads 
         Aim as Aim,
         Pole as Pole,
         Posture as Posture,
+        Prior as Prior,
         hold_orientation as hold_orientation,
     )
     # posing: handles, tasks and the aids

@@ -134,7 +134,8 @@ class Task:
     ``chain`` the default chain of every handle, ``stiffness`` ``{bone: value}`` over the
     defaults (:func:`ikpose.posing.stiffness.default_stiffness`), ``preferred`` ``{dof name:
     radians}`` over the default preferred pose, ``posture`` the weight of the pull toward
-    the start pose (0: off)."""
+    the start pose (0: off), ``prior`` the weight of the learned pose prior (0: off; with
+    ``chain="root"`` it is the whole-body mode: every body dof responds)."""
 
     handles: tuple = ()
     root: RootMotion = RootMotion.NONE
@@ -142,6 +143,7 @@ class Task:
     stiffness: dict = field(default_factory=dict)
     preferred: dict = field(default_factory=dict)
     posture: float = 1.0
+    prior: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "handles", tuple(self.handles))
@@ -167,6 +169,8 @@ class Task:
             if not (_number(v) and abs(v) <= MAX_PREFERRED_RAD):
                 raise IKInputError(f"task: preferred angle of {str(dof)[:80]} must be finite and within "
                                    f"+-{math.degrees(MAX_PREFERRED_RAD):g} degrees, not {_shown(v)} radians")
+        if not (_number(self.prior) and 0 <= self.prior <= MAX_WEIGHT):
+            raise IKInputError(f"task: prior weight must be in [0, {MAX_WEIGHT:g}], not {_shown(self.prior)}")
 
     def handle(self, bone: str) -> Handle | None:
         return next((h for h in self.handles if h.bone == bone), None)

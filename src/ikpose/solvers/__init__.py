@@ -35,6 +35,7 @@ from ikpose.solvers.goals import (
     Pole,
     Position,
     Posture,
+    Prior,
     hold_orientation,
     pin,
 )
@@ -77,6 +78,7 @@ __all__ = [
     "Pole",
     "Position",
     "Posture",
+    "Prior",
     "SDLSSolver",
     "SOLVERS",
     "Solver",

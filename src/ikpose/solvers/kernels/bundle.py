@@ -39,7 +39,7 @@ def pack(sizes: dict, tables: dict) -> tuple[np.ndarray, np.ndarray]:
     """The two blobs from the sizes (``SIZES``) and the named tables (``TABLES``; each is
     checked against its shape)."""
     head = np.zeros(HEADER, dtype=np.int64)
-    sizes = dict(sizes, T1=sizes["T"] + 1)
+    sizes = {"npri": 0, "nprf": 0, **sizes, "T1": sizes["T"] + 1}
     head[:len(SIZES)] = [sizes[k] for k in SIZES]
     parts: tuple[list, list] = ([head], [])
     ends = [HEADER, 0]
@@ -77,7 +77,7 @@ def _v2(blob, ib, k):
 #: table indices (positions in ``TABLES``) for :func:`unpack`
 (_SK_I, _ORDER, _ANC, _UNK, _UNK_BONE, _UNK_KIND, _T_I, _T_ROW, _T_HARD, _T_PIN, _TOP, _PAIRS, _CCD_ORDER, _NODE_BONE,
  _NODE_TERM, _NODE_PARENT, _NODE_ORDER, _ORI_NODE, _ORI_POS, _SK_F, _USCALE, _LO, _HI, _T_W, _T_TOL, _P_W, _REACH,
- _INNER, _PAIR_LEN, _NODE_W) = range(len(TABLES))
+ _INNER, _PAIR_LEN, _NODE_W, _PR_I, _PR_F) = range(len(TABLES))
 
 
 @njit(cache=True)
@@ -92,4 +92,4 @@ def unpack(ib, fb):
         _v1(ib, ib, _ORI_POS),
         _v2(fb, ib, _SK_F), _v1(fb, ib, _USCALE), _v1(fb, ib, _LO), _v1(fb, ib, _HI), _v1(fb, ib, _T_W),
         _v1(fb, ib, _T_TOL), _v1(fb, ib, _P_W), _v1(fb, ib, _REACH), _v1(fb, ib, _INNER), _v1(fb, ib, _PAIR_LEN),
-        _v1(fb, ib, _NODE_W))
+        _v1(fb, ib, _NODE_W), _v1(ib, ib, _PR_I), _v1(fb, ib, _PR_F))

@@ -15,6 +15,7 @@ from numba import njit
 from ikpose.core.kernels import fk_bones
 from ikpose.solvers.kernels.bundle import FK
 from ikpose.solvers.kernels.layout import C_TOL, POSITION, TF_TARGET
+from ikpose.solvers.kernels.prior_term import prior_rows
 from ikpose.solvers.kernels.terms import eval_terms
 
 
@@ -42,6 +43,7 @@ def evaluate(P, tg, q, buf, r, J, errs, huber):
     unk, uscale, t_w, t_row, p_w, p_ref = P.unk, P.uscale, P.t_w, P.t_row, P.p_w, tg.p_ref
     fk_bones(P.sk_i, P.sk_f, P.order, q, P.n_dofs, buf.R, buf.S, buf.E, buf.AX, buf.PV)
     eval_terms(P, tg.t_f, buf, r, J, errs)
+    prior_rows(P, q, r, J, errs)
     f = 0.0
     for t in range(t_w.shape[0]):
         x2 = 0.0
@@ -63,6 +65,7 @@ def evaluate(P, tg, q, buf, r, J, errs, huber):
 def jacobian_at(P, tg, q, buf, r, J, errs):
     """The analytic Jacobian at the FK already in ``buf`` (no new FK)."""
     eval_terms(P, tg.t_f, buf, r, J, errs)
+    prior_rows(P, q, r, J, errs)
 
 
 @njit(cache=True)

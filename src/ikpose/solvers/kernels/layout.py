@@ -9,8 +9,8 @@ import numpy as np
 
 # -- the problem's tables: THE layout of the two blobs (kernels.bundle packs and unpacks it) ---
 #: the sizes the shapes name, in the blob header's order: bones, dofs, bones FK evaluates, unknowns,
-#: terms, terms + 1, pin pairs, CCD's unknowns, FABRIK's nodes
-SIZES = ("nb", "n_dofs", "k", "n", "T", "T1", "npairs", "nccd", "nnodes")
+#: terms, terms + 1, pin pairs, CCD's unknowns, FABRIK's nodes, the learned prior's ints and floats
+SIZES = ("nb", "n_dofs", "k", "n", "T", "T1", "npairs", "nccd", "nnodes", "npri", "nprf")
 #: ``(name, dtype, shape)`` of every table the kernels read by name (``P.<name>``), in blob
 #: order; int64 tables go into the int blob, float64 ones into the float blob
 TABLES = (
@@ -44,6 +44,8 @@ TABLES = (
     ("inner", np.float64, ("T",)),
     ("pair_len", np.float64, ("npairs",)),
     ("node_w", np.float64, ("nnodes",)),
+    ("pr_i", np.int64, ("npri",)),  # the learned prior (empty: none): kernels.prior_term
+    ("pr_f", np.float64, ("nprf",)),
 )
 TABLE_NAMES = tuple(t[0] for t in TABLES)
 #: the blob header: the sizes (16 slots), then (offset, rows, columns) per table
@@ -51,7 +53,8 @@ HEADER = 16 + 3 * len(TABLES)
 
 # -- goal term kinds (t_i[:, 0]) ------------------------------------------------------------
 POSITION, ORIENTATION, AIM, POLE = 0, 1, 2, 3
-KIND_NAMES = ("position", "orientation", "aim", "pole")
+PRIOR = 4  # the learned prior: its rows come from kernels.prior_term, not eval_terms
+KIND_NAMES = ("position", "orientation", "aim", "pole", "prior")
 
 # t_i columns: kind, bone 0, bone 1, bone 2 (pole: top bone, middle bone, effector bone)
 TI_KIND, TI_B0, TI_B1, TI_B2 = 0, 1, 2, 3

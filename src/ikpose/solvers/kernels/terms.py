@@ -25,6 +25,7 @@ from numba import njit
 from ikpose.solvers.kernels.layout import (
     AIM,
     ORIENTATION,
+    POLE,
     POSITION,
     TF_AXIS,
     TF_EPS_POLE,
@@ -183,8 +184,9 @@ def eval_terms(P, t_f, fk, r, J, errs):
             _orientation(P, t, t_f, fk, r, J, errs, want_J)
         elif kind == AIM:
             _aim(P, t, t_f, fk, r, J, errs, want_J)
-        else:
+        elif kind == POLE:
             _pole(P, t, t_f, fk, r, J, errs, want_J)
+        # PRIOR: its rows read the dof values, not the FK (kernels.prior_term, from evaluate)
 
 
 @njit(cache=True)
