@@ -35,10 +35,15 @@ def chain_bvh(n: int, name: str = "j") -> str:
     return "\n".join(out) + "\n"
 
 
-def timed(fn) -> tuple[float, object]:
+def timed(what: str, fn, rows: list) -> None:
+    """Run ``fn() -> str`` (its result in words) and add ``(what, seconds, result)`` to ``rows``;
+    an exception (an older checkout's traceback) is the result then."""
     t0 = time.perf_counter()
-    out = fn()
-    return time.perf_counter() - t0, out
+    try:
+        result = fn()
+    except Exception as exc:  # noqa: BLE001 - an older checkout's failure is a result too
+        result = f"{type(exc).__name__}"
+    rows.append((what, time.perf_counter() - t0, result))
 
 
 def cli(argv) -> tuple[int, str, str]:
@@ -62,32 +67,33 @@ def main() -> None:
     from ikpose.formats.bvh_skeleton import compile_bvh
     from ikpose.posing.taskfile import parse_task
 
-    rows = []
+    rows: list = []
     for n in (1000, 3000) if args.quick else (1000, 3000, 10000):
         skel = compile_bvh(parse_bvh(children_bvh(n)))
-        s, found = timed(lambda skel=skel: limbs(skel))
-        rows.append((f"limbs of a joint with {n} children", s, f"{len(found)} limbs"))
+        timed(f"limbs of a joint with {n} children", lambda skel=skel: f"{len(limbs(skel))} limbs", rows)
     for n in (10_000, 30_000) if args.quick else (10_000, 30_000, 100_000):
         text = '{"handles": [\n' + ",\n".join(f'  {{"bone": "b{i}", "target": [1, 2, 3]}}' for i in range(n)) + "\n]}"
-        s, task = timed(lambda text=text: parse_task(text, "t.json"))
-        rows.append((f"task file of {n} handles", s, f"{len(task.handles)} handles"))
+        timed(f"task file of {n} handles", lambda text=text: f"{len(parse_task(text, 't.json').handles)} handles", rows)
+
+    def run(argv) -> str:
+        rc, out, err = cli(argv)
+        return f"exit {rc}, {len(out) / 1e6:.2f} MB out, {len(err)} chars on stderr"
+
     with tempfile.TemporaryDirectory() as tmp:
         for n in (1000,) if args.quick else (1000, 10000):
             p = Path(tmp) / f"deep{n}.bvh"
             p.write_text(chain_bvh(n))
-            s, (rc, out, err) = timed(lambda p=p: cli(["info", str(p)]))
-            rows.append((f"info on a chain {n} deep", s, f"exit {rc}, {len(out) / 1e6:.2f} MB printed"))
+            timed(f"info on a chain {n} deep", lambda p=p: run(["info", str(p)]), rows)
         p = Path(tmp) / "chain1200.bvh"
         p.write_text(chain_bvh(1200))
         for solver in ("dls", "fabrik"):
-            s, (rc, out, err) = timed(lambda solver=solver: cli(["solve", str(p), "--effector", "j1199", "--target",
-                                                                 "3", "1100", "2", "--solver", solver,
-                                                                 "--max-iterations", "5"]))
-            rows.append((f"solve --solver {solver} on a 1200-joint chain", s, f"exit {rc} {err.strip()[:60]}"))
+            timed(f"solve --solver {solver} on a 1200-joint chain",
+                  lambda solver=solver: run(["solve", str(p), "--effector", "j1199", "--target", "3", "1100", "2",
+                                             "--solver", solver, "--max-iterations", "5"]), rows)
         p = Path(tmp) / "longname.bvh"
         p.write_text(chain_bvh(3).replace("JOINT j1\n", "JOINT j1" + "x" * 10_000_000 + "\n"))
-        s, (rc, out, err) = timed(lambda: cli(["solve", str(p), "--effector", "nope", "--target", "1", "2", "3"]))
-        rows.append(("unknown bone beside a 10 MB name (load + message)", s, f"exit {rc}, {len(err)} chars on stderr"))
+        timed("unknown bone beside a 10 MB name (load + message)",
+              lambda: run(["solve", str(p), "--effector", "nope", "--target", "1", "2", "3"]), rows)
     width = max(len(r[0]) for r in rows)
     print(f"| {'case'.ljust(width)} | seconds | result |")
     print(f"|{'-' * (width + 2)}|--------:|--------|")
