@@ -127,3 +127,19 @@ def test_printable_is_the_one_formatting_of_messages():
     e = ParseError("f.bvh", 3, "joint " + "n" * 10_000 + "\x1b")
     assert len(str(e)) < 300 and "\x1b" not in str(e) and "[10001 characters]" in str(e)
     assert str(IkposeError("tab\tkept")) == "tab\tkept"
+
+
+def test_a_solve_on_a_joint_with_10k_children_is_refused_before_the_square_table(tmp_path):
+    p = tmp_path / "wide.bvh"
+    p.write_text(children_bvh(10_000))
+    rc, out, err = guarded(run_cli, ["solve", str(p), "--effector", "k3", "--target", "1", "2", "3"])
+    one_line(rc, out, err, "wide.bvh", "20001 bones are more than the solvers take")
+
+
+def test_a_solve_on_a_joint_with_2k_children_works(tmp_path):
+    p = tmp_path / "wide.bvh"
+    p.write_text(children_bvh(2_000))
+    rc, out, err = guarded(run_cli, ["solve", str(p), "--effector", "k3", "--target", "1", "2", "3", "--json",
+                                     "--max-iterations", "10"])
+    assert rc == 0, err[-1000:]
+    assert json.loads(out)["effector"]

@@ -15,8 +15,13 @@ import copy
 import numpy as np
 
 from ikpose.core.skeleton import DofKind, Skeleton
+from ikpose.errors import IKInputError
 from ikpose.solvers.kernels import bundle
 from ikpose.solvers.kernels.layout import N_TF, N_TI, ORIENTATION, POSITION, U_LEN, U_ROOT, U_ROT, U_TRANS
+
+#: the most bones a solve takes: the kernels' ancestry table is (bones, bones), 8 bytes an entry
+#: in the packed blob (8192 bones: 0.5 GB); a skeleton beyond it is refused in one line
+MAX_SOLVER_BONES = 8192
 
 
 def _unknown_kinds(skel: Skeleton, unknowns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -44,6 +49,9 @@ class ChainModel:
         self.skel = skel
         self.term_bones = [tuple(b) for b in term_bones]
         nb = skel.n_bones
+        if nb > MAX_SOLVER_BONES:  # refused before the (nb, nb) table is made: memory, not a kill by the OOM killer
+            raise IKInputError(f"{skel.path}: {nb} bones are more than the solvers take ({MAX_SOLVER_BONES}): their "
+                               f"ancestry table grows as the square of the bones ({8 * nb * nb / 1e9:.1f} GB here)")
         used = sorted({int(a) for bones in term_bones for b in bones for a in skel.chain(b)} | {0})
         self.order = np.asarray(used, dtype=np.int64)
         anc = np.zeros((nb, nb), dtype=np.uint8)
