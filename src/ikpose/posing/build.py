@@ -61,6 +61,7 @@ class Built:
     aids: bool
     pole_points: dict = field(default_factory=dict)  # {lower bone name: pole point} of the pole terms
     preferred: Pose | None = None  # the task's preferred pose (None: the default)
+    placed: Pose | None = None  # the pose given with the hips placed, before any seeding
 
 
 def preferred_pose(skel: Skeleton, task: Task) -> Pose | None:
@@ -227,7 +228,7 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     elif aids:
         start, seeded = _seed(skel, pose, problem, preferred, pole_bends)
     return Built(problem, start, poles, seeded, tuple(dict.fromkeys(notes)), aids,
-                 {skel.names[lower]: p for lower, p in pole_bends.items()}, preferred)
+                 {skel.names[lower]: p for lower, p in pole_bends.items()}, preferred, pose)
 
 
 #: goal fields that are data a compiled problem swaps (``IKProblem.with_goals``), not structure
@@ -405,14 +406,20 @@ def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
         built = _swivelled(skel, built)
     solver = method_solver(method_key)
     res = solver.solve(built.problem, built.start)
-    if not res.converged and built.start is not pose:
-        # never worse than the pose it was asked to start from: from a seeded start (a bend
-        # toward the preferred side) a solve can stall short of what that pose already had
+    given = built.placed if built.placed is not None else pose
+    if not res.converged and built.start is not given:
+        # never worse than the pose it was asked to start from (the hips placed where a handle
+        # put them): from a seeded start (a bend toward the preferred side) a solve can stall
+        # short of what that pose already had (with ``swivel``, that pose swung round to the
+        # poles too: a moved pole or twist is kept)
         problem = built.problem
-        if problem.model.error(problem.state(pose), problem.tolerance) < res.error:
-            plain = solver.solve(problem, pose)
+        if problem.model.error(problem.state(given), problem.tolerance) < res.error:
+            plain_built = replace(built, start=given, seeded=())
+            if swivel:
+                plain_built = _swivelled(skel, plain_built)
+            plain = solver.solve(problem, plain_built.start)
             if plain.error < res.error:
-                res, built = plain, replace(built, start=pose, seeded=())
+                res, built = plain, plain_built
     if not aids:
         return res, built
     wrong = _bent_backward(skel, res.pose, built)
