@@ -7,8 +7,10 @@ import time
 from imgui_bundle import imgui
 
 from ikpose.app import commands as C
+from ikpose.app import timeline as T
 from ikpose.app.gui.panels.dialogs import browse
 from ikpose.app.gui.panels.record import can_solve_and_record, solve_and_record, toggle_record
+from ikpose.app.gui.panels.timeline import record_animation, with_suffix
 from ikpose.app.gui.ui import UiState
 from ikpose.app.gui.widgets import method_label, u32, v4
 from ikpose.app.state import AppState, Mode
@@ -35,6 +37,22 @@ def menu_bar(ui: UiState, st: AppState) -> None:
             if imgui.menu_item("Loaded motion (every frame)", "", False, st.motion is not None)[0]:
                 C.export_bvh(st, motion=True, now=time.time())
             imgui.end_menu()
+        imgui.separator()
+        if imgui.menu_item("New animation (the pose keyed at frame 1)", "", False)[0]:
+            T.new_animation(st, time.time())
+        if imgui.menu_item("Open animation (the Animation panel's path)", "", False)[0]:
+            T.open_animation(st, ui.anim_path, time.time())
+        tl = st.timeline is not None
+        if imgui.menu_item("Save animation", "", False, tl)[0]:
+            T.save_animation(st, ui.anim_path, time.time())
+        if imgui.begin_menu("Export baked animation", tl):
+            if imgui.menu_item("AMC", "", False)[0]:
+                T.export_baked(st, with_suffix(ui.export_path, ".amc"), time.time())
+            if imgui.menu_item("BVH", "", False)[0]:
+                T.export_baked(st, with_suffix(ui.export_path, ".bvh"), time.time())
+            imgui.end_menu()
+        if imgui.menu_item("Record the animation (its frames at its fps)", "", False, tl and not ui.rec.active)[0]:
+            record_animation(ui, st)
         imgui.separator()
         rec = ui.rec
         if imgui.menu_item("Stop recording" if rec.active else "Record view to video", "Ctrl+R", rec.active)[0]:

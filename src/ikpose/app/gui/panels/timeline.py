@@ -237,10 +237,10 @@ def animation_panel(ui: UiState, st: AppState) -> None:
     imgui.set_next_item_width(-1)
     _, ui.export_path = imgui.input_text("##exportpath", ui.export_path)
     if imgui.button("Export baked AMC"):
-        T.export_baked(st, _with_suffix(ui.export_path, ".amc"), now)
+        T.export_baked(st, with_suffix(ui.export_path, ".amc"), now)
     flow(button_width("Export baked BVH"))
     if imgui.button("Export baked BVH"):
-        T.export_baked(st, _with_suffix(ui.export_path, ".bvh"), now)
+        T.export_baked(st, with_suffix(ui.export_path, ".bvh"), now)
     if imgui.button("Record the animation" if not tl.recording else "Recording..."):
         record_animation(ui, st)
     hint(f"plays every frame once at {a.fps:g} fps into the Record panel's file")
@@ -274,7 +274,7 @@ def animation_panel(ui: UiState, st: AppState) -> None:
         hint("Select a foot, go to the first frame of its contact, give the last one and plant it.")
 
 
-def _with_suffix(path: str, suffix: str) -> str:
+def with_suffix(path: str, suffix: str) -> str:
     p = path.strip()
     for s in (".amc", ".bvh"):
         if p.lower().endswith(s):
