@@ -49,7 +49,6 @@ class Timeline:
     path: str | None = None
     clock: float = 0.0
     recording: bool = False
-    hold: bool = False  # the next tick shows the current frame before advancing (Record's first frame)
     shown: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
@@ -243,12 +242,6 @@ def tick(state: AppState, dt: float) -> None:
     if tl is None:
         return
     if tl.playing:
-        if tl.hold:
-            tl.hold = False
-            return
-        if tl.recording and tl.frame >= tl.anim.last:
-            tl.playing = False
-            return
         tl.clock += max(float(dt), 0.0)
         n = int(tl.clock * tl.anim.fps + 1e-9)
         if n:
@@ -260,6 +253,8 @@ def tick(state: AppState, dt: float) -> None:
                 else:
                     f, tl.playing = tl.anim.last, False
             show(state, f)
+            if tl.recording and f >= tl.anim.last:
+                tl.playing = False  # the last frame is drawn and recorded now; the Record stops next
         return
     if tl.auto_key and state.drag is None and not state.solve_pending and tl.shown is not None and \
             not np.array_equal(_state(state.pose), tl.shown):
