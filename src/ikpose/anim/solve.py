@@ -289,6 +289,24 @@ class SolveStats:
     groups: int
 
 
+def _active_span(c: Constraint, frames: np.ndarray) -> tuple[int, int]:
+    """Rows ``[lo, hi)`` of sorted ``frames`` where ``c`` weighs (its range and the inside of its fades)."""
+    first, last = (c.frames[0] - c.blend + 1, c.frames[1] + c.blend - 1) if c.blend else c.frames
+    return int(np.searchsorted(frames, first, "left")), int(np.searchsorted(frames, last, "right"))
+
+
+def _segments(spans: list[tuple[int, int]]) -> dict[tuple, list[tuple[int, int]]]:
+    """``{members on (indices into spans): [(lo, hi) rows]}``: the rows cut where any span
+    starts or ends, grouped by the spans that cover them."""
+    cuts = sorted({x for lo, hi in spans if hi > lo for x in (lo, hi)})
+    out: dict[tuple, list] = {}
+    for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
+        on = tuple(j for j, (a, b) in enumerate(spans) if a <= lo and hi <= b)
+        if on:
+            out.setdefault(on, []).append((lo, hi))
+    return out
+
+
 def constrain(anim: Animation, frames: np.ndarray, Q: np.ndarray, anchors: dict) -> tuple[np.ndarray, SolveStats]:
     """``Q (F, n_dofs + 3)`` the states at ``frames`` before constraints -> after them, with
     ``anchors`` ``{constraint index: Anchor}`` of every constraint that reaches them.
@@ -296,39 +314,44 @@ def constrain(anim: Animation, frames: np.ndarray, Q: np.ndarray, anchors: dict)
     Constraints whose limbs share no dofs are solved apart (limb chains stop at the trunk and
     the root stays), each over every frame it reaches in one batch, so another constraint
     starting or ending elsewhere never splits its frames (and its path stays continuous);
-    constraints on one limb are solved together, a batch per set of them that is on."""
+    constraints on one limb are solved together, a batch per set of them that is on. Only
+    the frames a constraint reaches are looked at (a long clip with a thousand plants)."""
     skel = anim.skeleton
-    out = Q.copy()
+    frames = np.asarray(frames, dtype=np.int64)
+    order = np.argsort(frames, kind="stable")
+    if np.any(order != np.arange(len(frames))):  # work on sorted frames, hand back in the caller's order
+        out, stats = constrain(anim, frames[order], Q[order], anchors)
+        back = np.empty_like(order)
+        back[order] = np.arange(len(order))
+        return out[back], stats
     idx = list(anchors)
-    if not idx:
-        return out, SolveStats(0, 0.0, 0)
-    W = np.array([weights(anim.constraints[i], frames) for i in idx])  # (C, F)
-    active = W > 0
-    if not active.any():
-        return out, SolveStats(0, 0.0, 0)
+    spans = [_active_span(anim.constraints[i], frames) for i in idx]
+    if not any(hi > lo for lo, hi in spans):
+        return Q.copy(), SolveStats(0, 0.0, 0)
     settings = IKSettings(tolerance=TOLERANCE * skel.height, max_iterations=MAX_ITERATIONS, restarts=0)
     ik = Q.copy()
     w = np.zeros_like(Q)
+    touched = np.zeros(len(frames), dtype=bool)
     solve_ms, groups = 0.0, 0
     for cl in clusters([anchors[i] for i in idx]):
-        sub = active[cl]  # (members, F)
-        on_rows = np.flatnonzero(sub.any(axis=0))
-        code = np.packbits(sub[:, on_rows], axis=0).T.copy()
-        keys, inverse = np.unique(code.view([("", code.dtype)] * code.shape[1]).ravel(), return_inverse=True)
-        for g in range(len(keys)):
-            rows = on_rows[inverse.ravel() == g]
-            members = [idx[cl[j]] for j in range(len(cl)) if sub[j, rows[0]]]
+        for on, parts in _segments([spans[j] for j in cl]).items():
+            rows = np.concatenate([np.arange(lo, hi) for lo, hi in parts])
+            members = [idx[cl[j]] for j in on]
             cs = _cluster_solve(skel, anim, anchors, members, Q[rows[0]], settings)
             q, ms = solve_cluster(cs, Q[rows], frames[rows])
             solve_ms += ms
             d = np.unique(np.concatenate([anchors[i].dofs for i in members]))
             ik[np.ix_(rows, d)] = q[:, d]
+            touched[rows] = True
             groups += 1
         for j in cl:
-            d = anchors[idx[j]].dofs
-            w[:, d] = np.maximum(w[:, d], W[j][:, None])
+            lo, hi = spans[j]
+            if hi > lo:
+                d = anchors[idx[j]].dofs
+                wj = weights(anim.constraints[idx[j]], frames[lo:hi])
+                w[lo:hi, d] = np.maximum(w[lo:hi, d], wj[:, None])
     out = np.where(w >= 1.0, ik, np.where(w <= 0.0, Q, Q + w * (ik - Q)))
-    return out, SolveStats(int(active.any(axis=0).sum()), solve_ms, groups)
+    return out, SolveStats(int(touched.sum()), solve_ms, groups)
 
 
 def _cluster_solve(skel: Skeleton, anim: Animation, anchors: dict, members: list, q: np.ndarray,
