@@ -264,6 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         skel = load_skeleton(clip[0])
         motion = load_motion(clip[1], skel)
+        before = baseline(skel, motion, n)  # the load on a shared machine changes: the reference before and after
         still = looped(motion, n, in_place=True)
         both = (Constraint("plant", "lfoot", (1, n), 0), Constraint("plant", "rfoot", (1, n), 0))
         out["bakes"].append(bake_case(f"{Path(clip[1]).name} x{n // len(motion) + 1} in place, both feet planted "
@@ -274,7 +275,10 @@ def main(argv: list[str] | None = None) -> int:
             cons += [Constraint("plant", bone, r, 6) for r in stance_ranges(skel, walk, bone)]
         out["bakes"].append(bake_case(f"{Path(clip[1]).name} looped walking on, {len(cons)} stance plants",
                                       Animation(skel, 120.0, 1, n, base=walk, constraints=tuple(cons))))
-        out["bakes"].append(baseline(skel, motion, n))
+        after = baseline(skel, motion, n)
+        before["case"] += " (before the bakes)"
+        after["case"] += " (after them)"
+        out["bakes"] += [before, after]
         print(table(out["bakes"]))
         out["interpolation"] = interpolation(skel, motion)
         print(f"\nkeys every 30 frames of {Path(clip[1]).name} (its 3-dof joints), the frames between rebuilt:")
