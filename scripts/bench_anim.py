@@ -252,11 +252,12 @@ def table(rows: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="7,200 frames instead of 72,000; fewer playback frames")
+    ap.add_argument("--frames", type=int, default=None, metavar="N", help="frames of the long clip (a smoke run)")
     ap.add_argument("--json", default=None, metavar="OUT.json", help="write the numbers as JSON")
     ap.add_argument("--mocap", default=str(MOCAP), help="the shared mocap folder (default $IKPOSE_MOCAP)")
     ap.add_argument("--library", default=str(LIBRARY), help="the CMU library (default $IKPOSE_LIBRARY)")
     args = ap.parse_args(argv)
-    n = 7200 if args.quick else 72000
+    n = args.frames if args.frames else (7200 if args.quick else 72000)
     out: dict = {"frames": n, "bakes": []}
     clip = find_clip(Path(args.mocap), Path(args.library))
     if clip is None:
