@@ -12,6 +12,7 @@ from conftest import need_mocap
 from ikpose.anim import load_animation
 from ikpose.app import commands as C
 from ikpose.app import timeline as T
+from ikpose.app import timeline_files as TF
 from ikpose.app.statefile import state_dict
 from ikpose.formats.loading import load_skeleton
 
@@ -174,7 +175,7 @@ def test_an_edit_of_the_clip_fades_in_and_rebakes_only_its_reach(clip_state, tmp
         T.show(st, f)
         ys.append(st.pose.root_translation[1] - base.root_translation[f - 1, 1])
     assert min(ys) == pytest.approx(-2.0) and np.max(np.abs(np.diff(ys))) < 0.3  # eases in and out
-    assert T.export_baked(st, tmp_path / "out.bvh") and (tmp_path / "out.bvh").stat().st_size > 1000
-    assert T.save_animation(st, tmp_path / "a.json")
+    assert TF.export_baked(st, tmp_path / "out.bvh") and (tmp_path / "out.bvh").stat().st_size > 1000
+    assert TF.save_animation(st, tmp_path / "a.json")
     again = load_animation(tmp_path / "a.json")
     assert again.key_at(250) is not None and again.base_path.endswith("16_15.amc")

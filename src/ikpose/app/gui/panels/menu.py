@@ -7,7 +7,7 @@ import time
 from imgui_bundle import imgui
 
 from ikpose.app import commands as C
-from ikpose.app import timeline as T
+from ikpose.app import timeline_files as TF
 from ikpose.app.gui.panels.dialogs import browse
 from ikpose.app.gui.panels.record import can_solve_and_record, solve_and_record, toggle_record
 from ikpose.app.gui.panels.timeline import record_animation, with_suffix
@@ -39,17 +39,17 @@ def menu_bar(ui: UiState, st: AppState) -> None:
             imgui.end_menu()
         imgui.separator()
         if imgui.menu_item("New animation (the pose keyed at frame 1)", "", False)[0]:
-            T.new_animation(st, time.time())
+            TF.new_animation(st, time.time())
         if imgui.menu_item("Open animation (the Animation panel's path)", "", False)[0]:
-            T.open_animation(st, ui.anim_path, time.time())
+            TF.open_animation(st, ui.anim_path, time.time())
         tl = st.timeline is not None
         if imgui.menu_item("Save animation", "", False, tl)[0]:
-            T.save_animation(st, ui.anim_path, time.time())
+            TF.save_animation(st, ui.anim_path, time.time())
         if imgui.begin_menu("Export baked animation", tl):
             if imgui.menu_item("AMC", "", False)[0]:
-                T.export_baked(st, with_suffix(ui.export_path, ".amc"), time.time())
+                TF.export_baked(st, with_suffix(ui.export_path, ".amc"), time.time())
             if imgui.menu_item("BVH", "", False)[0]:
-                T.export_baked(st, with_suffix(ui.export_path, ".bvh"), time.time())
+                TF.export_baked(st, with_suffix(ui.export_path, ".bvh"), time.time())
             imgui.end_menu()
         if imgui.menu_item("Record the animation (its frames at its fps)", "", False, tl and not ui.rec.active)[0]:
             record_animation(ui, st)
