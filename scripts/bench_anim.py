@@ -252,11 +252,12 @@ def table(rows: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="7,200 frames instead of 72,000; fewer playback frames")
+    ap.add_argument("--frames", type=int, default=None, metavar="N", help="frames of the long clip (a smoke run)")
     ap.add_argument("--json", default=None, metavar="OUT.json", help="write the numbers as JSON")
     ap.add_argument("--mocap", default=str(MOCAP), help="the shared mocap folder (default $IKPOSE_MOCAP)")
     ap.add_argument("--library", default=str(LIBRARY), help="the CMU library (default $IKPOSE_LIBRARY)")
     args = ap.parse_args(argv)
-    n = 7200 if args.quick else 72000
+    n = args.frames if args.frames else (7200 if args.quick else 72000)
     out: dict = {"frames": n, "bakes": []}
     clip = find_clip(Path(args.mocap), Path(args.library))
     if clip is None:
@@ -264,6 +265,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         skel = load_skeleton(clip[0])
         motion = load_motion(clip[1], skel)
+        before = baseline(skel, motion, n)  # the load on a shared machine changes: the reference before and after
         still = looped(motion, n, in_place=True)
         both = (Constraint("plant", "lfoot", (1, n), 0), Constraint("plant", "rfoot", (1, n), 0))
         out["bakes"].append(bake_case(f"{Path(clip[1]).name} x{n // len(motion) + 1} in place, both feet planted "
@@ -274,7 +276,10 @@ def main(argv: list[str] | None = None) -> int:
             cons += [Constraint("plant", bone, r, 6) for r in stance_ranges(skel, walk, bone)]
         out["bakes"].append(bake_case(f"{Path(clip[1]).name} looped walking on, {len(cons)} stance plants",
                                       Animation(skel, 120.0, 1, n, base=walk, constraints=tuple(cons))))
-        out["bakes"].append(baseline(skel, motion, n))
+        after = baseline(skel, motion, n)
+        before["case"] += " (before the bakes)"
+        after["case"] += " (after them)"
+        out["bakes"] += [before, after]
         print(table(out["bakes"]))
         out["interpolation"] = interpolation(skel, motion)
         print(f"\nkeys every 30 frames of {Path(clip[1]).name} (its 3-dof joints), the frames between rebuilt:")
