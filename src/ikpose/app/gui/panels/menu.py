@@ -38,9 +38,9 @@ def menu_bar(ui: UiState, st: AppState) -> None:
                 C.export_bvh(st, motion=True, now=time.time())
             imgui.end_menu()
         imgui.separator()
-        if imgui.menu_item("New animation (the pose keyed at frame 1)", "", False)[0]:
+        if imgui.menu_item("New animation", "", False)[0]:
             TF.new_animation(st, time.time())
-        if imgui.menu_item("Open animation (the Animation panel's path)", "", False)[0]:
+        if imgui.menu_item("Open animation", "", False)[0]:
             TF.open_animation(st, ui.anim_path, time.time())
         tl = st.timeline is not None
         if imgui.menu_item("Save animation", "", False, tl)[0]:
@@ -51,7 +51,7 @@ def menu_bar(ui: UiState, st: AppState) -> None:
             if imgui.menu_item("BVH", "", False)[0]:
                 TF.export_baked(st, with_suffix(ui.export_path, ".bvh"), time.time())
             imgui.end_menu()
-        if imgui.menu_item("Record the animation (its frames at its fps)", "", False, tl and not ui.rec.active)[0]:
+        if imgui.menu_item("Record animation", "", False, tl and not ui.rec.active)[0]:
             record_animation(ui, st)
         imgui.separator()
         rec = ui.rec
