@@ -9,6 +9,7 @@ from conftest import need_mocap
 from ikpose.anim import Animation, Constraint, Key, bake
 from ikpose.anim.cache import BakeCache
 from ikpose.anim.curves import interpolate, tangents
+from ikpose.anim.layers import _free_turns
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.skeleton import Pose
 from ikpose.errors import AnimationError
@@ -72,8 +73,26 @@ def test_step_holds_and_linear_is_linear(skel):
     a, b, c = random_key(skel, 1, rng, "step"), random_key(skel, 11, rng, "linear"), random_key(skel, 21, rng)
     baked = bake(Animation(skel, 30.0, 1, 21, keys=(a, b, c)))
     assert all(np.array_equal(baked.states[f - 1], a.state) for f in range(1, 11))
-    mid = baked.states[15]  # frame 16: half way from b to c
-    assert np.allclose(mid, 0.5 * (b.state + c.state), atol=1e-12)
+    mid = baked.states[15]  # frame 16: half way from b to c (a free turn the short way round)
+    c_near = c.state.copy()
+    free = _free_turns(skel)
+    c_near[free] = b.state[free] + (c.state[free] - b.state[free] + np.pi) % (2 * np.pi) - np.pi
+    want = 0.5 * (b.state + c_near)
+    gap = mid - want
+    gap[free] = (gap[free] + np.pi) % (2 * np.pi) - np.pi  # the same turn, however many times round
+    assert np.allclose(gap, 0.0, atol=1e-12)
+
+
+def test_a_free_turn_goes_the_short_way_round(skel):
+    """The root turning from 170 to -170 degrees passes 180, not 0 (a free rotation dof)."""
+    ry = skel.dof_names().index(skel.names[0] + ".ry")
+    a, b = _rest(skel), _rest(skel)
+    a[ry], b[ry] = np.radians(170.0), np.radians(-170.0)
+    baked = bake(Animation(skel, 30.0, 1, 11, keys=(Key(1, a, interpolation="linear"), Key(11, b))))
+    turn = np.degrees(baked.states[:, ry])
+    assert abs(abs(turn[5]) - 180.0) < 1e-9, turn.round(1).tolist()
+    assert np.max(np.abs(np.diff(np.unwrap(np.radians(turn))))) <= np.radians(2.0) + 1e-12
+    assert turn[0] == 170.0 and abs(turn[-1] + 170.0) < 1e-12  # the keys as written
 
 
 def test_smooth_is_c1_at_smooth_keys_and_never_overshoots():

@@ -12,6 +12,10 @@ keeps the base's value, or the rest pose's without a base.
   reach are the base's own values, bit for bit (they are copied, not recomputed); key frames
   are the keys' values exactly. An edited value is kept within the limits widened to the
   base's own value (the base may sit outside its skeleton's limits; the edit never adds to that).
+
+A rotation dof without limits (the root's turn, a free joint) moves the short way round: its
+keys are unwrapped along the timeline (170 then -170 degrees passes 180, not 0) and an edit of
+one is taken within half a turn.
 """
 
 from __future__ import annotations
@@ -53,6 +57,13 @@ def key_groups(anim: Animation) -> list[tuple[np.ndarray, list]]:
     return out
 
 
+def _free_turns(skel) -> np.ndarray:
+    """``(n_dofs + 3,)`` bool: the rotation dofs without limits on either side."""
+    rot = np.asarray(skel.layout.kind) <= 2
+    free = rot & ~np.isfinite(skel.limits[:, 0]) & ~np.isfinite(skel.limits[:, 1])
+    return np.concatenate([free, np.zeros(3, dtype=bool)])
+
+
 def evaluate(anim: Animation, frames: np.ndarray | None = None) -> np.ndarray:
     """``(F, n_dofs + 3)``: the states at ``frames`` (default every frame of the range) with
     the keys applied and no constraint."""
@@ -61,12 +72,19 @@ def evaluate(anim: Animation, frames: np.ndarray | None = None) -> np.ndarray:
     skel = anim.skeleton
     lo = np.concatenate([skel.limits[:, 0], np.full(3, -np.inf)])
     hi = np.concatenate([skel.limits[:, 1], np.full(3, np.inf)])
+    free = _free_turns(skel)
     for entries, keys in key_groups(anim):
         kf = np.array([k.frame for k in keys], dtype=np.int64)
         vals = np.array([k.state[entries] for k in keys])  # (K, n)
         kinds = [k.interpolation for k in keys]
+        turns = free[entries]
         if anim.base is None:
             Q[:, entries] = interpolate(kf, vals, kinds, frames)
+            if turns.any():  # free turns the short way round between keys; held as keyed outside them
+                between = (frames > kf[0]) & (frames < kf[-1])
+                cols = entries[turns]
+                Q[np.ix_(between, cols)] = interpolate(kf, np.unwrap(vals[:, turns], axis=0), kinds,
+                                                       frames[between])
             continue
         start, end = keys[0].frame - keys[0].blend, keys[-1].frame + keys[-1].blend
         touched = (frames >= start) & (frames <= end)
@@ -74,7 +92,9 @@ def evaluate(anim: Animation, frames: np.ndarray | None = None) -> np.ndarray:
             continue
         f = frames[touched]
         base_k = base_states(anim, kf)[:, entries]
-        edit = interpolate(kf, vals - base_k, kinds, f)  # (n_touched, n)
+        offset = vals - base_k
+        offset[:, turns] = (offset[:, turns] + np.pi) % (2 * np.pi) - np.pi  # within half a turn
+        edit = interpolate(kf, offset, kinds, f)  # (n_touched, n)
         w = np.ones(len(f))
         if keys[0].blend > 0:
             w = np.where(f < kf[0], ease((f - start) / keys[0].blend), w)
