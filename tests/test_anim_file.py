@@ -109,3 +109,18 @@ def test_values_outside_limits_are_clamped_with_a_warning(folder):
 def test_parse_refuses_what_is_not_json(folder):
     with pytest.raises(AnimationFileError, match="not valid JSON"):
         parse_animation("{", str(folder / "x.json"))
+
+
+def test_animation_files_are_read_as_strict_json(tmp_path):
+    """Nesting 100k deep, NaN and 400-digit numbers: one line naming the file and line, never a
+    RecursionError or an overflow (the task files' rules)."""
+    import ikpose
+    from ikpose.errors import AnimationFileError
+
+    for text in ("[" * 100_000 + "]" * 100_000, '{"format": "ikpose-animation", "fps": NaN}',
+                 '{"format": "ikpose-animation", "fps": ' + "9" * 400 + "}"):
+        path = tmp_path / "bad.json"
+        path.write_text(text)
+        with pytest.raises(AnimationFileError) as err:
+            ikpose.load_animation(path)
+        assert str(path) in str(err.value) and len(str(err.value)) < 400

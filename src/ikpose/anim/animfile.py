@@ -29,7 +29,7 @@ from ikpose.anim.model import Animation, Constraint, Key, bone_mask
 from ikpose.core.skeleton import Skeleton
 from ikpose.errors import AnimationError, AnimationFileError, IkposeError
 from ikpose.formats.amc import _angle_mask
-from ikpose.formats.textio import atomic_write_text, read_text
+from ikpose.formats.textio import atomic_write_text, loads_json, read_text
 
 FORMAT = "ikpose-animation"
 VERSION = 1
@@ -156,10 +156,7 @@ def parse_animation(text: str, path: str | os.PathLike = "<animation>", *, skele
     from ikpose.formats.loading import load_motion, load_skeleton
 
     path = str(path)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise AnimationFileError(path, exc.lineno, f"not valid JSON: {exc.msg}") from None
+    data = loads_json(text, path, AnimationFileError)  # strict: depth, NaN, huge numbers refused with the line
     if not isinstance(data, dict):
         raise AnimationFileError(path, 1, "an animation file holds one JSON object")
 
@@ -175,16 +172,20 @@ def parse_animation(text: str, path: str | os.PathLike = "<animation>", *, skele
     if unknown:
         fail(1, f"unknown field {sorted(unknown)[0]!r}")
     folder = Path(path).parent
+
+    def beside(name: str) -> Path:  # a path relative to the file, without "a/../" left in it
+        return Path(os.path.normpath(folder / name))
+
     skel_name = data.get("skeleton")
     if skeleton is None:
         if not isinstance(skel_name, str) or not skel_name:
             fail(1, "skeleton: the skeleton file's path is required")
-        skeleton = load_skeleton(folder / skel_name)
+        skeleton = load_skeleton(beside(skel_name))
     base_name = data.get("base")
     if base is None and base_name is not None:
         if not isinstance(base_name, str) or not base_name:
             fail(1, "base: a motion file's path, or null")
-        base = load_motion(folder / base_name, skeleton)
+        base = load_motion(beside(base_name), skeleton)
     try:
         fps = _number(data.get("fps", 120 if base is not None else 30), "fps")
         fr = data.get("frames")
@@ -214,8 +215,8 @@ def parse_animation(text: str, path: str | os.PathLike = "<animation>", *, skele
             fail(con_lines[i] if i < len(con_lines) else None, str(exc))
     try:
         return Animation(skeleton, fps, first, last, base, tuple(keys), tuple(cons),
-                         str(folder / skel_name) if skel_name else None,
-                         str(folder / base_name) if base_name else None)
+                         str(beside(skel_name)) if skel_name else None,
+                         str(beside(base_name)) if base_name else None)
     except AnimationError as exc:
         msg = str(exc)
         m = re.match(r"(keys|constraints)\[(\d+)\]", msg)
