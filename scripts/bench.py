@@ -19,6 +19,7 @@ import io
 import json
 import re
 import sys
+import tempfile
 from pathlib import Path
 
 from benchmarks import common
@@ -36,6 +37,10 @@ SUITES: dict[str, tuple[str, str]] = {
     "record": ("benchmarks.record", "encoding MP4 and GIF"),
     "render": ("benchmarks.render", "offscreen frames of a solve"),
     "soak": ("benchmarks.soak", "the app's memory over thousands of frames"),
+    "anim": ("benchmarks.anim", "baking a 10-minute clip with planted feet, playback and scrubbing"),
+    "cleanup": ("benchmarks.cleanup", "foot-skate clean-up of the CMU library: solve speed, end to end, 1 and 2 workers"),
+    "prior": ("eval_prior", "whole-body poses from a few points with the learned prior, on held-out subjects"),
+    "reliability": ("benchmarks.reliability", "paths that once grew quadratically: big trees, task files, long names"),
 }
 
 HEADER = """# Benchmarks
@@ -49,21 +54,20 @@ measures is in its module's docstring (`scripts/benchmarks/`, `scripts/bench_*.p
 
 
 def run_suite(name: str, quick: bool, extra: list[str]) -> tuple[int, dict, str]:
-    """Run suite ``name`` in this process: ``(exit status, its JSON numbers, its Markdown)``."""
+    """Run suite ``name`` in this process: ``(exit status, its numbers, its Markdown tables)``.
+    A suite prints its tables on stdout and writes its numbers to ``--json FILE``."""
     module = importlib.import_module(SUITES[name][0])
-    argv = [*(["--quick"] if quick else []), "--json", *extra]
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            status = int(module.main(argv) or 0)
-        except SystemExit as exc:  # argparse refusing an option
-            status = exc.code if isinstance(exc.code, int) else 2
-    text = out.getvalue().strip()
-    try:
-        data = json.loads(text) if text else {}
-    except json.JSONDecodeError:
-        data, status = {"output": text}, status or 1
-    return status, data, err.getvalue().strip()
+    out = io.StringIO()
+    with tempfile.TemporaryDirectory(prefix="ikpose-bench-") as tmp:
+        numbers = Path(tmp) / "numbers.json"
+        argv = [*(["--quick"] if quick else []), "--json", str(numbers), *extra]
+        with contextlib.redirect_stdout(out):
+            try:
+                status = int(module.main(argv) or 0)
+            except SystemExit as exc:  # argparse refusing an option
+                status = exc.code if isinstance(exc.code, int) else 2
+        data = json.loads(numbers.read_text()) if numbers.is_file() else {}
+    return status, data, out.getvalue().strip()
 
 
 def write_docs(name: str, stamp: dict, tables: str) -> None:

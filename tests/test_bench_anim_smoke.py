@@ -1,24 +1,25 @@
-"""The animation benchmark cannot rot: ``scripts/bench_anim.py`` on a short clip (and its
+"""The animation benchmark cannot rot: ``scripts/bench.py anim --quick`` on a short clip (and its
 timeline costs on the bundled skeleton) gives every table, plants held."""
 
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import sys
 
-from conftest import LIBRARY, MOCAP, ROOT
+from conftest import LIBRARY, MOCAP, ROOT, SRC
 
 
-def test_a_short_run_reports_every_case(tmp_path, capsys):
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import bench_anim
-    finally:
-        sys.path.remove(str(ROOT / "scripts"))
+def test_a_short_run_reports_every_case(tmp_path):
+    """Through the one benchmark entry, as a user runs it: ``bench.py anim --quick``."""
     out = tmp_path / "anim.json"
-    assert bench_anim.main(["--quick", "--frames", "480", "--json", str(out), "--mocap", str(MOCAP),
-                            "--library", str(LIBRARY)]) == 0
-    data = json.loads(out.read_text())
+    run = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench.py"), "anim", "--quick", "--json", str(out),
+                        "--", "--frames", "480", "--mocap", str(MOCAP), "--library", str(LIBRARY)],
+                         capture_output=True, text=True, timeout=900, cwd=tmp_path,
+                         env=dict(os.environ, PYTHONPATH=str(SRC)))
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    data = json.loads(out.read_text())["data"]
     p = data["playback"]
     assert p["play_fps"] > 0 and p["scrub_fps"] > 0 and p["edit_then_scrub_fps"] > 0 and p["frames"] == 41
     if data["bakes"]:  # the shared walk is there
@@ -27,4 +28,4 @@ def test_a_short_run_reports_every_case(tmp_path, capsys):
         assert {r["method"].split(" ")[0] for r in data["interpolation"]} >= {"linear", "smooth", "Catmull-Rom"}
         smooth = next(r for r in data["interpolation_at_limits"] if r["method"].startswith("smooth"))
         assert smooth["overshoot_deg"] == 0.0 and smooth["frames_out_of_limits"] == 0
-    assert "frames/s" in capsys.readouterr().out or not data["bakes"]
+    assert "frames/s" in run.stdout or not data["bakes"]

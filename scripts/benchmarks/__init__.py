@@ -1,5 +1,5 @@
 """The benchmark suites behind ``scripts/bench.py`` (one module per suite, ``common`` shared).
 
-Each suite module has ``main(argv) -> int`` taking ``--quick`` and ``--json``: with ``--json``
-it prints one JSON object on stdout and its Markdown tables on stderr, as ``bench.py`` expects.
+Each suite module has ``main(argv) -> int`` taking ``--quick`` (a smoke run in seconds) and
+``--json FILE`` (its numbers, written there); it prints its Markdown tables on stdout.
 """

@@ -17,7 +17,6 @@ The generated file is deleted at the end (it is never kept or committed).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -102,7 +101,7 @@ def main(argv=None) -> int:
     ap.add_argument("--amc", type=Path, default=MOCAP / "cmu" / "16_15.amc", help="the trial whose frames repeat")
     ap.add_argument("--src", type=Path, default=ROOT / "src", help="the ikpose source to run (default this checkout)")
     ap.add_argument("--skip-all-frames", action="store_true", help="only the one-frame runs")
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON to FILE")
     args = ap.parse_args(argv)
     args.mb = args.mb or (5.0 if args.quick else 200.0)
     if not args.amc.is_file():
@@ -123,7 +122,7 @@ def main(argv=None) -> int:
             rows.append({"case": label, "seconds": seconds, "peak_rss_mb": rss, "exit": rc})
         alone = in_process(args.asf, big) if args.src.resolve() == (ROOT / "src").resolve() else None
     out = {"file_mb": mb, "frames": n, "src": str(args.src), "runs": rows, "in_process": alone}
-    stream = common.tables_stream(args.json)
+    stream = sys.stdout
     print(f"{mb:.0f} MB AMC, {n} frames ({args.amc.name} repeated); ikpose from {args.src}\n", file=stream)
     table = [[r["case"] + ("" if r["exit"] == 0 else f" (exit {r['exit']})"), r["seconds"], r["peak_rss_mb"],
               r["peak_rss_mb"] / mb, n / r["seconds"] if r["case"] == "--all-frames" else None] for r in rows]
@@ -132,7 +131,7 @@ def main(argv=None) -> int:
         print(f"\nin this process: parse {alone['parse_s']:.1f} s, FK alone {alone['fk_s']:.1f} s "
               f"({alone['frames'] / alone['fk_s']:.0f} frames/s)", file=stream)
     if args.json:
-        print(json.dumps(out))
+        common.write_json(args.json, out)
     return 0
 
 

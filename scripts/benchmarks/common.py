@@ -117,11 +117,11 @@ def markdown(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
     return "\n".join(lines + ["| " + " | ".join(cell(c) for c in r) + " |" for r in rows])
 
 
-def tables_stream(json_mode: bool):
-    """Where a suite prints its Markdown: stderr under ``--json`` (stdout carries the JSON)."""
-    import sys
+def write_json(path, data) -> None:
+    """A suite's numbers as JSON at ``path`` (strict: NaN as null), written whole."""
+    from ikpose.formats.textio import atomic_write_text, json_dumps
 
-    return sys.stderr if json_mode else sys.stdout
+    atomic_write_text(path, json_dumps(data) + "\n")
 
 
 def skeleton_files() -> list[Path]:

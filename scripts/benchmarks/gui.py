@@ -13,9 +13,10 @@ first frame (from process start, imports included). ``--json`` prints one JSON o
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import sys
 import time
+from pathlib import Path
 
 T_PROCESS = time.perf_counter()
 
@@ -37,7 +38,7 @@ def main(argv=None) -> int:
     ap.add_argument("--incremental", action="store_true", help="one solver step per frame")
     ap.add_argument("--x11", action="store_true", help="use the real display ($DISPLAY) instead of the null platform")
     ap.add_argument("--screenshot", default=None, help="save the last frame as PNG")
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON to FILE")
     args = ap.parse_args(argv)
     args.frames = args.frames or (60 if args.quick else 600)
 
@@ -107,7 +108,7 @@ def main(argv=None) -> int:
         "final_error": state.stats.error,
         "hand_end": [float(v) for v in fk.ends[skel.index("lhand")]],
     }
-    stream = common.tables_stream(args.json)
+    stream = sys.stdout
     print(f"{out['frames']} frames {w}x{h}, msaa {out['msaa']}, solver {args.solver}, mode {out['mode']}"
           f"{', compare' if out['compare'] else ''}, on {out['platform']}, a scripted drag with both feet pinned\n",
           file=stream)
@@ -117,7 +118,7 @@ def main(argv=None) -> int:
         ["solver per frame (ms)", out["solver_ms_median"], out["solver_ms_p95"], out["solver_ms_max"]],
         ["first frame after process start (s)", out["time_to_first_frame_s"], "-", "-"]]), file=stream)
     if args.json:
-        print(json.dumps(out))
+        common.write_json(args.json, out)
     return 0
 
 

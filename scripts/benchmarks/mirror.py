@@ -11,7 +11,7 @@ kinematics of the same pose(s) measured in the same run (the peer every pose cha
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 from pathlib import Path
 
 from benchmarks import common
@@ -47,7 +47,7 @@ def bench_skeleton(path: Path, motion: Path | None, scale: int) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions, the bundled skeleton only")
-    ap.add_argument("--json", action="store_true", help="the numbers as JSON on stdout, the table on stderr")
+    ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON to FILE")
     args = ap.parse_args(argv)
     mocap = common.mocap()
     cases = [(default_skeleton_path(), None)]
@@ -66,7 +66,7 @@ def main(argv=None) -> int:
                       f"{r['pose_us']:.0f} us ({r['pose_vs_fk']:.1f}x FK)",
                       f"{r['pose_general_us']:.0f} us ({r['pose_general_vs_fk']:.1f}x FK)", motion])
     print(common.markdown(["skeleton", "bones", "sign flips everywhere", "map build", "one pose (sign flips)",
-                           "one pose (general)", "a motion"], table), file=common.tables_stream(args.json))
+                           "one pose (general)", "a motion"], table), file=sys.stdout)
     if args.json:
-        print(json.dumps(rows))
+        common.write_json(args.json, rows)
     return 0

@@ -15,10 +15,11 @@ default).
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -84,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--content", choices=["viewport", "noise"], default="viewport")
     ap.add_argument("--gif-size", default="640x360", help="WIDTHxHEIGHT for the GIF run")
     ap.add_argument("--skip-gif", action="store_true")
-    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON to FILE")
     args = ap.parse_args(argv)
     args.frames = args.frames or (24 if args.quick else 240)
 
@@ -101,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         result["mp4"] = bench(os.path.join(tmp, "b.mp4"), frames, args.fps, preset=args.preset, crf=args.crf)
         if not args.skip_gif:
             result["gif"] = bench(os.path.join(tmp, "b.gif"), frames, args.fps, size=(gw, gh))
-    stream = common.tables_stream(args.json)
+    stream = sys.stdout
     print(f"{args.frames} frames of {W}x{H}, content {args.content}, open to close (the final flush included)\n",
           file=stream)
     rows = [[f"mp4 ({args.preset}, crf {args.crf})", result["mp4"]["fps"], result["mp4"]["bytes"] / 1e6]]
@@ -109,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append([f"gif ({gw}x{gh})", result["gif"]["fps"], result["gif"]["bytes"] / 1e6])
     print(common.markdown(["format", "frames/s", "MB"], rows), file=stream)
     if args.json:
-        print(json.dumps(result))
+        common.write_json(args.json, result)
     return 0
 
 

@@ -8,9 +8,10 @@ skeleton with markers, with and without MSAA, median over many frames.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -28,10 +29,10 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=None, help="default 60 (6 with --quick)")
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--json", action="store_true", help="the numbers as JSON on stdout, the table on stderr")
+    ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON to FILE")
     args = ap.parse_args(argv)
     args.frames = args.frames or (6 if args.quick else 60)
-    stream = common.tables_stream(args.json)
+    stream = sys.stdout
     w, h = parse_size(args.size)
     skel = ikpose.load_skeleton(default_skeleton_path())
     fk = ikpose.forward_kinematics(skel, skel.rest_pose())
@@ -61,7 +62,7 @@ def main(argv=None) -> int:
     ctx.release()
     print(common.markdown(["samples", "median ms a frame (with read-back)", "p95 ms", "frames"], rows), file=stream)
     if args.json:
-        print(json.dumps(data))
+        common.write_json(args.json, data)
     return 0
 
 

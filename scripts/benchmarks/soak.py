@@ -125,7 +125,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="a short run on the null platform only")
     ap.add_argument("--platforms", default="headless,xvfb")
     ap.add_argument("--state-out", action="store_true", help="also write --state-out (as the GUI tests do)")
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON to FILE")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--headless", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--state-file", default=None, help=argparse.SUPPRESS)
@@ -142,7 +142,7 @@ def main(argv=None) -> int:
     results = {p: run_platform(p, args) for p in platforms}
     from benchmarks import common
 
-    stream = common.tables_stream(args.json)
+    stream = sys.stdout
     frames = sorted({f for r in results.values() for f, _ in r["samples"]})
     rows = [[str(f)] + [dict(results[p]["samples"]).get(f) for p in platforms] for f in frames]
     print(common.markdown(["frame"] + [f"{p} RSS MB" for p in platforms], rows), file=stream)
@@ -152,7 +152,8 @@ def main(argv=None) -> int:
         print(f"\n{p}: {total:+.1f} MB from frame {args.warmup} to {last} ({per_k:+.2f} MB per 1000 frames); "
               f"{results[p]['after_close_mb']:.1f} MB after the window closed", file=stream)
     if args.json:
-        print(json.dumps({p: {**r, "growth_mb": growth(r["samples"], args.warmup)} for p, r in results.items()}))
+        common.write_json(args.json, {p: {**r, "growth_mb": growth(r["samples"], args.warmup)}
+                                      for p, r in results.items()})
     return 0
 
 

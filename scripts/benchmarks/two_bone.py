@@ -10,7 +10,7 @@ methods interleaved in the same run.
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 import time
 from pathlib import Path
 
@@ -48,11 +48,11 @@ def main(argv=None) -> int:
     ap.add_argument("--targets", type=int, default=None, help="targets per limb (default 30, 4 with --quick)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--json", action="store_true", help="the numbers as JSON on stdout, the table on stderr")
+    ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON to FILE")
     args = ap.parse_args(argv)
     n_targets = args.targets or (4 if args.quick else 30)
     files = skeletons(args.quick)
-    out = common.tables_stream(args.json)
+    out = sys.stdout
     rng = np.random.default_rng(args.seed)
     solvers = {k: method_solver(k) for k in METHODS}
     times = {k: [] for k in METHODS}
@@ -95,7 +95,7 @@ def main(argv=None) -> int:
                            for k, med, p95, ok in rows]), file=out)
     print(f"\ntwo-bone's error above DLS's on {worse} of {total} targets", file=out)
     if args.json:
-        print(json.dumps({"rows": rows, "solves": total, "limbs": limbs_run, "two_bone_worse": worse}))
+        common.write_json(args.json, {"rows": rows, "solves": total, "limbs": limbs_run, "two_bone_worse": worse})
     return 0
 
 

@@ -25,8 +25,10 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-LIBRARY = Path(os.environ.get("IKPOSE_LIBRARY", ROOT.parent / "shared" / "cmu-library"))
+from benchmarks import common
+
+ROOT = common.ROOT
+LIBRARY = common.library()
 
 
 def clips(quick: bool) -> list[tuple[Path, Path]]:

@@ -23,24 +23,22 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from benchmarks import common
+from ikpose.anim import Animation, Constraint, bake, load_animation
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.skeleton import Pose
+from ikpose.formats.amc import Motion
+from ikpose.formats.loading import load_motion, load_skeleton
 
-from ikpose.anim import Animation, Constraint, bake, load_animation  # noqa: E402
-from ikpose.core.fk import forward_kinematics  # noqa: E402
-from ikpose.core.skeleton import Pose  # noqa: E402
-from ikpose.formats.amc import Motion  # noqa: E402
-from ikpose.formats.loading import load_motion, load_skeleton  # noqa: E402
+ROOT = common.ROOT
 
-MOCAP = Path(os.environ.get("IKPOSE_MOCAP", ROOT.parent / "shared" / "mocap"))
-LIBRARY = Path(os.environ.get("IKPOSE_LIBRARY", MOCAP.parent / "cmu-library"))
+MOCAP = common.mocap()
+LIBRARY = common.library()
 
 
 def find_clip(mocap: Path, library: Path):

@@ -1,10 +1,11 @@
-"""How the paths issue 20 found quadratic grow now: the limbs of a joint with N children, a
+"""How paths that once grew quadratically grow now: the limbs of a joint with N children, a
 task file of N handles, ``info`` on a chain N deep, a solve on a chain of N joints, and an
 unknown-bone message beside a huge name. Prints a table of seconds (and output sizes).
 
-    PYTHONPATH=src python scripts/bench_reliability.py [--quick]
+    python scripts/bench.py reliability [--quick]
 
-Run it with another checkout's ``src`` on PYTHONPATH to compare before and after.
+Run ``scripts/benchmarks/reliability.py`` with another checkout's ``src`` on PYTHONPATH to
+compare before and after.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import argparse
 import contextlib
 import io
 import time
+from pathlib import Path
 
 
 def children_bvh(n: int) -> str:
@@ -55,12 +57,12 @@ def cli(argv) -> tuple[int, str, str]:
     return rc, out.getvalue(), err.getvalue()
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="the small sizes only")
-    args = ap.parse_args()
+    ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON to FILE")
+    args = ap.parse_args(argv)
     import tempfile
-    from pathlib import Path
 
     from ikpose.core.limbs import limbs
     from ikpose.formats.bvh_parse import parse_bvh
@@ -99,7 +101,12 @@ def main() -> None:
     print(f"|{'-' * (width + 2)}|--------:|--------|")
     for what, s, result in rows:
         print(f"| {what.ljust(width)} | {s:7.2f} | {result} |")
+    if args.json:
+        from benchmarks import common
+
+        common.write_json(args.json, [{"case": w, "seconds": s, "result": r} for w, s, r in rows])
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
