@@ -27,6 +27,13 @@ def threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+@functools.lru_cache(maxsize=1)
+def _pool() -> ThreadPoolExecutor:
+    """The batch's worker threads, started once (not per call: a batch of 100 solves is over
+    in about the time it takes to start threads)."""
+    return ThreadPoolExecutor(threads(), thread_name_prefix="ikpose-batch")
+
+
 @functools.lru_cache(maxsize=64)
 def _solver(method: str):
     from ikpose.solvers.methods import method_solver
@@ -98,8 +105,7 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
         part(0, B)
     else:  # the kernel releases the GIL: one slice per core
         cuts = np.linspace(0, B, n_threads + 1).astype(int)
-        with ThreadPoolExecutor(n_threads) as pool:
-            list(pool.map(lambda ab: part(*ab), zip(cuts[:-1], cuts[1:])))
+        list(_pool().map(lambda ab: part(*ab), zip(cuts[:-1], cuts[1:], strict=True)))
     d = errs[:, problem.position_terms]
     err = d.max(axis=1) if g else np.zeros(B)
     nd = problem.skeleton.n_dofs
