@@ -22,11 +22,15 @@ prob = ikpose.IKProblem.build(skel, [ikpose.Goal("lhand", (10.0, 20.0, 5.0))], i
 r = ikpose.get_solver("dls").solve(prob, skel.rest_pose())
 probed = "scipy.linalg" in sys.modules
 import scipy.linalg
-print(json.dumps({"probed": probed, "solved": r.iterations > 0 and r.error == r.error, "scipy": callable(scipy.linalg.solve)}))
+solved = r.iterations > 0 and r.error == r.error
+print(json.dumps({"probed": probed, "solved": solved, "scipy": callable(scipy.linalg.solve)}))
 """
 
 
-@pytest.mark.skipif(importlib.util.find_spec("scipy") is None, reason="no scipy: numba has nothing to probe")
+NO_SCIPY = importlib.util.find_spec("scipy") is None
+
+
+@pytest.mark.skipif(NO_SCIPY, reason="no scipy: numba has nothing to probe")
 @pytest.mark.parametrize("keep", [False, True])
 def test_the_first_solve_skips_numbas_blas_probe(keep):
     env = dict(os.environ, PYTHONPATH=str(SRC))

@@ -99,7 +99,8 @@ class Solver:
             p_ref = model.posture_ref(q) if problem.posture_follows_start else model.p_ref
         hist = np.empty(budget + 1)
         errs = np.empty(model.n_terms)
-        done = run(model.ib, model.fb, model.t_f, p_ref, self.config(problem), st, q, best, budget, hist, errs)
+        cfg = self.config(problem)
+        done = run(model.ib, model.fb, model.t_f, p_ref, cfg, st, q, best, budget, hist, errs)
         if done < 0:
             raise IKInputError("the start pose has NaN or infinite values")
         if cont:
