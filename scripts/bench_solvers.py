@@ -109,8 +109,7 @@ def parse_args(argv):
     ap.add_argument("--json", metavar="FILE", nargs="?", const="-", default=None,
                     help="write one JSON object to FILE ('-' or no FILE: stdout, the tables then on stderr)")
     ap.add_argument("--doc", metavar="FILE", default=None,
-                    help=f"write the tables there, stamped (default: {DOC.relative_to(ROOT)} on a full run, "
-                         "nothing with --quick; '-': nothing)")
+                    help="write the tables there, stamped (scripts/bench.py solvers keeps docs/benchmarks.md)")
     ap.add_argument("--no-peers", action="store_true", help="skip ikpy, roboticstoolbox and Blender")
     ap.add_argument("--no-blender", action="store_true", help="skip Blender")
     ap.add_argument("--blender", default=None, help="the Blender executable (default: IKPOSE_BLENDER, then PATH)")
@@ -296,7 +295,7 @@ def main(argv=None) -> int:
     report["missing_exports"] = sorted(cases.MISSING_EXPORTS)
     report["machine"]["load_average_end"] = list(os.getloadavg())
     log(f"\nload average at the end: {report['machine']['load_average_end']}")
-    doc = args.doc if args.doc is not None else (None if args.quick else str(DOC))
+    doc = args.doc  # scripts/bench.py solvers writes docs/benchmarks.md; --doc FILE writes a page of its own
     if doc and doc != "-":
         write_doc(Path(doc), report, argv)
         log(f"tables written to {doc}")
