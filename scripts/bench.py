@@ -28,8 +28,10 @@ DOCS = common.ROOT / "docs" / "benchmarks.md"
 
 #: suite -> (module under scripts/, what it measures)
 SUITES: dict[str, tuple[str, str]] = {
-    "solvers": ("bench_solvers", "every method on a chain to the root and the whole body, against the peers"),
-    "core": ("bench_core", "parsing, forward kinematics of one pose and of a motion"),
+    "solvers": ("benchmarks.solvers", "every method on a chain to the root and the whole body, against the peers"),
+    "batch": ("benchmarks.batch", "solve_batch against the serial solve and a numpy lock-step batched DLS"),
+    "startup": ("benchmarks.startup", "FK of one pose and a motion; a new process's first solve, warm and cold"),
+    "core": ("benchmarks.core", "parsing, forward kinematics of one pose and of a motion"),
     "two-bone": ("benchmarks.two_bone", "the two-bone solver against DLS and CCD on every skeleton's limbs"),
     "mirror": ("benchmarks.mirror", "mirror maps, one pose and whole motions, against FK"),
     "big-motion": ("benchmarks.big_motion", "time and memory of `ikpose fk` on a 200 MB AMC"),
@@ -38,7 +40,7 @@ SUITES: dict[str, tuple[str, str]] = {
     "render": ("benchmarks.render", "offscreen frames of a solve"),
     "soak": ("benchmarks.soak", "the app's memory over thousands of frames"),
     "anim": ("benchmarks.anim", "baking a 10-minute clip with planted feet, playback and scrubbing"),
-    "cleanup": ("benchmarks.cleanup", "foot-skate clean-up of the CMU library: solve speed, end to end, 1 and 2 workers"),
+    "cleanup": ("benchmarks.cleanup", "foot-skate clean-up of the CMU library: solve speed, end to end, 1-2 workers"),
     "prior": ("eval_prior", "whole-body poses from a few points with the learned prior, on held-out subjects"),
     "reliability": ("benchmarks.reliability", "paths that once grew quadratically: big trees, task files, long names"),
 }
@@ -49,7 +51,7 @@ Every table below is written by `python scripts/bench.py SUITE` (a full run) wit
 date and machine it was measured on; none is typed by hand. The machines are shared, so read
 ratios within one run (every suite measures its peers in the same run), not figures across
 runs. `python scripts/bench.py list` names the suites; `--quick` is a smoke run. How each suite
-measures is in its module's docstring (`scripts/benchmarks/`, `scripts/bench_*.py`).
+measures is in its module's docstring (`scripts/benchmarks/`).
 """
 
 
@@ -107,8 +109,9 @@ def main(argv: list[str] | None = None) -> int:
     status, data, tables = run_suite(args.suite, args.quick, extra)
     stamp["load_end"] = common.load()
     print(tables)
-    if status != 0:
-        print(f"bench.py: suite {args.suite} failed (exit {status})", file=sys.stderr)
+    if status != 0:  # (exit 2: the suite has said why, in one line)
+        if status != 2:
+            print(f"bench.py: suite {args.suite} failed (exit {status})", file=sys.stderr)
         return status
     if args.json is not None:
         from ikpose.formats.textio import atomic_write_text

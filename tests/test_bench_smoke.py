@@ -1,4 +1,4 @@
-"""The solver benchmark cannot rot: ``scripts/bench_solvers.py --quick`` on the bundled
+"""The solver benchmark cannot rot: ``scripts/bench.py solvers --quick`` on the bundled
 skeleton (always there), no peers, tiny sizes, must finish and give a table row with numbers
 for every method key in every section, and JSON that agrees."""
 
@@ -16,7 +16,7 @@ import ikpose
 from conftest import ROOT
 from ikpose.formats.resources import default_skeleton_path
 
-SCRIPT = ROOT / "scripts" / "bench_solvers.py"
+BENCH = ROOT / "scripts" / "bench.py"
 
 
 def sections(tables: str) -> dict[str, str]:
@@ -34,12 +34,14 @@ def row(section: str, key: str) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def quick_run():
-    proc = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--no-peers", "--targets", "4", "--skeleton",
-                           str(default_skeleton_path()), "--json"], capture_output=True, text=True, timeout=300,
-                          cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return json.loads(proc.stdout), proc.stderr
+def quick_run(tmp_path_factory):
+    """``bench.py solvers --quick``, the one benchmark entry, as a contributor runs it."""
+    out = tmp_path_factory.mktemp("bench") / "solvers.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench.py"), "solvers", "--quick", "--json", str(out),
+                           "--", "--no-peers", "--targets", "4", "--skeleton", str(default_skeleton_path())],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return json.loads(out.read_text())["data"], proc.stdout
 
 
 def test_quick_run_has_every_method_in_every_table(quick_run):
@@ -93,12 +95,9 @@ def test_quick_run_measures_the_numpy_references(quick_run):
 def test_the_numpy_references_solve_the_chain():
     """The numpy lock-step DLS and CCD answer in ikpose's terms: a converged item's end, by
     ikpose's FK, is within the tolerance; most targets converge."""
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import bench_cases
-        import bench_numpy
-    finally:
-        sys.path.remove(str(ROOT / "scripts"))
+    bench_cases, _, _ = _bench_modules()
+    from benchmarks import numpy_refs as bench_numpy
+
     skel = ikpose.load_skeleton(default_skeleton_path())
     chain = bench_cases.make_chain(skel, "lhand", 12, 11)
     dls = bench_numpy.NumpyBatchDLS(chain)
@@ -112,21 +111,19 @@ def test_the_numpy_references_solve_the_chain():
 
 
 def test_missing_skeleton_is_one_line_and_exit_2(tmp_path):
-    proc = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--skeleton", str(tmp_path / "none.asf")],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, str(BENCH), "solvers", "--quick", "--", "--skeleton",
+                           str(tmp_path / "none.asf")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "none.asf" in proc.stderr and "Traceback" not in proc.stderr
 
 
 def _bench_modules():
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import bench_blender
-        import bench_cases
-        import bench_peers
-    finally:
-        sys.path.remove(str(ROOT / "scripts"))
-    return bench_cases, bench_peers, bench_blender
+    """The benchmark's helper modules (scripts/benchmarks/), imported as bench.py imports them."""
+    if str(ROOT / "scripts") not in sys.path:
+        sys.path.insert(0, str(ROOT / "scripts"))
+    from benchmarks import blender_peer, cases, peers
+
+    return cases, peers, blender_peer
 
 
 def _rotation(axis, angle):

@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 
-from bench_cases import Chain, Outcome, clock
-from bench_peers import FK_AGREEMENT, PeerUnavailable, SerialChain, fk_check, ikpose_end, serial_chain
+from benchmarks.cases import Chain, Outcome, clock
+from benchmarks.peers import FK_AGREEMENT, PeerUnavailable, SerialChain, fk_check, ikpose_end, serial_chain
 
 MAX_ITERATIONS = 100
 
@@ -202,7 +202,7 @@ def run_references(chain: Chain, sizes: list[int], ccd_targets: int, repeats: in
     targets, interleaved; batches: ``solve_batch(method="dls")`` and the numpy lock-step DLS
     on the same targets, call by call in turn, ``repeats`` times, the best call of each."""
     import ikpose
-    from bench_cases import IkposeSolve, interleave, stats
+    from benchmarks.cases import IkposeSolve, interleave, stats
 
     try:
         ccd, dls = NumpyCCD(chain), NumpyBatchDLS(chain)

@@ -26,10 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-
-import ikpose  # noqa: E402
-from bench_cases import Chain, IkposeSolve, make_chain  # noqa: E402
+import ikpose
+from benchmarks.cases import Chain, IkposeSolve, make_chain
 
 
 def batch_plan(n_targets: int, size: int) -> list[np.ndarray]:
@@ -92,8 +90,9 @@ def table(batched: dict, fmt, markdown) -> str:
 def main(argv=None) -> int:
     """The batched solver alone: every method's ``solve_batch`` against its serial solve,
     and DLS against the numpy lock-step batch; prints the tables, returns the exit status."""
-    import bench_numpy
     from bench_solvers import DEFAULT_SKELETON, fmt, markdown
+
+    from benchmarks import numpy_refs as bench_numpy
 
     ap = argparse.ArgumentParser(description="ikpose.solve_batch against the serial solver and numpy")
     ap.add_argument("--skeleton", default=str(DEFAULT_SKELETON))

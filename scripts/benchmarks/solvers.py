@@ -3,7 +3,7 @@
 solver, FK, a new process's first solve, and the peers (ikpy, roboticstoolbox-python's
 ``ik_LM``, Blender's IK), measured in one run, interleaved, on the same chain and targets.
 
-    python scripts/bench_solvers.py [--skeleton ASF] [--targets N] [--quick] [--json FILE]
+    python scripts/bench.py solvers -- [--skeleton ASF] [--targets N] [--quick] [--json FILE]
                                     [--no-peers] [--no-blender] [--blender PATH] [--cold]
                                     [--doc FILE]
 
@@ -16,12 +16,12 @@ solver, FK, a new process's first solve, and the peers (ikpy, roboticstoolbox-py
   to ikpose DLS in the same table (ratios within one run are what counts: the machine is
   shared). ``--json FILE`` writes one JSON object there (``-``: stdout, the tables then
   go to stderr).
-* The numpy references (scripts/bench_numpy.py): a plain numpy CCD with the same limits and
+* The numpy references (scripts/benchmarks/numpy_refs.py): a plain numpy CCD with the same limits and
   a numpy lock-step batched DLS (struct of arrays), each against ikpose in the same run.
 * A full run writes its tables to ``docs/benchmarks.md`` (``--doc``), stamped with the
   commit, the date and the machine (its load at the start and the end).
 
-Only ikpose's public face is used (see scripts/bench_cases.py). Helpers: bench_cases
+Only ikpose's public face is used (see scripts/benchmarks/cases.py). Helpers: bench_cases
 (problems, the interleaved loop), bench_peers (ikpy, roboticstoolbox), bench_blender and
 bl_bench_ik (Blender), bench_batch, bench_fk_startup.
 """
@@ -36,15 +36,14 @@ import platform
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+import numpy as np
 
-import numpy as np  # noqa: E402
+import ikpose
+from benchmarks import cases, common
 
-import bench_cases as cases  # noqa: E402
-import ikpose  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
-DEFAULT_SKELETON = ROOT.parent / "shared" / "mocap" / "cmu" / "16.asf"
+DEFAULT_SKELETON = common.mocap() / "cmu" / "16.asf"
 FULL = {"targets": 200, "batch_sizes": [1, 100, 10000], "fk_loops": 30, "fk_number": 200, "fk_frames": 100_000,
         "startup_runs": 3, "numpy_ccd_targets": 40, "numpy_batch_sizes": [100, 10000]}
 QUICK = {"targets": 8, "batch_sizes": [1, 16], "fk_loops": 5, "fk_number": 20, "fk_frames": 1000, "startup_runs": 1,
@@ -169,7 +168,7 @@ def write_doc(path: Path, report: dict, argv: list[str]) -> None:
              f"numba {m['numba']}",
              f"- load average (1, 5, 15 min) at the start: {', '.join(f'{v:.2f}' for v in m['load_average_start'])}; "
              f"at the end: {', '.join(f'{v:.2f}' for v in m.get('load_average_end', []))}",
-             f"- command: `python scripts/bench_solvers.py {' '.join(argv)}`".replace("  ", " "), ""]
+             f"- command: `python scripts/bench.py solvers -- {' '.join(argv)}`".replace("  ", " "), ""]
     for title, body in SECTIONS:
         lines += [f"## {title}", "", body, ""]
     atomic_write_text(path, "\n".join(lines))
@@ -216,7 +215,7 @@ def main(argv=None) -> int:
 
     peers, peer_facts = [], {}
     if not args.no_peers:
-        import bench_peers
+        from benchmarks import peers as bench_peers
 
         peers, peer_facts = bench_peers.make_peers(chain, log)
         labels.update({p.key: p.label for p in peers})
@@ -225,7 +224,7 @@ def main(argv=None) -> int:
         log(f"note: the problem moves {facts.get('dofs')} dofs, the chain has {len(chain.dofs)}")
     blender_facts = {}
     if not args.no_peers and not args.no_blender:
-        import bench_blender
+        from benchmarks import blender_peer as bench_blender
 
         outcomes, blender_facts = bench_blender.run_blender(chain, args.blender, log)
         if "skipped" in blender_facts:
@@ -253,7 +252,7 @@ def main(argv=None) -> int:
                        "unsupported": uns}
         section(f"{title} ({f.get('dofs')} dofs + root translation)", solve_table(res, {}, uns), out)
 
-    import bench_batch
+    from benchmarks import batch as bench_batch
 
     batched = bench_batch.run_batches(chain, serial, size["batch_sizes"])
     for key, why in unsupported.items():  # a method that refuses the chain (limbs only) is not batched either
@@ -262,7 +261,7 @@ def main(argv=None) -> int:
     section("Batched: ikpose.solve_batch (each call followed by the serial solve of the same targets)",
             bench_batch.table(batched, fmt, markdown), out)
 
-    import bench_fk_startup
+    from benchmarks import startup as bench_fk_startup
 
     fk = bench_fk_startup.fk_timings(chain, loops=size["fk_loops"], number=size["fk_number"],
                                      frames=size["fk_frames"], seed=args.seed)
@@ -284,7 +283,7 @@ def main(argv=None) -> int:
         section("First solve of a new process (python -c: import, load, build, solve)",
                 markdown(["numba cache", "runs", "wall s (median)", "import to result s", "converged"], rows), out)
 
-    import bench_numpy
+    from benchmarks import numpy_refs as bench_numpy
 
     ref = bench_numpy.run_references(chain, size["numpy_batch_sizes"], size["numpy_ccd_targets"])
     report["numpy_references"] = ref

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench_cases import Chain, Outcome, random_dofs
+from benchmarks.cases import Chain, Outcome, random_dofs
 
 HERE = Path(__file__).resolve().parent
 #: Blender's solvers: the Standard one (its constraint's default 500 iterations) and iTaSC with

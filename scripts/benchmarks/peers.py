@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import ikpose
-from bench_cases import Chain, Outcome, clock
+from benchmarks.cases import Chain, Outcome, clock
 
 #: a peer's FK must agree with ikpose's to this fraction of the tolerance, else it is not timed
 FK_AGREEMENT = 1e-2

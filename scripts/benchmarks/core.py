@@ -12,22 +12,20 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-
-from ikpose.core.fk import forward_kinematics  # noqa: E402
-from ikpose.core.skeleton import Pose  # noqa: E402
-from ikpose.formats.amc import load_amc  # noqa: E402
-from ikpose.formats.asf import load_asf  # noqa: E402
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.skeleton import Pose
+from ikpose.formats.amc import load_amc
+from ikpose.formats.asf import load_asf
 from ikpose.formats.asf_skeleton import compile_skeleton
 from ikpose.formats.loading import load_skeleton
-from ikpose.formats.resources import default_skeleton_path  # noqa: E402
+from ikpose.formats.resources import default_skeleton_path
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def timed(fn, *, repeat: int, number: int = 1) -> list[float]:
@@ -125,7 +123,8 @@ def main(argv=None) -> int:
     for k, v in report["parse_ms"].items():
         print(f"parse {k:<45} {v:8.2f} ms")
     print(
-        f"FK one pose ({skel.n_bones} bones): median {report['fk_single_us_median']:.1f} us, p95 {report['fk_single_us_p95']:.1f} us"
+        f"FK one pose ({skel.n_bones} bones): median {report['fk_single_us_median']:.1f} us, "
+        f"p95 {report['fk_single_us_p95']:.1f} us"
         f"  (naive loop {report['naive_single_us_median']:.1f} us, x{report['speedup_single_vs_naive']:.1f})"
     )
     print(f"FK motion, {frames} frames at once: {report['fk_motion_frames_per_s']:,.0f} frames/s"

@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 import ikpose
-from bench_cases import Chain, random_dofs
+from benchmarks.cases import Chain, random_dofs
 
-SRC = Path(__file__).resolve().parents[1] / "src"
+SRC = Path(__file__).resolve().parents[2] / "src"
 
 
 def fk_timings(chain: Chain, *, loops: int, number: int, frames: int, seed: int) -> dict:
@@ -97,8 +97,9 @@ def main(argv=None) -> int:
     prints the tables, returns the exit status."""
     import argparse
 
-    from bench_cases import make_chain
     from bench_solvers import DEFAULT_SKELETON, markdown
+
+    from benchmarks.cases import make_chain
 
     ap = argparse.ArgumentParser(description="FK speed and a new process's first solve")
     ap.add_argument("--skeleton", default=str(DEFAULT_SKELETON))
