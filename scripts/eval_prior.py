@@ -1,4 +1,4 @@
-"""The learned prior's check (issue 18): whole bodies from a few points on held-out CMU subjects.
+"""The learned prior's check: whole bodies from a few points on held-out CMU subjects.
 
 For frames of the subjects the shipped model did not train on (its metadata names them): start
 from the frame's root (position and rotation; every other dof 0), give the true world positions

@@ -1,4 +1,4 @@
-"""The first session's interaction faults (issue 20, items 19-25), in the GUI's model (no GL):
+"""The first session's interaction faults, in the GUI's model (no GL):
 one slider drag is one undo step, handles stay until deleted, the gizmo pivots at the joint,
 a pole drag keeps the foot's turn, incremental restarts do not fling the limb, a crouch keeps
 the feet planted, and the polish list's model parts."""

@@ -1,4 +1,4 @@
-"""Foot contacts, the sliding metric and the clean-up's aims (issue 17).
+"""Foot contacts, the sliding metric and the clean-up's aims.
 
 - contacts on a real walking clip (CMU 07_12) against its foot-down phases, listed by hand
   from a plot of the feet's heights and horizontal speeds;

@@ -1,4 +1,4 @@
-"""The folder runner (issue 17): ``ikpose clean|export|fk DIR --out DIR2``, resumable, bad files
+"""The folder runner: ``ikpose clean|export|fk DIR --out DIR2``, resumable, bad files
 reported in their row, the summary, and a Dask cluster giving the local run's bytes."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """The save dialog in the real app (glfw null platform + EGL, imgui key events): Enter saves
-and closes it, Esc closes it without saving (issue 20, item 25); the help window fits its rows."""
+and closes it, Esc closes it without saving; the help window fits its rows."""
 
 from __future__ import annotations
 

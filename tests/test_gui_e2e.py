@@ -196,7 +196,7 @@ def test_ctrl_r_records_and_ctrl_c_in_the_terminal_leaves_a_valid_video(display,
 
 
 def test_tab_changes_the_method_and_never_moves_focus_into_a_field(display, tmp_path):
-    """Issue 10: after using the Solver panel, Tab (next solver) then "3" (side view) typed
+    """After using the Solver panel, Tab (next solver) then "3" (side view) typed
     "3" into max iterations. Tab must not reach imgui, and every field keeps its value."""
     from ikpose.solvers.methods import method_keys
 
@@ -234,7 +234,7 @@ def test_tab_changes_the_method_and_never_moves_focus_into_a_field(display, tmp_
 
 
 def test_click_on_the_hand_from_the_front_then_again_cycles_then_drag(display, tmp_path):
-    """Issue 10: from the front the thumb covered the hand. A click on the hand's middle picks
+    """From the front the thumb covered the hand. A click on the hand's middle picks
     the hand; clicking again at the same spot steps through the bones under it and back; a
     press there and a drag moves the bone that is selected."""
     from ikpose.formats.loading import load_skeleton

@@ -105,7 +105,7 @@ def hook(app, frame):
 
 
 def test_solve_and_record_after_a_drag_plays_the_solve_from_where_the_drag_started(tmp_path):
-    """Issue 10: outside compare mode "solve and record" recorded identical frames of the
+    """Outside compare mode "solve and record" recorded identical frames of the
     solved pose. It plays the solve from the drag's first pose: the frames differ from each
     other, the first shows the start pose and the last the solved pose (pixels of the view)."""
     out = tmp_path / "frames"

@@ -1,4 +1,4 @@
-"""The learned pose prior (issue 18): the term's Jacobian against central differences, the
+"""The learned pose prior: the term's Jacobian against central differences, the
 prior's score on held-out real frames against random in-limit poses (AUC), whole bodies from
 five points on held-out subjects (better than bare), the model without scikit-learn or torch,
 the note on skeletons without CMU's dofs, and the GUI's whole-body mode (a hand to the floor

@@ -1,4 +1,4 @@
-"""Issue 20, item 7: numba's disk cache (``NUMBA_CACHE_DIR``) cut short, emptied, garbled or on a
+"""Numba's disk cache (``NUMBA_CACHE_DIR``) cut short, emptied, garbled or on a
 full disk: the command still works (the kernels compile), says so in one line, and the next run
 reads a good cache again; an empty cache says "compiling" on a terminal. Each run is a fresh
 ``ikpose fk`` (only the FK kernels: about ten seconds of compiling) in a cache folder of its own."""

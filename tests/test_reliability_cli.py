@@ -1,4 +1,4 @@
-"""Issue 12, the command line (in-process through ``ikpose.cli.main.main``): negative numbers
+"""The command line (in-process through ``ikpose.cli.main.main``): negative numbers
 in exponent form, empty ``--out``, streaming ``fk --all-frames`` with the same bytes as the one
 JSON document, one frame read without the rest of the file, warnings only after success, no
 ``null`` or ``inf`` where a number is promised."""

@@ -1,4 +1,4 @@
-"""Issue 12, the parsers: numbers are ASCII, lines are counted as an editor counts them, a BOM
+"""The parsers: numbers are ASCII, lines are counted as an editor counts them, a BOM
 is accepted, sizes are bounded (refused at load, with the line), directions normalise without
 overflow, a file cut short is reported, the AMC block path reads exactly what the line path
 reads, and one frame is read without the rest of the file."""

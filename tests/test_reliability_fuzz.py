@@ -1,4 +1,4 @@
-"""Issues 12 and 20: the attack, kept in the suite. Seeded, grammar-aware mutants of the shared
+"""The attack, kept in the suite. Seeded, grammar-aware mutants of the shared
 ASF and AMC files (:mod:`mutants`) go through ``ikpose info``, ``fk`` and ``solve`` (in-process,
 through ``ikpose.cli.main.main``); mutants of the shared BVH through its reader and FK and
 through ``info``, ``fk``, ``solve`` and ``export``; JSON-aware mutants of a task file (huge and

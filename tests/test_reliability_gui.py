@@ -1,4 +1,4 @@
-"""Issue 12, the GUI: a skeleton too big to compute with is refused into the banner (the app
+"""The GUI: a skeleton too big to compute with is refused into the banner (the app
 keeps its skeleton), and the headless app's memory stays flat frame after frame."""
 
 from __future__ import annotations

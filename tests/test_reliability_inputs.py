@@ -1,4 +1,4 @@
-"""Issue 20, items 1-5, 12 and 15: bad input is one line and exit 2, refused before anything is
+"""Bad input is one line and exit 2, refused before anything is
 allocated for it; non-finite or absurd values are refused, not solved; the public face checks
 its arguments. Runs go in-process through ``ikpose.cli.main.main`` (:func:`run_cli` of the fuzz
 test: a hang or a traceback is reported as such)."""

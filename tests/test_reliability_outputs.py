@@ -1,4 +1,4 @@
-"""Issue 20, items 6, 9-11 and 14: nothing a user made is lost. One output policy for every
+"""Nothing a user made is lost. One output policy for every
 writer (docs/reliability.md): never over an input (same file by inode), never a read-only or
 non-regular file, a symlink written through (the link stays), an existing file keeps its
 mode, names over 255 bytes refused in one line; the compare folder written whole and swapped

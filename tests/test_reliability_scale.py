@@ -1,4 +1,4 @@
-"""Issue 20, items 8 and 13: time, memory and output that grow wrongly, and terminal safety.
+"""Time, memory and output that grow wrongly, and terminal safety.
 Paths over the tree and the task file stay near-linear (a run that would take minutes on the
 quadratic paths is stopped by ``signal.alarm`` and reported as a hang: these are guards, not
 timings; the numbers are in ``python scripts/bench.py reliability``); messages are short (long names

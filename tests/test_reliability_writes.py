@@ -1,4 +1,4 @@
-"""Issue 12, writing: never replace what is not a regular file (a device, a fifo, a folder), no
+"""Writing: never replace what is not a regular file (a device, a fifo, a folder), no
 traceback and no litter on a full disk or in a read-only folder, SIGTERM finishes a render,
 stale partial files of ours are swept, the GUI carries on when its state file cannot be
 written. Full disks are a filled 64 KiB tmpfs where the tests may mount (root), else a zero

@@ -33,7 +33,18 @@ from ikpose.posing.handles import Handle, RootMotion, Task
 FORMAT = "ikpose-task"
 VERSION = 1
 _HANDLE_KEYS = {"bone", "target", "pinned", "weight", "orientation", "orient_deg", "pole", "twist", "chain", "aim"}
-_TOP_KEYS = {"format", "version", "skeleton", "root", "chain", "posture", "prior", "stiffness", "preferred_deg", "handles"}
+_TOP_KEYS = {
+    "format",
+    "version",
+    "skeleton",
+    "root",
+    "chain",
+    "posture",
+    "prior",
+    "stiffness",
+    "preferred_deg",
+    "handles",
+}
 
 
 _BRACKET = re.compile(r'["\[\]{}]')

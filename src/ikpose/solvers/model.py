@@ -117,7 +117,7 @@ class ChainModel:
         """FABRIK's points: pivots (starts of bones with a moving rotation) and the position
         goals' effector points, as a tree (parent, depth order, subtree weight)."""
         skel = self.skel
-        pivots = {int(b) for b, k in zip(self.unk_bone, self.unk_kind) if k == U_ROT}
+        pivots = {int(b) for b, k in zip(self.unk_bone, self.unk_kind, strict=False) if k == U_ROT}
         node_bone, node_term, node_parent = [], [], []
         index: dict[int, int] = {}
 
@@ -163,7 +163,9 @@ class ChainModel:
                 continue
             b = int(self.t_i[t, 1])
             first = next((int(a) for a in skel.chain(b) if int(a) in pivots), -1)
-            pos = next((u for u in range(self.n_terms) if int(self.t_i[u, 0]) == POSITION and int(self.t_i[u, 1]) == b), -1)
+            pos = next(
+                (u for u in range(self.n_terms) if int(self.t_i[u, 0]) == POSITION and int(self.t_i[u, 1]) == b), -1
+            )
             if first >= 0:
                 ori_node[t] = pivot_node(first)
                 ori_pos[t] = pos
@@ -249,7 +251,7 @@ class ChainModel:
         values there, in the solver's scaled units)."""
         return np.asarray(q, dtype=float)[self.unknowns] / self.uscale
 
-    def with_terms(self, terms: tuple, t_f: np.ndarray) -> "ChainModel":
+    def with_terms(self, terms: tuple, t_f: np.ndarray) -> ChainModel:
         """A view of this model with other term data (the same compilation)."""
         view = copy.copy(self)
         view.terms = terms

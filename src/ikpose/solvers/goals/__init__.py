@@ -1,9 +1,10 @@
 """Goal terms: each kind computes its own residual and Jacobian (the mink idea).
 
-:class:`Position` (``ikpose.Goal``), :class:`Orientation`, :class:`Aim`, :class:`Pole` and
-:class:`Posture`, :class:`Prior` (the learned pose prior); :func:`pin` and :func:`hold_orientation` make pins. The residuals and
-Jacobians are computed by the compiled kernels (:mod:`ikpose.solvers.kernels.terms`); a
-term's :meth:`~GoalTerm.residual` and :meth:`~GoalTerm.jacobian` evaluate just that term.
+:class:`Position` (``ikpose.Goal``), :class:`Orientation`, :class:`Aim`, :class:`Pole`,
+:class:`Posture` and :class:`Prior` (the learned pose prior); :func:`pin` and
+:func:`hold_orientation` make pins. The residuals and Jacobians are computed by the compiled
+kernels (:mod:`ikpose.solvers.kernels.terms`); a term's :meth:`~GoalTerm.residual` and
+:meth:`~GoalTerm.jacobian` evaluate just that term.
 """
 
 from ikpose.solvers.goals.aim import Aim
@@ -14,5 +15,16 @@ from ikpose.solvers.goals.position import Goal, Position, pin
 from ikpose.solvers.goals.posture import Posture
 from ikpose.solvers.goals.prior import Prior
 
-__all__ = ["PIN_WEIGHT", "Aim", "Goal", "GoalTerm", "Orientation", "Pole", "Position", "Posture", "Prior", "hold_orientation",
-           "pin"]
+__all__ = [
+    "PIN_WEIGHT",
+    "Aim",
+    "Goal",
+    "GoalTerm",
+    "Orientation",
+    "Pole",
+    "Position",
+    "Posture",
+    "Prior",
+    "hold_orientation",
+    "pin",
+]
