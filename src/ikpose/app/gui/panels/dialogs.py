@@ -68,15 +68,19 @@ def help_window(ui: UiState, st: AppState) -> None:
     flags = (imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_collapse
              | imgui.WindowFlags_.always_auto_resize)
     ok, opened = imgui.begin("Mouse and keys", True, flags)
-    if ok and imgui.begin_table("bindings", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop):
-        for k, v in BINDINGS:
+    pairs = 2 if width >= 720 else 1  # a wide window shows two bindings a row: the list stays short
+    table_flags = imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop
+    if ok and imgui.begin_table("bindings", 2 * pairs, table_flags):
+        rows = (len(BINDINGS) + pairs - 1) // pairs
+        for r in range(rows):
             imgui.table_next_row()
-            imgui.table_next_column()
-            imgui.push_style_color(imgui.Col_.text, v4((0.55, 0.78, 1.0, 1.0)))
-            imgui.text_wrapped(k)
-            imgui.pop_style_color()
-            imgui.table_next_column()
-            imgui.text_wrapped(v)
+            for k, v in BINDINGS[r::rows][:pairs] if pairs > 1 else [BINDINGS[r]]:
+                imgui.table_next_column()
+                imgui.push_style_color(imgui.Col_.text, v4((0.55, 0.78, 1.0, 1.0)))
+                imgui.text_wrapped(k)
+                imgui.pop_style_color()
+                imgui.table_next_column()
+                imgui.text_wrapped(v)
         imgui.end_table()
     imgui.end()
     if opened is False:
