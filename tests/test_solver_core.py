@@ -148,6 +148,7 @@ def test_batched_solver_gives_the_serial_poses(key, default_asf):
 _SCRIPT = """
 import json, numpy as np, ikpose
 from ikpose.solvers import Goal, IKProblem, IKSettings, Orientation
+from ikpose.solvers import solve_batch
 from ikpose.solvers.methods import method_solver, methods
 skel = ikpose.load_skeleton({path!r})
 b = skel.index("lhand")
@@ -159,17 +160,26 @@ for m in methods():
     p = IKProblem.build(skel, goals if all(isinstance(g, solver.supports) for g in goals) else goals[:1], settings)
     r = solver.solve(p, skel.rest_pose())
     out[m.key] = [r.pose.dofs.tolist(), list(r.history), r.reason.value]
+    if not m.limbs_only:  # the batched kernel too (compiled cold in the cold run)
+        batch = solve_batch(p, np.stack([p.targets] * 2), skel.rest_pose(), method=m.key)
+        out[m.key].append(batch.poses.dofs[1].tolist())
 print(json.dumps(out))
 """
 
 
+@pytest.mark.slow
 def test_results_are_the_same_with_a_cold_and_a_warm_kernel_cache(tmp_path, default_asf):
-    """A fresh cache directory makes numba compile every kernel (cold, about half a minute);
-    the project's cache is warm. Both give bit-identical poses and histories."""
+    """A fresh cache directory makes numba compile every kernel (cold, a minute or two);
+    the project's cache is warm. Both give bit-identical poses and histories, and the batched
+    path the serial path's poses, for every method."""
     code = _SCRIPT.format(path=str(default_asf))
     warm = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     cold = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
                           env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")})
     assert warm.returncode == 0 and cold.returncode == 0, warm.stderr[-1500:] + cold.stderr[-1500:]
     assert list((tmp_path / "numba").rglob("*.nbi")), "the cold run did not compile into its own cache"
-    assert json.loads(warm.stdout) == json.loads(cold.stdout)
+    warm_poses, cold_poses = json.loads(warm.stdout), json.loads(cold.stdout)
+    assert warm_poses == cold_poses
+    for key, got in warm_poses.items():
+        if len(got) == 4:
+            assert got[3] == got[0], f"{key}: the batched pose differs from the serial one"
