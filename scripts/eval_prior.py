@@ -6,8 +6,9 @@ of ``lhand rhand lfoot rfoot head`` as goals and solve the whole body (``ikpose 
 START.amc --goal ... --chain root --root none --prior --json``, run here in-process through the
 same posing call; ``--cli N`` also runs the real command on N frames per subject and checks it
 agrees). MPJPE: the mean distance of every bone end from the true pose's, in cm (CMU's
-0.056444 m per unit), against the bare and the default-aids solves (no prior) and the nearest
-representative pose alone; also with 3 points (hands, head) and 6 (plus the root, free).
+0.056444 m per unit), against the bare and the default-aids solves (no prior) and the kNN start
+alone (:func:`ikpose.posing.prior.knn_start`, no solve); also with 3 points (hands, head) and 6
+(plus the root, free).
 
     python scripts/eval_prior.py [--quick] [--frames 40] [--cli 2] [--json OUT.json]
 """
@@ -32,7 +33,7 @@ from ikpose import load_motion, load_skeleton  # noqa: E402
 from ikpose.core.fk import forward_kinematics  # noqa: E402
 from ikpose.core.skeleton import Pose  # noqa: E402
 from ikpose.posing import Handle, RootMotion, Task, solve_task  # noqa: E402
-from ikpose.posing.prior import nearest_start  # noqa: E402
+from ikpose.posing.prior import knn_start  # noqa: E402
 from ikpose.solvers.prior_model import default_prior_model  # noqa: E402
 
 FIVE = ("lhand", "rhand", "lfoot", "rfoot", "head")
@@ -101,8 +102,8 @@ def one(skel, true: Pose, bones, *, root_goal=False):
         out[name] = (mpjpe_cm(skel, res.pose, true), max(pos) * CM_PER_UNIT, violations(skel, res.pose),
                      res.time_ms, wall)
     fk = forward_kinematics(skel, true)
-    near = nearest_start(skel, start, {skel.index(b): fk.ends[skel.index(b)] for b in bones})
-    out["nearest"] = (mpjpe_cm(skel, near if near is not None else start, true), float("nan"), 0, 0.0, 0.0)
+    near = knn_start(skel, start, {skel.index(b): fk.ends[skel.index(b)] for b in bones})
+    out["knn"] = (mpjpe_cm(skel, near if near is not None else start, true), float("nan"), 0, 0.0, 0.0)
     return out
 
 
@@ -146,12 +147,12 @@ def evaluate(library: Path, subjects, frames: int, cli: int = 0, setups=("5", "3
 
 
 def table(res: dict) -> str:
-    lines = ["| subject | points | bare cm | aids cm | nearest alone cm | prior cm | prior/bare | worst goal cm | "
+    lines = ["| subject | points | bare cm | aids cm | kNN start alone cm | prior cm | prior/bare | worst goal cm | "
              "violations | median ms (solver / call) |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for (sub, setup), agg in res.items():
         if setup == "cli":
             continue
-        b, a, n, p = agg["bare"], agg["aids"], agg["nearest"], agg["prior"]
+        b, a, n, p = agg["bare"], agg["aids"], agg["knn"], agg["prior"]
         lines.append(f"| {sub} | {setup} | {b['mpjpe_cm']:.2f} | {a['mpjpe_cm']:.2f} | {n['mpjpe_cm']:.2f} | "
                      f"{p['mpjpe_cm']:.2f} | {p['mpjpe_cm'] / b['mpjpe_cm']:.2f} | {p['worst_goal_cm']:.3f} | "
                      f"{p['violations']} | {p['median_ms']:.2f} / {p['median_wall_ms']:.2f} |")

@@ -1,13 +1,13 @@
 """Train the learned pose prior shipped with ikpose (``src/ikpose/solvers/data/cmu_prior.npz``).
 
 A Gaussian mixture (full covariances) over the body's rotation dofs of CMU subjects, fitted with
-scikit-learn (a training-time dependency only: ikpose reads the saved arrays with numpy), plus a
-set of representative real poses (the medoids of a k-means of the training frames) for the
-nearest-neighbour start of a whole-body solve. Six subjects train, two are held out for the
+scikit-learn (a training-time dependency only: ikpose reads the saved arrays with numpy), plus the
+training frames themselves (de-duplicated, float16) as the table of the k-nearest-neighbour start of
+a whole-body solve (:func:`ikpose.posing.prior.knn_start`). Six subjects train, two are held out for the
 evaluation (``scripts/eval_prior.py``). Reproducible: the data files are named with their git blob
 ids (checked), the seed is fixed, and sklearn's fit is deterministic for a given seed.
 
-    python scripts/train_prior.py [--library ../shared/cmu-library] [--components 24] [--seed 0]
+    python scripts/train_prior.py [--library ../shared/cmu-library] [--components 24] [--seed 0] [--dedup-deg 1]
 
 Install scikit-learn into the venv first (``python -m pip install scikit-learn``).
 """
@@ -37,7 +37,7 @@ HELD_OUT = ("02", "127")
 LEFT_OUT = re.compile(r"^(root|[lr]wrist|[lr]hand|[lr]thumb|[lr]fingers)\.")
 #: every 4th frame of the 120 fps clips (30 fps): neighbouring frames add nothing
 STRIDE = 4
-VERSION = 1
+VERSION = 2
 OUT = ROOT / "src" / "ikpose" / "solvers" / "data"
 
 
@@ -98,26 +98,24 @@ def fit(x: np.ndarray, components: int, seed: int, reg: float):
     return gm
 
 
-def representatives(x: np.ndarray, count: int, seed: int) -> np.ndarray:
-    """Indices of ``count`` real frames of ``x`` spread over it: each k-means centre's nearest frame."""
-    from sklearn.cluster import MiniBatchKMeans
-
-    km = MiniBatchKMeans(count, random_state=seed, n_init=1, batch_size=4096, max_iter=100).fit(x)
-    d = ((x[:, None, :] - km.cluster_centers_[None]) ** 2).sum(-1) if len(x) * count < 4e7 else None
-    if d is None:
-        idx = np.empty(count, dtype=np.int64)
-        for k in range(count):
-            idx[k] = int(np.argmin(((x - km.cluster_centers_[k]) ** 2).sum(-1)))
-    else:
-        idx = np.argmin(d, axis=0)
-    return np.unique(idx)
+def distinct_frames(x: np.ndarray, degrees: float) -> np.ndarray:
+    """Indices of the frames of ``x (N, d)`` (radians, in time order) kept for the kNN table: a
+    frame is dropped when no dof differs by more than ``degrees`` from the last frame kept (a
+    person standing still adds nothing but weight to one pose)."""
+    keep, last = [], None
+    for i, row in enumerate(x):
+        if last is None or np.abs(row - last).max() > np.radians(degrees):
+            keep.append(i)
+            last = row
+    return np.asarray(keep, dtype=np.int64)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--library", type=Path, default=default_library())
     ap.add_argument("--components", type=int, default=24)
-    ap.add_argument("--reps", type=int, default=3000, help="representative poses kept for the nearest-neighbour start")
+    ap.add_argument("--dedup-deg", type=float, default=1.0,
+                    help="the kNN table drops a frame when no dof moved more than this since the last one kept")
     ap.add_argument("--reg", type=float, default=2e-3, help="added to every covariance's diagonal (rad^2)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--held-out", default=",".join(HELD_OUT))
@@ -149,9 +147,9 @@ def main(argv=None) -> int:
     # factor, sklearn's precisions_cholesky_), constant_k = -log pi_k - log det U_k
     U = gm.precisions_cholesky_
     const = -np.log(gm.weights_) - np.log(np.abs(np.einsum("kii->ki", U))).sum(1)
-    rng_idx = representatives(x, args.reps, args.seed)
-    reps = alldofs[rng_idx][:, body].astype(np.float32)
-    print(f"{len(reps)} representative poses")
+    kept = distinct_frames(alldofs[:, body], args.dedup_deg)
+    reps = alldofs[kept][:, body].astype(np.float16)
+    print(f"kNN table: {len(reps)} of the {len(x)} training frames (float16)")
     args.out.mkdir(parents=True, exist_ok=True)
     body_names = [names[i] for i in body]
     path = args.out / "cmu_prior.npz"
@@ -165,7 +163,10 @@ def main(argv=None) -> int:
         "model": "Gaussian mixture (full covariances) over the body's rotation dofs (radians, ASF Euler values "
                  "clipped into the ASF limits); max-mixture negative log-likelihood at run time",
         "version": VERSION, "seed": args.seed, "components": args.components, "reg_covar": args.reg,
-        "stride": STRIDE, "training_frames": int(len(x)), "dofs": keep, "representatives": int(len(reps)),
+        "stride": STRIDE, "training_frames": int(len(x)), "dofs": keep,
+        "knn_table": {"frames": int(len(reps)), "dofs": len(body_names), "dtype": "float16",
+                      "dedup_degrees": args.dedup_deg, "what": "the training frames (every non-root dof) for the "
+                      "k-nearest-neighbour start of a whole-body solve"},
         "train_subjects": train, "held_out_subjects": list(held),
         "source": "CMU Graphics Lab Motion Capture Database, via ../shared/cmu-library (SOURCES.md: "
                   "maxxgx/motion-graphs at 45372d896ea84ca1b7f14b69f76d74f60106b8e3)",

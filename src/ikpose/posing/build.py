@@ -15,8 +15,8 @@ with ``aids=False``):
 
 The **learned prior** (``Task.prior > 0``; :mod:`ikpose.posing.prior`) is a control, with or
 without the aids: a :class:`~ikpose.solvers.goals.Prior` term, and with ``chain="root"`` the
-whole-body mode (every body dof moves; the solve may start from the nearest representative
-real pose, ``nearest``; the prior decides the bends and holds what need not move, so no
+whole-body mode (every body dof moves; the solve may start from a k-nearest-neighbour
+regression over real poses, ``nearest``; the prior decides the bends and holds what need not move, so no
 automatic poles, and the posture pull holds only the hips' turn). A skeleton
 without CMU's bone names and dofs does without it, and the notes say why.
 
@@ -39,7 +39,7 @@ from ikpose.errors import IKInputError, IkposeError, check_argument
 from ikpose.posing.handles import Handle, Task
 from ikpose.posing.poles import auto_pole, swivel_to, twisted_pole
 from ikpose.posing.preferred import bend_for, bend_to, bends, knee_side, preferred_side, seed_bends
-from ikpose.posing.prior import nearest_start, prior_note
+from ikpose.posing.prior import knn_start, prior_note
 from ikpose.posing.stiffness import stiffness_per_dof
 from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture, Prior
 from ikpose.solvers.goals.base import as_point
@@ -145,7 +145,8 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
                reference: Pose | None = None, base: IKSettings | None = None, nearest: bool = True) -> Built:
     """Goal terms, settings and start pose of ``task`` from ``pose`` for method
     ``method_key``; ``reference`` the pose the posture pulls toward (default ``pose``);
-    ``nearest``: a whole-body prior solve may start from the nearest representative pose."""
+    ``nearest``: a whole-body prior solve may start from the real poses nearest the handles
+    (:func:`~ikpose.posing.prior.knn_start`; a drag never does)."""
     call = "solve_task(skeleton, pose, task)"
     check_argument(skel, Skeleton, call, "skeleton", "a Skeleton")
     check_argument(pose, Pose, call, "pose", "a Pose (skeleton.rest_pose())")
@@ -220,10 +221,10 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     start, seeded = pose, ()
     near = None
     if whole_body and nearest:
-        near = nearest_start(skel, pose, {_bone(skel, h.bone): h.target for h in task.handles
-                                          if h.target is not None})
+        near = knn_start(skel, pose, {_bone(skel, h.bone): h.target for h in task.handles
+                                      if h.target is not None})
     if near is not None:
-        start, seeded = near, ("nearest representative pose",)
+        start, seeded = near, ("nearest real poses (kNN)",)
     elif aids:
         start, seeded = _seed(skel, pose, problem, preferred, pole_bends)
     return Built(problem, start, poles, seeded, tuple(dict.fromkeys(notes)), aids,

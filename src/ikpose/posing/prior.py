@@ -1,20 +1,31 @@
 """The learned prior's use in posing: whether a skeleton can have it (CMU's bone names and
-dofs), and the nearest representative real pose as the start of a whole-body solve.
+dofs), and a data-driven start for a whole-body solve: a k-nearest-neighbour regression over
+the training frames shipped with the model.
 
-The representative poses (real CMU frames shipped with the model) are posed on the user's
-skeleton once (FK, root at the origin, unturned); a whole-body solve starts from the one
-whose handle bones lie nearest the handles' targets (in the start pose's root frame), when it
-is nearer than the start pose itself.
+The model's table of real CMU frames is posed on the user's skeleton once (FK with the root
+at the origin, unturned: so the features are in that skeleton's own size). A whole-body solve
+starts from :func:`knn_start`: first the whole body, as the distance-weighted mean of the
+``k`` frames whose goal bones lie nearest the targets in the root's frame; then each limb
+with a goal (a leg from the root, an arm or the neck from the chest), as the weighted mean
+of the ``k`` frames whose limb end lies nearest its target in the frame of the bone the limb
+hangs from, in the pose so far. Per limb the table covers far more poses than whole frames
+do (a held-out subject's arm and leg rarely come together as in any one training frame).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ikpose.core.fk import forward_kinematics
+from ikpose.core.limbs import limb_chain
 from ikpose.core.memo import per_skeleton
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.solvers.prior_model import PriorModel, default_prior_model
+
+#: neighbours averaged per step of :func:`knn_start` (measured in docs/prior.md: 4 to 64)
+KNN = 16
 
 
 def prior_note(skel: Skeleton, model: PriorModel | None = None) -> str | None:
@@ -22,11 +33,28 @@ def prior_note(skel: Skeleton, model: PriorModel | None = None) -> str | None:
     return (model or default_prior_model()).why_not(skel)
 
 
+@dataclass(frozen=True, eq=False)
+class _Table:
+    """The model's frames on one skeleton: ``dofs (N, n_dofs)`` (clipped into its limits; root
+    dofs 0), ``ends (n_bones, N, 3)`` (root at the origin, unturned) and per limb end bone
+    ``limbs[b] = (top, parent, dof columns (c,), feature (N, 3))``: ``b``'s end relative to
+    ``top``'s start in the frame of ``parent`` (the junction ``top`` hangs from)."""
+
+    dofs: np.ndarray
+    ends: np.ndarray
+    limbs: dict
+
+
+def _subtree(skel: Skeleton, top: int) -> list[int]:
+    inside = np.zeros(skel.n_bones, dtype=bool)
+    inside[top] = True
+    for b in range(top + 1, skel.n_bones):  # parents come before children
+        inside[b] = skel.parents[b] >= 0 and inside[skel.parents[b]]
+    return [int(b) for b in np.flatnonzero(inside)]
+
+
 @per_skeleton
-def _representatives(skel: Skeleton):
-    """``(dofs (N, n_dofs), ends (n_bones, N, 3))``: the model's representative poses on
-    ``skel`` (clipped into its limits; root unturned at the origin) and their bone ends (bone
-    by bone: the nearest search reads a few bones of every pose)."""
+def _table(skel: Skeleton) -> _Table:
     m = default_prior_model()
     N = len(m.rep_dofs)
     dofs = np.zeros((N, skel.n_dofs))
@@ -36,34 +64,60 @@ def _representatives(skel: Skeleton):
             dofs[:, d] = m.rep_dofs[:, k]
     dofs = np.clip(dofs, skel.limits[:, 0], skel.limits[:, 1])
     fk = forward_kinematics(skel, Pose(np.zeros((N, 3)), dofs))
-    return dofs, np.ascontiguousarray(fk.ends.transpose(1, 0, 2))
+    limbs = {}
+    for b in range(1, skel.n_bones):
+        chain = limb_chain(skel, b)
+        if len(chain) < 2:
+            continue
+        top = int(chain[-1])
+        parent = int(skel.parents[top])
+        cols = np.concatenate([np.arange(skel.dof_slice(i).start, skel.dof_slice(i).stop)
+                               for i in _subtree(skel, top)]).astype(np.int64)
+        feat = np.einsum("nji,nj->ni", fk.R_world[:, parent], fk.ends[:, b] - fk.starts[:, top])
+        limbs[b] = (top, parent, cols, np.ascontiguousarray(feat))
+    return _Table(dofs, np.ascontiguousarray(fk.ends.transpose(1, 0, 2)), limbs)
 
 
-def nearest_start(skel: Skeleton, pose: Pose, targets: dict) -> Pose | None:
-    """The representative pose whose bones' ends are nearest ``targets`` ``{bone index: point
-    (3,)}`` (world), put at ``pose``'s root (position and rotation), if it is nearer (summed
-    squared distances) than ``pose`` itself; else None. The root's own target is ignored."""
+def _weighted_mean(cost: np.ndarray, values: np.ndarray, k: int, floor: float) -> np.ndarray:
+    """``(c,)`` the mean of ``values (N, c)`` over the ``k`` rows of lowest ``cost (N,)``,
+    weighted by ``1 / (cost + floor)``."""
+    k = min(k, len(cost))
+    idx = np.argpartition(cost, k - 1)[:k]
+    w = 1.0 / (cost[idx] + floor)
+    return (w @ values[idx]) / w.sum()
+
+
+def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose | None:
+    """The start of a whole-body solve for ``targets`` ``{bone index: point (3,)}`` (world):
+    ``pose``'s root (position and rotation) with every other dof regressed from the model's
+    frames (module doc), if its goal bones end nearer the targets (summed squared distances)
+    than ``pose``'s; else None. The root's own target is ignored; any goal bones work (three,
+    five, six points)."""
     targets = {int(b): np.asarray(p, float) for b, p in targets.items() if int(b) != 0}
     if not targets or prior_note(skel) is not None or len(default_prior_model().rep_dofs) == 0:
         return None
-    dofs, ends = _representatives(skel)
+    tab = _table(skel)
+    floor = 1e-3 * skel.height ** 2
     fk = forward_kinematics(skel, pose)
     R0, p0 = fk.R_world[0], fk.starts[0]
-    bones = np.asarray(sorted(targets), dtype=np.int64)
-    local = np.stack([R0.T @ (targets[b] - p0) for b in bones])  # (g, 3) in the root's frame
-    # the representative poses' ends are in a root frame with its rotation dofs 0: the same
-    # frame up to the root's axis offset, which FK of a zero-rotation root leaves as identity
-    cost = np.zeros(len(dofs))
-    for b, p in zip(bones, local, strict=True):
-        d = ends[b] - p
+    # the whole body from the goals on the trunk's side (a leg's goal says nothing of the trunk)
+    trunk = [b for b in sorted(targets) if b not in tab.limbs or tab.limbs[b][1] != 0] or sorted(targets)
+    cost = np.zeros(len(tab.dofs))
+    for b in trunk:
+        d = tab.ends[b] - R0.T @ (targets[b] - p0)
         cost += np.einsum("ij,ij->i", d, d)
-    k = int(np.argmin(cost))
-    now = float(np.sum((fk.ends[bones] - np.stack([targets[b] for b in bones])) ** 2))
-    if cost[k] >= now:
-        return None
+    body = skel.layout.bone != 0
     out = pose.copy()
-    root = skel.dof_slice(0)
-    keep = np.zeros(skel.n_dofs, dtype=bool)
-    keep[root] = True
-    out.dofs[~keep] = dofs[k, ~keep]
+    out.dofs[body] = _weighted_mean(cost, tab.dofs, k, floor)[body]
+    # then each limb with a goal, in the frame it hangs from (legs first: the root's frame is fixed)
+    for b in sorted((b for b in targets if b in tab.limbs), key=lambda b: tab.limbs[b][1] != 0):
+        top, parent, cols, feat = tab.limbs[b]
+        f = forward_kinematics(skel, out)
+        d = feat - f.R_world[parent].T @ (targets[b] - f.starts[top])
+        out.dofs[cols] = _weighted_mean(np.einsum("ij,ij->i", d, d), tab.dofs[:, cols], k, floor)
+    out.dofs[:] = np.clip(out.dofs, skel.limits[:, 0], skel.limits[:, 1])
+    bones = np.asarray(sorted(targets), dtype=np.int64)
+    goal = np.stack([targets[b] for b in bones])
+    if np.sum((forward_kinematics(skel, out).ends[bones] - goal) ** 2) >= np.sum((fk.ends[bones] - goal) ** 2):
+        return None
     return out
