@@ -21,8 +21,8 @@ from ikpose.core.fk import forward_kinematics
 from ikpose.core.skeleton import Pose
 from ikpose.formats.loading import load_motion, load_skeleton
 from ikpose.formats.resources import default_skeleton_path
-from ikpose.posing import Handle, Task, solve_task
-from ikpose.posing.prior import prior_note
+from ikpose.posing import Handle, Task, drag_solve, solve_task
+from ikpose.posing.prior import knn_start, prior_note
 from ikpose.solvers import Goal, IKProblem, IKSettings, Prior
 from ikpose.solvers.prior_model import default_prior_model
 
@@ -99,13 +99,59 @@ def test_whole_bodies_from_five_points_on_held_out_subjects_beat_the_bare_solve(
     ev = _eval_module()
     for sub in default_prior_model().meta["held_out_subjects"]:
         skel, items = ev.held_out_frames(LIBRARY, sub, 12)
-        bare, prior = [], []
+        bare, prior, knn = [], [], []
         for _, _, true in items:
             out = ev.one(skel, true, ev.FIVE)
             bare.append(out["bare"][0])
             prior.append(out["prior"][0])
+            knn.append(out["knn"][0])
             assert out["prior"][1] < 1.0 and out["prior"][2] == 0  # every goal within 1 cm, no limit violated
+        # at least 40% better than bare (measured: 59-65%); the kNN start alone, before any solve, beats it too
         assert np.mean(prior) <= 0.6 * np.mean(bare), (sub, np.mean(prior), np.mean(bare))
+        assert np.mean(knn) <= 0.8 * np.mean(bare), (sub, np.mean(knn), np.mean(bare))
+
+
+@pytest.mark.parametrize("bones", [("lhand", "rhand", "head"), ("lhand", "rhand", "lfoot", "rfoot", "head"),
+                                   ("lhand", "rhand", "lfoot", "rfoot", "head", "root")])
+def test_the_knn_start_regresses_a_shipped_frame_from_its_points(bones):
+    # the shipped frames posed on the bundled skeleton, turned and moved: the start from their
+    # points keeps the given root, stays in the limits and ends its goal bones near the points
+    skel = load_skeleton(default_skeleton_path())
+    m = default_prior_model()
+    rng = np.random.default_rng(5)
+    root = skel.dof_slice(0)
+    errs = []
+    for i in rng.choice(len(m.rep_dofs), 6, replace=False):
+        true = Pose(rng.normal(0.0, 5.0, 3), np.zeros(skel.n_dofs))
+        for k, name in enumerate(m.rep_names):
+            true.dofs[skel.dof_index(name)] = m.rep_dofs[i, k]
+        true.dofs[:] = np.clip(true.dofs, skel.limits[:, 0], skel.limits[:, 1])
+        true.dofs[root] = np.clip(rng.normal(0.0, 0.4, 3), skel.limits[root, 0], skel.limits[root, 1])
+        start = Pose(true.root_translation.copy(), np.where(skel.layout.bone == 0, true.dofs, 0.0))
+        fk = forward_kinematics(skel, true)
+        targets = {skel.index(b): fk.ends[skel.index(b)] for b in bones}
+        got = knn_start(skel, start, targets)
+        assert got is not None
+        np.testing.assert_array_equal(got.dofs[root], true.dofs[root])
+        np.testing.assert_array_equal(got.root_translation, true.root_translation)
+        assert np.all((got.dofs >= skel.limits[:, 0]) & (got.dofs <= skel.limits[:, 1]))
+        ends = forward_kinematics(skel, got).ends
+        errs += [np.linalg.norm(ends[b] - p) / skel.height for b, p in targets.items() if b != 0]
+    # the points of a frame the table holds: its neighbours' mean lands near them (a zero start: 0.1-0.3)
+    assert np.mean(errs) < 0.012 and np.max(errs) < 0.03, (np.mean(errs), np.max(errs))  # measured 0.006, 0.014
+
+
+def test_a_whole_body_solve_starts_from_the_knn_start_and_a_drag_never_does():
+    skel = load_skeleton(default_skeleton_path())
+    pose = skel.rest_pose()
+    fk = forward_kinematics(skel, pose)
+    task = Task((Handle("lhand", tuple(fk.ends[skel.index("lhand")] + [0.0, -0.3 * skel.height, 0.1 * skel.height])),
+                 Handle("head", tuple(fk.ends[skel.index("head")] + [0.0, -0.1 * skel.height, 0.05 * skel.height]))),
+                chain="root", prior=1.0)
+    res, built = solve_task(skel, pose, task)
+    assert "nearest real poses (kNN)" in built.seeded and res.converged
+    res, built = drag_solve(skel, pose, None, task)
+    assert "nearest real poses (kNN)" not in built.seeded  # a drag starts from its own start: no pop
 
 
 BLOCK = """

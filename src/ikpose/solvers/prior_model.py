@@ -1,6 +1,7 @@
 """The learned pose prior's data: a Gaussian mixture over a skeleton's rotation dofs (trained
-from CMU mocap by ``scripts/train_prior.py``) and representative real poses, read with numpy
-only (no scikit-learn, no torch at run time).
+from CMU mocap by ``scripts/train_prior.py``) and its training frames (the table of the
+whole-body solve's kNN start, :func:`ikpose.posing.prior.knn_start`), read with numpy only (no
+scikit-learn, no torch at run time).
 
 The score of a pose is SMPLify's max-mixture negative log-likelihood over the model's dofs
 ``x (d,)`` (radians): ``min_k c_k + |A_k (x - mu_k)|^2 / 2`` with ``A_k (d, d)`` lower
@@ -26,7 +27,8 @@ DEFAULT = DATA / "cmu_prior.npz"
 class PriorModel:
     """``dof_names (d,)`` the dofs it scores (``"bone.rx"``), ``means (K, d)``, ``factors (K, d, d)``
     (lower triangular ``A_k``), ``constants (K,)``, ``weights (K,)``; ``rep_names (r,)`` and
-    ``rep_dofs (N, r)``: representative real poses (every non-root dof, radians); ``meta``."""
+    ``rep_dofs (N, r)``: the training frames for the kNN start (every non-root dof, radians;
+    stored as float16); ``meta``."""
 
     dof_names: tuple
     means: np.ndarray
