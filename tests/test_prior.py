@@ -137,7 +137,7 @@ def test_the_knn_start_regresses_a_shipped_frame_from_its_points(bones):
         assert np.all((got.dofs >= skel.limits[:, 0]) & (got.dofs <= skel.limits[:, 1]))
         ends = forward_kinematics(skel, got).ends
         errs += [np.linalg.norm(ends[b] - p) / skel.height for b, p in targets.items() if b != 0]
-    # the points of a frame the table holds: its neighbours' mean lands near them (a zero start: 0.1-0.3)
+    # the points of a frame the table holds: its neighbours' mean lands near them (the zero start: 0.28 on average)
     assert np.mean(errs) < 0.012 and np.max(errs) < 0.03, (np.mean(errs), np.max(errs))  # measured 0.006, 0.014
 
 
