@@ -37,20 +37,22 @@ def prior_note(skel: Skeleton, model: PriorModel | None = None) -> str | None:
 class _Table:
     """The model's frames on one skeleton: ``dofs (N, n_dofs)`` (clipped into its limits; root
     dofs 0), ``ends (n_bones, N, 3)`` (root at the origin, unturned) and per limb end bone
-    ``limbs[b] = (top, parent, dof columns (c,), feature (N, 3))``: ``b``'s end relative to
-    ``top``'s start in the frame of ``parent`` (the junction ``top`` hangs from)."""
+    ``limbs[b] = (top, parent, dof columns (c,), feature (N, 3), bones (n_bones,) bool)``:
+    ``b``'s end relative to ``top``'s start in the frame of ``parent`` (the junction ``top``
+    hangs from), and the bones the limb's dofs move (``top`` and below)."""
 
     dofs: np.ndarray
     ends: np.ndarray
     limbs: dict
 
 
-def _subtree(skel: Skeleton, top: int) -> list[int]:
+def _subtree(skel: Skeleton, top: int) -> np.ndarray:
+    """``(n_bones,)`` bool: ``top`` and every bone below it."""
     inside = np.zeros(skel.n_bones, dtype=bool)
     inside[top] = True
     for b in range(top + 1, skel.n_bones):  # parents come before children
         inside[b] = skel.parents[b] >= 0 and inside[skel.parents[b]]
-    return [int(b) for b in np.flatnonzero(inside)]
+    return inside
 
 
 @per_skeleton
@@ -71,20 +73,20 @@ def _table(skel: Skeleton) -> _Table:
             continue
         top = int(chain[-1])
         parent = int(skel.parents[top])
-        cols = np.concatenate([np.arange(skel.dof_slice(i).start, skel.dof_slice(i).stop)
-                               for i in _subtree(skel, top)]).astype(np.int64)
+        below = _subtree(skel, top)
+        cols = np.flatnonzero(below[skel.layout.bone]).astype(np.int64)
         feat = np.einsum("nji,nj->ni", fk.R_world[:, parent], fk.ends[:, b] - fk.starts[:, top])
-        limbs[b] = (top, parent, cols, np.ascontiguousarray(feat))
+        limbs[b] = (top, parent, cols, np.ascontiguousarray(feat), below)
     return _Table(dofs, np.ascontiguousarray(fk.ends.transpose(1, 0, 2)), limbs)
 
 
-def _weighted_mean(cost: np.ndarray, values: np.ndarray, k: int, floor: float) -> np.ndarray:
-    """``(c,)`` the mean of ``values (N, c)`` over the ``k`` rows of lowest ``cost (N,)``,
-    weighted by ``1 / (cost + floor)``."""
+def _weighted_mean(cost: np.ndarray, values: np.ndarray, cols, k: int, floor: float) -> np.ndarray:
+    """``(c,)`` the mean of ``values[:, cols] (N, c)`` over the ``k`` rows of lowest ``cost
+    (N,)``, weighted by ``1 / (cost + floor)``."""
     k = min(k, len(cost))
     idx = np.argpartition(cost, k - 1)[:k]
     w = 1.0 / (cost[idx] + floor)
-    return (w @ values[idx]) / w.sum()
+    return (w @ values[idx][:, cols]) / w.sum()
 
 
 def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose | None:
@@ -108,13 +110,17 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
         cost += np.einsum("ij,ij->i", d, d)
     body = skel.layout.bone != 0
     out = pose.copy()
-    out.dofs[body] = _weighted_mean(cost, tab.dofs, k, floor)[body]
-    # then each limb with a goal, in the frame it hangs from (legs first: the root's frame is fixed)
-    for b in sorted((b for b in targets if b in tab.limbs), key=lambda b: tab.limbs[b][1] != 0):
-        top, parent, cols, feat = tab.limbs[b]
-        f = forward_kinematics(skel, out)
+    out.dofs[body] = _weighted_mean(cost, tab.dofs, body, k, floor)
+    # then each limb with a goal, in the frame it hangs from (parents first; the pose is posed
+    # again only when a limb hangs from one set before it: never on CMU's skeleton)
+    f, moved = forward_kinematics(skel, out), np.zeros(skel.n_bones, dtype=bool)
+    for b in sorted((b for b in targets if b in tab.limbs), key=lambda b: tab.limbs[b][1]):
+        top, parent, cols, feat, below = tab.limbs[b]
+        if moved[parent]:
+            f, moved[:] = forward_kinematics(skel, out), False
+        moved |= below
         d = feat - f.R_world[parent].T @ (targets[b] - f.starts[top])
-        out.dofs[cols] = _weighted_mean(np.einsum("ij,ij->i", d, d), tab.dofs[:, cols], k, floor)
+        out.dofs[cols] = _weighted_mean(np.einsum("ij,ij->i", d, d), tab.dofs, cols, k, floor)
     out.dofs[:] = np.clip(out.dofs, skel.limits[:, 0], skel.limits[:, 1])
     bones = np.asarray(sorted(targets), dtype=np.int64)
     goal = np.stack([targets[b] for b in bones])
