@@ -10,7 +10,10 @@ agrees). MPJPE: the mean distance of every bone end from the true pose's, in cm 
 alone (:func:`ikpose.posing.prior.knn_start`, no solve); also with 3 points (hands, head) and 6
 (plus the root, free).
 
-    python scripts/eval_prior.py [--quick] [--frames 40] [--cli 2] [--json OUT.json]
+    python scripts/eval_prior.py [--quick] [--frames 40] [--cli 2] [--json OUT.json] [--render docs/prior_poses.png]
+
+``--render``: two held-out frames per subject from the side (truth | prior | bare), offscreen
+(EGL), as in docs/prior.md.
 """
 
 from __future__ import annotations
@@ -159,6 +162,50 @@ def table(res: dict) -> str:
     return "\n".join(lines)
 
 
+def render(library: Path, subjects, out: Path, frames: int = 40, picks=(9, 30)) -> None:
+    """Rows of subjects, panels ``truth | prior | bare`` for the frames ``picks`` of the
+    ``frames`` spread over each subject (five points), seen from the character's side."""
+    import math
+
+    from PIL import Image
+
+    from ikpose.render.frames import FrameRenderer, Panel, clip_camera, scene_points
+
+    rows = []
+    fr = FrameRenderer(300 * 2 * 3, 340)
+    try:
+        for sub in subjects:
+            skel, items = held_out_frames(library, sub, frames)
+            tiles = []
+            for j in picks:
+                true = items[j][2]
+                fk = forward_kinematics(skel, true)
+                goals = [fk.ends[skel.index(b)] for b in FIVE]
+                poses = [("truth", true)]
+                for name, aids, prior in (("prior", True, 1.0), ("bare", False, 0.0)):
+                    task = task_for(skel, true, FIVE, prior=prior, root_goal=False)
+                    poses.append((name, solve_task(skel, start_pose(skel, true), task, "dls", aids=aids)[0].pose))
+                side = fk.R_world[0] @ np.array([1.0, 0.0, 0.0])
+                cam = clip_camera(skel, scene_points(skel, [p for _, p in poses]), 300 / 340,
+                                  yaw=math.atan2(side[0], side[2]) + 0.3, pitch=0.12)
+                panels = [Panel(skel, p, targets=[(g, "pin") for g in goals] if n != "truth" else (),
+                                title=f"{sub} {n}" + ("" if n == "truth" else f" {mpjpe_cm(skel, p, true):.1f}cm"))
+                          for n, p in poses]
+                tiles.append((panels, cam, float(fk.ends[:, 1].min())))
+            # one camera per frame: render each frame's three panels, then put the frames side by side
+            imgs = []
+            for panels, cam, floor in tiles:
+                one = FrameRenderer(300 * 3, 340, ctx=fr.ctx)
+                try:
+                    imgs.append(one.render(panels, cam, grid_y=floor))
+                finally:
+                    one.release()
+            rows.append(np.concatenate(imgs, axis=1))
+    finally:
+        fr.release()
+    Image.fromarray(np.concatenate(rows, axis=0)).save(out)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--library", type=Path, default=default_library())
@@ -166,11 +213,16 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="6 frames per subject, five points only")
     ap.add_argument("--cli", type=int, default=0, help="also run the real CLI on this many frames per subject")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--render", type=Path, default=None, help="write the held-out poses picture here (PNG) and stop")
     args = ap.parse_args(argv)
     if not (args.library / "SOURCES.md").is_file():
         print(f"the CMU library is not at {args.library} (set IKPOSE_LIBRARY)")
         return 2
     subjects = default_prior_model().meta.get("held_out_subjects", ["02", "127"])
+    if args.render is not None:
+        render(args.library, subjects, args.render, args.frames)
+        print(f"wrote {args.render}")
+        return 0
     frames = 6 if args.quick else args.frames
     res = evaluate(args.library, subjects, frames, args.cli, ("5",) if args.quick else ("5", "3", "6"))
     print(f"held-out subjects {', '.join(subjects)}; {frames} frames each")
