@@ -281,3 +281,22 @@ def test_task_files_keep_the_prior(tmp_path):
     save_task(tmp_path / "u.json", Task((Handle("lhand", (1.0, 2.0, 3.0)),)), "x.asf")
     assert "prior" not in json.loads(Path(tmp_path / "u.json").read_text())
     assert load_task(tmp_path / "u.json").prior == 0.0
+
+
+@pytest.mark.parametrize("mode", ["converge", "incremental"])
+def test_gui_whole_body_drag_never_pops_to_the_knn_start(st, mode):
+    from ikpose.app import commands as C
+    from ikpose.app import solving
+
+    skel = st.skeleton
+    C.set_prior(st, True)
+    C.set_mode(st, mode)
+    before = forward_kinematics(skel, st.pose).ends.copy()
+    px, _ = C.bone_pixels(st)
+    x, y = px[skel.index("rhand")]
+    C.begin_drag(st, "rhand", x, y)
+    C.move_drag(st, x + 2, y + 2)  # a two-pixel nudge: the body barely moves
+    solving.advance(st)
+    moved = np.linalg.norm(forward_kinematics(skel, st.pose).ends - before, axis=1).max()
+    C.end_drag(st)
+    assert moved < 0.05 * skel.height, moved

@@ -65,15 +65,18 @@ def _run_one(state: AppState, method: Method, pose, prev_state, *, aids: bool | 
         if problem is not None:
             return solver_for(method).step(problem, pose, iterations=n, state=prev_state), None
         # every iteration is shown: a restart from a perturbed pose would fling the limb mid-drag, so
-        # incremental steps never restart (converge mode restarts unseen, keeping the best pose)
-        built = build_task(skel, pose, task, method.key, aids=aids, reference=start, base=replace(base, restarts=0))
+        # incremental steps never restart (converge mode restarts unseen, keeping the best pose), nor start
+        # a whole-body solve from the kNN start (the pose would pop)
+        built = build_task(skel, pose, task, method.key, aids=aids, reference=start, base=replace(base, restarts=0),
+                           nearest=False)
         return solver_for(method).step(built.problem, built.start, iterations=n), built
     if state.pole_moved:  # the limb swings round to the pole from where it is
         ref = start
         if state.drag is not None and state.drag.kind == "pole":  # the foot keeps its turn, softly
             ref = _foot_kept(state, start, pose)
             task = replace(task, stiffness={**task.stiffness, state.drag.bone: KEEP_STIFFNESS})
-        return solve_task(skel, pose, task, method.key, aids=aids, reference=ref, base=base, swivel=True)
+        return solve_task(skel, pose, task, method.key, aids=aids, reference=ref, base=base, swivel=True,
+                          nearest=False)
     result = drag_solve(skel, start, pose, task, method.key, aids=aids, base=base)
     # hips placed over pinned feet: the hips give way (back, then short), never the pins
     result, note = hold_planted(skel, task, lambda t, s: drag_solve(skel, s, pose, t, method.key, aids=aids,
