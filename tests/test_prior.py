@@ -112,7 +112,8 @@ def test_whole_bodies_from_five_points_on_held_out_subjects_beat_the_bare_solve(
 
 
 @pytest.mark.parametrize("bones", [("lhand", "rhand", "head"), ("lhand", "rhand", "lfoot", "rfoot", "head"),
-                                   ("lhand", "rhand", "lfoot", "rfoot", "head", "root")])
+                                   ("lhand", "rhand", "lfoot", "rfoot", "head", "root"),
+                                   ("lhand", "lradius", "rfoot", "rtibia", "head")])  # two goals on one limb
 def test_the_knn_start_regresses_a_shipped_frame_from_its_points(bones):
     # the shipped frames posed on the bundled skeleton, turned and moved: the start from their
     # points keeps the given root, stays in the limits and ends its goal bones near the points

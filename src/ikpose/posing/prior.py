@@ -5,9 +5,10 @@ the training frames shipped with the model.
 The model's table of real CMU frames is posed on the user's skeleton once (FK with the root
 at the origin, unturned: so the features are in that skeleton's own size). A whole-body solve
 starts from :func:`knn_start`: first the whole body, as the distance-weighted mean of the
-``k`` frames whose goal bones lie nearest the targets in the root's frame; then each limb
-with a goal (a leg from the root, an arm or the neck from the chest), as the weighted mean
-of the ``k`` frames whose limb end lies nearest its target in the frame of the bone the limb
+``k`` frames whose goal bones on the trunk's side (hands, head) lie nearest their targets in
+the root's frame; then each limb with a goal (a leg from the root, an arm or the neck from
+the chest), as the weighted mean of the ``k`` frames whose limb's goal bones (its end, and an
+elbow or a knee with a goal too) lie nearest their targets in the frame of the bone the limb
 hangs from, in the pose so far. Per limb the table covers far more poses than whole frames
 do (a held-out subject's arm and leg rarely come together as in any one training frame).
 """
@@ -111,16 +112,23 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
     body = skel.layout.bone != 0
     out = pose.copy()
     out.dofs[body] = _weighted_mean(cost, tab.dofs, body, k, floor)
-    # then each limb with a goal, in the frame it hangs from (parents first; the pose is posed
-    # again only when a limb hangs from one set before it: never on CMU's skeleton)
+    # then each limb with a goal (or goals: a hand and its elbow), in the frame it hangs from
+    # (parents first; posed again only when a limb hangs from one set before it: never on CMU's)
+    limbs: dict[int, list[int]] = {}
+    for b in targets:
+        if b in tab.limbs:
+            limbs.setdefault(tab.limbs[b][0], []).append(b)
     f, moved = forward_kinematics(skel, out), np.zeros(skel.n_bones, dtype=bool)
-    for b in sorted((b for b in targets if b in tab.limbs), key=lambda b: tab.limbs[b][1]):
-        top, parent, cols, feat, below = tab.limbs[b]
+    for top, ends in sorted(limbs.items(), key=lambda item: int(skel.parents[item[0]])):
+        _, parent, cols, _, below = tab.limbs[ends[0]]
         if moved[parent]:
             f, moved[:] = forward_kinematics(skel, out), False
         moved |= below
-        d = feat - f.R_world[parent].T @ (targets[b] - f.starts[top])
-        out.dofs[cols] = _weighted_mean(np.einsum("ij,ij->i", d, d), tab.dofs, cols, k, floor)
+        cost = np.zeros(len(tab.dofs))
+        for b in ends:
+            d = tab.limbs[b][3] - f.R_world[parent].T @ (targets[b] - f.starts[top])
+            cost += np.einsum("ij,ij->i", d, d)
+        out.dofs[cols] = _weighted_mean(cost, tab.dofs, cols, k, floor)
     out.dofs[:] = np.clip(out.dofs, skel.limits[:, 0], skel.limits[:, 1])
     bones = np.asarray(sorted(targets), dtype=np.int64)
     goal = np.stack([targets[b] for b in bones])
