@@ -6,10 +6,14 @@ of ``lhand rhand lfoot rfoot head`` as goals and solve the whole body (``ikpose 
 START.amc --goal ... --chain root --root none --prior --json``, run here in-process through the
 same posing call; ``--cli N`` also runs the real command on N frames per subject and checks it
 agrees). MPJPE: the mean distance of every bone end from the true pose's, in cm (CMU's
-0.056444 m per unit), against the bare and the default-aids solves (no prior) and the nearest
-representative pose alone; also with 3 points (hands, head) and 6 (plus the root, free).
+0.056444 m per unit), against the bare and the default-aids solves (no prior) and the kNN start
+alone (:func:`ikpose.posing.prior.knn_start`, no solve); also with 3 points (hands, head) and 6
+(plus the root, free).
 
-    python scripts/eval_prior.py [--quick] [--frames 40] [--cli 2] [--json OUT.json]
+    python scripts/eval_prior.py [--quick] [--frames 40] [--cli 2] [--json OUT.json] [--render docs/prior_poses.png]
+
+``--render``: two held-out frames per subject from the side (truth | prior | bare), offscreen
+(EGL), as in docs/prior.md.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from ikpose import load_motion, load_skeleton  # noqa: E402
 from ikpose.core.fk import forward_kinematics  # noqa: E402
 from ikpose.core.skeleton import Pose  # noqa: E402
 from ikpose.posing import Handle, RootMotion, Task, solve_task  # noqa: E402
-from ikpose.posing.prior import nearest_start  # noqa: E402
+from ikpose.posing.prior import knn_start  # noqa: E402
 from ikpose.solvers.prior_model import default_prior_model  # noqa: E402
 
 FIVE = ("lhand", "rhand", "lfoot", "rfoot", "head")
@@ -101,8 +105,8 @@ def one(skel, true: Pose, bones, *, root_goal=False):
         out[name] = (mpjpe_cm(skel, res.pose, true), max(pos) * CM_PER_UNIT, violations(skel, res.pose),
                      res.time_ms, wall)
     fk = forward_kinematics(skel, true)
-    near = nearest_start(skel, start, {skel.index(b): fk.ends[skel.index(b)] for b in bones})
-    out["nearest"] = (mpjpe_cm(skel, near if near is not None else start, true), float("nan"), 0, 0.0, 0.0)
+    near = knn_start(skel, start, {skel.index(b): fk.ends[skel.index(b)] for b in bones})
+    out["knn"] = (mpjpe_cm(skel, near if near is not None else start, true), float("nan"), 0, 0.0, 0.0)
     return out
 
 
@@ -146,16 +150,60 @@ def evaluate(library: Path, subjects, frames: int, cli: int = 0, setups=("5", "3
 
 
 def table(res: dict) -> str:
-    lines = ["| subject | points | bare cm | aids cm | nearest alone cm | prior cm | prior/bare | worst goal cm | "
+    lines = ["| subject | points | bare cm | aids cm | kNN start alone cm | prior cm | prior/bare | worst goal cm | "
              "violations | median ms (solver / call) |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for (sub, setup), agg in res.items():
         if setup == "cli":
             continue
-        b, a, n, p = agg["bare"], agg["aids"], agg["nearest"], agg["prior"]
+        b, a, n, p = agg["bare"], agg["aids"], agg["knn"], agg["prior"]
         lines.append(f"| {sub} | {setup} | {b['mpjpe_cm']:.2f} | {a['mpjpe_cm']:.2f} | {n['mpjpe_cm']:.2f} | "
                      f"{p['mpjpe_cm']:.2f} | {p['mpjpe_cm'] / b['mpjpe_cm']:.2f} | {p['worst_goal_cm']:.3f} | "
                      f"{p['violations']} | {p['median_ms']:.2f} / {p['median_wall_ms']:.2f} |")
     return "\n".join(lines)
+
+
+def render(library: Path, subjects, out: Path, frames: int = 40, picks=(9, 30)) -> None:
+    """Rows of subjects, panels ``truth | prior | bare`` for the frames ``picks`` of the
+    ``frames`` spread over each subject (five points), seen from the character's side."""
+    import math
+
+    from PIL import Image
+
+    from ikpose.render.frames import FrameRenderer, Panel, clip_camera, scene_points
+
+    rows = []
+    fr = FrameRenderer(300 * 2 * 3, 340)
+    try:
+        for sub in subjects:
+            skel, items = held_out_frames(library, sub, frames)
+            tiles = []
+            for j in picks:
+                true = items[j][2]
+                fk = forward_kinematics(skel, true)
+                goals = [fk.ends[skel.index(b)] for b in FIVE]
+                poses = [("truth", true)]
+                for name, aids, prior in (("prior", True, 1.0), ("bare", False, 0.0)):
+                    task = task_for(skel, true, FIVE, prior=prior, root_goal=False)
+                    poses.append((name, solve_task(skel, start_pose(skel, true), task, "dls", aids=aids)[0].pose))
+                side = fk.R_world[0] @ np.array([1.0, 0.0, 0.0])
+                cam = clip_camera(skel, scene_points(skel, [p for _, p in poses]), 300 / 340,
+                                  yaw=math.atan2(side[0], side[2]) + 0.3, pitch=0.12)
+                panels = [Panel(skel, p, targets=[(g, "pin") for g in goals] if n != "truth" else (),
+                                title=f"{sub} {n}" + ("" if n == "truth" else f" {mpjpe_cm(skel, p, true):.1f}cm"))
+                          for n, p in poses]
+                tiles.append((panels, cam, float(fk.ends[:, 1].min())))
+            # one camera per frame: render each frame's three panels, then put the frames side by side
+            imgs = []
+            for panels, cam, floor in tiles:
+                one = FrameRenderer(300 * 3, 340, ctx=fr.ctx)
+                try:
+                    imgs.append(one.render(panels, cam, grid_y=floor))
+                finally:
+                    one.release()
+            rows.append(np.concatenate(imgs, axis=1))
+    finally:
+        fr.release()
+    Image.fromarray(np.concatenate(rows, axis=0)).save(out)
 
 
 def main(argv=None) -> int:
@@ -165,11 +213,16 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="6 frames per subject, five points only")
     ap.add_argument("--cli", type=int, default=0, help="also run the real CLI on this many frames per subject")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--render", type=Path, default=None, help="write the held-out poses picture here (PNG) and stop")
     args = ap.parse_args(argv)
     if not (args.library / "SOURCES.md").is_file():
         print(f"the CMU library is not at {args.library} (set IKPOSE_LIBRARY)")
         return 2
     subjects = default_prior_model().meta.get("held_out_subjects", ["02", "127"])
+    if args.render is not None:
+        render(args.library, subjects, args.render, args.frames)
+        print(f"wrote {args.render}")
+        return 0
     frames = 6 if args.quick else args.frames
     res = evaluate(args.library, subjects, frames, args.cli, ("5",) if args.quick else ("5", "3", "6"))
     print(f"held-out subjects {', '.join(subjects)}; {frames} frames each")
