@@ -41,7 +41,7 @@ SUITES: dict[str, tuple[str, str]] = {
     "soak": ("benchmarks.soak", "the app's memory over thousands of frames"),
     "anim": ("benchmarks.anim", "baking a 10-minute clip with planted feet, playback and scrubbing"),
     "cleanup": ("benchmarks.cleanup", "foot-skate clean-up of the CMU library: solve speed, end to end, 1-2 workers"),
-    "prior": ("eval_prior", "whole-body poses from a few points with the learned prior, on held-out subjects"),
+    "prior": ("benchmarks.prior", "whole-body poses from a few points with the learned prior, on held-out subjects"),
     "reliability": ("benchmarks.reliability", "paths that once grew quadratically: big trees, task files, long names"),
 }
 

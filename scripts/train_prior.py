@@ -4,7 +4,7 @@ A Gaussian mixture (full covariances) over the body's rotation dofs of CMU subje
 scikit-learn (a training-time dependency only: ikpose reads the saved arrays with numpy), plus the
 training frames themselves (de-duplicated, float16) as the table of the k-nearest-neighbour start of
 a whole-body solve (:func:`ikpose.posing.prior.knn_start`). Six subjects train, two are held out for the
-evaluation (``scripts/eval_prior.py``). Reproducible: the data files are named with their git blob
+evaluation (``scripts/bench.py prior``). Reproducible: the data files are named with their git blob
 ids (checked), the seed is fixed, and sklearn's fit is deterministic for a given seed.
 
     python scripts/train_prior.py [--library ../shared/cmu-library] [--components 24] [--seed 0] [--dedup-deg 1]

@@ -28,7 +28,7 @@ from ikpose.solvers.prior_model import default_prior_model
 
 
 def _eval_module():
-    spec = importlib.util.spec_from_file_location("eval_prior", ROOT / "scripts" / "eval_prior.py")
+    spec = importlib.util.spec_from_file_location("eval_prior", ROOT / "scripts" / "benchmarks" / "prior.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod

@@ -10,7 +10,7 @@ agrees). MPJPE: the mean distance of every bone end from the true pose's, in cm 
 alone (:func:`ikpose.posing.prior.knn_start`, no solve); also with 3 points (hands, head) and 6
 (plus the root, free).
 
-    python scripts/eval_prior.py [--quick] [--frames 40] [--cli 2] [--json OUT.json] [--render docs/prior_poses.png]
+    python scripts/bench.py prior [--quick] [-- --frames 40 --cli 2] [--render docs/prior_poses.png]
 
 ``--render``: two held-out frames per subject from the side (truth | prior | bare), offscreen
 (EGL), as in docs/prior.md.
@@ -29,15 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from ikpose import load_motion, load_skeleton
+from ikpose.core.fk import forward_kinematics
+from ikpose.core.skeleton import Pose
+from ikpose.posing import Handle, RootMotion, Task, solve_task
+from ikpose.posing.prior import knn_start
+from ikpose.solvers.prior_model import default_prior_model
 
-from ikpose import load_motion, load_skeleton  # noqa: E402
-from ikpose.core.fk import forward_kinematics  # noqa: E402
-from ikpose.core.skeleton import Pose  # noqa: E402
-from ikpose.posing import Handle, RootMotion, Task, solve_task  # noqa: E402
-from ikpose.posing.prior import knn_start  # noqa: E402
-from ikpose.solvers.prior_model import default_prior_model  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 FIVE = ("lhand", "rhand", "lfoot", "rfoot", "head")
 THREE = ("lhand", "rhand", "head")
