@@ -411,11 +411,6 @@ class IKProblem:
         of unknowns equally cheap in the least-norm step)."""
         return self.model.uscale
 
-    @property
-    def angle_mask(self) -> np.ndarray:
-        """``(n_unknowns,)`` bool: which unknowns are rotations."""
-        return self.model.unk_kind == L.U_ROT
-
     def with_targets(self, targets) -> IKProblem:
         """The same compiled problem with new target points ``(k, 3)``, one per term that
         has one (position targets, aim and pole points), in goal order: every frame of a drag."""
