@@ -76,9 +76,9 @@ def test_solver_cycle_pin_views_and_chain_keys(st):
     assert st.method == first
     C.select(st, "rfoot")
     press(st, I.KeyPress("p"))
-    assert any(g.bone == "rfoot" and g.pinned for g in st.goals)
+    assert any(g.bone == "rfoot" and g.pinned for g in st.handles)
     press(st, I.KeyPress("p"))
-    assert not any(g.bone == "rfoot" and g.pinned for g in st.goals)
+    assert not any(g.bone == "rfoot" and g.pinned for g in st.handles)
     press(st, I.KeyPress("1"))
     front = st.camera.forward().copy()
     np.testing.assert_allclose(front, [0, 0, -1], atol=1e-6)  # looking at the face, along -z

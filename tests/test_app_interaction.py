@@ -48,7 +48,7 @@ def test_one_slider_drag_is_one_undo_step_for_every_slider(st):
         ("posture", lambda v: C.set_posture(st, v), np.linspace(0.9, 0.0, 10)),
         ("stiffness", lambda v: C.set_stiffness(st, "lhumerus", v), np.linspace(2.0, 9.0, 10)),
         ("damping", lambda v: C.set_settings(st, damping=v), np.geomspace(0.05, 2.0, 10)),
-        ("weight", lambda v: C.set_goal_weight(st, "lhand", v), np.geomspace(2.0, 0.02, 10)),
+        ("weight", lambda v: C.set_handle_weight(st, "lhand", v), np.geomspace(2.0, 0.02, 10)),
     ]
     for name, set_value, values in sliders:
         before, steps = st.pose.copy(), len(st.history)
@@ -75,18 +75,18 @@ def test_selecting_another_bone_keeps_the_previous_limbs_handle_until_deleted(st
     settle(st)
     held = st.fk().ends[st.skeleton.index("lhand")].copy()
     drag(st, "rhand", 40, -60)
-    g = st.goal_for("lhand")
+    g = st.handle_for("lhand")
     assert g is not None and g.pinned and g.twist == 30.0
     assert np.linalg.norm(st.fk().ends[st.skeleton.index("lhand")] - held) < 1e-3 * st.skeleton.height
-    assert st.goal_for("rhand") is not None
+    assert st.handle_for("rhand") is not None
     steps = len(st.history)
-    assert C.delete_handle(st, "lhand") and st.goal_for("lhand") is None and len(st.history) == steps + 1
+    assert C.delete_handle(st, "lhand") and st.handle_for("lhand") is None and len(st.history) == steps + 1
     C.undo(st)
-    assert st.goal_for("lhand") is not None
+    assert st.handle_for("lhand") is not None
     assert not C.delete_handle(st, "lfemur")  # no handle there: nothing happens, the status says so
     assert "no handle" in st.status
     C.reset_rest(st)
-    assert st.goals == []
+    assert st.handles == []
 
 
 def test_delete_and_x_keys_delete_the_hovered_handle(st):
@@ -98,9 +98,9 @@ def test_delete_and_x_keys_delete_the_hovered_handle(st):
     ist = I.InputState()
     at_hand = tuple(float(v) for v in px[st.skeleton.index("lhand")])
     I.handle(st, I.InputFrame(pos=at_hand, keys=(I.KeyPress("x", False, False),)), ist)
-    assert st.goal_for("lhand") is None and st.goal_for("rhand") is not None
+    assert st.handle_for("lhand") is None and st.handle_for("rhand") is not None
     I.handle(st, I.InputFrame(pos=(260.0, 30.0), keys=(I.KeyPress("delete", False, False),)), ist)
-    assert st.goal_for("rhand") is None
+    assert st.handle_for("rhand") is None
 
 
 def test_the_gizmo_turns_a_held_hand_about_its_wrist(st):
@@ -162,7 +162,7 @@ def test_dragging_a_legs_pole_keeps_the_foot_turned_as_it_was(st):
     turned = np.degrees(np.arccos(np.clip(_toes(st) @ toes0, -1, 1)))
     assert swung > 25.0, swung  # the knee follows the pole first
     assert turned < 0.25 * swung, (swung, turned)  # before: 15.2 degrees of toes for 32.2 of knee
-    assert st.goal_for("lfoot").orientation is None  # the handle itself is unchanged: only the drag kept the turn
+    assert st.handle_for("lfoot").orientation is None  # the handle itself is unchanged: only the drag kept the turn
 
 
 def test_incremental_mode_never_shows_a_restart_jump(st):

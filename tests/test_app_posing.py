@@ -72,7 +72,7 @@ def test_a_pole_moved_to_the_side_turns_the_knee_and_the_foot_stays(st):
     np.testing.assert_allclose(knee_side(st.fk(), bd), before, atol=1e-9)
     C.redo(st)
     C.set_pole(st, "lfoot", None)  # back to the automatic pole
-    assert st.goal_for("lfoot").pole is None
+    assert st.handle_for("lfoot").pole is None
 
 
 def test_a_pole_drag_with_the_mouse_swivels_the_knee(st):
@@ -170,7 +170,7 @@ def test_set_and_assume_preferred_angle(st):
     assert bent > np.radians(30)
     assert C.set_preferred_angle(st) >= 1
     assert any(k.startswith("ltibia") for k in st.preferred)
-    C.clear_goals(st)
+    C.clear_handles(st)
     C.reset_rest(st)
     C.assume_preferred_angle(st)
     assert abs(bend_angle(st.fk(), bd) - bent) < np.radians(1)
@@ -185,7 +185,7 @@ def test_mirror_swaps_the_pose_and_the_handles(st):
     right = fk.ends[skel.index("rfoot")]
     np.testing.assert_allclose([-right[0], right[1], right[2]], left, atol=1e-6)  # the plane is x = 0 here
     assert st.effector == "rfoot"
-    assert {(g.bone, g.pinned) for g in st.goals} == {("lfoot", True), ("rfoot", False)}
+    assert {(g.bone, g.pinned) for g in st.handles} == {("lfoot", True), ("rfoot", False)}
     C.undo(st)
     np.testing.assert_allclose(st.fk().ends[skel.index("lfoot")], left)
 
@@ -209,7 +209,7 @@ def test_handles_file_round_trip_and_errors(st, tmp_path):
     saved = json.loads(path.read_text())
     assert saved["root"] == "translate" and {h["bone"] for h in saved["handles"]} == {"lfoot", "rfoot"}
     task = st.task()
-    C.clear_goals(st)
+    C.clear_handles(st)
     C.set_root_motion(st, "none")
     C.load_handles(st, path)
     assert st.task().handles == task.handles and st.root_motion is RootMotion.TRANSLATE
@@ -327,5 +327,5 @@ def test_selecting_another_bone_keeps_a_handle_with_a_placed_pole_and_says_so(st
     C.set_pole(st, "lfoot", pole)
     settle(st)
     C.select(st, "lhand")
-    g = st.goal_for("lfoot")
+    g = st.handle_for("lfoot")
     assert "lfoot" in st.status and g is not None and g.pinned and np.allclose(g.pole, pole)

@@ -69,7 +69,7 @@ def test_drag_keeps_target_under_cursor_and_pose_follows(st):
     C.begin_drag(st, "lhand", x, y)
     assert st.effector == "lhand" and st.drag is not None
     C.move_drag(st, x - 40, y - 60)
-    g = st.goal_for("lhand")
+    g = st.handle_for("lhand")
     vx, vy, vw, vh = st.viewport
     p, _ = st.camera.project(np.array([g.target]), vw, vh)
     assert np.allclose(p[0] + [vx, vy], [x - 40, y - 60], atol=1e-6)  # the target is under the cursor
@@ -86,9 +86,9 @@ def test_drag_keeps_target_under_cursor_and_pose_follows(st):
 def test_depth_modifier_moves_along_line_of_sight(st):
     x, y = hand_pixel(st)
     C.begin_drag(st, "lhand", x, y)
-    t0 = np.asarray(st.goal_for("lhand").target)
+    t0 = np.asarray(st.handle_for("lhand").target)
     C.move_drag(st, x, y - 30, depth=True)
-    t1 = np.asarray(st.goal_for("lhand").target)
+    t1 = np.asarray(st.handle_for("lhand").target)
     eye = st.camera.eye()
     v0, v1 = (t0 - eye) / np.linalg.norm(t0 - eye), (t1 - eye) / np.linalg.norm(t1 - eye)
     assert np.allclose(v0, v1, atol=1e-9)  # same line of sight
@@ -102,7 +102,7 @@ def test_undo_redo_per_drag_pin_reset(st, skel):
     assert not np.allclose(posed.dofs, rest.dofs)
     assert C.toggle_pin(st, "rfoot") is True
     C.reset_rest(st)
-    assert np.allclose(st.pose.dofs, rest.dofs) and not st.goals
+    assert np.allclose(st.pose.dofs, rest.dofs) and not st.handles
     assert C.undo(st)  # reset
     assert np.allclose(st.pose.dofs, posed.dofs) and st.pinned == ["rfoot"]
     assert C.undo(st)  # pin
@@ -118,7 +118,7 @@ def test_click_without_motion_selects_but_records_nothing(st):
     x, y = hand_pixel(st)
     C.click(st, x, y)
     C.end_drag(st)
-    assert st.effector == "lhand" and len(st.history) == 0 and not st.goals
+    assert st.effector == "lhand" and len(st.history) == 0 and not st.handles
 
 
 def test_pins_hold_while_dragging_another_goal(st):
@@ -127,7 +127,7 @@ def test_pins_hold_while_dragging_another_goal(st):
     drag(st, "head", 30, 40)
     assert st.effector == "head"
     assert np.linalg.norm(C.end_position(st, "lhand") - foot0) < 0.05
-    assert {g.bone for g in st.goals} == {"lhand", "head"}
+    assert {g.bone for g in st.handles} == {"lhand", "head"}
 
 
 @pytest.mark.parametrize("key", method_keys())
@@ -135,7 +135,7 @@ def test_every_method_moves_the_hand(skel, key):
     st = C.new_state(skel)
     C.set_method(st, key)
     drag(st, "lhand", -40, -60)
-    g = st.goal_for("lhand")
+    g = st.handle_for("lhand")
     assert np.linalg.norm(C.end_position(st, "lhand") - np.asarray(g.target)) < 0.2, key
     assert state_dict(st)["method"] == key
 

@@ -63,7 +63,7 @@ def test_loading_a_motion_frame_frames_the_character_when_it_left_the_view():
     assert C.show_motion_frame(st, 2) and st.frame == 2
     assert _camera(st) == cam and V.character_in_view(st)
     np.testing.assert_allclose(st.pose.dofs, st.motion.pose_at(2).dofs)
-    assert np.allclose(st.start_pose.dofs, st.pose.dofs) and not st.goals  # "reset to frame" goes here now
+    assert np.allclose(st.start_pose.dofs, st.pose.dofs) and not st.handles  # "reset to frame" goes here now
     # stepping far along the motion frames it again when it leaves the view
     assert C.show_motion_frame(st, 141) and V.character_in_view(st) and _camera(st) != cam
     assert C.undo(st) and st.frame == 2  # each step is one undo step

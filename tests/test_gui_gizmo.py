@@ -56,7 +56,7 @@ def hook(app, frame):
     elif k == 20:
         R = st.fk().R_world[b]
         turned = float(np.degrees(np.arccos(np.clip((np.trace(app._R0.T @ R) - 1) / 2, -1, 1))))
-        goal = st.goal_for({bone!r})
+        goal = st.handle_for({bone!r})
         follow = -1.0
         if goal is not None and goal.orientation is not None:
             G = np.asarray(goal.orientation)

@@ -1,4 +1,4 @@
-"""Nothing in the panels is clipped ("Pin selected" ran off the Goals panel), at the
+"""Nothing in the panels is clipped ("Pin selected" ran off the Handles panel), at the
 default 1280x720 window and a small 960x600 one, in every state ``scripts/layout_shots.py``
 puts the app in (the real app, headless). The screenshots stay in ``artifacts/layout/``."""
 

@@ -216,7 +216,7 @@ def test_a_repeated_click_cycles_and_a_marker_drag_keeps_the_bone(default_asf):
         C.release_click(st)
         seen.append(st.effector)
     assert seen == cands + [cands[0]]  # first the best, then each overlapping bone, round again
-    assert not st.goals and len(st.history) == 0  # clicks leave no goal and no undo step
+    assert not st.handles and len(st.history) == 0  # clicks leave no goal and no undo step
     # a click a few pixels away from the last starts over at the best bone there
     C.click(st, spot[0] + 12, spot[1])
     C.release_click(st)
@@ -235,5 +235,5 @@ def test_a_repeated_click_cycles_and_a_marker_drag_keeps_the_bone(default_asf):
     C.move_drag(st, px + 15, py - 10)
     C.release_click(st)
     assert st.effector == "lthumb" and st.drag is None
-    g = st.goal_for("lthumb")
+    g = st.handle_for("lthumb")
     assert g is not None and np.linalg.norm(np.asarray(g.target) - target) > 0.1

@@ -1,6 +1,6 @@
 """What a left click in the 3D view grabs (pure: no GL).
 
-A press on the selected bone's goal marker drags that goal: it never switches bone, even
+A press on the selected bone's handle marker drags that handle: it never switches bone, even
 where another bone's capsule is nearer the ray. Otherwise the press takes the best bone
 under the cursor (:func:`ikpose.app.view.pick_candidates`). A press at (nearly) the spot
 of the previous click, while the bone it selected is still under the cursor, grabs that

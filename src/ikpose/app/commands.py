@@ -1,7 +1,7 @@
 """Commands: every change the user can make to the :class:`AppState` (pure: no GL).
 
 Input handling (:mod:`ikpose.app.input`) and the panels change the state only through
-these; tests call them directly. Each command that changes the pose or the goals records
+these; tests call them directly. Each command that changes the pose or the handles records
 one undo step. Coordinates are window pixels (origin top-left, as glfw reports the cursor).
 
 The commands of compare mode (:mod:`ikpose.app.compare`), files (:mod:`ikpose.app.files`),
@@ -162,7 +162,7 @@ def hover_bone(state: AppState, bone: str | None) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# selection, goals, pins
+# selection, handles, pins
 
 
 def _push(state: AppState, label: str) -> None:
@@ -177,7 +177,7 @@ def select(state: AppState, bone: str | None) -> None:
         state.skeleton.index(bone)  # SkeletonError for an unknown name
     if bone == state.effector:
         return
-    kept = [g for g in state.goals if not g.pinned and g.target is not None]
+    kept = [g for g in state.handles if not g.pinned and g.target is not None]
     for g in kept:
         _keep_pinned(state, g)
     if kept:
@@ -194,18 +194,18 @@ def _keep_pinned(state: AppState, g: Handle) -> None:
     pin = replace(pin, pole=g.pole, twist=g.twist, chain=g.chain)
     if g.orientation is not None:
         pin = pin.turned(np.asarray(g.orientation, float).reshape(3, 3))
-    state.goals[state.goals.index(g)] = pin
+    state.handles[state.handles.index(g)] = pin
 
 
 def delete_handle(state: AppState, bone: str | None = None) -> bool:
     """Delete ``bone``'s handle (default: the hovered bone's, else the selected one's): one
     undo step; the pose stays. Returns whether there was one (Delete / X, the Handles panel's
     "Delete handle")."""
-    bone = bone if bone is not None else (state.hover if state.goal_for(state.hover) else state.effector)
-    if bone is None or state.goal_for(bone) is None:
+    bone = bone if bone is not None else (state.hover if state.handle_for(state.hover) else state.effector)
+    if bone is None or state.handle_for(bone) is None:
         state.status = "no handle to delete here"
         return False
-    remove_goal(state, bone)
+    remove_handle(state, bone)
     state.status = f"deleted the handle on {bone}"
     return True
 
@@ -215,13 +215,13 @@ def end_position(state: AppState, bone: str) -> np.ndarray:
 
 
 def set_target(state: AppState, bone: str, target, *, record: bool = False) -> None:
-    """Put ``bone``'s goal (adding an unpinned one if it has none) at ``target`` (3,)."""
+    """Put ``bone``'s handle (adding an unpinned one if it has none) at ``target`` (3,)."""
     t = np.asarray(target, dtype=float).reshape(3)
     if not np.all(np.isfinite(t)):
         raise IkposeError(f"target {t.tolist()} is not finite")
     if record:
         _push(state, f"move {bone}")
-    g = state.goal_for(bone)
+    g = state.handle_for(bone)
     if state.drag is None:
         state.solve_start = state.pose.copy()  # a target typed or set by a command solves from here
     state.put(Handle(bone, tuple(t)) if g is None else g.moved(t))
@@ -234,13 +234,13 @@ def set_target(state: AppState, bone: str, target, *, record: bool = False) -> N
 
 def begin_drag(state: AppState, bone: str, px: float, py: float) -> None:
     """Select ``bone`` and start dragging its target from window pixel (px, py): the target
-    starts at the bone's end (or its existing goal) and moves in the camera-facing plane
+    starts at the bone's end (or its existing handle) and moves in the camera-facing plane
     through it, keeping the grab offset so it does not jump to the cursor."""
     _push(state, f"drag {bone}")
     if state.effector != bone:
         select(state, bone)
     state.solve_start = state.pose.copy()
-    g = state.goal_for(bone)
+    g = state.handle_for(bone)
     if g is None or g.target is None:
         anchor = end_position(state, bone)
         state.put(Handle(bone, tuple(anchor)) if g is None else g.moved(anchor))
@@ -291,7 +291,7 @@ def move_drag(state: AppState, px: float, py: float, *, depth: bool = False) -> 
     if d.kind == "pole":
         _move_pole(state, d, px, py)
         return
-    g = state.goal_for(d.bone)
+    g = state.handle_for(d.bone)
     if g is None or g.target is None:
         return
     x, y, w, h = d.viewport
@@ -317,7 +317,7 @@ def drag_depth(state: AppState, d_pixels: float) -> None:
     if state.drag is not None and state.drag.kind == "pole":
         return
     bone = state.drag.bone if state.drag is not None else state.effector
-    g = state.goal_for(bone) if bone else None
+    g = state.handle_for(bone) if bone else None
     if g is None or g.target is None:
         return
     h = state.viewport[3]
@@ -343,9 +343,9 @@ def end_drag(state: AppState) -> None:
         if d.kind == "pole":
             state.touch()
             return
-        g = state.goal_for(d.bone)
+        g = state.handle_for(d.bone)
         if g is not None and not g.pinned:
-            state.goals.remove(g)
+            state.handles.remove(g)
         state.solve_pending = False
     state.touch()
 
@@ -367,10 +367,10 @@ def cancel_drag(state: AppState) -> None:
 
 def click(state: AppState, px: float, py: float) -> str | None:
     """A left press in the viewport: begin a drag on the bone it grabs (selecting it; the
-    selected bone's goal marker always grabs that bone, see :mod:`ikpose.app.clicks`), or
+    selected bone's handle marker always grabs that bone, see :mod:`ikpose.app.clicks`), or
     deselect on empty space. Returns the bone."""
     pole = pole_under(state, px, py)
-    if pole is not None and state.goal_for(pole) is not None:
+    if pole is not None and state.handle_for(pole) is not None:
         begin_pole_drag(state, pole, px, py)
         return pole
     b = press_bone(state, px, py)
@@ -399,16 +399,16 @@ def toggle_pin(state: AppState, bone: str | None = None) -> bool | None:
         return None
     state.skeleton.index(bone)
     _push(state, f"pin {bone}")
-    g = state.goal_for(bone)
+    g = state.handle_for(bone)
     if g is not None and g.pinned:
-        state.goals.remove(g)
+        state.handles.remove(g)
         pinned = False
     else:
         pin = pin_handle(state.skeleton, state.pose, bone)  # a foot keeps its orientation: it stays flat
         if g is not None:
-            state.goals.remove(g)  # (the pin goes last: the effector's handle first)
+            state.handles.remove(g)  # (the pin goes last: the effector's handle first)
             pin = replace(pin, pole=g.pole, twist=g.twist, chain=g.chain)
-        state.goals.append(pin)
+        state.handles.append(pin)
         pinned = True
     state.solve_pending = False
     state.solver_state = None
@@ -416,27 +416,27 @@ def toggle_pin(state: AppState, bone: str | None = None) -> bool | None:
     return pinned
 
 
-def remove_goal(state: AppState, bone: str) -> None:
-    g = state.goal_for(bone)
+def remove_handle(state: AppState, bone: str) -> None:
+    g = state.handle_for(bone)
     if g is None:
         return
-    _push(state, f"remove goal {bone}")
-    state.goals.remove(g)
+    _push(state, f"remove handle {bone}")
+    state.handles.remove(g)
     state.solve_pending = False
     state.touch()
 
 
-def clear_goals(state: AppState) -> None:
-    if not state.goals:
+def clear_handles(state: AppState) -> None:
+    if not state.handles:
         return
-    _push(state, "clear goals")
-    state.goals = []
+    _push(state, "clear handles")
+    state.handles = []
     state.solve_pending = False
     state.touch()
 
 
-def set_goal_weight(state: AppState, bone: str, weight: float) -> None:
-    g = state.goal_for(bone)
+def set_handle_weight(state: AppState, bone: str, weight: float) -> None:
+    g = state.handle_for(bone)
     if g is None or not (math.isfinite(weight) and weight > 0):
         return
     push_resolve(state)
@@ -445,13 +445,13 @@ def set_goal_weight(state: AppState, bone: str, weight: float) -> None:
     state.touch()
 
 
-def solve_goals(state: AppState) -> list:
+def handles_to_solve(state: AppState) -> list:
     """The app's handles, the effector's first and the pins after it (what "solve and
-    record" solves); empty unless the effector has an unpinned goal."""
-    g = state.goal_for(state.effector) if state.effector else None
+    record" solves); empty unless the effector has an unpinned handle."""
+    g = state.handle_for(state.effector) if state.effector else None
     if g is None or g.pinned:
         return []
-    return [g] + [p for p in state.goals if p.pinned]
+    return [g] + [p for p in state.handles if p.pinned]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -523,7 +523,7 @@ def begin_edit(state: AppState, label: str) -> None:
 
 def set_dof(state: AppState, dof: int, value: float) -> None:
     """Set dof ``dof`` directly (radians / raw units), clamped into its limits; the
-    effector's unpinned goal follows its bone so the solver does not pull it back."""
+    effector's unpinned handle follows its bone so the solver does not pull it back."""
     lo, hi = state.skeleton.limits[dof]
     v = float(np.clip(value, lo, hi))
     if state.pose.dofs[dof] == v:
@@ -533,7 +533,7 @@ def set_dof(state: AppState, dof: int, value: float) -> None:
     state.pose = Pose(state.pose.root_translation.copy(), dofs)
     state.solve_start = state.pose.copy()  # a later re-solve starts from the edited pose
     state.solve_pending = False
-    g = state.effector_goal
+    g = state.effector_handle
     if g is not None and not g.pinned:
         state.put(g.moved(end_position(state, g.bone)))
     if state.compare.enabled:
@@ -549,7 +549,7 @@ def set_dof(state: AppState, dof: int, value: float) -> None:
 def _reset(state: AppState, pose, label: str) -> None:
     _push(state, label)
     state.pose = pose
-    state.goals = []
+    state.handles = []
     state.solve_pending = False
     state.solver_state = None
     sync_compare(state)

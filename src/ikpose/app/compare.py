@@ -25,7 +25,7 @@ def compare_start(state: AppState, keys: list[str] | None = None) -> None:
     state.resolve_before = None  # compare runs do not change the app's undoable pose
     c.start_pose = state.pose.copy()
     c.runs = [CompareRun(k, state.pose.copy()) for k in keys if k in ms]
-    state.solve_pending = bool(state.goals)
+    state.solve_pending = bool(state.handles)
     frame_all(state)
 
 
@@ -61,7 +61,7 @@ def compare_restart(state: AppState, pose=None) -> None:
         r.state = None
         r.done = False
         r.stats = SolveStats()
-    state.solve_pending = bool(state.goals)
+    state.solve_pending = bool(state.handles)
     state.touch()
 
 

@@ -44,7 +44,7 @@ def load_skeleton_file(state: AppState, path, now: float = 0.0) -> bool:
         state.motion, state.motion_path, state.frame = motion, path, int(motion.frame_numbers[0])
         state.pose = motion.poses[0].copy()
     state.start_pose = state.pose.copy()
-    state.goals, state.effector, state.hover, state.drag = [], None, None, None
+    state.handles, state.effector, state.hover, state.drag = [], None, None, None
     # the posing options name the old skeleton's bones and dofs: the new one starts afresh
     state.preferred, state.stiffness, state.poles, state.notes = {}, {}, {}, ()
     state.solve_start = None
@@ -94,11 +94,11 @@ def load_motion_field(state: AppState, path, frame: int | None, now: float = 0.0
 
 
 def _show_frame(state: AppState, pose) -> None:
-    """A motion frame becomes the pose and the reset-to-frame pose; the goals go; the camera
+    """A motion frame becomes the pose and the reset-to-frame pose; the handles go; the camera
     frames the character again if the frame took it out of the view."""
     state.pose = pose.copy()
     state.start_pose = pose.copy()
-    state.goals = []
+    state.handles = []
     state.solve_pending = False
     state.solver_state = None
     sync_compare(state)

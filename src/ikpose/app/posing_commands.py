@@ -38,7 +38,7 @@ def has_bend(state: AppState, bone: str | None) -> bool:
 
 def set_pole(state: AppState, bone: str, point, *, record: bool = True) -> None:
     """Put the pole of ``bone``'s handle at ``point (3,)`` (None: back to the automatic pole)."""
-    g = state.goal_for(bone)
+    g = state.handle_for(bone)
     if g is None:
         raise IkposeError(f"{bone} has no handle: drag it or pin it first")
     if point is not None:
@@ -64,7 +64,7 @@ def set_pole(state: AppState, bone: str, point, *, record: bool = True) -> None:
 def set_twist(state: AppState, bone: str, degrees: float) -> None:
     """Turn the plane of ``bone``'s limb by ``degrees`` about the line from its top to the
     target (the twist of Maya's ikRP handle)."""
-    g = state.goal_for(bone)
+    g = state.handle_for(bone)
     if g is None or not math.isfinite(degrees) or float(degrees) == g.twist:
         return
     push_resolve(state)
@@ -77,7 +77,7 @@ def set_twist(state: AppState, bone: str, degrees: float) -> None:
 
 def hold_orientation(state: AppState, bone: str, on: bool) -> None:
     """``bone``'s handle keeps the bone's world orientation as it is now (off: free)."""
-    g = state.goal_for(bone)
+    g = state.handle_for(bone)
     if g is None or (g.orientation is not None) == bool(on):
         return
     state.push_undo(f"{'hold' if on else 'free'} orientation {bone}")
@@ -99,7 +99,7 @@ def turn_handle(state: AppState, bone: str, rotation) -> None:
     orientation-only one. The bone turns about its joint (a hand about the wrist, as in Maya
     and Blender): a handle's target, at the bone's end, swings round the joint with it."""
     r = np.asarray(rotation, float).reshape(3, 3)
-    g = state.goal_for(bone)
+    g = state.handle_for(bone)
     if g is None:
         from ikpose.posing import Handle
 
@@ -190,7 +190,7 @@ def set_preferred_angle(state: AppState) -> int:
 
 def assume_preferred_angle(state: AppState) -> None:
     """Maya's "Assume preferred angle": knees and elbows go to their preferred bend; the
-    selected bone's goal follows its bone, pins hold (solved again)."""
+    selected bone's handle follows its bone, pins hold (solved again)."""
     state.push_undo("assume preferred angle")
     skel = state.skeleton
     pref = preferred_pose(skel, state.task())
@@ -200,7 +200,7 @@ def assume_preferred_angle(state: AppState) -> None:
 
 
 def _follow_effector(state: AppState) -> None:
-    g = state.effector_goal
+    g = state.effector_handle
     if g is not None and not g.pinned and g.target is not None:
         state.put(g.moved(state.fk().ends[state.skeleton.index(g.bone)]))
 
@@ -232,7 +232,7 @@ def mirror(state: AppState) -> None:
     old = state.pose
     new = mirror_pose(skel, old)
     state.pose = Pose(np.array(new.root_translation, float), np.array(new.dofs, float))
-    state.goals = [mirror_handle(state, h, old) for h in state.goals]
+    state.handles = [mirror_handle(state, h, old) for h in state.handles]
     mm = mirror_map(skel)
     if state.effector is not None:
         state.effector = skel.names[int(mirror_bone(mm, skel.index(state.effector)))]
@@ -255,11 +255,11 @@ def mirror_drag(state: AppState, bone: str) -> None:
     """In symmetric mode, after ``bone``'s target moved: the partner bone's handle follows,
     reflected through the plane of the pose the drag started at (a pinned partner holds)."""
     skel = state.skeleton
-    g = state.goal_for(bone)
+    g = state.handle_for(bone)
     partner = skel.names[int(mirror_bone(mirror_map(skel), skel.index(bone)))]
     if g is None or g.target is None or partner == bone:
         return
-    other = state.goal_for(partner)
+    other = state.handle_for(partner)
     if other is not None and other.pinned:
         return
     plane = state.solve_start if state.solve_start is not None else state.pose
@@ -295,7 +295,7 @@ def load_handles(state: AppState, path) -> Task:
 def apply_task(state: AppState, task: Task) -> None:
     """Make ``task`` the app's handles and posing options; the unpinned handle (if one)
     becomes the selection."""
-    state.goals = list(task.handles)
+    state.handles = list(task.handles)
     state.stiffness, state.preferred, state.posture = dict(task.stiffness), dict(task.preferred), float(task.posture)
     state.prior = task.prior > 0
     free = [h.bone for h in task.handles if not h.pinned]
@@ -313,7 +313,7 @@ def pole_guides(state: AppState, fk, *, placed_only: bool = False) -> tuple[list
     markers, lines = [], []
     skel = state.skeleton
     for bone, point in state.poles.items():
-        bd, h = bend_for(skel, bone), state.goal_for(bone)
+        bd, h = bend_for(skel, bone), state.handle_for(bone)
         if bd is None or h is None or (placed_only and h.pole is None):
             continue
         markers.append((point, "pole"))
@@ -334,7 +334,7 @@ def rotate_bone(state: AppState, bone: str, rotation) -> None:
     """FK: turn ``bone`` so its world orientation is ``rotation (3, 3)`` as near as its dofs
     allow (the exact Euler fit in its axis order, else the nearest, within its limits:
     :func:`ikpose.core.mirror_fit.fit_angles`); the gizmo on a bone without a handle. The
-    selected bone's unpinned goal follows; pins are solved again."""
+    selected bone's unpinned handle follows; pins are solved again."""
     from ikpose.core.mirror_fit import fit_angles
 
     skel = state.skeleton
@@ -358,5 +358,5 @@ def rotate_bone(state: AppState, bone: str, rotation) -> None:
     state.solve_start = p.copy()
     _follow_effector(state)
     state.solver_state = None
-    state.solve_pending = any(g.pinned for g in state.goals)
+    state.solve_pending = any(g.pinned for g in state.handles)
     state.touch()

@@ -12,12 +12,12 @@ RESOLVE_LABEL = "solver change"
 
 
 def push_resolve(state: AppState) -> None:
-    """Before a change of solver, mode or settings that re-solves the goals: remember the
+    """Before a change of solver, mode or settings that re-solves the handles: remember the
     state; :func:`ikpose.app.solving.advance` makes it one undo step if the re-solve moves
     the pose (a run of changes, a slider drag or Tab Tab Tab, shares it; a change that
     moves nothing leaves no empty undo step). While a widget is held (:func:`hold_widget`)
     the state from its grab is the one step of the whole drag."""
-    if not state.goals or state.drag is not None or state.resolve_before is not None:
+    if not state.handles or state.drag is not None or state.resolve_before is not None:
         return
     if not state.held:
         state.resolve_before = state.snapshot(RESOLVE_LABEL)
@@ -46,11 +46,11 @@ def took_resolve_step(state: AppState) -> None:
 
 
 def resolve(state: AppState) -> None:
-    """After a solver / mode / settings change: solve the goals again from the current pose."""
+    """After a solver / mode / settings change: solve the handles again from the current pose."""
     if state.drag is None:
         state.solve_start = state.pose.copy()
     state.solver_state = None
-    state.solve_pending = bool(state.goals)
+    state.solve_pending = bool(state.handles)
     state.touch()
 
 

@@ -123,12 +123,12 @@ def _took(state: AppState, built) -> None:
 
 
 def advance(state: AppState, now: float = 0.0) -> bool:
-    """Run the solver(s) for this frame if a goal changed. Returns True if a pose changed."""
+    """Run the solver(s) for this frame if a handle changed. Returns True if a pose changed."""
     if not warmup.ready():
         return False  # the kernels are still compiling (first run): solve once they are ready
     if state.compare.enabled:
         return _advance_compare(state, now)
-    if not state.solve_pending or not state.goals:
+    if not state.solve_pending or not state.handles:
         state.solve_pending = False
         state.resolve_before = None  # the change moved nothing: no undo step
         return False
@@ -175,7 +175,7 @@ def _shown(state: AppState, res, *, fresh: bool):
 
 def _advance_compare(state: AppState, now: float) -> bool:
     c = state.compare
-    if not c.runs or not state.goals:
+    if not c.runs or not state.handles:
         state.solve_pending = False
         return False
     if not state.solve_pending and all(r.done for r in c.runs):

@@ -94,7 +94,7 @@ class AppState:
     motion: object = None
     motion_path: str | None = None
     frame: int | None = None
-    goals: list = field(default_factory=list)  # [ikpose.posing.Handle]; at most one unpinned (the effector's)
+    handles: list = field(default_factory=list)  # [ikpose.posing.Handle]; at most one unpinned (the effector's)
     effector: str | None = None
     hover: str | None = None
     click_memory: object = None  # ikpose.app.clicks.ClickMemory: the last press in the view (repeat clicks cycle)
@@ -106,9 +106,9 @@ class AppState:
     history: UndoStack = field(default_factory=UndoStack)
     drag: Drag | None = None
     stats: SolveStats = field(default_factory=SolveStats)
-    solve_pending: bool = False  # goals changed since the last finished solve
+    solve_pending: bool = False  # handles changed since the last finished solve
     solver_state: object = None  # SolveState carried between incremental steps
-    solve_start: Pose | None = None  # the pose the goals' solve started from (a drag's first pose)
+    solve_start: Pose | None = None  # the pose the handles' solve started from (a drag's first pose)
     # Snapshot before a solver / settings change, kept as an undo step if the re-solve moves the pose
     resolve_before: object = None
     incremental_best: object = None  # (error, Pose): incremental mode's best pose of this solve, shown through a jump
@@ -143,16 +143,16 @@ class AppState:
             self._fk = (key, forward_kinematics(self.skeleton, self.pose))
         return self._fk[1]
 
-    def goal_for(self, bone: str) -> Handle | None:
-        return next((g for g in self.goals if g.bone == bone), None)
+    def handle_for(self, bone: str) -> Handle | None:
+        return next((g for g in self.handles if g.bone == bone), None)
 
     def put(self, handle: Handle) -> None:
         """Add ``handle``, or replace the handle on its bone (one handle per bone)."""
-        g = self.goal_for(handle.bone)
+        g = self.handle_for(handle.bone)
         if g is None:
-            self.goals.append(handle)
+            self.handles.append(handle)
         else:
-            self.goals[self.goals.index(g)] = handle
+            self.handles[self.handles.index(g)] = handle
 
     @property
     def root_motion(self) -> RootMotion:
@@ -168,18 +168,18 @@ class AppState:
     def task(self) -> Task:
         """The handles and posing options as a :class:`~ikpose.posing.Task` (what is solved
         and what "Save handles" writes)."""
-        return Task(tuple(self.goals), self.root_motion, "root" if self.prior else self.chain_spec,
+        return Task(tuple(self.handles), self.root_motion, "root" if self.prior else self.chain_spec,
                     dict(self.stiffness), dict(self.preferred), float(self.posture), 1.0 if self.prior else 0.0)
 
     @property
     def pinned(self) -> list[str]:
-        return [g.bone for g in self.goals if g.pinned]
+        return [g.bone for g in self.handles if g.pinned]
 
     @property
-    def effector_goal(self) -> Handle | None:
+    def effector_handle(self) -> Handle | None:
         if self.effector is None:
             return None
-        g = self.goal_for(self.effector)
+        g = self.handle_for(self.effector)
         return g
 
     def chain_bones(self, bone: str | None = None) -> list[int]:
@@ -189,14 +189,14 @@ class AppState:
         if bone is None:
             return []
         skel = self.skeleton
-        h = self.goal_for(bone)
+        h = self.handle_for(bone)
         spec = h.chain if h is not None and h.chain is not None else self.chain_spec
         return sorted(set(int(b) for b in chain_bones(skel, skel.index(bone), spec)) | {skel.index(bone)})
 
     def snapshot(self, label: str = "") -> Snapshot:
         tl = self.timeline
         return Snapshot(self.skeleton, self.skeleton_path, self.motion, self.motion_path, self.frame,
-                        self.start_pose.copy(), self.pose.copy(), tuple(self.goals), self.effector, label,
+                        self.start_pose.copy(), self.pose.copy(), tuple(self.handles), self.effector, label,
                         (dict(self.preferred), dict(self.stiffness), float(self.posture)),
                         None if tl is None else (tl.anim, tl.frame, tl.path))
 
@@ -210,7 +210,7 @@ class AppState:
         self.motion, self.motion_path, self.frame = snap.motion, snap.motion_path, snap.frame
         self.start_pose = snap.start_pose.copy()
         self.pose = snap.pose.copy()
-        self.goals = list(snap.goals)
+        self.handles = list(snap.handles)
         self.effector = snap.effector
         if snap.posing:
             self.preferred, self.stiffness, self.posture = dict(snap.posing[0]), dict(snap.posing[1]), snap.posing[2]

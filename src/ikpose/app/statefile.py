@@ -86,10 +86,10 @@ def state_dict(state: AppState, *, frame_count: int = 0) -> dict:
         "method": state.method,
         "mode": state.mode.value,
         "settings": settings_json(state.settings),
-        "goals": [_goal(state, g) for g in state.goals],
-        "posing": {"aids": bool(state.aids), "prior": bool(state.prior), "root": state.root_motion.value, "symmetric": bool(state.symmetric),
-                   "posture": float(state.posture), "preferred": dict(state.preferred),
-                   "stiffness": dict(state.stiffness), "notes": list(state.notes)},
+        "goals": [_handle_json(state, g) for g in state.handles],
+        "posing": {"aids": bool(state.aids), "prior": bool(state.prior), "root": state.root_motion.value,
+                   "symmetric": bool(state.symmetric), "posture": float(state.posture),
+                   "preferred": dict(state.preferred), "stiffness": dict(state.stiffness), "notes": list(state.notes)},
         "pose": pose_json(skel, state.pose),
         "bones": bones,
         "viewport": [int(v) for v in view_rects(state)[0]],
@@ -118,7 +118,7 @@ def _kind(h) -> str:
     return "position" if h.target is not None else ("orientation" if h.orientation is not None else "aim")
 
 
-def _goal(state: AppState, h) -> dict:
+def _handle_json(state: AppState, h) -> dict:
     """One handle of the state file: what it asks for, its chain and the pole in use."""
     pole = state.poles.get(h.bone, h.pole)
     pixel = None

@@ -114,7 +114,7 @@ def show(state: AppState, frame: int) -> None:
     tl.shown = _state(pose)
     if tl.anim.base is not None:
         state.frame = tl.frame
-    state.goals = []
+    state.handles = []
     state.drag = None
     state.solve_pending = False
     state.solver_state = None

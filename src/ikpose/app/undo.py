@@ -14,7 +14,7 @@ T = TypeVar("T")
 
 @dataclass(frozen=True, eq=False)
 class Snapshot:
-    """Everything an undo step restores. ``goals`` is a tuple of
+    """Everything an undo step restores. ``handles`` is a tuple of
     :class:`ikpose.posing.Handle` (immutable); ``posing`` (preferred angles, stiffness,
     posture weight); the skeleton objects are immutable and shared, poses are copied."""
 
@@ -25,7 +25,7 @@ class Snapshot:
     frame: int | None
     start_pose: Any
     pose: Any
-    goals: tuple
+    handles: tuple
     effector: str | None
     label: str = ""
     posing: tuple = ()

@@ -79,13 +79,13 @@ def pick(state: AppState, px: float, py: float) -> str | None:
     return cands[0] if cands else None
 
 
-#: a goal marker is grabbed within this many times its drawn radius
+#: a handle marker is grabbed within this many times its drawn radius
 MARKER_GRAB = 1.5
 
 
 def marker_under(state: AppState, px: float, py: float, bone: str | None) -> bool:
-    """True if ``bone``'s goal marker (its target sphere, as drawn) is under window pixel (px, py)."""
-    g = state.goal_for(bone) if bone else None
+    """True if ``bone``'s handle marker (its target sphere, as drawn) is under window pixel (px, py)."""
+    g = state.handle_for(bone) if bone else None
     ray = _view_ray(state, px, py) if g is not None and g.target is not None else None
     if ray is None:
         return False

@@ -1,6 +1,6 @@
 """The fixed layout of the window, so nothing floats over the 3D view: a menu bar; the
 Skeleton panel on the left (files, units, the bone tree); the Inspector on the right
-(Solver, Goals, Bone / FK, Stats, Compare, Animation, Record); the 3D view in between, with an error
+(Solver, Handles, Bone / FK, Stats, Compare, Animation, Record); the 3D view in between, with an error
 banner at its top and a status line at its bottom; with an animation, the timeline strip
 under it. Panels are toggled from the View menu; the view grows to fill.
 """

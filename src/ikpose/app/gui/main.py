@@ -366,9 +366,9 @@ class App:
         rects = C.view_rects(st)
         pinned = st.pinned
         c = st.compare
-        targets = [(g.target, "pin" if g.pinned else "target") for g in st.goals if g.target is not None]
+        targets = [(g.target, "pin" if g.pinned else "target") for g in st.handles if g.target is not None]
         chain = [b for b in st.chain_bones() if skel.names[b] != st.effector]
-        goal_markers = list(targets)
+        handle_markers = list(targets)
         poles, lines = C.pole_guides(st, st.fk())
         targets += poles
         if c.enabled and c.runs:
@@ -387,7 +387,7 @@ class App:
                     # a bare run uses no automatic poles: its view shows none (placed ones it uses)
                     shown = C.pole_guides(st, fk, placed_only=not run.aids)
                     scene.draw_skeleton(self.renderer, st.camera, skel, fk, self.gl_rect(r), effector=st.effector,
-                                        chain=chain, pinned=pinned, hover=st.hover, targets=goal_markers + shown[0],
+                                        chain=chain, pinned=pinned, hover=st.hover, targets=handle_markers + shown[0],
                                         bone_color=_tint(C.run_colour(st, i)), framebuffer=fbo, lines=shown[1])
         else:
             scene.draw_skeleton(self.renderer, st.camera, skel, st.fk(), self.gl_rect(rects[0]),

@@ -27,7 +27,7 @@ def draw_gizmo(ui: UiState, st: AppState) -> None:
     skel = st.skeleton
     b = skel.index(st.effector)
     fk = st.fk()
-    g = st.goal_for(st.effector)
+    g = st.handle_for(st.effector)
     rot = np.asarray(g.orientation, float) if g is not None and g.orientation is not None else fk.R_world[b]
     where = fk.starts[b]  # the bone turns about its joint (a hand about the wrist)
     obj = np.eye(4)

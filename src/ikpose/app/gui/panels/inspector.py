@@ -1,5 +1,5 @@
-"""The Inspector (right): Solver, Goals, Stats, Bone (FK), Pose, Record, and Compare when on;
-plus the Goals, Stats, Bone and Pose panels themselves (each a few lines)."""
+"""The Inspector (right): Solver, Handles, Stats, Bone (FK), Pose, Record, and Compare when on;
+plus the Handles, Stats, Bone and Pose panels themselves (each a few lines)."""
 
 from __future__ import annotations
 
@@ -48,8 +48,8 @@ def inspector(ui: UiState, st: AppState) -> None:
         compare_panel(ui, st)
     if section(ui, "Solver"):
         solver_panel(ui, st)
-    if section(ui, "Goals"):
-        goals_panel(ui, st)
+    if section(ui, "Handles"):
+        handles_panel(ui, st)
     if section(ui, "Posing"):
         posing_panel(ui, st)
     if section(ui, "Stats"):
@@ -64,17 +64,17 @@ def inspector(ui: UiState, st: AppState) -> None:
         record_panel(ui, st)
 
 
-def goals_panel(ui: UiState, st: AppState) -> None:
-    if not st.goals:
-        hint("No goals. Click and drag a bone; P pins one.")
+def handles_panel(ui: UiState, st: AppState) -> None:
+    if not st.handles:
+        hint("No handles. Click and drag a bone; P pins one.")
     remove = None
-    if st.goals and imgui.begin_table("goals", 4, imgui.TableFlags_.sizing_stretch_prop | imgui.TableFlags_.row_bg):
+    if st.handles and imgui.begin_table("handles", 4, imgui.TableFlags_.sizing_stretch_prop | imgui.TableFlags_.row_bg):
         imgui.table_setup_column("bone", 0, 2.0)
         imgui.table_setup_column("kind", 0, 1.2)
         imgui.table_setup_column("weight", 0, 1.8)
         imgui.table_setup_column("", 0, 0.6)
         imgui.table_headers_row()  # the labels of the columns: the weight sliders' label
-        for i, g in enumerate(st.goals):
+        for i, g in enumerate(st.handles):
             imgui.table_next_row()
             imgui.table_next_column()
             col = DEFAULT_STYLE.pinned if g.pinned else DEFAULT_STYLE.effector
@@ -86,19 +86,19 @@ def goals_panel(ui: UiState, st: AppState) -> None:
             ch, v = imgui.slider_float(f"##w{i}", g.effective_weight, 0.01, 1000.0, "%.3g",
                                        imgui.SliderFlags_.logarithmic)
             if ch:
-                C.set_goal_weight(st, g.bone, v)
+                C.set_handle_weight(st, g.bone, v)
             imgui.table_next_column()
             if imgui.small_button(f"x##g{i}"):
                 remove = g.bone
         imgui.end_table()
     if remove:
-        C.remove_goal(st, remove)
-    if st.goals and imgui.button("Clear all goals"):
-        C.clear_goals(st)
+        C.remove_handle(st, remove)
+    if st.handles and imgui.button("Clear all handles"):
+        C.clear_handles(st)
     if st.effector:
-        g = st.goal_for(st.effector)
+        g = st.handle_for(st.effector)
         label = "Unpin selected (P)" if (g and g.pinned) else "Pin selected (P)"
-        if st.goals:
+        if st.handles:
             flow(button_width(label))
         if imgui.button(label):
             C.toggle_pin(st, st.effector)

@@ -73,8 +73,8 @@ def menu_bar(ui: UiState, st: AppState) -> None:
             C.reset_rest(st)
         if imgui.menu_item("Reset to AMC frame", "Shift+R", False)[0]:
             C.reset_frame(st)
-        if imgui.menu_item("Clear goals", "", False, bool(st.goals))[0]:
-            C.clear_goals(st)
+        if imgui.menu_item("Clear handles", "", False, bool(st.handles))[0]:
+            C.clear_handles(st)
         imgui.end_menu()
     if imgui.begin_menu("View"):
         for label, key, name in VIEWS:

@@ -72,7 +72,7 @@ def _status_line(ui: UiState, st: AppState, dl) -> None:
         parts.append("click a bone to select it, drag to move its target")
     if st.pinned:
         parts.append(f"pins: {', '.join(st.pinned)}")
-    if st.notes and st.goals:  # in short (the Posing panel has the full notes)
+    if st.notes and st.handles:  # in short (the Posing panel has the full notes)
         missing = [w for w, key in (("poles", "poles"), ("posture pull", "posture")) if any(key in n for n in st.notes)]
         parts.append(f"{method_label(st.method, short=True)}: no {' or '.join(missing) or 'aids'}")
     parts.append(method_label(st.method) + (" (incremental)" if st.mode is Mode.INCREMENTAL else ""))

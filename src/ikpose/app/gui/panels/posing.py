@@ -74,7 +74,7 @@ def posing_panel(ui: UiState, st: AppState) -> None:
     flow(button_width("Assume preferred"))
     if imgui.button("Assume preferred"):
         _do(st, C.assume_preferred_angle)
-    for note in st.notes if st.goals else ():
+    for note in st.notes if st.handles else ():
         hint(note)
     handle_panel(st)
     imgui.set_next_item_width(-(button_width("Save") + button_width("Load") + 2 * imgui.get_style().item_spacing.x))
@@ -91,7 +91,7 @@ def posing_panel(ui: UiState, st: AppState) -> None:
 def handle_panel(st: AppState) -> None:
     """The selected bone's handle: pole (automatic or placed), twist, orientation hold."""
     bone = st.effector
-    g = st.goal_for(bone) if bone else None
+    g = st.handle_for(bone) if bone else None
     if g is None:
         hint("Drag or pin a hand or foot: its pole (violet) shows; drag the pole to turn the knee or elbow.")
         return

@@ -53,7 +53,7 @@ def toggle_record(ui: UiState, st: AppState) -> None:
 
 
 def can_solve_and_record(ui: UiState, st: AppState) -> bool:
-    return bool(C.solve_goals(st)) and not ui.rec.active
+    return bool(C.handles_to_solve(st)) and not ui.rec.active
 
 
 def solve_start(st: AppState):
@@ -70,8 +70,8 @@ def solve_and_record(ui: UiState, st: AppState) -> None:
     """Record the solve from where it started (:func:`solve_start`) to the current target,
     one solver step (``rec_ipf`` iterations) per video frame; in compare mode every method
     side by side."""
-    goals = C.solve_goals(st)
-    if not goals or ui.rec.active:
+    handles = C.handles_to_solve(st)
+    if not handles or ui.rec.active:
         st.error("solve and record: select a bone and drag its target first", time.time())
         return
     c = st.compare
@@ -79,7 +79,7 @@ def solve_and_record(ui: UiState, st: AppState) -> None:
     start = solve_start(st)
     try:
         size = record_size(ui)
-        task = replace(st.task(), handles=tuple(goals))
+        task = replace(st.task(), handles=tuple(handles))
         driver = SolveDriver(st.skeleton, start.copy(), methods, task=task, aids=st.aids, settings=st.settings,
                              iterations_per_frame=int(ui.rec_ipf),
                              hold_frames=int(round(float(ui.rec_hold) * ui.rec_fps)))
