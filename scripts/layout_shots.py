@@ -59,7 +59,7 @@ def enter_state(app, name: str) -> None:
         C.release_click(st)
         ui.reveal.update({"Pose"})
     elif name == "error":
-        C.load_skeleton_file(st, "/no/such/folder/skeleton.asf")
+        C.attempt(st, C.load_skeleton_file, "/no/such/folder/skeleton.asf", kept=True)  # the error in the banner
     elif name == "help":
         ui.show_help = True
     elif name == "save":  # the compare-mode save dialog

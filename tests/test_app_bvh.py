@@ -14,6 +14,7 @@ import ikpose
 from conftest import MOCAP, SRC
 from ikpose.app import commands as C
 from ikpose.core.fk import forward_kinematics
+from ikpose.errors import IkposeError, WriteError
 from ikpose.formats.bvh_export import bvh_joint_points
 from ikpose.formats.bvh_fk import bvh_fk
 from ikpose.formats.bvh_parse import read_bvh
@@ -23,16 +24,17 @@ def test_open_a_bvh_in_the_app(st):
     bvh = MOCAP / "bvh" / "imusim_16_15.bvh"
     if not bvh.is_file():
         pytest.skip(f"shared mocap data not found at {MOCAP}")
-    assert C.load_skeleton_file(st, bvh)
+    C.load_skeleton_file(st, bvh)
     assert st.skeleton.n_bones == 31 and len(st.motion) == 471 and st.frame == 1
     src = st.skeleton.source
     fk = forward_kinematics(st.skeleton, st.pose)
     ours = np.array([(fk.ends if e else fk.starts)[b] for b, e in zip(src.joint_bone, src.joint_at_end, strict=False)])
     np.testing.assert_allclose(ours, bvh_fk(src.bvh, 0)[0], atol=1e-9)
-    assert C.load_amc_file(st, bvh, 200)  # its frames are also its motion file
+    C.load_amc_file(st, bvh, 200)  # its frames are also its motion file
     np.testing.assert_allclose(st.pose.dofs, st.motion.pose_at(200).dofs)
     bad = st.skeleton
-    assert not C.load_skeleton_file(st, MOCAP / "cmu" / "16_15.amc.bvh")  # missing: banner, nothing changes
+    with pytest.raises(IkposeError, match="16_15.amc.bvh"):  # missing: nothing changes
+        C.load_skeleton_file(st, MOCAP / "cmu" / "16_15.amc.bvh")
     assert st.skeleton is bad
 
 
@@ -48,16 +50,18 @@ def test_export_bvh_of_the_pose_and_the_motion(st, tmp_path, monkeypatch, defaul
     fk = forward_kinematics(st.skeleton, st.pose)
     ours = np.array([(fk.ends if e else fk.starts)[b] for b, e in bvh_joint_points(st.skeleton)])
     np.testing.assert_allclose(bvh_fk(bvh)[0], ours, atol=1e-9)
-    assert C.export_bvh(st, motion=True) is None and "no motion" in st.messages[-1].text
+    with pytest.raises(IkposeError, match="no motion"):
+        C.export_bvh(st, motion=True)
     amc = tmp_path / "m.amc"
     poses = ikpose.Pose(np.tile(st.pose.root_translation, (5, 1)), np.tile(st.pose.dofs, (5, 1)))
     poses.dofs[:, 0] = np.linspace(0, 1, 5)
     ikpose.save_motion(amc, st.skeleton, poses)
-    assert C.load_amc_file(st, amc)
+    C.load_amc_file(st, amc)
     out = C.export_bvh(st, motion=True)
     assert out.endswith("m.bvh") and read_bvh(out).n_frames == 5
     (tmp_path / "dir.bvh").mkdir()
-    assert C.export_bvh(st, tmp_path / "dir.bvh") is None and "not a regular file" in st.messages[-1].text
+    with pytest.raises(WriteError, match="not a regular file"):
+        C.export_bvh(st, tmp_path / "dir.bvh")
 
 
 def test_export_bvh_from_the_file_menu(tmp_path):

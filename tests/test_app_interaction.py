@@ -240,21 +240,22 @@ def _motion(st, path, first, frames=3):
 
 def test_a_new_motion_starts_at_its_first_frame_and_loads_say_what_they_loaded(st, tmp_path):
     a, b = _motion(st, tmp_path / "a.amc", 1, 40), _motion(st, tmp_path / "b.amc", 100, 3)
-    assert C.load_motion_field(st, a, 30, typed=True)  # frame 30 typed for a
+    C.load_motion_field(st, a, 30, typed=True)  # frame 30 typed for a
     assert st.frame == 30 and "40 frames" in st.messages[-1].text and "showing frame 30" in st.messages[-1].text
-    assert C.load_motion_field(st, b, 30)  # another file, the field still at a's 30: b's own first frame
+    C.load_motion_field(st, b, 30)  # another file, the field still at a's 30: b's own first frame
     assert st.frame == 100 and "b.amc" in st.messages[-1].text
 
 
 def test_return_in_the_path_field_then_a_click_loads_once(st, tmp_path):
     a = _motion(st, tmp_path / "a.amc", 1, 5)
-    assert C.load_motion_field(st, a, 2, typed=True)
+    C.load_motion_field(st, a, 2, typed=True)
     drag(st, "lhand", -30, -40)
     steps, pose = len(st.history), st.pose.copy()
-    assert C.load_motion_field(st, a, 2)  # the click after Return: not a second load over the edit
+    C.load_motion_field(st, a, 2)  # the click after Return: not a second load over the edit
     assert len(st.history) == steps and np.array_equal(st.pose.dofs, pose.dofs)
     assert "loaded already" in st.messages[-1].text
-    assert C.load_motion_field(st, a, 3) and st.frame == 3  # another frame loads
+    C.load_motion_field(st, a, 3)
+    assert st.frame == 3  # another frame loads
 
 
 def test_a_bvh_skeleton_fills_the_motion_field_with_its_file(st, tmp_path):
@@ -266,7 +267,7 @@ def test_a_bvh_skeleton_fills_the_motion_field_with_its_file(st, tmp_path):
     path = tmp_path / "walk.bvh"
     write_bvh(skeleton_to_bvh(st.skeleton, st.skeleton.rest_pose()), path)
     ui = UiState.for_state(st, RecordingController())
-    assert C.load_skeleton_file(st, path)
+    C.load_skeleton_file(st, path)
     assert "walk.bvh" in st.messages[-1].text
     ui.follow_motion(st)
     assert ui.amc_path == str(path) and ui.amc_frame == st.frame

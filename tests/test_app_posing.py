@@ -218,6 +218,11 @@ def test_handles_file_round_trip_and_errors(st, tmp_path):
     with pytest.raises(IkposeError, match="nosuchbone"):
         C.load_handles(st, bad)
     assert st.task().handles == task.handles  # nothing changed
+    with pytest.raises(IkposeError, match=r"missing\.json: cannot read file: No such file"):
+        C.load_handles(st, tmp_path / "missing.json")
+    with pytest.raises(IkposeError, match="nofolder"):
+        C.save_handles(st, tmp_path / "nofolder" / "h.json")
+    assert C.save_handles(st, path) == str(path)
 
 
 def test_without_the_aids_there_are_no_automatic_poles(st):
@@ -280,7 +285,7 @@ def test_opening_another_skeleton_starts_its_posing_afresh(st):
     from conftest import need_mocap
 
     other = need_mocap("bvh/imusim_16_15.bvh")
-    assert C.load_skeleton_file(st, str(other))
+    C.load_skeleton_file(st, str(other))
     assert st.preferred == {} and st.stiffness == {} and st.poles == {}
     bone = next(n for n in st.skeleton.names if "hand" in n.lower() or "wrist" in n.lower())
     drag(st, bone, -30, -30)

@@ -13,6 +13,7 @@ from ikpose.app import solving
 from ikpose.app.state import Mode
 from ikpose.app.statefile import state_dict, write_atomic, write_state
 from ikpose.app.undo import UndoStack
+from ikpose.errors import AsfError, IkposeError
 from ikpose.solvers.methods import method_keys
 
 
@@ -179,22 +180,26 @@ def test_bad_asf_load_keeps_state_and_reports_file_line(st, tmp_path):
     drag(st, "lhand", -30, -30)
     pose = st.pose.copy()
     n_hist = len(st.history)
-    assert not C.load_skeleton_file(st, bad)
+    with pytest.raises(AsfError) as err:
+        C.load_skeleton_file(st, bad)
     assert st.skeleton is before.skeleton and np.array_equal(st.pose.dofs, pose.dofs)
     assert len(st.history) == n_hist
-    msg = st.messages[-1].text
+    msg = str(err.value)
     assert msg.startswith(f"{bad}:") and msg.split(":")[1].strip().isdigit(), msg
-    assert not C.load_amc_file(st, tmp_path / "missing.amc")
+    with pytest.raises(IkposeError, match="missing.amc"):
+        C.load_amc_file(st, tmp_path / "missing.amc")
     assert np.array_equal(st.pose.dofs, pose.dofs)
+    assert C.attempt(st, C.load_skeleton_file, bad, kept=True) is None  # the keys' and panels' way: the banner
+    assert st.messages[-1].text == msg and st.messages[-1].kind == "error" and st.messages[-1].kept
 
 
 def test_load_amc_and_save_round_trip(st, tmp_path):
     drag(st, "lhand", -30, -50)
     out = tmp_path / "pose.amc"
-    assert C.save_pose(st, out)
+    assert C.save_pose(st, out) == str(out)
     posed = st.pose.copy()
     C.reset_rest(st)
-    assert C.load_amc_file(st, out, 1)
+    C.load_amc_file(st, out, 1)
     assert np.allclose(st.pose.dofs, posed.dofs, atol=1e-9)
     C.select(st, "lhand")
     C.set_dof(st, st.skeleton.dof_slice("lhand").start, 0.3)

@@ -14,6 +14,7 @@ from ikpose.app import commands as C
 from ikpose.app import timeline as T
 from ikpose.app import timeline_files as TF
 from ikpose.app.statefile import state_dict
+from ikpose.errors import IkposeError, WriteError
 from ikpose.formats.loading import load_skeleton
 
 WALK = Path(__file__).resolve().parents[1] / "docs" / "animation" / "walk.json"
@@ -31,7 +32,7 @@ def walk():
 def clip_state():
     skel = load_skeleton(need_mocap("cmu/16.asf"))
     st = C.new_state(skel, skeleton_path=str(skel.path))
-    assert C.load_amc_file(st, need_mocap("cmu/16_15.amc"))
+    C.load_amc_file(st, need_mocap("cmu/16_15.amc"))
     return st
 
 
@@ -46,7 +47,8 @@ def test_opening_a_motion_makes_it_the_base_of_a_new_animation(clip_state):
     assert tl.anim.fps == 120.0 and not tl.anim.keys
     T.show(st, 200)
     assert np.array_equal(q(st.pose), q(st.motion.poses[199]))  # no keys: the clip's own frame
-    assert C.show_motion_frame(st, 300) and tl.frame == 300
+    C.show_motion_frame(st, 300)
+    assert tl.frame == 300
 
 
 def test_keys_scrub_and_delete(walk):
@@ -175,7 +177,23 @@ def test_an_edit_of_the_clip_fades_in_and_rebakes_only_its_reach(clip_state, tmp
         T.show(st, f)
         ys.append(st.pose.root_translation[1] - base.root_translation[f - 1, 1])
     assert min(ys) == pytest.approx(-2.0) and np.max(np.abs(np.diff(ys))) < 0.3  # eases in and out
-    assert TF.export_baked(st, tmp_path / "out.bvh") and (tmp_path / "out.bvh").stat().st_size > 1000
-    assert TF.save_animation(st, tmp_path / "a.json")
+    assert TF.export_baked(st, tmp_path / "out.bvh") == str(tmp_path / "out.bvh")
+    assert (tmp_path / "out.bvh").stat().st_size > 1000
+    assert TF.save_animation(st, tmp_path / "a.json") == str(tmp_path / "a.json")
     again = load_animation(tmp_path / "a.json")
     assert again.key_at(250) is not None and again.base_path.endswith("16_15.amc")
+
+
+def test_animation_file_commands_raise_typed_errors_and_change_nothing(st, tmp_path):
+    with pytest.raises(IkposeError, match="no animation to save"):
+        TF.save_animation(st, tmp_path / "a.json")
+    with pytest.raises(IkposeError, match="no animation to export"):
+        TF.export_baked(st, tmp_path / "a.bvh")
+    with pytest.raises(IkposeError, match="missing.json"):
+        TF.open_animation(st, tmp_path / "missing.json")
+    assert st.timeline is None and not st.messages and len(st.history) == 0
+    TF.new_animation(st)
+    (tmp_path / "dir.json").mkdir()
+    with pytest.raises(WriteError, match="dir.json"):
+        TF.save_animation(st, tmp_path / "dir.json")
+    assert st.timeline.path is None

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from ikpose.app import commands as C
+from ikpose.errors import IkposeError
 from test_app_state import drag
 
 
@@ -54,20 +55,24 @@ def test_loading_a_motion_frame_frames_the_character_when_it_left_the_view():
     st.viewport = (250, 23, 680, 697)
     C.frame_all(st)
     assert V.character_in_view(st)
-    assert C.load_amc_file(st, cmu / "09_06.amc", 141)  # the last frame: walked 0.75 of a height away
+    C.load_amc_file(st, cmu / "09_06.amc", 141)  # the last frame: walked 0.75 of a height away
     assert V.character_in_view(st) and st.frame == 141
     # a step to the next frame that stays in view leaves the camera where the user put it
     C.set_view(st, "left")
-    assert C.load_amc_file(st, cmu / "09_06.amc", 1)
+    C.load_amc_file(st, cmu / "09_06.amc", 1)
     cam = _camera(st)
-    assert C.show_motion_frame(st, 2) and st.frame == 2
+    C.show_motion_frame(st, 2)
+    assert st.frame == 2
     assert _camera(st) == cam and V.character_in_view(st)
     np.testing.assert_allclose(st.pose.dofs, st.motion.pose_at(2).dofs)
     assert np.allclose(st.start_pose.dofs, st.pose.dofs) and not st.handles  # "reset to frame" goes here now
     # stepping far along the motion frames it again when it leaves the view
-    assert C.show_motion_frame(st, 141) and V.character_in_view(st) and _camera(st) != cam
+    C.show_motion_frame(st, 141)
+    assert V.character_in_view(st) and _camera(st) != cam
     assert C.undo(st) and st.frame == 2  # each step is one undo step
-    assert not C.show_motion_frame(st, 500) and st.frame == 2 and "no frame 500" in st.messages[-1].text
+    with pytest.raises(IkposeError, match="no frame 500"):
+        C.show_motion_frame(st, 500)
+    assert st.frame == 2
 
 
 def test_saving_in_compare_mode_says_whose_pose_and_writes_the_chosen_one(st, tmp_path):
@@ -79,11 +84,14 @@ def test_saving_in_compare_mode_says_whose_pose_and_writes_the_chosen_one(st, tm
     assert not np.allclose(runs[0].pose.dofs, runs[1].pose.dofs)  # the two methods pose the arm differently
     for run, label in ((None, "Damped least squares (DLS)"), (1, "CCD")):
         path = tmp_path / f"pose_{run}.amc"
-        assert C.save_pose(st, path, run=run)
+        assert C.save_pose(st, path, run=run) == str(path)
         assert st.messages[-1].text == f"saved the {label} pose to {path}"
         saved = load_amc(path, st.skeleton).poses[0]
         np.testing.assert_allclose(saved.dofs, runs[run or 0].pose.dofs, atol=1e-9)
         assert label in path.read_text().splitlines()[1]  # the comment says whose pose it is
-    assert not C.save_pose(st, tmp_path / "x.amc", run=5) and not (tmp_path / "x.amc").exists()
+    with pytest.raises(IkposeError, match="no compared solver 6"):
+        C.save_pose(st, tmp_path / "x.amc", run=5)
+    assert not (tmp_path / "x.amc").exists()
     C.compare_stop(st)
-    assert C.save_pose(st, tmp_path / "plain.amc") and st.messages[-1].text.startswith("saved pose to")
+    C.save_pose(st, tmp_path / "plain.amc")
+    assert st.messages[-1].text.startswith("saved pose to")

@@ -7,7 +7,10 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from conftest import SRC, need_gl
+from ikpose.errors import IkposeError
 from test_asf import GOOD
 
 
@@ -17,8 +20,9 @@ def test_loading_a_skeleton_with_1e308_bones_is_refused_into_the_banner(st, tmp_
     huge = tmp_path / "huge.asf"
     huge.write_text(GOOD.replace("length 2", "length 1e308").replace("length 3", "length 1e308"))
     before = st.skeleton
-    assert not load_skeleton_file(st, huge)
-    assert st.skeleton is before and "out of range" in st.messages[-1].text and str(huge) in st.messages[-1].text
+    with pytest.raises(IkposeError, match="out of range") as err:
+        load_skeleton_file(st, huge)
+    assert st.skeleton is before and str(huge) in str(err.value)
 
 
 def test_headless_memory_is_flat_during_a_long_drag(tmp_path):

@@ -96,7 +96,8 @@ def test_every_writer_refuses_a_fifo(tmp_path, fifo, default_asf):
     one_line_error(r, str(fifo), "not a regular file")
     skel = load_skeleton(default_asf)
     st = C.new_state(skel, window=(640, 480))
-    assert not save_pose(st, fifo) and "not a regular file" in st.messages[-1].text  # the GUI's Save
+    with pytest.raises(WriteError, match="not a regular file"):
+        save_pose(st, fifo)  # the GUI's Save
     with pytest.raises(WriteError):
         write_state(fifo, st)  # --state-out
     for suffix in (".gif", ".mp4"):

@@ -58,6 +58,12 @@ def printable(text: str, limit: int = MAX_MESSAGE) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
+def why(exc: BaseException) -> str:
+    """The reason an error gives, for a message that names the path itself: an OSError's
+    ``strerror`` ("No such file or directory", not "[Errno 2] No such file ...: 'path'")."""
+    return (exc.strerror if isinstance(exc, OSError) else None) or str(exc)
+
+
 class IkposeError(ValueError):
     """Bad input from a user: a malformed file, an unknown bone, an impossible setting.
 

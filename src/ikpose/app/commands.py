@@ -8,11 +8,17 @@ The commands of compare mode (:mod:`ikpose.app.compare`), files (:mod:`ikpose.ap
 the camera (:mod:`ikpose.app.view`) and the posing aids (:mod:`ikpose.app.posing_commands`)
 live in those modules and are re-exported here, so a caller needs this one module. (About
 500 lines: one short function per user action, and the list of what it re-exports.)
+
+Errors: a command raises an :class:`~ikpose.errors.IkposeError` (a subclass naming the file,
+the field or the bone, and the reason) and leaves the state as it was; it returns what it
+made (a path written) or nothing. :func:`attempt` runs a command for the keys and the panels
+and shows such an error in the window's banner instead.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -53,10 +59,10 @@ from ikpose.app.posing_commands import (
     rotate_bone,
     save_handles,
     set_aids,
-    set_prior,
     set_pole,
     set_posture,
     set_preferred_angle,
+    set_prior,
     set_root_motion,
     set_stiffness,
     set_symmetric,
@@ -127,6 +133,23 @@ __all__ = [  # the re-exported commands and queries, besides the ones defined he
     "toggle_compare",
     "view_rects",
 ]
+
+# ---------------------------------------------------------------------------------------------
+# running a command for the user
+
+
+def attempt(state: AppState, fn, *args, kept: bool = False, **kw):
+    """``fn(state, *args, **kw)``, with an :class:`IkposeError` it raises shown in the banner
+    (``kept``: until dismissed, as a load's error is) instead of raised: how the keys and the
+    panels run commands (a user's bad input never reaches the main loop). The message is dated
+    ``kw["now"]`` when the command takes one, else the clock. Returns ``fn``'s result, or None
+    after an error."""
+    try:
+        return fn(state, *args, **kw)
+    except IkposeError as exc:
+        state.error(str(exc), kw.get("now", time.time()), kept=kept)
+        return None
+
 
 # ---------------------------------------------------------------------------------------------
 # creation

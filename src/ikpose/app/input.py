@@ -95,8 +95,9 @@ def _in_view(state: AppState, pos) -> bool:
 
 
 def handle(state: AppState, inp: InputFrame, ist: InputState) -> None:
-    """Turn one frame of input into commands on ``state``."""
-    _mouse(state, inp, ist)
+    """Turn one frame of input into commands on ``state`` (a command's
+    :class:`~ikpose.errors.IkposeError` shows in the banner: :func:`~ikpose.app.commands.attempt`)."""
+    C.attempt(state, _mouse, inp, ist)
     if not inp.ui_keyboard:
         _keys(state, inp, ist)
 
@@ -161,8 +162,8 @@ def _camera_motion(state: AppState, inp: InputFrame, kind: str) -> None:
 
 
 def _keys(state: AppState, inp: InputFrame, ist: InputState) -> None:
-    for press in inp.keys:
-        _key(state, press, ist)
+    for press in inp.keys:  # a command's typed error goes to the banner, not up the main loop
+        C.attempt(state, _key, press, ist)
 
 
 def _timeline_key(state: AppState, press: KeyPress) -> bool:

@@ -16,7 +16,7 @@ from ikpose.app.state import AppState
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.mirror import mirror_bone, mirror_map, mirror_point, mirror_pose, mirror_rotation
 from ikpose.core.skeleton import Pose
-from ikpose.errors import IkposeError
+from ikpose.errors import IkposeError, WriteError, why
 from ikpose.posing import (
     RootMotion,
     Task,
@@ -269,16 +269,22 @@ def mirror_drag(state: AppState, bone: str) -> None:
 
 # -- the handles file ---------------------------------------------------------------------------
 
-def save_handles(state: AppState, path) -> None:
-    """Write the handles and posing options as a task file (``ikpose solve --task`` reads it)."""
+def save_handles(state: AppState, path) -> str:
+    """Write the handles and posing options as a task file (``ikpose solve --task`` reads it);
+    returns the path written. Raises :class:`WriteError` (the path and why)."""
     name = state.skeleton_path.rsplit("/", 1)[-1] if state.skeleton_path else ""
-    save_task(path, state.task(), name)
+    try:
+        save_task(path, state.task(), name)
+    except OSError as exc:
+        raise WriteError(f"cannot save {path}: {why(exc)}") from exc
     state.info(f"saved the handles to {path}")
+    return str(path)
 
 
 def load_handles(state: AppState, path) -> Task:
     """Read a task file: its handles replace the app's (bones the skeleton lacks are an
-    error naming them; nothing changes then), its options the app's; solved from the pose."""
+    error naming them; nothing changes then), its options the app's; solved from the pose.
+    Raises :class:`IkposeError` (a malformed or unreadable file: the path and why)."""
     task = load_task(path)
     missing = [h.bone for h in task.handles if h.bone not in state.skeleton.names]
     if missing:

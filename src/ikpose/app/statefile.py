@@ -11,6 +11,7 @@ read it)::
                 "pinned": bool, "weight": w, "chain": "limb" | "root" | n,
                 "pole": [x, y, z] or null (in use: placed or automatic), "pole_auto": bool,
                 "pole_pixel": [px, py] or null, "twist": degrees, "orientation": 3x3 or null}],
+                                       # "goals": the handles (AppState.handles); the key stays for scripts
      "posing": {"aids": bool, "prior": bool, "root": "none" | "translate" | "rotate" | "both", "symmetric": bool,
                 "posture": w, "preferred": {dof: radians}, "stiffness": {bone: s}, "notes": [...]},
      "pose": {"root": [...], "bones": {name: [degrees in ASF dof order]}},   # as `ikpose solve`

@@ -6,11 +6,20 @@ import math
 
 from imgui_bundle import imgui, implot
 
+from ikpose.app.commands import attempt
 from ikpose.app.gui.ui import UiState
 
 STATUS_SECONDS = 4.0  # how long a status notice ("undid drag lhand") stays in the status line
 LEFT_W = 250  # side panel widths at 1280 pixels and wider; narrower windows shrink them
 RIGHT_W = 350
+
+
+def run_command(st, fn, *args, kept: bool = False, **kw):
+    """THE way a panel, the menu or a dialog runs an app command ``fn(st, *args, **kw)``: an
+    :class:`~ikpose.errors.IkposeError` it raises shows in the banner (``kept``: until
+    dismissed, for a load), as for the keys (:func:`ikpose.app.commands.attempt`). Returns
+    ``fn``'s result, or None after an error."""
+    return attempt(st, fn, *args, kept=kept, **kw)
 
 
 def panel_widths(window_w: int) -> tuple[int, int]:

@@ -17,6 +17,7 @@ from ikpose.app.gui.widgets import (
     hint,
     label_room,
     method_label,
+    run_command,
     setup_error_plot,
     v4,
 )
@@ -45,7 +46,7 @@ def compare_panel(ui: UiState, st: AppState) -> None:
         if imgui.begin_combo(f"##run{i}", combo_label(r.method)):
             for m in methods():
                 if imgui.selectable(m.label, m.key == r.method)[0]:
-                    C.set_run_method(st, i, m.key)
+                    run_command(st, C.set_run_method, i, m.key)
             imgui.end_combo()
         imgui.same_line()
         ch, v = imgui.checkbox(f"aids##run{i}", r.aids)

@@ -9,7 +9,7 @@ from imgui_bundle import imgui
 
 from ikpose.app import commands as C
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import button_width, method_label, v4
+from ikpose.app.gui.widgets import button_width, method_label, run_command, v4
 from ikpose.app.input import BINDINGS
 from ikpose.app.state import AppState
 
@@ -48,7 +48,7 @@ def save_popup(ui: UiState, st: AppState) -> None:
         label = "Save" if run is None else f"Save the {method_label(st.compare.runs[run].method, short=True)} pose"
         enter = imgui.is_key_pressed(imgui.Key.enter) or imgui.is_key_pressed(imgui.Key.keypad_enter)
         if imgui.button(label, imgui.ImVec2(max(100, button_width(label)), 0)) or enter:  # Enter confirms
-            C.save_pose(st, ui.save_path, now=time.time(), run=run)
+            run_command(st, C.save_pose, ui.save_path, now=time.time(), run=run)
             imgui.close_current_popup()
         imgui.same_line()
         if imgui.button("Cancel", imgui.ImVec2(100, 0)) or imgui.is_key_pressed(imgui.Key.escape):  # Esc cancels
@@ -109,7 +109,7 @@ def poll_dialog(ui: UiState, st: AppState) -> None:
         return
     if kind == "asf":
         ui.asf_path = res[0]
-        C.load_skeleton_file(st, res[0], now=time.time())
+        run_command(st, C.load_skeleton_file, res[0], now=time.time(), kept=True)
     else:
         ui.amc_path = res[0]
-        C.load_amc_file(st, res[0], None, now=time.time())
+        run_command(st, C.load_amc_file, res[0], None, now=time.time(), kept=True)

@@ -26,6 +26,7 @@ from ikpose.app.gui.widgets import (
     hint,
     label_room,
     method_label,
+    run_command,
     setup_error_plot,
     shown_value,
     v4,
@@ -192,5 +193,5 @@ def pose_panel(ui: UiState, st: AppState) -> None:
     _, ui.save_path = imgui.input_text("##save", ui.save_path)
     imgui.same_line()
     if imgui.button("Save AMC"):
-        C.save_pose(st, ui.save_path, now=time.time(), run=saved_run)
+        run_command(st, C.save_pose, ui.save_path, now=time.time(), run=saved_run)
     hint(f"undo steps: {len(st.history)}   redo: {st.history.redo_count}")

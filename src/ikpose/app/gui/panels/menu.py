@@ -12,7 +12,7 @@ from ikpose.app.gui.panels.dialogs import browse
 from ikpose.app.gui.panels.record import can_solve_and_record, solve_and_record, toggle_record
 from ikpose.app.gui.panels.timeline import record_animation, with_suffix
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import method_label, u32, v4
+from ikpose.app.gui.widgets import method_label, run_command, u32, v4
 from ikpose.app.state import AppState, Mode
 from ikpose.solvers.methods import methods
 
@@ -33,23 +33,23 @@ def menu_bar(ui: UiState, st: AppState) -> None:
             ui.open_save = True
         if imgui.begin_menu("Export BVH"):
             if imgui.menu_item("Current pose", "", False)[0]:
-                C.export_bvh(st, now=time.time())
+                run_command(st, C.export_bvh, now=time.time())
             if imgui.menu_item("Loaded motion (every frame)", "", False, st.motion is not None)[0]:
-                C.export_bvh(st, motion=True, now=time.time())
+                run_command(st, C.export_bvh, motion=True, now=time.time())
             imgui.end_menu()
         imgui.separator()
         if imgui.menu_item("New animation", "", False)[0]:
-            TF.new_animation(st, time.time())
+            run_command(st, TF.new_animation, now=time.time())
         if imgui.menu_item("Open animation", "", False)[0]:
-            TF.open_animation(st, ui.anim_path, time.time())
+            run_command(st, TF.open_animation, ui.anim_path, now=time.time(), kept=True)
         tl = st.timeline is not None
         if imgui.menu_item("Save animation", "", False, tl)[0]:
-            TF.save_animation(st, ui.anim_path, time.time())
+            run_command(st, TF.save_animation, ui.anim_path, now=time.time())
         if imgui.begin_menu("Export baked animation", tl):
             if imgui.menu_item("AMC", "", False)[0]:
-                TF.export_baked(st, with_suffix(ui.export_path, ".amc"), time.time())
+                run_command(st, TF.export_baked, with_suffix(ui.export_path, ".amc"), now=time.time())
             if imgui.menu_item("BVH", "", False)[0]:
-                TF.export_baked(st, with_suffix(ui.export_path, ".bvh"), time.time())
+                run_command(st, TF.export_baked, with_suffix(ui.export_path, ".bvh"), now=time.time())
             imgui.end_menu()
         if imgui.menu_item("Record animation", "", False, tl and not ui.rec.active)[0]:
             record_animation(ui, st)
@@ -74,7 +74,7 @@ def menu_bar(ui: UiState, st: AppState) -> None:
         if imgui.menu_item("Reset to AMC frame", "Shift+R", False)[0]:
             C.reset_frame(st)
         if imgui.menu_item("Clear handles", "", False, bool(st.handles))[0]:
-            C.clear_handles(st)
+            run_command(st, C.clear_handles)
         imgui.end_menu()
     if imgui.begin_menu("View"):
         for label, key, name in VIEWS:
@@ -89,7 +89,7 @@ def menu_bar(ui: UiState, st: AppState) -> None:
     if imgui.begin_menu("Solver"):
         for m in methods():
             if imgui.menu_item(m.label, "", st.method == m.key)[0]:
-                C.set_method(st, m.key)
+                run_command(st, C.set_method, m.key)
         imgui.separator()
         if imgui.menu_item("Converge every frame", "M", st.mode is Mode.CONVERGE)[0]:
             C.set_mode(st, Mode.CONVERGE)

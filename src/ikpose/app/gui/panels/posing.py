@@ -4,26 +4,16 @@ command of :mod:`ikpose.app.commands`)."""
 
 from __future__ import annotations
 
-import time
-
 from imgui_bundle import imgui
 
 from ikpose.app import commands as C
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import TWIST_DEG_PER_PX, button_width, flow, hint, label_room, shown_value
+from ikpose.app.gui.widgets import TWIST_DEG_PER_PX, button_width, flow, hint, label_room, run_command, shown_value
 from ikpose.app.state import AppState
-from ikpose.errors import IkposeError
 from ikpose.posing import RootMotion
 
 ROOT_LABELS = {RootMotion.NONE: "hips stay", RootMotion.TRANSLATE: "hips move", RootMotion.ROTATE: "hips turn",
                RootMotion.BOTH: "hips move and turn"}
-
-
-def _do(st: AppState, fn, *args) -> None:
-    try:
-        fn(st, *args)
-    except (IkposeError, OSError) as exc:
-        st.error(str(exc), time.time())
 
 
 def posing_panel(ui: UiState, st: AppState) -> None:
@@ -52,7 +42,7 @@ def posing_panel(ui: UiState, st: AppState) -> None:
     if imgui.begin_combo("root", ROOT_LABELS[st.root_motion]):
         for m, label in ROOT_LABELS.items():
             if imgui.selectable(label, m is st.root_motion)[0]:
-                _do(st, C.set_root_motion, m)
+                run_command(st, C.set_root_motion, m)
         imgui.end_combo()
     if imgui.is_item_hovered():
         imgui.set_tooltip("how the root (the hips) may move when the handles pull;\n"
@@ -65,15 +55,15 @@ def posing_panel(ui: UiState, st: AppState) -> None:
         if ch:
             C.set_posture(st, v)
     if imgui.button("Mirror pose"):
-        _do(st, C.mirror)
+        run_command(st, C.mirror)
     flow(button_width("Set preferred"))
     if imgui.button("Set preferred"):
-        _do(st, C.set_preferred_angle)
+        run_command(st, C.set_preferred_angle)
     if imgui.is_item_hovered():
         imgui.set_tooltip("the knees' and elbows' bends in this pose become their preferred angles")
     flow(button_width("Assume preferred"))
     if imgui.button("Assume preferred"):
-        _do(st, C.assume_preferred_angle)
+        run_command(st, C.assume_preferred_angle)
     for note in st.notes if st.handles else ():
         hint(note)
     handle_panel(st)
@@ -81,10 +71,10 @@ def posing_panel(ui: UiState, st: AppState) -> None:
     _, ui.task_path = imgui.input_text("##taskpath", ui.task_path)
     imgui.same_line()
     if imgui.button("Save"):
-        _do(st, C.save_handles, ui.task_path)
+        run_command(st, C.save_handles, ui.task_path)
     imgui.same_line()
     if imgui.button("Load"):
-        _do(st, C.load_handles, ui.task_path)
+        run_command(st, C.load_handles, ui.task_path)
     hint("handles file (JSON): ikpose solve --task reads it")
 
 
@@ -102,7 +92,7 @@ def handle_panel(st: AppState) -> None:
         if g.pole is not None:
             flow(button_width("Auto pole"))
             if imgui.button("Auto pole"):
-                _do(st, C.set_pole, bone, None)
+                run_command(st, C.set_pole, bone, None)
         imgui.set_next_item_width(-label_room("twist"))
         ch, v = imgui.drag_float("twist", shown_value(float(g.twist)), TWIST_DEG_PER_PX, -180.0, 180.0, "%.1f deg",
                                  imgui.SliderFlags_.always_clamp)
@@ -118,6 +108,6 @@ def handle_panel(st: AppState) -> None:
         C.hold_orientation(st, bone, v)
     flow(button_width("Delete handle"))
     if imgui.button("Delete handle"):
-        _do(st, C.delete_handle, bone)
+        run_command(st, C.delete_handle, bone)
     if imgui.is_item_hovered():
         imgui.set_tooltip("Delete / X; a handle stays (pinned) when another bone is selected")

@@ -11,7 +11,7 @@ from imgui_bundle import imgui
 from ikpose.app import commands as C
 from ikpose.app.gui.panels.dialogs import browse
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import button_width, flow, heading, hint, u32
+from ikpose.app.gui.widgets import button_width, flow, heading, hint, run_command, u32
 from ikpose.app.state import AppState
 from ikpose.render.scene import DEFAULT_STYLE
 
@@ -48,11 +48,11 @@ def motion_frame_row(ui: UiState, st: AppState, enter: bool) -> None:
     changed, ui.amc_frame = imgui.input_int("frame", ui.amc_frame)
     same_file = st.motion is not None and st.motion_path and ui.amc_path.strip() == st.motion_path
     if changed and same_file and ui.amc_frame != st.frame:
-        C.show_motion_frame(st, ui.amc_frame, now=time.time())
+        run_command(st, C.show_motion_frame, ui.amc_frame, now=time.time(), kept=True)
     flow(button_width("Load AMC"))
     if imgui.button("Load AMC") or enter:
         typed = ui.amc_frame != (st.frame if st.frame is not None else 1)
-        C.load_motion_field(st, ui.amc_path, ui.amc_frame, now=time.time(), typed=typed)
+        run_command(st, C.load_motion_field, ui.amc_path, ui.amc_frame, now=time.time(), typed=typed, kept=True)
 
 
 #: the open button's label: it opens an ASF or a BVH
@@ -67,7 +67,7 @@ def skeleton_panel(ui: UiState, st: AppState) -> None:
     imgui.set_next_item_width(-1)
     enter, ui.asf_path = imgui.input_text("##asf", ui.asf_path, imgui.InputTextFlags_.enter_returns_true)
     if imgui.button(OPEN_LABEL) or enter:
-        C.load_skeleton_file(st, ui.asf_path, now=time.time())
+        run_command(st, C.load_skeleton_file, ui.asf_path, now=time.time(), kept=True)
     flow(button_width("Browse..."))
     if imgui.button("Browse...##asf"):
         browse(ui, st, "asf")

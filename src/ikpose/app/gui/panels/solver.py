@@ -3,23 +3,14 @@ the method catalogue declares for the chosen method (no per-method code here).""
 
 from __future__ import annotations
 
-import time
-
 from imgui_bundle import imgui
 
 from ikpose.app import commands as C
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import combo_label, label_room, shown_value
+from ikpose.app.gui.widgets import combo_label, label_room, run_command, shown_value
 from ikpose.app.state import AppState, Mode
 from ikpose.errors import IkposeError
 from ikpose.solvers.methods import Option, get_method, methods
-
-
-def _set(st: AppState, **kw) -> None:
-    try:
-        C.set_settings(st, **kw)
-    except IkposeError as exc:  # from IKSettings.validated()
-        st.error(str(exc), time.time())
 
 
 def option_widget(st: AppState, opt: Option) -> None:
@@ -28,7 +19,7 @@ def option_widget(st: AppState, opt: Option) -> None:
     if opt.auto:
         ch, auto = imgui.checkbox(opt.auto, value is None)
         if ch:
-            _set(st, **{opt.field: None if auto else opt.manual})
+            run_command(st, C.set_settings, **{opt.field: None if auto else opt.manual})
         if value is None:
             return
     shown = opt.shown(value)
@@ -42,7 +33,7 @@ def option_widget(st: AppState, opt: Option) -> None:
     if opt.tooltip and imgui.is_item_hovered():
         imgui.set_tooltip(opt.tooltip)
     if ch:
-        _set(st, **{opt.field: opt.stored(v)})
+        run_command(st, C.set_settings, **{opt.field: opt.stored(v)})
 
 
 def _chain_bones_available(st: AppState) -> int:
@@ -64,9 +55,9 @@ def chain_widget(st: AppState) -> None:
     if imgui.begin_combo("chain", label):
         for spec, text in CHAIN_LABELS.items():
             if imgui.selectable(text, spec == cur)[0]:
-                C.set_chain_length(st, spec)
+                run_command(st, C.set_chain_length, spec)
         if imgui.selectable("count bones", isinstance(cur, int))[0] and not isinstance(cur, int):
-            C.set_chain_length(st, max(1, C.chain_count(st) if st.effector else 3))
+            run_command(st, C.set_chain_length, max(1, C.chain_count(st) if st.effector else 3))
         imgui.end_combo()
     if imgui.is_item_hovered():
         imgui.set_tooltip("the bones a handle moves: a limb (hand -> clavicle, foot -> hip: the spine stays put),\n"
@@ -76,7 +67,7 @@ def chain_widget(st: AppState) -> None:
         imgui.set_next_item_width(-label_room("bones"))
         ch, v = imgui.slider_int("bones##chain", cur, 1, max(n_chain, cur, 2))
         if ch:
-            C.set_chain_length(st, v)
+            run_command(st, C.set_chain_length, v)
 
 
 def solver_panel(ui: UiState, st: AppState) -> None:
@@ -85,7 +76,7 @@ def solver_panel(ui: UiState, st: AppState) -> None:
     if imgui.begin_combo("##method", combo_label(st.method)):
         for m in methods():
             if imgui.selectable(m.label, m.key == st.method)[0]:
-                C.set_method(st, m.key)
+                run_command(st, C.set_method, m.key)
         imgui.end_combo()
     if imgui.radio_button("Converge every frame", st.mode is Mode.CONVERGE):
         C.set_mode(st, Mode.CONVERGE)
@@ -101,24 +92,24 @@ def solver_panel(ui: UiState, st: AppState) -> None:
     if st.mode is Mode.INCREMENTAL:
         ch, v = imgui.slider_int("steps per frame", st.iterations_per_frame, 1, 20)
         if ch:
-            C.set_iterations_per_frame(st, v)
+            run_command(st, C.set_iterations_per_frame, v)
     ch, v = imgui.slider_int("max iterations", s.max_iterations, 1, 500)
     if ch:
-        _set(st, max_iterations=int(v))
+        run_command(st, C.set_settings, max_iterations=int(v))
     ch, v = imgui.slider_int("restarts on stall", s.restarts, 0, 5)
     if imgui.is_item_hovered():
         imgui.set_tooltip("when a solve gets stuck short of a reachable target, start again from a\n"
                           "perturbed pose (better success, but the pose can jump)")
     if ch:
-        _set(st, restarts=int(v))
+        run_command(st, C.set_settings, restarts=int(v))
     chain_widget(st)
     tol = 0.0 if s.tolerance is None else s.tolerance
     ch, v = imgui.input_float("tolerance (0=auto)", tol, 0.0, 0.0, "%.5f")
     if ch:
-        _set(st, tolerance=None if v <= 0 else float(v))
+        run_command(st, C.set_settings, tolerance=None if v <= 0 else float(v))
     ch, v = imgui.checkbox("joint limits", s.limits)
     if ch:
-        _set(st, limits=v)
+        run_command(st, C.set_settings, limits=v)
     for opt in options:
         option_widget(st, opt)
     imgui.pop_item_width()

@@ -16,7 +16,7 @@ from imgui_bundle import imgui
 from ikpose.app import timeline as T
 from ikpose.app import timeline_files as TF
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import button_width, flow, hint, u32
+from ikpose.app.gui.widgets import button_width, flow, hint, run_command, u32
 from ikpose.app.state import AppState
 
 #: the strip's height (pixels): controls and the track
@@ -220,15 +220,15 @@ def animation_panel(ui: UiState, st: AppState) -> None:
         hint("No animation. Open a motion (it becomes the base clip of a new animation), open an animation "
              "file, or start one from the pose on screen.")
         if imgui.button("New animation"):
-            TF.new_animation(st, now)
+            run_command(st, TF.new_animation, now=now)
     imgui.set_next_item_width(-1)
     _, ui.anim_path = imgui.input_text("##animpath", ui.anim_path)
     if imgui.button("Open animation"):
-        TF.open_animation(st, ui.anim_path, now)
+        run_command(st, TF.open_animation, ui.anim_path, now=now, kept=True)
     flow(button_width("Save animation"))
     imgui.begin_disabled(tl is None)
     if imgui.button("Save animation"):
-        TF.save_animation(st, ui.anim_path, now)
+        run_command(st, TF.save_animation, ui.anim_path, now=now)
     imgui.end_disabled()
     if tl is None:
         return
@@ -238,10 +238,10 @@ def animation_panel(ui: UiState, st: AppState) -> None:
     imgui.set_next_item_width(-1)
     _, ui.export_path = imgui.input_text("##exportpath", ui.export_path)
     if imgui.button("Export baked AMC"):
-        TF.export_baked(st, with_suffix(ui.export_path, ".amc"), now)
+        run_command(st, TF.export_baked, with_suffix(ui.export_path, ".amc"), now=now)
     flow(button_width("Export baked BVH"))
     if imgui.button("Export baked BVH"):
-        TF.export_baked(st, with_suffix(ui.export_path, ".bvh"), now)
+        run_command(st, TF.export_baked, with_suffix(ui.export_path, ".bvh"), now=now)
     if imgui.button("Record the animation" if not tl.recording else "Recording..."):
         record_animation(ui, st)
     hint(f"plays every frame once at {a.fps:g} fps into the Record panel's file")
