@@ -68,6 +68,16 @@ def test_several_presses_in_one_frame_are_all_handled(st):
     assert not st.history.can_undo and st.history.can_redo
 
 
+def test_a_key_whose_command_is_refused_says_why_in_the_banner_and_the_next_keys_still_run(st):
+    """A command raises a typed error; the keys show it (app.commands.attempt), never raise it."""
+    assert st.timeline is None
+    C.select(st, "lhand")
+    press(st, I.KeyPress("i"), I.KeyPress("p"))  # I: no animation to key (refused); then P pins lhand
+    err = [m for m in st.messages if m.kind == "error"]
+    assert len(err) == 1 and err[0].text.startswith("no animation") and not err[0].kept
+    assert st.pinned == ["lhand"]
+
+
 def test_solver_cycle_pin_views_and_chain_keys(st):
     first = st.method
     press(st, I.KeyPress("tab"))

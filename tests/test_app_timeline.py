@@ -58,7 +58,7 @@ def test_keys_scrub_and_delete(walk):
     p6 = st.pose.copy()
     st.pose.dofs[st.skeleton.dof_index("lhumerus.rx")] += 0.3
     edited = q(st.pose)
-    assert T.insert_key(st)
+    T.insert_key(st)
     assert 6 in tl.key_frames
     T.show(st, 1)
     T.show(st, 6)
@@ -76,10 +76,11 @@ def test_keys_scrub_and_delete(walk):
 def test_shift_i_keys_only_the_selected_bone(walk):
     st = walk
     T.show(st, 15)
-    assert not T.insert_key(st, bone_only=True)  # nothing selected: says so
+    with pytest.raises(IkposeError, match="select one first"):  # nothing selected: says so
+        T.insert_key(st, bone_only=True)
     C.select(st, "lhumerus")
     st.pose.dofs[st.skeleton.dof_index("lhumerus.rx")] += 0.2
-    assert T.insert_key(st, bone_only=True)
+    T.insert_key(st, bone_only=True)
     k = st.timeline.anim.key_at(15)
     assert k.bones == frozenset({"lhumerus"})
 
@@ -132,10 +133,14 @@ def test_auto_key_keys_an_edit_once_it_rests(walk):
 
 def test_move_key_and_interpolation(walk):
     st = walk
-    assert T.move_key(st, 11, 13)
+    T.move_key(st, 11, 13)
     assert st.timeline.key_frames == [1, 13, 21, 31, 41]
-    assert not T.move_key(st, 13, 21)  # onto another key: refused
-    assert T.set_key(st, 13, interpolation="step")
+    with pytest.raises(IkposeError, match="frame 21 has a key already"):  # onto another key: refused
+        T.move_key(st, 13, 21)
+    assert st.timeline.key_frames == [1, 13, 21, 31, 41]
+    with pytest.raises(IkposeError, match="key 13"):
+        T.set_key(st, 13, interpolation="bouncy")
+    T.set_key(st, 13, interpolation="step")
     T.show(st, 17)
     assert np.array_equal(q(st.pose), st.timeline.anim.key_at(13).state)  # step holds
 
@@ -143,7 +148,7 @@ def test_move_key_and_interpolation(walk):
 def test_plant_from_the_constraints_list_and_the_state_file(clip_state):
     st = clip_state
     T.show(st, 10)
-    assert T.add_plant(st, "lfoot", 45, 8)
+    T.add_plant(st, "lfoot", 45, 8)
     tl = st.timeline
     assert [(c.bone, c.frames, c.blend) for c in tl.anim.constraints] == [("lfoot", (10, 45), 8)]
     T.show(st, 30)
@@ -154,8 +159,9 @@ def test_plant_from_the_constraints_list_and_the_state_file(clip_state):
     assert d["frame"] == 10 and d["first"] == 1 and d["last"] == 471 and d["fps"] == 120.0
     assert d["playing"] is False and d["keys"] == []
     assert d["constraints"] == [{"kind": "plant", "bone": "lfoot", "frames": [10, 45], "blend": 8}]
-    assert not T.add_plant(st, "lfoot", 50)  # overlapping the first on one bone: refused with a message
-    assert "overlaps" in st.messages[-1].text
+    with pytest.raises(IkposeError, match="overlaps"):  # overlapping the first on one bone: refused
+        T.add_plant(st, "lfoot", 50)
+    assert len(st.timeline.anim.constraints) == 1
 
 
 def test_an_edit_of_the_clip_fades_in_and_rebakes_only_its_reach(clip_state, tmp_path):

@@ -1,7 +1,9 @@
 """The app's animation timeline (pure: no GL): an :class:`~ikpose.anim.Animation`, its baked
 frames (:class:`~ikpose.anim.BakeCache`: playback and scrubbing read arrays, an edit re-bakes
 only the frames it reaches) and the current frame, with every command the timeline strip,
-the keys and the Animation panel use.
+the keys and the Animation panel use. A command refused raises an
+:class:`~ikpose.errors.IkposeError` (no animation, a key onto another, overlapping plants) and
+changes nothing; the keys and the panels show it in the banner (:func:`ikpose.app.commands.attempt`).
 
 Scrubbing shows the baked frame (the handles of the previous frame go: they were an edit of
 that frame). ``I`` keys the pose on screen at the current frame, ``Shift+I`` only the
@@ -20,7 +22,7 @@ from ikpose.anim import Animation, BakeCache, Constraint, Key
 from ikpose.anim.model import Interpolation
 from ikpose.app.state import AppState
 from ikpose.core.skeleton import Pose
-from ikpose.errors import IkposeError
+from ikpose.errors import AnimationError, IkposeError
 
 #: frames over which a key's edit of a base clip fades in and out (a new key's blend)
 KEY_BLEND = 12
@@ -183,7 +185,10 @@ def tick(state: AppState, dt: float) -> None:
         return
     if tl.auto_key and state.drag is None and not state.solve_pending and tl.shown is not None and \
             not np.array_equal(_state(state.pose), tl.shown):
-        insert_key(state, undo=False)
+        try:  # (the frame's update, not a user's command: a refused key is reported here)
+            insert_key(state, undo=False)
+        except IkposeError as exc:
+            state.error(str(exc))
 
 
 # ---------------------------------------------------------------------------------- keys
@@ -196,18 +201,17 @@ def _set_anim(state: AppState, anim: Animation) -> None:
     state.touch()
 
 
-def insert_key(state: AppState, *, bone_only: bool = False, undo: bool = True, now: float = 0.0) -> bool:
+def insert_key(state: AppState, *, bone_only: bool = False, undo: bool = True, now: float = 0.0) -> None:
     """Key the pose on screen at the current frame (``bone_only``: only the selected bone).
-    A key already there keeps its interpolation and blend."""
+    A key already there keeps its interpolation and blend. Raises :class:`IkposeError` with
+    no animation, or ``bone_only`` with no bone selected."""
     tl = state.timeline
     if tl is None:
-        state.error("no animation: open a motion or start a new animation (Animation panel)", now)
-        return False
+        raise IkposeError("no animation: open a motion or start a new animation (Animation panel)")
     bones = None
     if bone_only:
         if state.effector is None:
-            state.error("Shift+I keys the selected bone: select one first", now)
-            return False
+            raise IkposeError("Shift+I keys the selected bone: select one first")
         bones = frozenset({state.effector})
     old = tl.anim.key_at(tl.frame)
     interp = old.interpolation if old is not None else Interpolation.SMOOTH
@@ -221,17 +225,12 @@ def insert_key(state: AppState, *, bone_only: bool = False, undo: bool = True, n
 
         m = bone_mask(state.skeleton, {state.effector})
         q = np.where(m, q, old.state)
-    try:
-        anim = tl.anim.with_key(Key(tl.frame, q, bones, interp, blend))
-    except IkposeError as exc:
-        state.error(str(exc), now)
-        return False
+    anim = tl.anim.with_key(Key(tl.frame, q, bones, interp, blend))
     if undo:
         state.push_undo(f"key frame {tl.frame}")
     _set_anim(state, anim)
     tl.shown = _state(state.pose)
     state.status = f"keyed frame {tl.frame}" + (f" ({state.effector})" if bone_only else "")
-    return True
 
 
 def delete_key(state: AppState, frame: int | None = None, now: float = 0.0) -> bool:
@@ -249,41 +248,41 @@ def delete_key(state: AppState, frame: int | None = None, now: float = 0.0) -> b
     return True
 
 
-def move_key(state: AppState, src: int, dst: int, now: float = 0.0) -> bool:
-    """Move the key on frame ``src`` to ``dst`` (clamped into the range; refused onto another key)."""
+def move_key(state: AppState, src: int, dst: int, now: float = 0.0) -> None:
+    """Move the key on frame ``src`` to ``dst`` (clamped into the range; nothing without a key
+    on ``src``). Raises :class:`IkposeError` onto another key."""
     tl = state.timeline
     if tl is None or tl.anim.key_at(src) is None:
-        return False
+        return
     dst = int(np.clip(int(dst), tl.anim.first, tl.anim.last))
     if dst == src:
-        return True
+        return
     if tl.anim.key_at(dst) is not None:
-        state.error(f"frame {dst} has a key already", now)
-        return False
+        raise IkposeError(f"frame {dst} has a key already")
     key = tl.anim.key_at(src)
     state.push_undo(f"move key {src} -> {dst}")
     _set_anim(state, tl.anim.without_key(src).with_key(replace(key, frame=dst)))
     show(state, tl.frame)
-    return True
 
 
-def set_key(state: AppState, frame: int, *, interpolation=None, blend: int | None = None, now: float = 0.0) -> bool:
-    """A key's interpolation (step / linear / smooth) or blend (frames)."""
+def set_key(state: AppState, frame: int, *, interpolation=None, blend: int | None = None, now: float = 0.0) -> None:
+    """A key's interpolation (step / linear / smooth) or blend (frames); nothing without a key
+    on ``frame``. Raises :class:`IkposeError` for a value the key cannot take."""
     tl = state.timeline
     key = None if tl is None else tl.anim.key_at(frame)
     if key is None:
-        return False
+        return
     try:
         new = replace(key, interpolation=Interpolation(interpolation) if interpolation is not None else
                       key.interpolation, blend=int(blend) if blend is not None else key.blend)
-        anim = tl.anim.with_key(new)
-    except (IkposeError, ValueError) as exc:
-        state.error(str(exc), now)
-        return False
+    except IkposeError:
+        raise
+    except ValueError as exc:  # an unknown interpolation name
+        raise IkposeError(f"key {frame}: {exc}") from exc
+    anim = tl.anim.with_key(new)
     state.push_undo(f"key {frame}")
     _set_anim(state, anim)
     show(state, tl.frame)
-    return True
 
 
 def set_option(state: AppState, *, onion: bool | None = None, auto_key: bool | None = None,
@@ -304,24 +303,22 @@ def set_option(state: AppState, *, onion: bool | None = None, auto_key: bool | N
 # ---------------------------------------------------------------------------------- constraints
 
 
-def add_plant(state: AppState, bone: str | None, until: int, blend: int = PLANT_BLEND, now: float = 0.0) -> bool:
-    """Plant ``bone`` (default the selected one) from the current frame to frame ``until``."""
+def add_plant(state: AppState, bone: str | None, until: int, blend: int = PLANT_BLEND, now: float = 0.0) -> None:
+    """Plant ``bone`` (default the selected one) from the current frame to frame ``until``.
+    Raises :class:`IkposeError` (no animation or bone; a plant overlapping another on the bone)."""
     tl = state.timeline
     bone = bone or state.effector
     if tl is None or bone is None:
-        state.error("plant: select a foot (or a hand) first" if tl is not None else "no animation", now)
-        return False
+        raise IkposeError("plant: select a foot (or a hand) first" if tl is not None else "no animation")
     a, b = sorted((tl.frame, int(until)))
     try:
         anim = tl.anim.with_constraint(Constraint("plant", bone, (a, b), int(blend)))
     except IkposeError as exc:
-        state.error(f"plant {bone}: {exc}", now)
-        return False
+        raise AnimationError(f"plant {bone}: {exc}") from exc
     state.push_undo(f"plant {bone}")
     _set_anim(state, anim)
     show(state, tl.frame)
     state.status = f"{bone} planted on frames {a}..{b}"
-    return True
 
 
 def remove_constraint(state: AppState, index: int) -> None:
@@ -333,21 +330,18 @@ def remove_constraint(state: AppState, index: int) -> None:
     show(state, tl.frame)
 
 
-def set_constraint_blend(state: AppState, index: int, blend: int, now: float = 0.0) -> bool:
+def set_constraint_blend(state: AppState, index: int, blend: int, now: float = 0.0) -> None:
+    """Constraint ``index``'s blend (frames; nothing without one). Raises :class:`IkposeError`
+    for a blend it cannot take."""
     tl = state.timeline
     if tl is None or not 0 <= index < len(tl.anim.constraints):
-        return False
+        return
     cons = list(tl.anim.constraints)
-    try:
-        cons[index] = replace(cons[index], blend=int(blend))
-        anim = replace(tl.anim, constraints=tuple(cons), warnings=())
-    except IkposeError as exc:
-        state.error(str(exc), now)
-        return False
+    cons[index] = replace(cons[index], blend=int(blend))
+    anim = replace(tl.anim, constraints=tuple(cons), warnings=())
     state.push_undo("constraint blend")
     _set_anim(state, anim)
     show(state, tl.frame)
-    return True
 
 
 # ---------------------------------------------------------------------------------- undo, state file

@@ -181,7 +181,7 @@ def _track_mouse(ui: UiState, st: AppState, x0: float, x1: float, ky: float) -> 
         src, dst = ui.drag_key, ui.drag_key_to
         ui.drag_key = None
         if dst is not None and dst != src:
-            T.move_key(st, src, dst, time.time())
+            run_command(st, T.move_key, src, dst, now=time.time())
         else:
             T.show(st, src)
     _key_menu(ui, st)
@@ -200,11 +200,11 @@ def _key_menu(ui: UiState, st: AppState) -> None:
     imgui.text_disabled(f"key on frame {key.frame}{which}")
     for name in ("step", "linear", "smooth"):
         if imgui.menu_item(name, "", key.interpolation.value == name)[0]:
-            T.set_key(st, key.frame, interpolation=name, now=time.time())
+            run_command(st, T.set_key, key.frame, interpolation=name, now=time.time())
     imgui.set_next_item_width(120)
     changed, b = imgui.slider_int("blend", int(key.blend), 0, min(120, tl.anim.n_frames))
     if changed:
-        T.set_key(st, key.frame, blend=b, now=time.time())
+        run_command(st, T.set_key, key.frame, blend=b, now=time.time())
     if imgui.menu_item("Delete key", "Alt+I", False)[0]:
         T.delete_key(st, key.frame, time.time())
     imgui.end_popup()
@@ -254,7 +254,7 @@ def animation_panel(ui: UiState, st: AppState) -> None:
     _, ui.plant_blend = imgui.slider_int("blend##plant", int(ui.plant_blend), 0, 30)
     imgui.begin_disabled(bone is None)
     if imgui.button(f"Plant {bone or 'the selected foot'} from here to frame {ui.plant_until}"):
-        T.add_plant(st, bone, ui.plant_until, ui.plant_blend, now)
+        run_command(st, T.add_plant, bone, ui.plant_until, ui.plant_blend, now=now)
     imgui.end_disabled()
     remove = None
     for i, c in enumerate(a.constraints):
@@ -264,7 +264,7 @@ def animation_panel(ui: UiState, st: AppState) -> None:
         imgui.set_next_item_width(70)
         changed, b = imgui.slider_int("##blend", int(c.blend), 0, 30)
         if changed:
-            T.set_constraint_blend(st, i, b, now)
+            run_command(st, T.set_constraint_blend, i, b, now=now)
         imgui.same_line()
         if imgui.small_button("x"):
             remove = i
