@@ -4,7 +4,7 @@ means nothing is clipped. Runs the real app headless (glfw null platform + EGL).
 
     python scripts/layout_shots.py --size 960x600 --out artifacts/layout/   # prints JSON
 
-States: start (no goals), selected (a bone selected, no goals), goals (a dragged hand, a pinned
+States: start (no handles), selected (a bone selected, no handles), handles (a dragged hand, a pinned
 foot, every Inspector section open), options (incremental mode, a short chain, a method with its own options), compare
 (three solvers after a drag), error (a failed load in the banner), help, save (the save
 dialog of compare mode).
@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-STATES = ("start", "selected", "goals", "options", "compare", "error", "help", "save")
+STATES = ("start", "selected", "handles", "options", "compare", "error", "help", "save")
 FRAMES_PER_STATE = 4
 
 
@@ -39,9 +39,9 @@ def enter_state(app, name: str) -> None:
     from ikpose.app.state import Mode
 
     st, ui = app.state, app.ui
-    if name == "selected":  # a bone selected, no goal yet: "Pin selected" under the hint
+    if name == "selected":  # a bone selected, no handle yet: "Pin selected" under the hint
         C.select(st, "lhand")
-    elif name == "goals":
+    elif name == "handles":
         C.toggle_pin(st, "rfoot")
         C.select(st, "lhand")
         C.set_target(st, "lhand", C.end_position(st, "lhand") + [-3.0, 6.0, 2.0])

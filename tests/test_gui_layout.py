@@ -22,8 +22,8 @@ def test_no_panel_content_runs_past_its_edge(size, tmp_path):
                        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=180)
     assert r.returncode == 0, r.stderr[-2000:]
     report = json.loads(r.stdout)
-    assert set(report) == {"start", "selected", "goals", "options", "compare", "error", "help", "save"}
-    assert {"Skeleton##panel", "Inspector##panel"} <= set(report["goals"])
+    assert set(report) == {"start", "selected", "handles", "options", "compare", "error", "help", "save"}
+    assert {"Skeleton##panel", "Inspector##panel"} <= set(report["handles"])
     assert "Save pose as AMC" in report["save"] and "Mouse and keys" in report["help"]
     clipped = {state: {win: px for win, px in wins.items() if px > 0.5} for state, wins in report.items()}
     assert not any(clipped.values()), clipped
