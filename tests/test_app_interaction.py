@@ -48,7 +48,7 @@ def test_one_slider_drag_is_one_undo_step_for_every_slider(st):
         ("posture", lambda v: C.set_posture(st, v), np.linspace(0.9, 0.0, 10)),
         ("stiffness", lambda v: C.set_stiffness(st, "lhumerus", v), np.linspace(2.0, 9.0, 10)),
         ("damping", lambda v: C.set_settings(st, damping=v), np.geomspace(0.05, 2.0, 10)),
-        ("weight", lambda v: C.set_goal_weight(st, "lhand", v), np.geomspace(2.0, 0.02, 10)),
+        ("weight", lambda v: C.set_handle_weight(st, "lhand", v), np.geomspace(2.0, 0.02, 10)),
     ]
     for name, set_value, values in sliders:
         before, steps = st.pose.copy(), len(st.history)
@@ -75,18 +75,18 @@ def test_selecting_another_bone_keeps_the_previous_limbs_handle_until_deleted(st
     settle(st)
     held = st.fk().ends[st.skeleton.index("lhand")].copy()
     drag(st, "rhand", 40, -60)
-    g = st.goal_for("lhand")
+    g = st.handle_for("lhand")
     assert g is not None and g.pinned and g.twist == 30.0
     assert np.linalg.norm(st.fk().ends[st.skeleton.index("lhand")] - held) < 1e-3 * st.skeleton.height
-    assert st.goal_for("rhand") is not None
+    assert st.handle_for("rhand") is not None
     steps = len(st.history)
-    assert C.delete_handle(st, "lhand") and st.goal_for("lhand") is None and len(st.history) == steps + 1
+    assert C.delete_handle(st, "lhand") and st.handle_for("lhand") is None and len(st.history) == steps + 1
     C.undo(st)
-    assert st.goal_for("lhand") is not None
+    assert st.handle_for("lhand") is not None
     assert not C.delete_handle(st, "lfemur")  # no handle there: nothing happens, the status says so
     assert "no handle" in st.status
     C.reset_rest(st)
-    assert st.goals == []
+    assert st.handles == []
 
 
 def test_delete_and_x_keys_delete_the_hovered_handle(st):
@@ -98,9 +98,9 @@ def test_delete_and_x_keys_delete_the_hovered_handle(st):
     ist = I.InputState()
     at_hand = tuple(float(v) for v in px[st.skeleton.index("lhand")])
     I.handle(st, I.InputFrame(pos=at_hand, keys=(I.KeyPress("x", False, False),)), ist)
-    assert st.goal_for("lhand") is None and st.goal_for("rhand") is not None
+    assert st.handle_for("lhand") is None and st.handle_for("rhand") is not None
     I.handle(st, I.InputFrame(pos=(260.0, 30.0), keys=(I.KeyPress("delete", False, False),)), ist)
-    assert st.goal_for("rhand") is None
+    assert st.handle_for("rhand") is None
 
 
 def test_the_gizmo_turns_a_held_hand_about_its_wrist(st):
@@ -162,7 +162,7 @@ def test_dragging_a_legs_pole_keeps_the_foot_turned_as_it_was(st):
     turned = np.degrees(np.arccos(np.clip(_toes(st) @ toes0, -1, 1)))
     assert swung > 25.0, swung  # the knee follows the pole first
     assert turned < 0.25 * swung, (swung, turned)  # before: 15.2 degrees of toes for 32.2 of knee
-    assert st.goal_for("lfoot").orientation is None  # the handle itself is unchanged: only the drag kept the turn
+    assert st.handle_for("lfoot").orientation is None  # the handle itself is unchanged: only the drag kept the turn
 
 
 def test_incremental_mode_never_shows_a_restart_jump(st):
@@ -240,21 +240,22 @@ def _motion(st, path, first, frames=3):
 
 def test_a_new_motion_starts_at_its_first_frame_and_loads_say_what_they_loaded(st, tmp_path):
     a, b = _motion(st, tmp_path / "a.amc", 1, 40), _motion(st, tmp_path / "b.amc", 100, 3)
-    assert C.load_motion_field(st, a, 30, typed=True)  # frame 30 typed for a
+    C.load_motion_field(st, a, 30, typed=True)  # frame 30 typed for a
     assert st.frame == 30 and "40 frames" in st.messages[-1].text and "showing frame 30" in st.messages[-1].text
-    assert C.load_motion_field(st, b, 30)  # another file, the field still at a's 30: b's own first frame
+    C.load_motion_field(st, b, 30)  # another file, the field still at a's 30: b's own first frame
     assert st.frame == 100 and "b.amc" in st.messages[-1].text
 
 
 def test_return_in_the_path_field_then_a_click_loads_once(st, tmp_path):
     a = _motion(st, tmp_path / "a.amc", 1, 5)
-    assert C.load_motion_field(st, a, 2, typed=True)
+    C.load_motion_field(st, a, 2, typed=True)
     drag(st, "lhand", -30, -40)
     steps, pose = len(st.history), st.pose.copy()
-    assert C.load_motion_field(st, a, 2)  # the click after Return: not a second load over the edit
+    C.load_motion_field(st, a, 2)  # the click after Return: not a second load over the edit
     assert len(st.history) == steps and np.array_equal(st.pose.dofs, pose.dofs)
     assert "loaded already" in st.messages[-1].text
-    assert C.load_motion_field(st, a, 3) and st.frame == 3  # another frame loads
+    C.load_motion_field(st, a, 3)
+    assert st.frame == 3  # another frame loads
 
 
 def test_a_bvh_skeleton_fills_the_motion_field_with_its_file(st, tmp_path):
@@ -266,7 +267,7 @@ def test_a_bvh_skeleton_fills_the_motion_field_with_its_file(st, tmp_path):
     path = tmp_path / "walk.bvh"
     write_bvh(skeleton_to_bvh(st.skeleton, st.skeleton.rest_pose()), path)
     ui = UiState.for_state(st, RecordingController())
-    assert C.load_skeleton_file(st, path)
+    C.load_skeleton_file(st, path)
     assert "walk.bvh" in st.messages[-1].text
     ui.follow_motion(st)
     assert ui.amc_path == str(path) and ui.amc_frame == st.frame

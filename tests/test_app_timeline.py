@@ -14,6 +14,7 @@ from ikpose.app import commands as C
 from ikpose.app import timeline as T
 from ikpose.app import timeline_files as TF
 from ikpose.app.statefile import state_dict
+from ikpose.errors import IkposeError, WriteError
 from ikpose.formats.loading import load_skeleton
 
 WALK = Path(__file__).resolve().parents[1] / "docs" / "animation" / "walk.json"
@@ -31,7 +32,7 @@ def walk():
 def clip_state():
     skel = load_skeleton(need_mocap("cmu/16.asf"))
     st = C.new_state(skel, skeleton_path=str(skel.path))
-    assert C.load_amc_file(st, need_mocap("cmu/16_15.amc"))
+    C.load_amc_file(st, need_mocap("cmu/16_15.amc"))
     return st
 
 
@@ -46,7 +47,8 @@ def test_opening_a_motion_makes_it_the_base_of_a_new_animation(clip_state):
     assert tl.anim.fps == 120.0 and not tl.anim.keys
     T.show(st, 200)
     assert np.array_equal(q(st.pose), q(st.motion.poses[199]))  # no keys: the clip's own frame
-    assert C.show_motion_frame(st, 300) and tl.frame == 300
+    C.show_motion_frame(st, 300)
+    assert tl.frame == 300
 
 
 def test_keys_scrub_and_delete(walk):
@@ -56,7 +58,7 @@ def test_keys_scrub_and_delete(walk):
     p6 = st.pose.copy()
     st.pose.dofs[st.skeleton.dof_index("lhumerus.rx")] += 0.3
     edited = q(st.pose)
-    assert T.insert_key(st)
+    T.insert_key(st)
     assert 6 in tl.key_frames
     T.show(st, 1)
     T.show(st, 6)
@@ -74,10 +76,11 @@ def test_keys_scrub_and_delete(walk):
 def test_shift_i_keys_only_the_selected_bone(walk):
     st = walk
     T.show(st, 15)
-    assert not T.insert_key(st, bone_only=True)  # nothing selected: says so
+    with pytest.raises(IkposeError, match="select one first"):  # nothing selected: says so
+        T.insert_key(st, bone_only=True)
     C.select(st, "lhumerus")
     st.pose.dofs[st.skeleton.dof_index("lhumerus.rx")] += 0.2
-    assert T.insert_key(st, bone_only=True)
+    T.insert_key(st, bone_only=True)
     k = st.timeline.anim.key_at(15)
     assert k.bones == frozenset({"lhumerus"})
 
@@ -130,10 +133,14 @@ def test_auto_key_keys_an_edit_once_it_rests(walk):
 
 def test_move_key_and_interpolation(walk):
     st = walk
-    assert T.move_key(st, 11, 13)
+    T.move_key(st, 11, 13)
     assert st.timeline.key_frames == [1, 13, 21, 31, 41]
-    assert not T.move_key(st, 13, 21)  # onto another key: refused
-    assert T.set_key(st, 13, interpolation="step")
+    with pytest.raises(IkposeError, match="frame 21 has a key already"):  # onto another key: refused
+        T.move_key(st, 13, 21)
+    assert st.timeline.key_frames == [1, 13, 21, 31, 41]
+    with pytest.raises(IkposeError, match="key 13"):
+        T.set_key(st, 13, interpolation="bouncy")
+    T.set_key(st, 13, interpolation="step")
     T.show(st, 17)
     assert np.array_equal(q(st.pose), st.timeline.anim.key_at(13).state)  # step holds
 
@@ -141,7 +148,7 @@ def test_move_key_and_interpolation(walk):
 def test_plant_from_the_constraints_list_and_the_state_file(clip_state):
     st = clip_state
     T.show(st, 10)
-    assert T.add_plant(st, "lfoot", 45, 8)
+    T.add_plant(st, "lfoot", 45, 8)
     tl = st.timeline
     assert [(c.bone, c.frames, c.blend) for c in tl.anim.constraints] == [("lfoot", (10, 45), 8)]
     T.show(st, 30)
@@ -152,8 +159,9 @@ def test_plant_from_the_constraints_list_and_the_state_file(clip_state):
     assert d["frame"] == 10 and d["first"] == 1 and d["last"] == 471 and d["fps"] == 120.0
     assert d["playing"] is False and d["keys"] == []
     assert d["constraints"] == [{"kind": "plant", "bone": "lfoot", "frames": [10, 45], "blend": 8}]
-    assert not T.add_plant(st, "lfoot", 50)  # overlapping the first on one bone: refused with a message
-    assert "overlaps" in st.messages[-1].text
+    with pytest.raises(IkposeError, match="overlaps"):  # overlapping the first on one bone: refused
+        T.add_plant(st, "lfoot", 50)
+    assert len(st.timeline.anim.constraints) == 1
 
 
 def test_an_edit_of_the_clip_fades_in_and_rebakes_only_its_reach(clip_state, tmp_path):
@@ -175,7 +183,23 @@ def test_an_edit_of_the_clip_fades_in_and_rebakes_only_its_reach(clip_state, tmp
         T.show(st, f)
         ys.append(st.pose.root_translation[1] - base.root_translation[f - 1, 1])
     assert min(ys) == pytest.approx(-2.0) and np.max(np.abs(np.diff(ys))) < 0.3  # eases in and out
-    assert TF.export_baked(st, tmp_path / "out.bvh") and (tmp_path / "out.bvh").stat().st_size > 1000
-    assert TF.save_animation(st, tmp_path / "a.json")
+    assert TF.export_baked(st, tmp_path / "out.bvh") == str(tmp_path / "out.bvh")
+    assert (tmp_path / "out.bvh").stat().st_size > 1000
+    assert TF.save_animation(st, tmp_path / "a.json") == str(tmp_path / "a.json")
     again = load_animation(tmp_path / "a.json")
     assert again.key_at(250) is not None and again.base_path.endswith("16_15.amc")
+
+
+def test_animation_file_commands_raise_typed_errors_and_change_nothing(st, tmp_path):
+    with pytest.raises(IkposeError, match="no animation to save"):
+        TF.save_animation(st, tmp_path / "a.json")
+    with pytest.raises(IkposeError, match="no animation to export"):
+        TF.export_baked(st, tmp_path / "a.bvh")
+    with pytest.raises(IkposeError, match="missing.json"):
+        TF.open_animation(st, tmp_path / "missing.json")
+    assert st.timeline is None and not st.messages and len(st.history) == 0
+    TF.new_animation(st)
+    (tmp_path / "dir.json").mkdir()
+    with pytest.raises(WriteError, match="dir.json"):
+        TF.save_animation(st, tmp_path / "dir.json")
+    assert st.timeline.path is None

@@ -16,7 +16,7 @@ from imgui_bundle import imgui
 from ikpose.app import timeline as T
 from ikpose.app import timeline_files as TF
 from ikpose.app.gui.ui import UiState
-from ikpose.app.gui.widgets import button_width, flow, hint, u32
+from ikpose.app.gui.widgets import button_width, flow, hint, run_command, u32
 from ikpose.app.state import AppState
 
 #: the strip's height (pixels): controls and the track
@@ -181,7 +181,7 @@ def _track_mouse(ui: UiState, st: AppState, x0: float, x1: float, ky: float) -> 
         src, dst = ui.drag_key, ui.drag_key_to
         ui.drag_key = None
         if dst is not None and dst != src:
-            T.move_key(st, src, dst, time.time())
+            run_command(st, T.move_key, src, dst, now=time.time())
         else:
             T.show(st, src)
     _key_menu(ui, st)
@@ -200,11 +200,11 @@ def _key_menu(ui: UiState, st: AppState) -> None:
     imgui.text_disabled(f"key on frame {key.frame}{which}")
     for name in ("step", "linear", "smooth"):
         if imgui.menu_item(name, "", key.interpolation.value == name)[0]:
-            T.set_key(st, key.frame, interpolation=name, now=time.time())
+            run_command(st, T.set_key, key.frame, interpolation=name, now=time.time())
     imgui.set_next_item_width(120)
     changed, b = imgui.slider_int("blend", int(key.blend), 0, min(120, tl.anim.n_frames))
     if changed:
-        T.set_key(st, key.frame, blend=b, now=time.time())
+        run_command(st, T.set_key, key.frame, blend=b, now=time.time())
     if imgui.menu_item("Delete key", "Alt+I", False)[0]:
         T.delete_key(st, key.frame, time.time())
     imgui.end_popup()
@@ -220,15 +220,15 @@ def animation_panel(ui: UiState, st: AppState) -> None:
         hint("No animation. Open a motion (it becomes the base clip of a new animation), open an animation "
              "file, or start one from the pose on screen.")
         if imgui.button("New animation"):
-            TF.new_animation(st, now)
+            run_command(st, TF.new_animation, now=now)
     imgui.set_next_item_width(-1)
     _, ui.anim_path = imgui.input_text("##animpath", ui.anim_path)
     if imgui.button("Open animation"):
-        TF.open_animation(st, ui.anim_path, now)
+        run_command(st, TF.open_animation, ui.anim_path, now=now, kept=True)
     flow(button_width("Save animation"))
     imgui.begin_disabled(tl is None)
     if imgui.button("Save animation"):
-        TF.save_animation(st, ui.anim_path, now)
+        run_command(st, TF.save_animation, ui.anim_path, now=now)
     imgui.end_disabled()
     if tl is None:
         return
@@ -238,10 +238,10 @@ def animation_panel(ui: UiState, st: AppState) -> None:
     imgui.set_next_item_width(-1)
     _, ui.export_path = imgui.input_text("##exportpath", ui.export_path)
     if imgui.button("Export baked AMC"):
-        TF.export_baked(st, with_suffix(ui.export_path, ".amc"), now)
+        run_command(st, TF.export_baked, with_suffix(ui.export_path, ".amc"), now=now)
     flow(button_width("Export baked BVH"))
     if imgui.button("Export baked BVH"):
-        TF.export_baked(st, with_suffix(ui.export_path, ".bvh"), now)
+        run_command(st, TF.export_baked, with_suffix(ui.export_path, ".bvh"), now=now)
     if imgui.button("Record the animation" if not tl.recording else "Recording..."):
         record_animation(ui, st)
     hint(f"plays every frame once at {a.fps:g} fps into the Record panel's file")
@@ -254,7 +254,7 @@ def animation_panel(ui: UiState, st: AppState) -> None:
     _, ui.plant_blend = imgui.slider_int("blend##plant", int(ui.plant_blend), 0, 30)
     imgui.begin_disabled(bone is None)
     if imgui.button(f"Plant {bone or 'the selected foot'} from here to frame {ui.plant_until}"):
-        T.add_plant(st, bone, ui.plant_until, ui.plant_blend, now)
+        run_command(st, T.add_plant, bone, ui.plant_until, ui.plant_blend, now=now)
     imgui.end_disabled()
     remove = None
     for i, c in enumerate(a.constraints):
@@ -264,7 +264,7 @@ def animation_panel(ui: UiState, st: AppState) -> None:
         imgui.set_next_item_width(70)
         changed, b = imgui.slider_int("##blend", int(c.blend), 0, 30)
         if changed:
-            T.set_constraint_blend(st, i, b, now)
+            run_command(st, T.set_constraint_blend, i, b, now=now)
         imgui.same_line()
         if imgui.small_button("x"):
             remove = i
