@@ -171,3 +171,24 @@ def test_blender_peer_times_the_same_chain():
         assert len(solves) == 3
         assert all(math.isfinite(s.ms) and math.isfinite(s.error) and s.ok == (s.error <= chain.tolerance)
                    for s in solves)
+
+
+def test_every_suite_of_the_entry_imports_and_takes_the_protocol():
+    """``bench.py list`` names every suite; each suite's module imports (as bench.py imports it)
+    and takes ``--quick`` and ``--json FILE`` (its ``--help`` shows both)."""
+    proc = subprocess.run([sys.executable, str(BENCH), "list"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    names = [line.split()[0] for line in proc.stdout.splitlines() if line.strip()]
+    assert {"solvers", "batch", "core", "two-bone", "mirror", "big-motion", "gui", "record", "anim", "cleanup",
+            "prior"} <= set(names)
+    code = ("import sys, importlib, contextlib, io; sys.path.insert(0, sys.argv[1]); import bench\n"
+            "for name, (mod, _) in bench.SUITES.items():\n"
+            "    m = importlib.import_module(mod); out = io.StringIO()\n"
+            "    with contextlib.redirect_stdout(out):\n"
+            "        try: m.main(['--help'])\n"
+            "        except SystemExit: pass\n"
+            "    assert '--quick' in out.getvalue() and '--json' in out.getvalue(), name\n"
+            "print('ok')\n")
+    proc = subprocess.run([sys.executable, "-c", code, str(ROOT / "scripts")], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stdout[-2000:] + proc.stderr[-2000:]

@@ -90,7 +90,7 @@ def table(batched: dict, fmt, markdown) -> str:
 def main(argv=None) -> int:
     """The batched solver alone: every method's ``solve_batch`` against its serial solve,
     and DLS against the numpy lock-step batch; prints the tables, returns the exit status."""
-    from bench_solvers import DEFAULT_SKELETON, fmt, markdown
+    from benchmarks.solvers import DEFAULT_SKELETON, fmt, markdown
 
     from benchmarks import numpy_refs as bench_numpy
 

@@ -10,13 +10,13 @@ a plain per-bone loop (``naive_fk`` below) measured in the same run.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 from pathlib import Path
 
 import numpy as np
 
+from benchmarks import common
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.skeleton import Pose
 from ikpose.formats.amc import load_amc
@@ -78,13 +78,15 @@ def naive_fk(skel, pose):
 
 
 def main(argv=None) -> int:
-    """Parse times and FK figures; prints them (``--json``: one JSON object), returns the exit status."""
+    """Parse times and FK figures as Markdown tables (``--json FILE``: the numbers too)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", action="store_true")
-    ap.add_argument("--mocap", type=Path, default=ROOT.parent / "shared" / "mocap")
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions, the bundled skeleton only")
+    ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the numbers as JSON to FILE")
+    ap.add_argument("--mocap", type=Path, default=common.mocap())
     args = ap.parse_args(argv)
+    scale = 10 if args.quick else 1
     report: dict = {"parse_ms": {}}
-    if args.mocap.is_dir():
+    if args.mocap.is_dir() and not args.quick:
         for asf in sorted(args.mocap.glob("*/*.asf")):
             report["parse_ms"][str(asf.relative_to(args.mocap))] = 1e3 * statistics.median(
                 timed(lambda: compile_skeleton(load_asf(asf)), repeat=7)
@@ -99,10 +101,10 @@ def main(argv=None) -> int:
     for p in poses[:5]:
         assert np.allclose(naive_fk(skel, p), forward_kinematics(skel, p).ends)
     it = iter(poses * 100)
-    fk_single = timed(lambda: forward_kinematics(skel, next(it)), repeat=2000)
+    fk_single = timed(lambda: forward_kinematics(skel, next(it)), repeat=2000 // scale)
     it2 = iter(poses * 10)
-    naive_single = timed(lambda: naive_fk(skel, next(it2)), repeat=400)
-    frames = 10_000
+    naive_single = timed(lambda: naive_fk(skel, next(it2)), repeat=400 // scale)
+    frames = 10_000 // scale
     batch = Pose(rng.normal(size=(frames, 3)), rng.uniform(lo, hi, size=(frames, skel.n_dofs)))
     fk_batch = timed(lambda: forward_kinematics(skel, batch), repeat=7)
     report.update({
@@ -117,18 +119,17 @@ def main(argv=None) -> int:
     })
     report["speedup_single_vs_naive"] = report["naive_single_us_median"] / report["fk_single_us_median"]
     report["speedup_motion_vs_naive"] = report["fk_motion_frames_per_s"] / report["naive_frames_per_s"]
+    if report["parse_ms"]:
+        print(common.markdown(["file", "parse ms (median)"], [[k, v] for k, v in report["parse_ms"].items()]))
+        print()
+    print(common.markdown(["forward kinematics", "ikpose", "a per-bone numpy loop", "x the loop"], [
+        [f"one pose ({skel.n_bones} bones): median us", report["fk_single_us_median"],
+         report["naive_single_us_median"], report["speedup_single_vs_naive"]],
+        ["one pose: p95 us", report["fk_single_us_p95"], "-", "-"],
+        [f"a motion of {frames:,} frames at once: frames/s", report["fk_motion_frames_per_s"],
+         report["naive_frames_per_s"], report["speedup_motion_vs_naive"]]]))
     if args.json:
-        print(json.dumps(report, indent=2))
-        return 0
-    for k, v in report["parse_ms"].items():
-        print(f"parse {k:<45} {v:8.2f} ms")
-    print(
-        f"FK one pose ({skel.n_bones} bones): median {report['fk_single_us_median']:.1f} us, "
-        f"p95 {report['fk_single_us_p95']:.1f} us"
-        f"  (naive loop {report['naive_single_us_median']:.1f} us, x{report['speedup_single_vs_naive']:.1f})"
-    )
-    print(f"FK motion, {frames} frames at once: {report['fk_motion_frames_per_s']:,.0f} frames/s"
-          f"  (x{report['speedup_motion_vs_naive']:.0f} the naive loop)")
+        common.write_json(args.json, report)
     return 0
 
 

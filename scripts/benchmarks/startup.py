@@ -97,7 +97,7 @@ def main(argv=None) -> int:
     prints the tables, returns the exit status."""
     import argparse
 
-    from bench_solvers import DEFAULT_SKELETON, markdown
+    from benchmarks.solvers import DEFAULT_SKELETON, markdown
 
     from benchmarks.cases import make_chain
 
