@@ -90,9 +90,8 @@ def table(batched: dict, fmt, markdown) -> str:
 def main(argv=None) -> int:
     """The batched solver alone: every method's ``solve_batch`` against its serial solve,
     and DLS against the numpy lock-step batch; prints the tables, returns the exit status."""
-    from benchmarks.solvers import DEFAULT_SKELETON, fmt, markdown
-
     from benchmarks import numpy_refs as bench_numpy
+    from benchmarks.solvers import DEFAULT_SKELETON, fmt, markdown
 
     ap = argparse.ArgumentParser(description="ikpose.solve_batch against the serial solver and numpy")
     ap.add_argument("--skeleton", default=str(DEFAULT_SKELETON))

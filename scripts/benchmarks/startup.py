@@ -97,9 +97,8 @@ def main(argv=None) -> int:
     prints the tables, returns the exit status."""
     import argparse
 
-    from benchmarks.solvers import DEFAULT_SKELETON, markdown
-
     from benchmarks.cases import make_chain
+    from benchmarks.solvers import DEFAULT_SKELETON, markdown
 
     ap = argparse.ArgumentParser(description="FK speed and a new process's first solve")
     ap.add_argument("--skeleton", default=str(DEFAULT_SKELETON))
