@@ -76,7 +76,11 @@ def load_amc_frame(path: str | os.PathLike, skel: Skeleton, frame: int | None = 
 
     r, at_end = feed_text(path, AmcError, reader)
     motion = _motion(r, at_end)
-    number = r.first_number if frame is None else int(frame)
+    if frame is None:
+        assert r.first_number is not None  # finish() (in _motion) raised when the file has no frame
+        number = r.first_number
+    else:
+        number = int(frame)
     if not (len(motion) and motion.frame_numbers[0] <= number <= motion.frame_numbers[-1]):
         raise IndexError(f"{path}: no frame {number}; frames run {r.first_number}..{r.last_number}")
     return motion, motion.pose_at(number), number

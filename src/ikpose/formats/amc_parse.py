@@ -165,8 +165,8 @@ class AmcReader:
         self.line = 1
         self.consumed = 0  # characters read so far
         self.first_number: int | None = None  # of the file's first frame
-        self.first_kept: int | None = None  # of rows[0]
-        self.last_number: int | None = None  # of the newest frame (open or closed)
+        self.first_kept = 0  # of rows[0] (set with first_number)
+        self.last_number = 0  # of the newest frame, open or closed (set with first_number)
         self.open = False  # a frame is being read by the line path
         self.frame_line = 0
         self.frame_names: list[str] = []
@@ -213,7 +213,7 @@ class AmcReader:
             self.buffer = self.buffer[cut:]
             self.line += block.count("\n")
             self.consumed += len(block)
-            if self.last_number is not None and self._complete(self.last_number + whole_frames):
+            if self.first_number is not None and self._complete(self.last_number + whole_frames):
                 self.done = True  # (a block of whole frames ends with a complete frame)
             if self.stop_after is not None and self.rows.n > 1:  # frames before the one asked for
                 drop = min(self.rows.n - 1, self.stop_after - self.first_kept)
@@ -221,7 +221,7 @@ class AmcReader:
                     self.rows.drop_front(drop)
                     self.first_kept += drop
 
-    def _complete(self, newest: int | None) -> bool:
+    def _complete(self, newest: int) -> bool:
         """Whether the frame to stop after is complete once frame ``newest`` has begun."""
         if self.first_number is None:
             return False
@@ -259,9 +259,12 @@ class AmcReader:
     def _block(self, block: str) -> bool:
         """Read ``block`` (whole frames repeating the last frame's lines) at once; False,
         having changed nothing, when it is anything else."""
-        if self.last_closed is None and not self.open:
+        if self.open:
+            key = (tuple(self.frame_names), tuple(self.frame_counts))
+        elif self.last_closed is not None:
+            key = self.last_closed
+        else:
             return False
-        key = self.last_closed if not self.open else (tuple(self.frame_names), tuple(self.frame_counts))
         if self.template is None or self.template.key != key:
             self.template = _Template(*key, self)
         t = self.template
@@ -361,7 +364,7 @@ class AmcReader:
         if len(head.lstrip("+-")) > MAX_FRAME_DIGITS:
             raise AmcError(self.path, ln, f"frame number {head[:40]!r} is too large")
         number = int(head)
-        if self.last_number is not None and number != self.last_number + 1:
+        if self.first_number is not None and number != self.last_number + 1:
             raise AmcError(self.path, ln, f"frame {number} out of sequence (expected {self.last_number + 1})")
         if self._complete(number):
             self.done = True  # the frame to stop after is complete

@@ -15,6 +15,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Protocol, TypeVar
 
 from ikpose.errors import ParseError, UsageError, WriteError
 
@@ -152,8 +153,17 @@ def read_text(path: str | os.PathLike, error: type[ParseError]) -> str:
     return decode_text(data, p, error)
 
 
-def feed_text(path: str | os.PathLike, error: type[ParseError], make_consumer: Callable[[int], object], *,
-              chunk_bytes: int = 1 << 22) -> tuple[object, bool]:
+class TextConsumer(Protocol):
+    """What :func:`feed_text` feeds: ``feed(piece)`` returns True to stop reading."""
+
+    def feed(self, piece: str) -> bool: ...
+
+
+_Consumer = TypeVar("_Consumer", bound=TextConsumer)
+
+
+def feed_text(path: str | os.PathLike, error: type[ParseError], make_consumer: Callable[[int], _Consumer], *,
+              chunk_bytes: int = 1 << 22) -> tuple[_Consumer, bool]:
     """Hand the text of a file to a consumer piece by piece, without holding the whole file:
     ``consumer = make_consumer(file_size)``, then ``consumer.feed(piece)`` for pieces of about
     ``chunk_bytes`` that end at a line break (the last one may not); ``feed`` returns True to
@@ -192,7 +202,7 @@ class _Feed:
         self.p, self.error, self.chunk_bytes, self.encoding = p, error, chunk_bytes, encoding
         self.non_ascii = False
 
-    def run(self, consumer) -> bool:
+    def run(self, consumer: TextConsumer) -> bool:
         """True when the whole file was fed; False when the consumer stopped early."""
         lines_before, total, pending, first = 0, 0, "", True
         dec = codecs.getincrementaldecoder(self.encoding)()
@@ -361,15 +371,16 @@ def check_output(path: str | os.PathLike, inputs=(), *, option: str = "--out", f
     try:
         out_st = os.stat(p)
     except OSError:
-        out_st = None  # not there yet (it cannot be an input), or a symlink loop (refused below)
-    for inp in inputs if out_st is not None else ():
-        try:
-            in_st = os.stat(inp)
-        except OSError:
-            continue
-        if (in_st.st_dev, in_st.st_ino) == (out_st.st_dev, out_st.st_ino):
-            raise error(f"{option} {p} is the input {inp}: ikpose does not write over a file it reads "
-                        "(choose another output name)")
+        pass  # not there yet (it cannot be an input), or a symlink loop (refused below)
+    else:
+        for inp in inputs:
+            try:
+                in_st = os.stat(inp)
+            except OSError:
+                continue
+            if (in_st.st_dev, in_st.st_ino) == (out_st.st_dev, out_st.st_ino):
+                raise error(f"{option} {p} is the input {inp}: ikpose does not write over a file it reads "
+                            "(choose another output name)")
     return p if folder else replaceable_target(p, error)
 
 
@@ -415,7 +426,7 @@ def _temp_pattern(name: str) -> re.Pattern:
     return re.compile(re.escape(_temp_prefix(name)) + r"[a-z0-9_]{8}\.tmp")
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[io.BufferedWriter], None], *, fsync: bool = True) -> None:
+def atomic_write(path: str | os.PathLike, write: Callable[[io.BufferedWriter], object], *, fsync: bool = True) -> None:
     """Call ``write(f)`` on a binary file beside ``path``, flush (and fsync), then rename it over
     ``path``: readers see the old file or the new one, never half of one, and a failure (a
     full disk, a read-only folder) leaves no temporary file. A new file gets the usual
@@ -445,7 +456,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = Tr
 _swept: set[tuple[str, str]] = set()  # (folder, name): leftovers looked for once per process
 
 
-def _write_replace(p: Path, write, fsync: bool) -> None:
+def _write_replace(p: Path, write: Callable[[io.BufferedWriter], object], fsync: bool) -> None:
     folder = p.parent if str(p.parent) else Path(".")
     if (str(folder), p.name) not in _swept:
         _swept.add((str(folder), p.name))
