@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from typing import Any
 
 from ikpose.core.rotations import parse_axis_order
 from ikpose.errors import AsfError
@@ -339,8 +340,8 @@ class _AsfParser:
             raise self.err(begin_line, "bone has no 'end' (truncated file?)")
 
     def _bone(self, block: list[tuple[int, list[str]]], begin: int) -> AsfBone:
-        f: dict[str, object] = {}
-        limits: list[tuple[float, float]] = []
+        f: dict[str, Any] = {}  # field name -> its parsed value (types per field, checked as read)
+        limits: list[float] = []  # the limit numbers in order, paired below
         in_limits = False
         limits_line = begin
         for ln, toks in block:

@@ -78,12 +78,12 @@ def _parse_float(tok: str, path: str, line: int, what: str) -> float:
 class _Pending:
     __slots__ = ("name", "parent", "offset", "channels", "is_end", "line", "has_children", "has_channels")
 
-    def __init__(self, name, parent, is_end, line):
+    def __init__(self, name: str, parent: int, is_end: bool, line: int):
         self.name = name
         self.parent = parent
         self.is_end = is_end
         self.line = line
-        self.offset = None
+        self.offset: list[float] | None = None  # None until its OFFSET line
         self.channels: tuple[str, ...] = ()
         self.has_channels = False
         self.has_children = False
@@ -160,7 +160,7 @@ def _parse_hierarchy(tk: _Tokens, path: str) -> list[_Pending]:
                 raise BvhError(path, line, f"second OFFSET in {what}")
             if cur.has_children:
                 raise BvhError(path, line, f"OFFSET after child joints in {what}")
-            vals = []
+            vals: list[float] = []
             for k in range(3):
                 t, l2 = tk.next("3 OFFSET values")
                 if l2 != line:
