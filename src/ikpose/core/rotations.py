@@ -54,7 +54,7 @@ def axis_angle_matrix(axis: np.ndarray, angle: np.ndarray | float) -> np.ndarray
     return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
 
 
-def rotation_about(axis: int, angle: np.ndarray) -> np.ndarray:
+def rotation_about(axis: int, angle: np.ndarray | float) -> np.ndarray:
     """Rotation about coordinate axis 0/1/2 by ``angle`` (radians). ``(...) -> (..., 3, 3)``."""
     angle = np.asarray(angle, dtype=float)
     c, s = np.cos(angle), np.sin(angle)

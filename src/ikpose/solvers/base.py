@@ -87,13 +87,14 @@ class Solver:
         t0 = time.perf_counter()
         self.check(problem)
         q = _start_state(problem, pose)
-        cont = state is not None and state.problem is problem and state.solver == self.name
+        # the state to go on from: ``state`` when it is this solver's on this problem
+        prev = state if state is not None and state.problem is problem and state.solver == self.name else None
         model = problem.model
-        if cont:
-            st = state.kernel.copy()
-            best = state.best.copy()
-            history = list(state.history)
-            p_ref = state.p_ref if state.p_ref is not None else model.p_ref
+        if prev is not None:
+            st = prev.kernel.copy()
+            best = prev.best.copy()
+            history = list(prev.history)
+            p_ref = prev.p_ref if prev.p_ref is not None else model.p_ref
         else:
             st = np.zeros(L.N_ST)
             best = q.copy()
@@ -105,7 +106,7 @@ class Solver:
         done = run(model.ib, model.fb, model.t_f, p_ref, cfg, st, q, best, budget, hist, errs)
         if done < 0:
             raise IKInputError("the start pose has NaN or infinite values")
-        if cont:
+        if prev is not None:
             history.extend(hist[1:done + 1].tolist())
             if done and st[L.S_REASON] != L.R_RUNNING:
                 history[-1] = float(hist[done])

@@ -140,8 +140,8 @@ def _resolve_locked(skel: Skeleton, locked) -> np.ndarray:
             if not 0 <= int(item) < skel.n_dofs:
                 raise IKInputError(f"locked dof index {item} out of range 0..{skel.n_dofs - 1}")
             out.append(int(item))
-        elif isinstance(item, str) and skel.dof_index(item) is not None:
-            out.append(skel.dof_index(item))
+        elif isinstance(item, str) and (j := skel.dof_index(item)) is not None:
+            out.append(j)
         elif isinstance(item, str):
             try:
                 b = skel.index(item)

@@ -334,7 +334,7 @@ def place(fr: Frame, X: np.ndarray, Tx: np.ndarray, pole_p: np.ndarray | None, t
     lows = lower_candidates(fr, X, dist)
     lows.sort(key=lambda c: (round(float(np.sum(np.abs(c[0] - fr.t_l))), 9), _short_side(fr.lp.lower, c[0])))
     kinds = (("pole",) if pole_p is not None else ()) + ("keep", "none")
-    best = None
+    best: Placed | None = None
     for t_l, turn, _ in lows:
         for kind in kinds:
             c = _place_one(fr, X, Tx, dist, t_l, turn, kind, pole_p, tol)
@@ -342,6 +342,7 @@ def place(fr: Frame, X: np.ndarray, Tx: np.ndarray, pole_p: np.ndarray | None, t
                 return c
             if best is None or c.key(tol) < best.key(tol):
                 best = c
+    assert best is not None  # lower_candidates gives at least one candidate, and kinds is never empty
     if best.error > tol:  # the upper joint's limits: scan the swivel, then refine the best
         for t_l, turn, exact in lows:
             if not exact and not best.short:

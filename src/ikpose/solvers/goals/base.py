@@ -41,6 +41,9 @@ class GoalTerm:
 
     kind: ClassVar[int]
     dim: ClassVar[int] = 3
+    # declared for the methods below; each subclass's dataclass fields (or class values) set them
+    bone: str | int | None
+    weight: float
     #: a hard term must be met for a solve to converge; a soft one (pole) only pulls
     hard: ClassVar[bool] = True
     #: its error is an angle (radians) rather than a distance

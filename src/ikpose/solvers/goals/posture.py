@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ikpose.core.skeleton import Pose
 from ikpose.errors import IKInputError
 from ikpose.solvers.goals.base import GoalTerm
 
@@ -23,7 +24,7 @@ class Posture(GoalTerm):
     ``sqrt(weight * translation)`` times its offset. It is what stops drift and keeps the
     spine from doing an arm's work. One per problem; a soft term."""
 
-    reference: object = None
+    reference: Pose | None = None
     stiffness: object = 1.0
     weight: float = 1.0
     translation: float = 0.0
