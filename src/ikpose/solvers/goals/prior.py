@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ikpose.solvers.goals.base import GoalTerm
 from ikpose.solvers.goals.posture import POSTURE_SCALE
 from ikpose.solvers.kernels.layout import PRIOR
+
+if TYPE_CHECKING:
+    from ikpose.solvers.prior_model import PriorModel
 
 
 @dataclass(frozen=True, eq=False)
@@ -24,7 +28,7 @@ class Prior(GoalTerm):
     One per problem; the skeleton needs the model's dofs (CMU's bone names)."""
 
     weight: float = 1.0
-    model: object = None
+    model: PriorModel | None = None
     whole_body: bool = False
     scale: float | None = None
 
@@ -34,7 +38,7 @@ class Prior(GoalTerm):
     reads_dofs = True
     bone = 0
 
-    def prior_model(self):
+    def prior_model(self) -> PriorModel:
         if self.model is not None:
             return self.model
         from ikpose.solvers.prior_model import default_prior_model
