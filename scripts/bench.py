@@ -79,6 +79,7 @@ def write_docs(name: str, stamp: dict, tables: str) -> None:
     text = DOCS.read_text(encoding="utf-8") if DOCS.is_file() else HEADER
     sections = dict(re.findall(r"<!-- suite:(\S+) -->\n(.*?)<!-- /suite:\1 -->\n", text, flags=re.S))
     m = stamp["machine"]
+    tables = re.sub(r"^#+ ", "### ", tables, flags=re.M)  # a suite's own headings sit under its section's
     sections[name] = (f"## {name}\n\n{SUITES[name][1]}.\n\nCommit `{stamp['commit']}`, {stamp['date']}; {m['cpus']} "
                       f"cores ({m['cpu']}), Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}; load "
                       f"{m['load']} at the start, {stamp['load_end']} at the end.\n\n{tables}\n\n")
