@@ -53,7 +53,7 @@ def test_the_type_checker_finds_nothing():
     """pyright in basic mode over core/, formats/, posing/ and solvers/ (pyrightconfig.json)."""
     p = subprocess.run([_tool("pyright"), "--pythonpath", sys.executable], capture_output=True, text=True, cwd=ROOT,
                        timeout=600)
-    assert p.returncode == 0 and " 0 errors" in p.stdout, p.stdout[-4000:] + p.stderr[-1000:]
+    assert p.returncode == 0 and re.search(r"^0 errors|\s0 errors", p.stdout), p.stdout[-4000:] + p.stderr[-1000:]
 
 
 def test_the_readme_example_runs(tmp_path):

@@ -68,7 +68,7 @@ def help_window(ui: UiState, st: AppState) -> None:
     flags = (imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_collapse
              | imgui.WindowFlags_.always_auto_resize)
     ok, opened = imgui.begin("Mouse and keys", True, flags)
-    pairs = 2 if width >= 720 else 1  # a wide window shows two bindings a row: the list stays short
+    pairs = 2 if width >= 940 else 1  # a wide window shows two bindings a row: the list stays short
     table_flags = imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop
     if ok and imgui.begin_table("bindings", 2 * pairs, table_flags):
         rows = (len(BINDINGS) + pairs - 1) // pairs
