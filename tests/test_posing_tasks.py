@@ -14,6 +14,8 @@ from ikpose.core.limbs import limbs
 from ikpose.formats.loading import load_skeleton
 from ikpose.jobs.posing_tasks import TASKS, measure, task_for
 
+pytestmark = pytest.mark.slow  # a sweep of every shared skeleton
+
 ROOT = Path(__file__).resolve().parents[1]
 FILES = [ROOT / "assets" / "asf" / "ikpose_humanoid.asf"] + (
     sorted(MOCAP.rglob("*.asf")) + sorted(MOCAP.rglob("*.bvh")) if MOCAP.is_dir() else [])

@@ -26,6 +26,8 @@ from ikpose.cli.main import main
 from ikpose.errors import BvhError
 from mutants import mutate, mutate_json
 
+pytestmark = pytest.mark.slow  # a sweep: seeded mutants of every shared file
+
 #: mutants per seed group; groups are separate tests so that a failure names its seed
 MUTANTS_PER_GROUP = 90
 GROUPS = range(6)
