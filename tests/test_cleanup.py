@@ -125,12 +125,8 @@ def test_sliding_formula_on_uneven_steps_and_partial_contacts():
 #: the clips that miss an aim today, and why (strict: one that starts meeting them fails here,
 #: so the list only shrinks). Measured with the defaults; see docs/cleanup.md.
 SHORT_OF_THE_AIMS = {
-    "02_02.amc": "sliding only ~32% less: the toes' locks at toe-off (right toes frames 1-10, left toes 65-67) "
-                 "are not held: the leg falls short of them there (with or without the hips' move)",
     "02_05.amc": "the left toes' largest step is 1.3x the clip's largest: the clip's own 31-degree toe glitch "
                  "(frame 538) lands while the cleaned foot moves",
-    "135_10.amc": "sliding ~76% less: the toes miss their locks by up to ~13 mm on many frames (not analysed further)",
-    "49_08.amc": "sliding ~79% less: the left toes out of reach at frames 513-527",
 }
 
 

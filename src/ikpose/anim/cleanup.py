@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ikpose.anim.contacts import Contacts, ContactSettings, detect_contacts, foot_points, point_positions
-from ikpose.anim.footlock import Lock, SolveStats, lock_solve, lock_targets, locks_from_contacts
+from ikpose.anim.footlock import Lock, SolveStats, lock_solve, lock_targets, locks_from_contacts, rigid_locks
 from ikpose.anim.reach import HipsMove
 from ikpose.anim.sliding import angle_changes, largest_steps, limit_violations, sliding_mm
 from ikpose.core.fk import forward_kinematics
@@ -139,8 +139,9 @@ def clean_clip(skel: Skeleton, poses: Pose, fps: float, settings: CleanSettings 
     times["detect_ms"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()
     blend = s.blend_frames(fps)
-    locks = tuple(locks_from_contacts(contacts, before, blend))
-    targets, moved = lock_targets(points, before, list(locks))
+    locks = tuple(rigid_locks(points, before, locks_from_contacts(contacts, before, blend)))
+    catch_up = s.contacts.speed_on * skel.height / fps  # a correction changes no faster than a still foot moves
+    targets, moved = lock_targets(points, before, list(locks), catch_up)
     times["plan_ms"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()
     if s.solver == "bake":

@@ -70,52 +70,100 @@ def locks_from_contacts(contacts, positions: np.ndarray, blend: int) -> list[Loc
     return out
 
 
-def point_corrections(positions: np.ndarray, locks: list[Lock]) -> tuple[np.ndarray, np.ndarray]:
+def rigid_locks(points, positions: np.ndarray, locks: list[Lock], sweeps: int = 4) -> list[Lock]:
+    """``locks`` with each pair of one leg's locks that overlap in time (the ankle and the toes
+    down together: a flat foot) moved apart or together along their line, half each, until
+    they are as far apart as the foot is long (``positions (F, P, 3)``): each point's mean
+    over its own contact is a little off the rigid foot, and the solve cannot meet both."""
+    out = list(locks)
+    for leg in dict.fromkeys(p.leg for p in points):
+        mine = [k for k, p in enumerate(points) if p.leg == leg]
+        if len(mine) != 2:
+            continue
+        a, b = mine
+        length = float(np.median(np.linalg.norm(positions[:, b] - positions[:, a], axis=-1)))
+        pairs = [(i, j) for i, la in enumerate(out) if la.point == a for j, lb in enumerate(out)
+                 if lb.point == b and la.first <= lb.last and lb.first <= la.last]
+        for _ in range(sweeps if pairs else 0):
+            for i, j in pairs:
+                ta, tb = np.array(out[i].target, float), np.array(out[j].target, float)
+                v = tb - ta
+                d = float(np.linalg.norm(v))
+                half = 0.5 * (length - d) * v / max(d, 1e-12)
+                out[i] = replace(out[i], target=tuple(float(x) for x in ta - half))
+                out[j] = replace(out[j], target=tuple(float(x) for x in tb + half))
+    return out
+
+
+def held_frames(locks: list[Lock], F: int, P: int) -> np.ndarray:
+    """``(F, P)`` bool: the frames of each point's own contacts (not their blends)."""
+    out = np.zeros((F, P), bool)
+    for lk in locks:
+        out[lk.first:lk.last + 1, lk.point] = True
+    return out
+
+
+def point_corrections(positions: np.ndarray, locks: list[Lock], catch_up: float | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """``(raw (F, P, 3), weight (F, P))``: each point's horizontal correction toward its locks
-    and how much of it applies (1 in a contact and between close ones, eased in the blends)."""
+    and how much of it applies (1 in a contact and between close ones, eased in the blends).
+    Between two contacts of a point closer than two blends the correction eases from one lock
+    to the next over the gap; ``catch_up`` (raw units per frame, None: no bound) bounds how
+    fast: where the gap is too short for the change (a clip that drifts on a long contact, a
+    glitch that splits one), the ease reaches into both contacts, a little slide there
+    rather than a snap in the gap."""
     F, P, _ = positions.shape
     raw = np.zeros((F, P, 3))
     w = np.zeros((F, P))
     t = np.arange(F)
+
+    def corr(lk: Lock, f) -> np.ndarray:
+        return np.array(lk.target, float) - positions[f, lk.point]
+
     for k in range(P):
         mine = sorted((lk for lk in locks if lk.point == k), key=lambda lk: lk.first)
+        for lk in mine:
+            raw[lk.first:lk.last + 1, k], w[lk.first:lk.last + 1, k] = corr(lk, np.arange(lk.first, lk.last + 1)), 1.0
         for i, lk in enumerate(mine):
             a, b = lk.first, lk.last
-            c = np.array(lk.target, float)[None] - positions[a:b + 1, k]
-            raw[a:b + 1, k], w[a:b + 1, k] = c, 1.0
             nxt = mine[i + 1] if i + 1 < len(mine) else None
             if nxt is not None and nxt.first - b - 1 <= lk.blend + nxt.blend:  # ease from this lock to the next
-                c2 = np.array(nxt.target, float) - positions[nxt.first, k]
-                gap = np.arange(b + 1, nxt.first)
-                s = ease((gap - b) / (nxt.first - b))[:, None]
-                raw[gap, k], w[gap, k] = c[-1] * (1 - s) + c2 * s, 1.0
+                s0, e0 = b, nxt.first
+                if catch_up:
+                    need = int(np.ceil(np.linalg.norm(corr(nxt, e0) - corr(lk, s0)) / catch_up))
+                    ext = min(max(0, -(-(need - (e0 - s0)) // 2)), (b - a) // 2, (nxt.last - nxt.first) // 2)
+                    s0, e0 = s0 - ext, e0 + ext
+                gap = np.arange(s0 + 1, e0)
+                s = ease((gap - s0) / (e0 - s0))[:, None]
+                raw[gap, k], w[gap, k] = corr(lk, s0) * (1 - s) + corr(nxt, e0) * s, 1.0
                 continue
             if lk.blend > 0:
                 after = t[b + 1:b + 1 + lk.blend]
                 fade = ease(1.0 - (after - b) / (lk.blend + 1))
-                raw[after, k], w[after, k] = c[-1], np.maximum(w[after, k], fade)
+                raw[after, k], w[after, k] = corr(lk, b), np.maximum(w[after, k], fade)
             if nxt is not None and nxt.blend > 0:
-                c2 = np.array(nxt.target, float) - positions[nxt.first, k]
                 before = t[max(0, nxt.first - nxt.blend):nxt.first]
                 fade = ease(1.0 - (nxt.first - before) / (nxt.blend + 1))
-                raw[before, k], w[before, k] = c2, fade
+                raw[before, k], w[before, k] = corr(nxt, nxt.first), fade
         if mine and mine[0].blend > 0:
             first = mine[0]
-            c0 = np.array(first.target, float) - positions[first.first, k]
             before = t[max(0, first.first - first.blend):first.first]
             fade = ease(1.0 - (first.first - before) / (first.blend + 1))
-            raw[before, k], w[before, k] = c0, fade
+            raw[before, k], w[before, k] = corr(first, first.first), fade
     return raw, w
 
 
-def lock_targets(points, positions: np.ndarray, locks: list[Lock]) -> tuple[np.ndarray, np.ndarray]:
+def lock_targets(points, positions: np.ndarray, locks: list[Lock], catch_up: float | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """``(targets (F, P, 3), moved (F, P) bool)``: where each foot point goes on each frame,
     and whether that differs from the clip. A point outside its own locks rides with its leg
     partner's correction (the heel with a planted toe); then the two points of a leg are
     moved along the line between them, the one held less the more, until they are as far
     apart as on the clip's frame (the foot is rigid: two locks at means of different frames
-    would stretch or squash it)."""
-    raw, w = point_corrections(positions, locks)
+    would stretch or squash it). A point in its own contact is held before one that is only
+    fading in or out (the toes stay while the heel lifts: the ankle rolls about them)."""
+    raw, w = point_corrections(positions, locks, catch_up)
+    held = held_frames(locks, *w.shape)
     own = raw * w[..., None]
     corr = own.copy()
     for k, p in enumerate(points):
@@ -133,7 +181,9 @@ def lock_targets(points, positions: np.ndarray, locks: list[Lock]) -> tuple[np.n
         d = np.linalg.norm(v, axis=-1)
         u = v / np.maximum(d, 1e-12)[:, None]
         stretch = (length - d)[:, None] * u  # what the pair must lengthen by, along their line
-        wa, wb = w[:, a], w[:, b]
+        one = held[:, a] != held[:, b]  # one down, its partner fading: the one down stays
+        wa = np.where(one, held[:, a], w[:, a]).astype(float)
+        wb = np.where(one, held[:, b], w[:, b]).astype(float)
         share_b = np.where(wa + wb > 0, wa / np.maximum(wa + wb, 1e-12), 0.5)[:, None]
         targets[:, b] += share_b * stretch
         targets[:, a] -= (1.0 - share_b) * stretch
@@ -183,6 +233,7 @@ class LegPlan:
     points: tuple
     dofs: np.ndarray
     problem: IKProblem
+    bones: tuple = ()
 
 
 def leg_plans(skel: Skeleton, poses: Pose, points, max_iterations: int = 30) -> list[LegPlan]:
@@ -194,9 +245,9 @@ def leg_plans(skel: Skeleton, poses: Pose, points, max_iterations: int = 30) -> 
             continue
         dofs = np.concatenate([np.arange(skel.dof_slice(b).start, skel.dof_slice(b).stop)
                                for b in leg.chain]).astype(np.int64)
-        problem = plant_problem(widened(skel, poses, dofs), poses, [skel.names[points[k].bone] for k in mine],
-                                max_iterations)
-        out.append(LegPlan(leg.name, mine, dofs, problem))
+        bones = tuple(skel.names[points[k].bone] for k in mine)
+        problem = plant_problem(widened(skel, poses, dofs), poses, list(bones), max_iterations)
+        out.append(LegPlan(leg.name, mine, dofs, problem, bones))
     return out
 
 
@@ -236,6 +287,12 @@ def solve_locks(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved:
             frames += len(rows)
             time_ms += res.time_ms
             iters += float(res.iterations.sum())
+            for fr, res in within_own_limits(skel, plan, out, orig, change, rows, targets[:, mine], max_iterations):
+                change[fr] = np.array(res.poses.dofs[:, dofs]) - orig[fr]
+                short[fr] = ~res.converged
+                frames += len(fr)
+                time_ms += res.time_ms
+                iters += float(res.iterations.sum())
         raw[plan.name] = (change, short)
         unmet += int(short.sum())
         eased = smoothed_near(change, short | popped(change), smooth)
@@ -244,6 +301,39 @@ def solve_locks(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved:
         solved = np.clip(orig + eased, np.minimum(lim[:, 0], orig), np.maximum(lim[:, 1], orig))
         out.dofs[:, dofs] = np.where(eased != 0.0, solved, out.dofs[:, dofs])
     return out, SolveStats(frames, time_ms, iters / max(frames, 1), unmet), raw
+
+
+#: the step (radians) the frames' own limits are rounded inward by, to share a problem
+LIMIT_STEP = np.radians(1.0)
+
+
+def within_own_limits(skel: Skeleton, plan: LegPlan, start: Pose, orig: np.ndarray, change: np.ndarray,
+                      rows: np.ndarray, targets: np.ndarray, max_iterations: int):
+    """Solve again, within each frame's own limits, the ``rows`` whose solve (``orig + change
+    (F, n)``, the leg's dofs) went further outside the ASF limits than the clip is on that
+    frame: the plan's problem takes in the clip's range over every frame, but each frame may
+    only keep its own excess (clamping the solve afterwards would leave the foot off its lock).
+    Frames with the same limits, rounded inward by :data:`LIMIT_STEP`, share a problem.
+    Yields ``(frames, BatchResult)``; ``targets (F, h, 3)`` the leg's handles' targets."""
+    lim = np.asarray(skel.limits, float)[plan.dofs]
+    lo, hi = np.minimum(lim[:, 0], orig[rows]), np.maximum(lim[:, 1], orig[rows])
+    val = orig[rows] + change[rows]
+    eps = 1e-9
+    over = ((val < lo - eps) | (val > hi + eps)).any(axis=1)
+    if not over.any():
+        return
+    fr = rows[over]
+    lo = np.where(lo[over] < lim[:, 0], np.ceil(lo[over] / LIMIT_STEP) * LIMIT_STEP, lim[:, 0])
+    hi = np.where(hi[over] > lim[:, 1], np.floor(hi[over] / LIMIT_STEP) * LIMIT_STEP, lim[:, 1])
+    keys, group = np.unique(np.concatenate([lo, hi], axis=1), axis=0, return_inverse=True)
+    n = len(plan.dofs)
+    for g, key in enumerate(keys):
+        mine = fr[group.ravel() == g]
+        limits = np.array(skel.limits, float)
+        limits[plan.dofs, 0], limits[plan.dofs, 1] = key[:n], key[n:]
+        problem = plant_problem(replace(skel, limits=limits), start, list(plan.bones), max_iterations)
+        yield mine, solve_batch(problem, targets[mine], Pose(start.root_translation[mine], start.dofs[mine]),
+                                method="dls")
 
 
 #: a step of a leg's change from the clip larger than this (radians) and :data:`POP_RATIO`
