@@ -295,7 +295,7 @@ def solve_locks(skel: Skeleton, poses: Pose, points, targets: np.ndarray, moved:
                 iters += float(res.iterations.sum())
         raw[plan.name] = (change, short)
         unmet += int(short.sum())
-        eased = smoothed_near(change, short | popped(change), smooth)
+        eased = smoothed_near(change, short | popped(change) | faster(orig, change), smooth)
         lim = np.asarray(skel.limits)[dofs]
         # no value further outside the ASF limits than the clip's own on that frame
         solved = np.clip(orig + eased, np.minimum(lim[:, 0], orig), np.maximum(lim[:, 1], orig))
@@ -353,6 +353,21 @@ def popped(change: np.ndarray) -> np.ndarray:
     pop = (step > POP) & (step > POP_RATIO * side)
     out[:-1] |= pop
     out[1:] |= pop
+    return out
+
+
+def faster(orig: np.ndarray, change: np.ndarray) -> np.ndarray:
+    """``(F,)`` the frames on either side of a step of a leg's dofs (``orig + change (F, n)``)
+    faster than any step of the clip's own (``orig``) and than twice :data:`POP`: the solve turned a joint quicker than
+    the actor ever did (a thigh twisting onto a lock whose foot the clip turns); eased like
+    a frame the solve fell short on."""
+    out = np.zeros(len(change), bool)
+    if len(change) < 2:
+        return out
+    own = np.abs(np.diff(orig, axis=0)).max(initial=0.0)
+    fast = (np.abs(np.diff(orig + change, axis=0)) > max(own, 2 * POP)).any(axis=1)
+    out[:-1] |= fast
+    out[1:] |= fast
     return out
 
 
