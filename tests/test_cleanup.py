@@ -125,8 +125,9 @@ def test_sliding_formula_on_uneven_steps_and_partial_contacts():
 #: the clips that miss an aim today, and why (strict: one that starts meeting them fails here,
 #: so the list only shrinks). Measured with the defaults; see docs/cleanup.md.
 SHORT_OF_THE_AIMS = {
-    "02_05.amc": "the left toes' largest step is 1.3x the clip's largest: the clip's own 31-degree toe glitch "
-                 "(frame 538) lands while the cleaned foot moves",
+    "02_05.amc": "the left toes' step at frame 537 -> 538 is 1.35x the clip's largest of any bone: the clip's own "
+                 "glitch there (its toes jump 24 mm, a 31-degree turn, inside a contact) while the lock holds the "
+                 "ball still, so the leg's change jumps and the toes swing 10 mm further than in the clip",
 }
 
 
