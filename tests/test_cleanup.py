@@ -154,6 +154,7 @@ def _load(asf, clip, cache):
     return skel, motion, (1.0 / ft if ft > 0 else 120.0)
 
 
+@pytest.mark.slow  # a sweep of every shared clip
 @pytest.mark.parametrize("pair", mocap_params(_shared_clips()))
 def test_cleanup_meets_its_aims_on_every_shared_clip(pair, _load_cache):
     asf, clip = pair
