@@ -273,3 +273,28 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.gui)
         if names & _BLENDER_FIXTURES and item.module.__name__ in ("test_blender", "test_compare_report"):
             item.add_marker(pytest.mark.blender)
+
+
+# -- the app model driven as the GUI's frames drive it ---------------------------------------
+def settle(st, n: int = 60) -> None:
+    """Run the app's per-frame solve until it has nothing left to do (at most ``n`` frames)."""
+    from ikpose.app import solving
+
+    for _ in range(n):
+        if not solving.advance(st):
+            break
+
+
+def drag(st, bone: str, dx: float, dy: float, steps: int = 8) -> None:
+    """Press on ``bone`` and drag it ``(dx, dy)`` pixels in ``steps`` mouse moves, the frames'
+    solves running between them, then let go and settle."""
+    from ikpose.app import commands as C
+
+    px, _ = C.bone_pixels(st)
+    x, y = px[st.skeleton.index(bone)]
+    C.begin_drag(st, bone, x, y)
+    for k in range(1, steps + 1):
+        C.move_drag(st, x + dx * k / steps, y + dy * k / steps)
+        settle(st, 5)
+    C.end_drag(st)
+    settle(st)

@@ -7,25 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from conftest import drag, settle
 from ikpose.app import commands as C
 from ikpose.app import solving
-
-
-def settle(st, n=60):
-    for _ in range(n):
-        if not solving.advance(st):
-            break
-
-
-def drag(st, bone, dx, dy, steps=8):
-    px, _ = C.bone_pixels(st)
-    x, y = px[st.skeleton.index(bone)]
-    C.begin_drag(st, bone, x, y)
-    for k in range(1, steps + 1):
-        C.move_drag(st, x + dx * k / steps, y + dy * k / steps)
-        settle(st, 5)
-    C.end_drag(st)
-    settle(st)
 
 
 def _slide(st, set_value, values, *, held=True):

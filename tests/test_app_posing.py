@@ -9,31 +9,14 @@ import json
 import numpy as np
 import pytest
 
+from conftest import drag, settle
 from ikpose.app import commands as C
-from ikpose.app import solving
 from ikpose.app.statefile import state_dict
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.rotations import axis_angle_matrix, rotation_angle
 from ikpose.errors import IkposeError
 from ikpose.posing import RootMotion, bend_for
 from ikpose.posing.preferred import bend_angle, knee_side
-
-
-def settle(st, n=60):
-    for _ in range(n):
-        if not solving.advance(st):
-            break
-
-
-def drag(st, bone, dx, dy, steps=8):
-    px, _ = C.bone_pixels(st)
-    x, y = px[st.skeleton.index(bone)]
-    C.begin_drag(st, bone, x, y)
-    for k in range(1, steps + 1):
-        C.move_drag(st, x + dx * k / steps, y + dy * k / steps)
-        settle(st, 5)
-    C.end_drag(st)
-    settle(st)
 
 
 def raised_left_foot(st):

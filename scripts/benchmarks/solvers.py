@@ -120,37 +120,15 @@ def parse_args(argv):
     return args
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def _commit() -> str:
-    import subprocess
-
-    try:
-        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return (head or "unknown") + (" (with uncommitted changes)" if dirty else "")
-
-
 def machine() -> dict:
     import datetime
 
     import numba
 
-    return {"load_average_start": list(os.getloadavg()), "cpus": os.cpu_count(), "cpu": _cpu_model(),
+    return {"load_average_start": list(os.getloadavg()), "cpus": os.cpu_count(), "cpu": common.machine()["cpu"],
             "host": platform.node(), "system": platform.platform(), "python": platform.python_version(),
-            "numpy": np.__version__, "numba": numba.__version__, "ikpose": ikpose.__version__, "commit": _commit(),
+            "numpy": np.__version__, "numba": numba.__version__, "ikpose": ikpose.__version__,
+            "commit": common.commit(),
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
 
 
