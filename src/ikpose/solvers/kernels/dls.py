@@ -6,22 +6,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ikpose.solvers.kernels.linalg import solve_spd
+from ikpose.solvers.kernels.linalg import col_gram, row_gram, solve_spd
 
 
 @njit(cache=True)
 def dls_step(Js, rs, m, n, frozen, lam, dx):
     """``dx = -J^T (J J^T + lam^2 I)^-1 r`` over the free columns (the smaller system)."""
     if m <= n:
-        A = np.empty((m, m))
+        A = row_gram(Js, m, n, frozen)
         for i in range(m):
-            for k in range(i, m):
-                s = 0.0
-                for j in range(n):
-                    if not frozen[j]:
-                        s += Js[i, j] * Js[k, j]
-                A[i, k] = s
-                A[k, i] = s
             A[i, i] += lam * lam
         b = np.empty(m)
         for i in range(m):
@@ -36,16 +29,9 @@ def dls_step(Js, rs, m, n, frozen, lam, dx):
                     s += Js[i, j] * y[i]
             dx[j] = s
     else:
-        A = np.empty((n, n))
+        A = col_gram(Js, m, n, frozen)
         b = np.empty(n)
         for j in range(n):
-            for k in range(j, n):
-                s = 0.0
-                if not frozen[j] and not frozen[k]:
-                    for i in range(m):
-                        s += Js[i, j] * Js[i, k]
-                A[j, k] = s
-                A[k, j] = s
             A[j, j] += lam * lam if not frozen[j] else 1.0
             s = 0.0
             if not frozen[j]:

@@ -95,19 +95,41 @@ def eigh_jacobi(A, n, w, V):
 
 
 @njit(cache=True)
+def row_gram(Js, m, n, frozen):
+    """``J J^T (m, m)`` over the free columns of ``Js[:m, :n]``."""
+    G = np.empty((m, m))
+    for i in range(m):
+        for k in range(i, m):
+            s = 0.0
+            for j in range(n):
+                if not frozen[j]:
+                    s += Js[i, j] * Js[k, j]
+            G[i, k] = s
+            G[k, i] = s
+    return G
+
+
+@njit(cache=True)
+def col_gram(Js, m, n, frozen):
+    """``J^T J (n, n)`` of ``Js[:m, :n]``, frozen columns' rows and columns zero."""
+    G = np.empty((n, n))
+    for j in range(n):
+        for k in range(j, n):
+            s = 0.0
+            if not frozen[j] and not frozen[k]:
+                for i in range(m):
+                    s += Js[i, j] * Js[i, k]
+            G[j, k] = s
+            G[k, j] = s
+    return G
+
+
+@njit(cache=True)
 def thin_svd(Js, m, n, frozen, sig, U, V):
     """Thin SVD of the free columns of ``Js[:m]`` from the smaller Gram matrix: returns k,
     with ``sig[:k]``, ``U[:m, :k]``, ``V[:n, :k]`` (singular values below 1e-150 dropped)."""
     if m <= n:
-        G = np.empty((m, m))
-        for i in range(m):
-            for k in range(i, m):
-                s = 0.0
-                for j in range(n):
-                    if not frozen[j]:
-                        s += Js[i, j] * Js[k, j]
-                G[i, k] = s
-                G[k, i] = s
+        G = row_gram(Js, m, n, frozen)
         w = np.empty(m)
         W = np.empty((m, m))
         eigh_jacobi(G, m, w, W)
@@ -126,15 +148,7 @@ def thin_svd(Js, m, n, frozen, sig, U, V):
                     V[j, kk] = s / sv
                 kk += 1
         return kk
-    G = np.empty((n, n))
-    for j in range(n):
-        for k in range(j, n):
-            s = 0.0
-            if not frozen[j] and not frozen[k]:
-                for i in range(m):
-                    s += Js[i, j] * Js[i, k]
-            G[j, k] = s
-            G[k, j] = s
+    G = col_gram(Js, m, n, frozen)
     w = np.empty(n)
     W = np.empty((n, n))
     eigh_jacobi(G, n, w, W)
