@@ -83,3 +83,12 @@ def test_the_public_face_is_typed():
 
     assert ikpose.__all__ and all(hasattr(ikpose, n) for n in ikpose.__all__)
 
+
+
+def test_dir_lists_each_public_name_once_after_they_are_loaded():
+    import ikpose
+
+    for name in ikpose.__all__:
+        getattr(ikpose, name)
+    listed = dir(ikpose)
+    assert len(listed) == len(set(listed)) and set(ikpose.__all__) <= set(listed)
