@@ -16,6 +16,7 @@ from ikpose.app import timeline_files as TF
 from ikpose.app.statefile import state_dict
 from ikpose.errors import IkposeError, WriteError
 from ikpose.formats.loading import load_skeleton
+from ikpose.posing.handles import Handle
 
 WALK = Path(__file__).resolve().parents[1] / "docs" / "animation" / "walk.json"
 
@@ -203,3 +204,27 @@ def test_animation_file_commands_raise_typed_errors_and_change_nothing(st, tmp_p
     with pytest.raises(WriteError, match="dir.json"):
         TF.save_animation(st, tmp_path / "dir.json")
     assert st.timeline.path is None
+
+
+def test_hold_a_bone_at_its_handle_target_from_the_constraints_list(clip_state):
+    st = clip_state
+    T.show(st, 100)
+    hand = st.skeleton.index("rhand")
+    start = st.fk().ends[hand].copy()
+    target = start + np.array([0.0, 0.15, 0.1]) * st.skeleton.height  # raised and forward
+    st.put(Handle("rhand", target=tuple(target)))
+    T.add_goal(st, "rhand", 140, 6)
+    (c,) = st.timeline.anim.constraints
+    assert (c.kind.value, c.bone, c.frames, c.blend) == ("goal", "rhand", (100, 140), 6)
+    assert np.allclose(c.target, target)
+    moved = []
+    for f in (100, 120, 140):  # held inside its range, whatever the clip does with the hand
+        T.show(st, f)
+        moved.append(np.linalg.norm(st.fk().ends[hand] - target))
+    assert max(moved) <= 1e-3 * st.skeleton.height
+    T.show(st, 160)  # after the fade: the clip's hand again
+    assert np.linalg.norm(st.fk().ends[hand] - target) > 0.05 * st.skeleton.height
+    assert state_dict(st)["timeline"]["constraints"][0]["target"] == pytest.approx(list(target))
+    st.handles.clear()
+    T.add_goal(st, "lhand", 220)  # no handle: held where it is now
+    assert np.allclose(st.timeline.anim.constraints[1].target, st.fk().ends[st.skeleton.index("lhand")], atol=1e-6)

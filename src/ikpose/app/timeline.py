@@ -321,6 +321,30 @@ def add_plant(state: AppState, bone: str | None, until: int, blend: int = PLANT_
     state.status = f"{bone} planted on frames {a}..{b}"
 
 
+def add_goal(state: AppState, bone: str | None, until: int, blend: int = PLANT_BLEND, now: float = 0.0) -> None:
+    """Hold ``bone``'s end (default the selected bone) at its handle's target, or where it is now
+    without one, from the current frame to frame ``until``: a goal constraint. Raises
+    :class:`IkposeError` (no animation or bone; a constraint overlapping another on the bone)."""
+    tl = state.timeline
+    bone = bone or state.effector
+    if tl is None or bone is None:
+        raise IkposeError("goal: select a bone first" if tl is not None else "no animation")
+    handle = state.handle_for(bone)
+    if handle is not None and handle.target is not None:
+        target = tuple(float(v) for v in handle.target)
+    else:
+        target = tuple(float(v) for v in state.fk().ends[state.skeleton.index(bone)])
+    a, b = sorted((tl.frame, int(until)))
+    try:
+        anim = tl.anim.with_constraint(Constraint("goal", bone, (a, b), int(blend), target))
+    except IkposeError as exc:
+        raise AnimationError(f"goal {bone}: {exc}") from exc
+    state.push_undo(f"goal {bone}")
+    _set_anim(state, anim)
+    show(state, tl.frame)
+    state.status = f"{bone} held at its target on frames {a}..{b}"
+
+
 def remove_constraint(state: AppState, index: int) -> None:
     tl = state.timeline
     if tl is None or not 0 <= index < len(tl.anim.constraints):
@@ -379,6 +403,12 @@ def timeline_json(state: AppState) -> dict | None:
     return {"frame": tl.frame, "first": a.first, "last": a.last, "fps": a.fps, "playing": tl.playing,
             "loop": tl.loop, "onion": tl.onion, "auto_key": tl.auto_key, "keys": tl.key_frames,
             "interpolations": [k.interpolation.value for k in a.keys], "blends": [k.blend for k in a.keys],
-            "constraints": [{"kind": c.kind.value, "bone": c.bone, "frames": list(c.frames), "blend": c.blend}
-                            for c in a.constraints],
+            "constraints": [_constraint_json(c) for c in a.constraints],
             "base": a.base_path, "path": tl.path, "rebaked": tl.cache.rebaked}
+
+
+def _constraint_json(c: Constraint) -> dict:
+    d = {"kind": c.kind.value, "bone": c.bone, "frames": list(c.frames), "blend": c.blend}
+    if c.target is not None:
+        d["target"] = [float(v) for v in c.target]
+    return d

@@ -255,6 +255,9 @@ def animation_panel(ui: UiState, st: AppState) -> None:
     imgui.begin_disabled(bone is None)
     if imgui.button(f"Plant {bone or 'the selected foot'} from here to frame {ui.plant_until}"):
         run_command(st, T.add_plant, bone, ui.plant_until, ui.plant_blend, now=now)
+    if imgui.button(f"Hold {bone or 'the selected bone'} at its target from here to frame {ui.plant_until}"):
+        run_command(st, T.add_goal, bone, ui.plant_until, ui.plant_blend, now=now)
+    hint("a plant keeps the bone where it is on the first frame; a hold keeps it at its handle's target")
     imgui.end_disabled()
     remove = None
     for i, c in enumerate(a.constraints):
