@@ -149,3 +149,54 @@ def test_an_ik_edit_of_a_clip_frame_keyed_fades_into_the_clip(display, tmp_path)
         assert max(np.diff([moved] + offsets) * -1) < 0.6 * moved  # no frame drops most of it at once
     finally:
         stop_app(app, tmp_path)
+
+
+def test_drag_a_key_marker_and_use_its_context_menu(display, tmp_path):
+    app, env, state_file = start_app(display, tmp_path, str(WALK))
+    try:
+        s = read_state(state_file, cond=lambda s: s.get("timeline") is not None and len(s["ui"].get("track", [])) == 3,
+                       timeout=40)
+        assert s["timeline"]["keys"] == [1, 11, 21, 31, 41]
+        y = int(round(s["ui"]["track"][2]))
+        # --- press on the marker of frame 11 and drag it to frame 14
+        xdo(env, "mousemove", int(round(track_x(s, 11))), y)
+        time.sleep(0.3)
+        xdo(env, "mousedown", 1)
+        time.sleep(0.2)
+        for f in (12, 13, 14):
+            xdo(env, "mousemove", int(round(track_x(s, f))), y)
+            time.sleep(0.1)
+        time.sleep(0.2)
+        xdo(env, "mouseup", 1)
+        s = read_state(state_file, cond=lambda s: 11 not in s["timeline"]["keys"])
+        assert s["timeline"]["keys"] == [1, 14, 21, 31, 41]
+
+        def menu_on(frame: int) -> dict:
+            xdo(env, "mousemove", int(round(track_x(s, frame))), y)
+            time.sleep(0.3)
+            xdo(env, "click", 3)
+            first = read_state(state_file, cond=lambda s: "step" in s["ui"]["key_menu"])
+            # a popup settles its size and place over its first frames: read it again, later
+            return read_state(state_file, cond=lambda s: s["frame_count"] > first["frame_count"] + 2
+                              and "step" in s["ui"]["key_menu"])
+
+        # --- right-click the marker of frame 21: its menu; "step" sets its interpolation
+        m = menu_on(21)
+        assert m["timeline"]["interpolations"][2] != "step"
+        x, yy = m["ui"]["key_menu"]["step"]
+        xdo(env, "mousemove", int(x), int(yy))
+        time.sleep(0.3)
+        xdo(env, "click", 1)
+        s = read_state(state_file, cond=lambda s: s["timeline"]["interpolations"][2] == "step"
+                       and not s["ui"]["key_menu"])  # set, and the menu closed
+        assert s["timeline"]["keys"] == [1, 14, 21, 31, 41]
+        # --- the menu of frame 31: Delete key
+        m = menu_on(31)
+        x, yy = m["ui"]["key_menu"]["Delete key"]
+        xdo(env, "mousemove", int(x), int(yy))
+        time.sleep(0.3)
+        xdo(env, "click", 1)
+        s = read_state(state_file, cond=lambda s: 31 not in s["timeline"]["keys"])
+        assert s["timeline"]["keys"] == [1, 14, 21, 41]
+    finally:
+        stop_app(app, tmp_path)

@@ -75,6 +75,7 @@ class UiState:
     menu_key: int | None = None  # the key whose context menu is open
     record_anim_pending: bool = False  # Record the animation: starts at the next frame's beginning
     track: tuple = ()  # the timeline track as drawn: (x of the first frame, x of the last, y of the key markers)
+    key_menu: dict = field(default_factory=dict)  # the open key menu's items: {label: (x, y) of the centre}
     motion_for: object = ""  # the motion file the motion field and frame were last filled from
 
     def fields(self, state: AppState) -> dict:
@@ -85,7 +86,8 @@ class UiState:
                 "record_hold": float(self.rec_hold), "record_size": self.rec_size, "record_path": self.rec_path,
                 "save_path": self.save_path, "asf_path": self.asf_path, "amc_path": self.amc_path,
                 "task_path": self.task_path, "anim_path": self.anim_path, "export_path": self.export_path,
-                "plant_until": int(self.plant_until), "track": [float(v) for v in self.track]}
+                "plant_until": int(self.plant_until), "track": [float(v) for v in self.track],
+                "key_menu": {k: [float(v) for v in xy] for k, xy in self.key_menu.items()}}
 
     def follow_skeleton(self, state: AppState) -> None:
         """After another skeleton was opened: the default paths made for the old one (not

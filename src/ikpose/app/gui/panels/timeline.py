@@ -187,9 +187,16 @@ def _track_mouse(ui: UiState, st: AppState, x0: float, x1: float, ky: float) -> 
     _key_menu(ui, st)
 
 
+def _item_centre() -> tuple[float, float]:
+    lo, hi = imgui.get_item_rect_min(), imgui.get_item_rect_max()
+    return (0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y))
+
+
 def _key_menu(ui: UiState, st: AppState) -> None:
     if not imgui.begin_popup("##keymenu"):
+        ui.key_menu = {}
         return
+    ui.key_menu = {}
     tl = st.timeline
     key = tl.anim.key_at(ui.menu_key) if ui.menu_key is not None else None
     if key is None:
@@ -201,12 +208,14 @@ def _key_menu(ui: UiState, st: AppState) -> None:
     for name in ("step", "linear", "smooth"):
         if imgui.menu_item(name, "", key.interpolation.value == name)[0]:
             run_command(st, T.set_key, key.frame, interpolation=name, now=time.time())
+        ui.key_menu[name] = _item_centre()
     imgui.set_next_item_width(120)
     changed, b = imgui.slider_int("blend", int(key.blend), 0, min(120, tl.anim.n_frames))
     if changed:
         run_command(st, T.set_key, key.frame, blend=b, now=time.time())
     if imgui.menu_item("Delete key", "Alt+I", False)[0]:
         T.delete_key(st, key.frame, time.time())
+    ui.key_menu["Delete key"] = _item_centre()
     imgui.end_popup()
 
 
