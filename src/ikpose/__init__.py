@@ -19,8 +19,9 @@ rendering, video, jobs, the app and the CLI (see docs/ARCHITECTURE.md).
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from ikpose.lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -148,14 +149,4 @@ _EXPORTS = _lazy_names()
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'ikpose' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

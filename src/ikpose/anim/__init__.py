@@ -17,7 +17,7 @@ frames, re-baked where an edit reaches), animfile (the JSON file).
 
 from __future__ import annotations
 
-import importlib
+from ikpose.lazy import lazy_exports
 
 _EXPORTS = {
     "Animation": "ikpose.anim.model",
@@ -37,14 +37,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'ikpose.anim' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(list(globals()) + __all__)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

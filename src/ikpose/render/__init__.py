@@ -10,7 +10,7 @@ import without moderngl.
 
 from __future__ import annotations
 
-import importlib
+from ikpose.lazy import lazy_exports
 
 _EXPORTS = {
     "OffscreenTarget": "ikpose.render.context",
@@ -23,8 +23,4 @@ _EXPORTS = {
 __all__ = list(_EXPORTS)
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'ikpose.render' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
