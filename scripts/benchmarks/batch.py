@@ -3,10 +3,14 @@
 ``ikpose.solve_batch(problem, targets, start, method=key)`` on the chain's targets at each
 batch size B: B = 1 solves every target alone, B = 100 solves them 100 at a time, B =
 10,000 solves them repeated to fill the batch. Right after each batched call the same
-method solves the same targets one by one with the serial ``solve`` (timed solve by solve,
-as in the chain's table), and the methods take turns call by call (A B C A B C), so the
-two are measured under the same load. Per-solve time is the call's wall time over B; its
-ratio to the serial per-solve time of the same targets says whether batching pays.
+method solves the same targets one by one with the serial ``solve``, and the methods take
+turns call by call (A B C A B C), so the two are measured under the same load. Every figure
+is the wall time of public calls (``time.perf_counter`` around them; never a kernel's own
+``time_ms``): per solve, the batched call's time over B, against two serial figures of the
+same targets: ``solve`` of a problem built beforehand with the target (as in the chain's
+table), and ``with_targets`` + ``solve`` (the target set inside the timed call, as
+``solve_batch`` does it: it takes targets, not built problems). "x serial" is the batched
+per-solve time over the serial one (below 1: batching pays).
 
     python scripts/bench_batch.py [--skeleton ASF] [--targets N] [--sizes 1,100,10000] [--quick]
                                   [--json FILE]
@@ -37,9 +41,10 @@ def batch_plan(n_targets: int, size: int) -> list[np.ndarray]:
 
 
 def run_batches(chain: Chain, serial: dict[str, IkposeSolve], sizes: list[int]) -> dict:
-    """``{key: {size: {"calls", "solves_per_s", "per_solve_ms", "serial_ms", "success"}}}``
-    for every method of ``serial`` (its serial solver on the chain); for a method
-    ``solve_batch`` refuses, ``{key: {"unsupported": why}}``."""
+    """``{key: {size: {"calls", "solves_per_s", "per_solve_ms", "serial_ms", "serial_set_ms",
+    "success"}}}`` for every method of ``serial`` (its serial solver on the chain;
+    ``serial_set_ms``: with_targets + solve); for a method ``solve_batch`` refuses,
+    ``{key: {"unsupported": why}}``."""
     problems, out = {}, {}
     for key in serial:
         problem = chain.problem(key)
@@ -55,6 +60,7 @@ def run_batches(chain: Chain, serial: dict[str, IkposeSolve], sizes: list[int]) 
         plan = batch_plan(len(chain.targets), size)
         spent = {k: 0.0 for k in runnable}
         spent_serial = {k: 0.0 for k in runnable}
+        spent_set = {k: 0.0 for k in runnable}
         ok = {k: [] for k in runnable}
         for c, idx in enumerate(plan):
             targets = chain.targets[idx]
@@ -65,10 +71,12 @@ def run_batches(chain: Chain, serial: dict[str, IkposeSolve], sizes: list[int]) 
                 spent[key] += time.perf_counter() - t0
                 ok[key].append(np.asarray(r.converged, dtype=bool))
                 spent_serial[key] += 1e-3 * sum(serial[key].solve(int(i)).ms for i in idx)
+                spent_set[key] += 1e-3 * sum(serial[key].solve_target(int(i)).ms for i in idx)
         solves = len(plan) * size
         for key in runnable:
             out[key][size] = {"calls": len(plan), "solves_per_s": solves / spent[key],
                               "per_solve_ms": 1e3 * spent[key] / solves, "serial_ms": 1e3 * spent_serial[key] / solves,
+                              "serial_set_ms": 1e3 * spent_set[key] / solves,
                               "success": float(np.concatenate(ok[key]).mean())}
     return out
 
@@ -78,13 +86,14 @@ def table(batched: dict, fmt, markdown) -> str:
     rows = []
     for key, per in batched.items():
         if "unsupported" in per:
-            rows.append([key, "-", "-", "-", "-", f"not run: {per['unsupported']}"])
+            rows.append([key, "-", "-", "-", "-", "-", "-", f"not run: {per['unsupported']}"])
             continue
         for b, s in per.items():
             rows.append([key, f"{b:,}", f"{s['solves_per_s']:,.0f}", fmt(s["per_solve_ms"]), fmt(s["serial_ms"]),
-                         fmt(s["per_solve_ms"] / s["serial_ms"]), f"{100 * s['success']:.1f}"])
-    return markdown(["method", "batch", "solves/s", "ms per solve", "serial ms per solve", "x serial", "success %"],
-                    rows)
+                         fmt(s["per_solve_ms"] / s["serial_ms"]), fmt(s["serial_set_ms"]),
+                         fmt(s["per_solve_ms"] / s["serial_set_ms"]), f"{100 * s['success']:.1f}"])
+    return markdown(["method", "batch", "solves/s", "ms per solve", "serial ms (solve)", "x serial",
+                     "serial ms (with_targets + solve)", "x that", "success %"], rows)
 
 
 def main(argv=None) -> int:

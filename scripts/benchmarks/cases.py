@@ -210,6 +210,7 @@ class IkposeSolve:
         except ikpose.IkposeError as exc:
             self.unsupported = str(exc)
             return
+        self.base = base
         self.problems = [base.with_targets(case.target_rows(i)) for i in range(len(case.targets))]
         self.n_dofs = len(base.active)
         self.n_unknowns = len(base.unknowns)
@@ -218,5 +219,14 @@ class IkposeSolve:
         problem = self.problems[i]
         t0 = clock()
         r = self.solver.solve(problem, self.case.start)
+        ms = (clock() - t0) * 1e3
+        return Outcome(ms, bool(r.converged), float(r.iterations), float(r.error))
+
+    def solve_target(self, i: int) -> Outcome:
+        """:meth:`solve` with the target set inside the timed call (``with_targets``, then
+        ``solve``): what one more target costs a caller holding a built problem, the work a
+        ``solve_batch`` call also does (it takes the targets, not built problems)."""
+        t0 = clock()
+        r = self.solver.solve(self.base.with_targets(self.case.target_rows(i)), self.case.start)
         ms = (clock() - t0) * 1e3
         return Outcome(ms, bool(r.converged), float(r.iterations), float(r.error))

@@ -6,11 +6,13 @@ The chain is the peers' serial revolute chain (:func:`bench_peers.serial_chain`:
 joint with its pivot and axis at the zero pose, root first), its FK checked against
 ikpose's before anything is timed.
 
-* :class:`NumpyBatchDLS`: damped least squares for a whole batch in lock-step, struct of
-  arrays: every iteration one batched FK, Jacobian ``(B, 3, n)`` and ``np.linalg.solve`` of
-  the ``(B, 3, 3)`` systems over the items not yet converged; the step clamped into the
+* :class:`NumpyBatchDLS`: damped least squares for a whole batch in lock-step: every
+  iteration one batched FK of the items not yet converged (joint by joint, each joint one
+  BLAS product over the batch), their Jacobians ``(b, n, 3)``, the ``(b, 3, 3)`` systems
+  ``J J^T + lambda^2 I`` solved in closed form over the batch; the step clamped into the
   limits, the damping adapted per item (shrunk after a step that lowers the error, raised
-  and the step dropped after one that does not).
+  and the step dropped after one that does not); the same tolerance and iteration cap (100)
+  as ikpose's solve.
 * :class:`NumpyCCD`: cyclic coordinate descent on one target with the same limits: a sweep
   from the effector's joint to the root, each joint turned to bring the end toward the
   target (the angle in the plane normal to its axis), clamped into its range.
@@ -80,34 +82,55 @@ class _Reference:
         return float(np.linalg.norm(ikpose_end(self.chain, self.sc, q) - self.chain.targets[i]))
 
 
-def soa_fk(sc: SerialChain, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`chain_fk` as struct of arrays, the batch last: ``Q (n, B)`` -> end ``(3, B)``,
-    axes and pivots ``(n, 3, B)`` (every operation a ufunc over the batch)."""
+def _frames(sc: SerialChain) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint ``j`` the constant columns ``C (n, 3, 8)`` that one product ``R @ C[j]``
+    turns into everything FK needs from the frame ``R`` before the joint: the step to its
+    pivot ``d_j``, its world axis ``R u_j``, and ``R K_j``, ``R K_j^2`` (``K_j`` the cross
+    matrix of the unit axis, so that ``R G_j = R + sin R K_j + (1 - cos) R K_j^2``); and the
+    step from the last pivot to the tip ``(3,)``."""
+    n = len(sc.order)
+    unit = sc.axes / np.linalg.norm(sc.axes, axis=1)[:, None]
+    C = np.zeros((n, 3, 8))
+    previous = np.zeros(3)
+    for j in range(n):
+        x, y, z = unit[j]
+        K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+        C[j, :, 0] = sc.pivots[j] - previous
+        C[j, :, 1] = unit[j]
+        C[j, :, 2:5] = K
+        C[j, :, 5:8] = K @ K
+        previous = sc.pivots[j]
+    return C, sc.tip - previous
+
+
+def batch_fk(C: np.ndarray, tip: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The serial chain's FK for a batch in lock-step, struct of arrays with the batch last
+    (every operation runs over contiguous rows of the batch): ``Q (n, B)`` -> the end
+    ``(3, B)``, each joint's world axis and pivot ``(n, 3, B)``. Joint by joint, one BLAS
+    product ``C[j]^T (8, 3) @ R[i] (3, B)`` per row ``i`` of the frame gives what that joint
+    needs (:func:`_frames`)."""
     n, B = Q.shape
     R = np.zeros((3, 3, B))
     R[0, 0] = R[1, 1] = R[2, 2] = 1.0
     t = np.zeros((3, B))
     axes = np.empty((n, 3, B))
     pivots = np.empty((n, 3, B))
-    previous = np.zeros(3)
-    unit = sc.axes / np.linalg.norm(sc.axes, axis=1)[:, None]
+    S, U = np.sin(Q), 1.0 - np.cos(Q)
+    Ct = np.ascontiguousarray(C.transpose(0, 2, 1))  # (n, 8, 3)
     for j in range(n):
-        t += np.einsum("ikb,k->ib", R, sc.pivots[j] - previous)
+        X = np.matmul(Ct[j], R)  # (3, 8, B): row i of R times each column of C[j]
+        t += X[:, 0]
         pivots[j] = t
-        axes[j] = np.einsum("ikb,k->ib", R, unit[j])
-        x, y, z = unit[j]
-        c, s = np.cos(Q[j]), np.sin(Q[j])
-        u = 1.0 - c
-        G = np.array([[c + u * x * x, u * x * y - s * z, u * x * z + s * y],
-                      [u * x * y + s * z, c + u * y * y, u * y * z - s * x],
-                      [u * x * z - s * y, u * y * z + s * x, c + u * z * z]])
-        R = (R[:, :, None, :] * G[None, :, :, :]).sum(axis=1)
-        previous = sc.pivots[j]
-    return t + np.einsum("ikb,k->ib", R, sc.tip - previous), axes, pivots
+        axes[j] = X[:, 1]
+        R += S[j] * X[:, 2:5]
+        R += U[j] * X[:, 5:8]
+    return t + np.einsum("ikb,k->ib", R, tip), axes, pivots
 
 
 def _solve3(A: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """``A^-1 r`` for symmetric ``A (3, 3, B)``, ``r (3, B)`` (Cramer's rule, batched)."""
+    """``A^-1 r`` for symmetric positive definite ``A (3, 3, B)``, ``r (3, B)``, by the
+    closed-form inverse (Cramer's rule) over the whole batch: measured faster than
+    ``np.linalg.solve`` on the stacked 3 x 3 systems (a LAPACK call per item)."""
     a, b, c, d, e, f = A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2]
     m00, m01, m02 = d * f - e * e, c * e - b * f, b * e - c * d
     m11, m12, m22 = a * f - c * c, b * c - a * e, a * d - b * b
@@ -116,46 +139,64 @@ def _solve3(A: np.ndarray, r: np.ndarray) -> np.ndarray:
                      m02 * r[0] + m12 * r[1] + m22 * r[2]]) / det
 
 
+def _jacobian(e: np.ndarray, axes: np.ndarray, pivots: np.ndarray) -> np.ndarray:
+    """``J (3, n, B)``: d end / d q_j = axis_j x (end - pivot_j), component by component."""
+    d = e[None] - pivots  # (n, 3, B)
+    a0, a1, a2, d0, d1, d2 = axes[:, 0], axes[:, 1], axes[:, 2], d[:, 0], d[:, 1], d[:, 2]
+    return np.stack([a1 * d2 - a2 * d1, a2 * d0 - a0 * d2, a0 * d1 - a1 * d0])
+
+
 class NumpyBatchDLS(_Reference):
     """Lock-step batched DLS in numpy, struct of arrays (see the module docstring)."""
 
     key = "numpy-dls-batch"
     label = "numpy lock-step batched DLS"
 
+    def __init__(self, chain: Chain):
+        super().__init__(chain)
+        self.C, self.tip = _frames(self.sc)
+        Q = np.random.default_rng(5).uniform(self.sc.lower, self.sc.upper, size=(3, len(self.q0)))
+        ends = batch_fk(self.C, self.tip, Q.T.copy())[0].T
+        worst = max(float(np.linalg.norm(ends[k] - ikpose_end(chain, self.sc, Q[k]))) for k in range(len(Q)))
+        if not worst <= FK_AGREEMENT * chain.tolerance:
+            raise PeerUnavailable(f"the batched numpy FK differs from ikpose's by {worst:.3g}")
+
     def solve(self, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(Q (B, n), converged (B,), iterations (B,))`` for ``targets (B, 3)``."""
-        sc, tol = self.sc, self.chain.tolerance
-        B = len(targets)
-        lo, hi = sc.lower[:, None], sc.upper[:, None]
+        sc, tol, C, tip = self.sc, self.chain.tolerance, self.C, self.tip
         T = np.ascontiguousarray(np.asarray(targets, dtype=float).T)  # (3, B)
+        B = T.shape[1]
+        lo, hi = sc.lower[:, None], sc.upper[:, None]
         Q = np.repeat(np.clip(self.q0, sc.lower, sc.upper)[:, None], B, axis=1)  # (n, B)
         lam = np.full(B, 0.05 * self.chain.length)
         iters = np.zeros(B, dtype=np.int64)
-        E, axes, pivots = soa_fk(sc, Q)
+        E, axes, pivots = batch_fk(C, tip, Q)
         err = np.sqrt(((T - E) ** 2).sum(axis=0))
         active = np.flatnonzero(err > tol)
         for _ in range(MAX_ITERATIONS):
             if not len(active):
                 break
-            e, a, p, tg = E[:, active], axes[:, :, active], pivots[:, :, active], T[:, active]
-            d = e[None] - p  # (n, 3, b)
-            J = np.stack([a[:, 1] * d[:, 2] - a[:, 2] * d[:, 1], a[:, 2] * d[:, 0] - a[:, 0] * d[:, 2],
-                          a[:, 0] * d[:, 1] - a[:, 1] * d[:, 0]])  # (3, n, b)
-            A = (J[:, None] * J[None]).sum(axis=2)  # (3, 3, b)
-            A[0, 0] += lam[active] ** 2
-            A[1, 1] += lam[active] ** 2
-            A[2, 2] += lam[active] ** 2
+            everyone = len(active) == B  # then no gathering
+            e = E if everyone else E[:, active]
+            tg = T if everyone else T[:, active]
+            J = _jacobian(e, axes if everyone else axes[:, :, active], pivots if everyone else pivots[:, :, active])
+            la2 = lam[active] ** 2
+            A = np.empty((3, 3, len(active)))
+            for i in range(3):
+                for k in range(i, 3):
+                    A[i, k] = A[k, i] = np.einsum("jb,jb->b", J[i], J[k])
+                A[i, i] += la2
             y = _solve3(A, tg - e)
-            qn = np.clip(Q[:, active] + (J * y[:, None]).sum(axis=0), lo, hi)
-            En, an, pn = soa_fk(sc, qn)
+            qn = (Q if everyone else Q[:, active]) + J[0] * y[0] + J[1] * y[1] + J[2] * y[2]
+            np.clip(qn, lo, hi, out=qn)
+            En, an, pn = batch_fk(C, tip, qn)
             errn = np.sqrt(((tg - En) ** 2).sum(axis=0))
             better = errn < err[active]
             iters[active] += 1
-            acc = active[better]
+            acc, rej = active[better], active[~better]
             Q[:, acc], E[:, acc], err[acc] = qn[:, better], En[:, better], errn[better]
             axes[:, :, acc], pivots[:, :, acc] = an[:, :, better], pn[:, :, better]
             lam[acc] = np.maximum(lam[acc] / 3.0, 1e-6 * self.chain.length)
-            rej = active[~better]
             lam[rej] = np.minimum(lam[rej] * 4.0, 1e3 * self.chain.length)
             active = active[err[active] > tol]
         return Q.T.copy(), err <= tol, iters

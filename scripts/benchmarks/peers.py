@@ -153,15 +153,22 @@ def _frame(axis: np.ndarray) -> np.ndarray:
 
 
 class RtbPeer(_Peer):
-    """roboticstoolbox-python's C++ ``ETS.ik_LM`` (Levenberg-Marquardt, Chan's damping,
-    its default 30 iterations x 100 searches from random starts); position only (mask), its
-    tolerance ``E = 0.5 |e|^2 < 0.5 tol^2`` is the same distance, joint limits on (it
-    rejects an answer outside them and searches again)."""
+    """roboticstoolbox-python's C++ ``ETS.ik_LM`` (Levenberg-Marquardt) in its best honest
+    setup on this chain: position only (``mask``), its tolerance ``E = 0.5 |e|^2 < 0.5 tol^2``
+    (the same distance), the same start (the rest pose, inside the limits), its default 30
+    iterations x 100 searches, and Sugihara's damping with ``k = 1e-4`` (on the CMU arm it
+    was the fastest of Chan's k = 1 .. 1e-4, Wampler's and Sugihara's k = 1e-2 .. 1e-4, at
+    100% success). ik_LM has no limits inside its iteration: with ``joint_limits`` it rejects
+    an answer outside them and searches again from a random pose (about 10 searches a target
+    on the CMU arm), which is where its time goes."""
 
     key = "rtb-ik_LM"
+    joint_limits = True
+    method = "sugihara"
+    k = 1e-4
 
     def __init__(self, chain: Chain):
-        self.label = f"roboticstoolbox {_require('roboticstoolbox')} ik_LM"
+        self.label = f"roboticstoolbox {_require('roboticstoolbox')} ik_LM (limits: reject and search again)"
         from roboticstoolbox import ET
 
         sc = serial_chain(chain)
@@ -180,6 +187,7 @@ class RtbPeer(_Peer):
         last[:3, 3] = sc.tip - previous
         self.ets = ets * ET.SE3(undo @ last)
         super().__init__(chain, sc)
+        self.q0 = np.clip(self.q0, sc.lower, sc.upper)  # ikpose starts from the rest pose clamped into the limits
         self.mask = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
         self.goals = []
         for t in chain.targets:
@@ -190,15 +198,36 @@ class RtbPeer(_Peer):
     def end(self, q: np.ndarray) -> np.ndarray:
         return np.asarray(self.ets.eval(q))[:3, 3]
 
+    def _ik(self, i: int):
+        return self.ets.ik_LM(self.goals[i], q0=self.q0, mask=self.mask, joint_limits=self.joint_limits,
+                              tol=0.5 * self.chain.tolerance ** 2, k=self.k, method=self.method)
+
     def solve(self, i: int) -> Outcome:
-        tol = 0.5 * self.chain.tolerance ** 2
         t0 = clock()
-        sol = self.ets.ik_LM(self.goals[i], q0=self.q0, mask=self.mask, joint_limits=True, tol=tol)
+        sol = self._ik(i)
         ms = (clock() - t0) * 1e3
         return self.outcome(i, ms, np.asarray(sol.q, dtype=float), float(sol.iterations))
 
 
-PEERS = (IkpyPeer, RtbPeer)
+class RtbNoLimitsPeer(RtbPeer):
+    """:class:`RtbPeer` with ``joint_limits=False``: one search from the start, its answer
+    not checked against the limits (the fastest ik_LM can be on this chain; the label says
+    how many of its answers keep the limits, from one untimed pass over the targets)."""
+
+    key = "rtb-ik_LM-no-limits"
+    joint_limits = False
+
+    def __init__(self, chain: Chain):
+        super().__init__(chain)
+        sc = self.sc
+        inside = [np.all((q >= sc.lower - 1e-9) & (q <= sc.upper + 1e-9))
+                  for q in (np.asarray(self._ik(i).q, dtype=float) for i in range(len(chain.targets)))]
+        self.inside = float(np.mean(inside)) if inside else math.nan
+        self.label = (f"roboticstoolbox {_require('roboticstoolbox')} ik_LM, joint_limits=False "
+                      f"({100 * self.inside:.0f}% of its answers inside the limits)")
+
+
+PEERS = (IkpyPeer, RtbPeer, RtbNoLimitsPeer)
 
 
 def make_peers(chain: Chain, log) -> tuple[list, dict]:

@@ -71,7 +71,7 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     """Solve ``targets (B, g, 3)`` (or ``(B, 3)`` for one goal: the position goals' targets,
     in order) from ``start`` (one pose or a batch of B; default the skeleton's rest pose)
     with ``method`` (a method key: ``dls``, ``sdls``, ``jacobian-analytic``, ``ccd``...)."""
-    from ikpose.solvers.base import _REASONS
+    from ikpose.solvers.base import _REASONS, _start_state
     from ikpose.solvers.kernels.run import run_many
 
     t0 = time.perf_counter()
@@ -92,7 +92,7 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     start = problem.skeleton.rest_pose() if start is None else start
     if getattr(solver, "closed_form", False):  # no kernel loop to run in parallel: item by item
         return _serial(problem, solver, T, start, t0)
-    q0 = problem.state(start)
+    q0 = _start_state(problem, start)  # one pose as it is (the kernel checks and clamps it), or a batch
     Q = np.repeat(q0[None, :], B, axis=0) if q0.ndim == 1 else np.array(np.broadcast_to(q0, (B, q0.shape[-1])))
     model = problem.model
     p_ref = model.p_ref[None]
@@ -118,6 +118,8 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     else:  # the kernel releases the GIL: one slice per core
         cuts = np.linspace(0, B, n_threads + 1).astype(int)
         list(_pool().map(lambda ab: part(*ab), zip(cuts[:-1], cuts[1:], strict=True)))
+    if iters.min(initial=0) < 0:
+        raise IKInputError("solve_batch: the start pose has NaN or infinite values")
     d = errs[:, problem.position_terms]
     err = d.max(axis=1) if g else np.zeros(B)
     nd = problem.skeleton.n_dofs

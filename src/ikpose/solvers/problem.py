@@ -13,6 +13,7 @@ terms to the kernels' arrays, which must agree field by field, side by side.)
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field, replace
 from enum import Enum
@@ -445,7 +446,12 @@ class IKProblem:
         targets = t_f[pos, 0:3].copy()
         model = self.model.with_terms(terms, t_f)
         goals = terms if self.posture is None else terms + (self.posture,)
-        return replace(self, goals=goals, terms=terms, targets=targets, model=model)
+        # what dataclasses.replace gives (every other field shared), without re-running __init__
+        # over two dozen fields: this runs on every frame of a drag and per target of a batch
+        new = copy.copy(self)
+        for name, value in (("goals", goals), ("terms", terms), ("targets", targets), ("model", model)):
+            object.__setattr__(new, name, value)
+        return new
 
     def state(self, pose: Pose) -> np.ndarray:
         """State vector ``q (n_dofs + 3,)`` (or batched) of a pose; unknowns clamped into limits."""

@@ -95,18 +95,48 @@ def eigh_jacobi(A, n, w, V):
 
 
 @njit(cache=True)
-def row_gram(Js, m, n, frozen):
-    """``J J^T (m, m)`` over the free columns of ``Js[:m, :n]``."""
+def weighted_gram(Js, m, n, w):
+    """``J W J^T (m, m)`` of ``Js[:m, :n]``, ``W = diag(w (n,))``, the columns of zero weight
+    left out. Each entry is summed over the columns in order, four entries at a time: four
+    independent sums run about twice as fast as one (a sum waits on its last addition), and
+    give the same bits."""
     G = np.empty((m, m))
     for i in range(m):
-        for k in range(i, m):
+        k = i
+        while k + 3 < m:
+            s0 = 0.0
+            s1 = 0.0
+            s2 = 0.0
+            s3 = 0.0
+            for j in range(n):
+                if w[j] != 0.0:
+                    a = Js[i, j] * w[j]
+                    s0 += a * Js[k, j]
+                    s1 += a * Js[k + 1, j]
+                    s2 += a * Js[k + 2, j]
+                    s3 += a * Js[k + 3, j]
+            G[i, k] = G[k, i] = s0
+            G[i, k + 1] = G[k + 1, i] = s1
+            G[i, k + 2] = G[k + 2, i] = s2
+            G[i, k + 3] = G[k + 3, i] = s3
+            k += 4
+        while k < m:
             s = 0.0
             for j in range(n):
-                if not frozen[j]:
-                    s += Js[i, j] * Js[k, j]
-            G[i, k] = s
-            G[k, i] = s
+                if w[j] != 0.0:
+                    s += Js[i, j] * w[j] * Js[k, j]
+            G[i, k] = G[k, i] = s
+            k += 1
     return G
+
+
+@njit(cache=True)
+def row_gram(Js, m, n, frozen):
+    """``J J^T (m, m)`` over the free columns of ``Js[:m, :n]``."""
+    w = np.empty(n)
+    for j in range(n):
+        w[j] = 0.0 if frozen[j] else 1.0
+    return weighted_gram(Js, m, n, w)
 
 
 @njit(cache=True)

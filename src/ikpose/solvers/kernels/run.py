@@ -237,13 +237,22 @@ def run(ib, fb, t_f, p_ref, cfg, st, q, best_q, budget, hist, errs):
     seen. ``hist[0]`` gets the error at the start, ``hist[1 + k]`` after iteration ``k``;
     ``errs (T,)`` the final term errors. Returns the iterations done."""
     P = unpack(ib, fb)
+    if not _clamp_start(P, q):
+        return -1
+    return _run(P, Targets(t_f, p_ref), cfg, st, q, best_q, budget, hist, errs)
+
+
+@njit(cache=True)
+def _clamp_start(P, q):
+    """The start pose ``q`` clamped into the limits; False (``q`` untouched) when it has a
+    NaN or an infinite value."""
     unk, uscale, lo, hi = P.unk, P.uscale, P.lo, P.hi
     for i in range(q.shape[0]):
         if not np.isfinite(q[i]):
-            return -1
-    for j in range(unk.shape[0]):  # the start pose, clamped into the limits
+            return False
+    for j in range(unk.shape[0]):
         q[unk[j]] = min(max(q[unk[j]], lo[j] * uscale[j]), hi[j] * uscale[j])
-    return _run(P, Targets(t_f, p_ref), cfg, st, q, best_q, budget, hist, errs)
+    return True
 
 
 @njit(cache=True)
@@ -371,12 +380,16 @@ def _run(P, tg, cfg, st, q, best_q, budget, hist, errs):
 def run_many(ib, fb, t_f_all, p_ref_all, cfg, Q, budget, errs_all, iters, reasons):
     """:func:`run` for many independent problems: item ``k`` solves ``t_f_all[k]`` (posture
     reference ``p_ref_all[k]``, or ``p_ref_all[0]`` for one shared) from ``Q[k]`` (updated in
-    place) with a fresh state; term errors, iterations and stop reasons come back per item.
-    It releases the GIL, so threads run slices of a batch in parallel
-    (:func:`ikpose.solvers.batch.solve_batch`)."""
+    place, clamped into the limits first as :func:`run` does) with a fresh state; term errors,
+    iterations and stop reasons come back per item (iterations -1: the start has a NaN or an
+    infinite value, not solved). It releases the GIL, so threads run slices of a batch in
+    parallel (:func:`ikpose.solvers.batch.solve_batch`)."""
     P = unpack(ib, fb)
     shared = p_ref_all.shape[0] == 1
     for k in range(Q.shape[0]):
+        if not _clamp_start(P, Q[k]):
+            iters[k] = -1
+            continue
         st = np.zeros(N_ST)
         best = Q[k].copy()
         hist = np.empty(budget + 1)

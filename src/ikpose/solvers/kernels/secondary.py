@@ -10,7 +10,7 @@ from numba import njit
 
 from ikpose.solvers.kernels.dls import dls_step
 from ikpose.solvers.kernels.layout import C_HEIGHT, C_LIMITS
-from ikpose.solvers.kernels.linalg import solve_spd
+from ikpose.solvers.kernels.linalg import row_gram, solve_spd, weighted_gram
 
 #: the least damping (x the skeleton height) of the secondary steps' solves: the rows of a
 #: pole, or of a limb near straight, are rank-deficient, and the undamped pseudoinverse has none
@@ -60,14 +60,8 @@ def _secondary_once(P, p_ref, cfg, Jh, mh, Jo, ro, mo, n, x, dx1, lam, dx2, free
     if mo > 0:
         JoN = np.empty((mo, n))
         rr = np.empty(mo)
-        K = np.empty((mh, mh))
+        K = row_gram(Jc, mh, n, ~free)
         for i in range(mh):
-            for k in range(i, mh):
-                s = 0.0
-                for j in range(n):
-                    s += Jc[i, j] * Jc[k, j]
-                K[i, k] = s
-                K[k, i] = s
             K[i, i] += lam2
         b = np.empty(mh)
         y = np.zeros(mh)
@@ -125,15 +119,9 @@ def _posture_step(P, p_ref, cfg, Js, m, n, x, dx1, lam, dx2, free):
         winv[j] = wmax / (p_w[j] + 1e-3 * wmax)
         if p_w[j] > 0.0:
             e[j] = x[j] + dx1[j] - p_ref[j]
-    A = np.empty((m, m))
+    A = weighted_gram(Js, m, n, winv)
     b = np.empty(m)
     for i in range(m):
-        for k in range(i, m):
-            s = 0.0
-            for j in range(n):
-                s += Js[i, j] * winv[j] * Js[k, j]
-            A[i, k] = s
-            A[k, i] = s
         A[i, i] += max(lam, SECONDARY_DAMPING * cfg[C_HEIGHT]) ** 2
         s = 0.0
         for j in range(n):
