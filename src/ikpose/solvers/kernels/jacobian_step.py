@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ikpose.solvers.kernels.dls import dls_step
+from ikpose.solvers.kernels.dls import dls_from_gram, dls_step
 from ikpose.solvers.kernels.evaluate import evaluate, jacobian_at, numeric_jacobian
 from ikpose.solvers.kernels.layout import (
     C_DAMPING,
@@ -47,6 +47,7 @@ from ikpose.solvers.kernels.layout import (
     S_MOVE,
     U_ROT,
 )
+from ikpose.solvers.kernels.linalg import gram_downdate, row_gram
 from ikpose.solvers.kernels.pinv import pinv_step
 from ikpose.solvers.kernels.sdls import sdls_step
 from ikpose.solvers.kernels.secondary import has_posture, secondary_step
@@ -206,7 +207,13 @@ def _limited_direction(P, blk, bpin, nblk, cfg, method, Js, rs, m, n, x, lam, si
     lo, hi = P.lo, P.hi
     frozen = np.zeros(n, dtype=np.bool_)
     fixed = np.zeros(n)
-    _solve_free(blk, bpin, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
+    # DLS (no pins first) forms J J^T once; each round takes the columns it fixes out of it
+    gram = method == M_DLS and cfg[C_PRIORITY] <= 0 and 0 < m <= n
+    G = row_gram(Js, m, n, frozen) if gram else np.empty((0, 0))
+    if gram:
+        dls_from_gram(G, Js, rs, m, n, frozen, lam, dx)
+    else:
+        _solve_free(blk, bpin, nblk, cfg, method, Js, rs, m, n, frozen, lam, sig2_max, dx)
     if cfg[C_LIMITS] <= 0:
         return
     r2 = np.empty(m)
@@ -220,6 +227,8 @@ def _limited_direction(P, blk, bpin, nblk, cfg, method, Js, rs, m, n, x, lam, si
                 frozen[j] = True
                 fixed[j] = min(max(v, lo[j]), hi[j]) - x[j]
                 again = True
+                if gram:
+                    gram_downdate(G, Js, m, j)
         if not again:
             break
         for i in range(m):  # the error left once the fixed unknowns have moved to their bounds
@@ -228,7 +237,10 @@ def _limited_direction(P, blk, bpin, nblk, cfg, method, Js, rs, m, n, x, lam, si
                 if frozen[j]:
                     s += Js[i, j] * fixed[j]
             r2[i] = s
-        _solve_free(blk, bpin, nblk, cfg, method, Js, r2, m, n, frozen, lam, sig2_max, dx)
+        if gram:
+            dls_from_gram(G, Js, r2, m, n, frozen, lam, dx)
+        else:
+            _solve_free(blk, bpin, nblk, cfg, method, Js, r2, m, n, frozen, lam, sig2_max, dx)
         for j in range(n):
             if frozen[j]:
                 dx[j] = fixed[j]

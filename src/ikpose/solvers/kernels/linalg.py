@@ -140,6 +140,15 @@ def row_gram(Js, m, n, frozen):
 
 
 @njit(cache=True)
+def gram_downdate(G, Js, m, j):
+    """Take column ``j`` of ``Js[:m]`` out of the Gram matrix ``G = J J^T (m, m)`` in place."""
+    for i in range(m):
+        a = Js[i, j]
+        for k in range(m):
+            G[i, k] -= a * Js[k, j]
+
+
+@njit(cache=True)
 def col_gram(Js, m, n, frozen):
     """``J^T J (n, n)`` of ``Js[:m, :n]``, frozen columns' rows and columns zero."""
     G = np.empty((n, n))
