@@ -83,13 +83,15 @@ def _v2(blob, ib, k):
 @njit(cache=True)
 def unpack(ib, fb):
     """The :class:`Problem` (views of the blobs)."""
+    z = ib[0] - ib[0]  # 0, not a constant: numba would compile _v1 once per constant table index
     return Problem(
         ib[1],
-        _v2(ib, ib, _SK_I), _v1(ib, ib, _ORDER), _v2(ib, ib, _ANC), _v1(ib, ib, _UNK), _v1(ib, ib, _UNK_BONE),
-        _v1(ib, ib, _UNK_KIND), _v2(ib, ib, _T_I), _v1(ib, ib, _T_ROW), _v1(ib, ib, _T_HARD), _v1(ib, ib, _T_PIN),
-        _v1(ib, ib, _TOP), _v2(ib, ib, _PAIRS), _v1(ib, ib, _CCD_ORDER), _v1(ib, ib, _NODE_BONE),
-        _v1(ib, ib, _NODE_TERM), _v1(ib, ib, _NODE_PARENT), _v1(ib, ib, _NODE_ORDER), _v1(ib, ib, _ORI_NODE),
-        _v1(ib, ib, _ORI_POS),
-        _v2(fb, ib, _SK_F), _v1(fb, ib, _USCALE), _v1(fb, ib, _LO), _v1(fb, ib, _HI), _v1(fb, ib, _T_W),
-        _v1(fb, ib, _T_TOL), _v1(fb, ib, _P_W), _v1(fb, ib, _REACH), _v1(fb, ib, _INNER), _v1(fb, ib, _PAIR_LEN),
-        _v1(fb, ib, _NODE_W), _v1(ib, ib, _PR_I), _v1(fb, ib, _PR_F))
+        _v2(ib, ib, z + _SK_I), _v1(ib, ib, z + _ORDER), _v2(ib, ib, z + _ANC), _v1(ib, ib, z + _UNK),
+        _v1(ib, ib, z + _UNK_BONE), _v1(ib, ib, z + _UNK_KIND), _v2(ib, ib, z + _T_I), _v1(ib, ib, z + _T_ROW),
+        _v1(ib, ib, z + _T_HARD), _v1(ib, ib, z + _T_PIN), _v1(ib, ib, z + _TOP), _v2(ib, ib, z + _PAIRS),
+        _v1(ib, ib, z + _CCD_ORDER), _v1(ib, ib, z + _NODE_BONE), _v1(ib, ib, z + _NODE_TERM),
+        _v1(ib, ib, z + _NODE_PARENT), _v1(ib, ib, z + _NODE_ORDER), _v1(ib, ib, z + _ORI_NODE),
+        _v1(ib, ib, z + _ORI_POS), _v2(fb, ib, z + _SK_F), _v1(fb, ib, z + _USCALE), _v1(fb, ib, z + _LO),
+        _v1(fb, ib, z + _HI), _v1(fb, ib, z + _T_W), _v1(fb, ib, z + _T_TOL), _v1(fb, ib, z + _P_W),
+        _v1(fb, ib, z + _REACH), _v1(fb, ib, z + _INNER), _v1(fb, ib, z + _PAIR_LEN), _v1(fb, ib, z + _NODE_W),
+        _v1(ib, ib, z + _PR_I), _v1(fb, ib, z + _PR_F))
