@@ -17,11 +17,12 @@ solvers run): one pose in a few microseconds, a motion's frames in parallel.
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
+import threading
 from typing import NamedTuple
 
 import numpy as np
 
+from ikpose.core import fk_kernels as FK
 from ikpose.core import kernels as K
 from ikpose.core import numba_cache
 from ikpose.core.skeleton import DofKind, Pose, Skeleton
@@ -29,8 +30,11 @@ from ikpose.errors import check_argument
 
 numba_cache.install()  # before the first kernel call: a broken disk cache means compiling, not a traceback
 
-#: frames per call of the kernel
+#: frames per call of the serial kernel
 CHUNK = 65536
+#: from this many frames a batch runs on numba's threads (:func:`ikpose.core.fk_kernels.fk_frames`)
+PARALLEL_FRAMES = 64
+_PARALLEL = threading.Lock()
 try:
     _THREADS = max(1, len(os.sched_getaffinity(0)))
 except (AttributeError, OSError):
@@ -53,46 +57,72 @@ class FKResult(NamedTuple):
     pivots: np.ndarray | None = None
 
 
-def pose_state(skel: Skeleton, pose: Pose) -> np.ndarray:
-    """The state ``q (..., n_dofs + 3)`` = [dofs, root translation] of a pose; ValueError
-    for shapes that do not fit the skeleton."""
+_F64 = np.dtype(np.float64)
+
+
+def _plain(a, n: int) -> bool:
+    """Whether ``a`` is a C-contiguous float64 vector of length ``n`` (the kernels' own type)."""
+    return type(a) is np.ndarray and a.dtype is _F64 and a.shape == (n,) and a.flags.c_contiguous
+
+
+def _fk_one(skel: Skeleton, dofs: np.ndarray, root: np.ndarray) -> FKResult:
+    """One pose in one kernel call: a fresh buffer, so the result aliases nothing."""
+    ints, floats = skel.packed
+    nb, m = skel.n_bones, skel.n_dofs + 3
+    out = np.empty((5 * nb + 2 * m, 3))
+    FK.fk_one(ints, floats, dofs, root, out)
+    a = 3 * nb
+    return FKResult(out[:a].reshape(nb, 3, 3), out[a:a + nb], out[a + nb:a + 2 * nb], out[a + 2 * nb:a + 2 * nb + m],
+                    out[a + 2 * nb + m:])
+
+
+def _pose_arrays(skel: Skeleton, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """``dofs (..., n_dofs)`` and ``root (..., 3)`` as float arrays; ValueError for shapes that
+    do not fit the skeleton."""
     dofs = np.asarray(pose.dofs, dtype=float)
     root = np.asarray(pose.root_translation, dtype=float)
     if dofs.shape[-1:] != (skel.n_dofs,) or root.shape != dofs.shape[:-1] + (3,):
         raise ValueError(f"pose shapes {root.shape}, {dofs.shape} do not fit a skeleton with {skel.n_dofs} dofs")
-    return np.concatenate([dofs, root], axis=-1)
+    return dofs, root
+
+
+def pose_state(skel: Skeleton, pose: Pose) -> np.ndarray:
+    """The state ``q (..., n_dofs + 3)`` = [dofs, root translation] of a pose; ValueError
+    for shapes that do not fit the skeleton."""
+    return np.concatenate(_pose_arrays(skel, pose), axis=-1)
 
 
 def forward_kinematics(skel: Skeleton, pose: Pose) -> FKResult:
-    """World rotations, bone starts and ends for a pose (any leading batch shape)."""
+    """World rotations, bone starts and ends for a pose (any leading batch shape).
+
+    One pose is one kernel call (:func:`ikpose.core.fk_kernels.fk_one`); a batch of at least
+    ``PARALLEL_FRAMES`` frames runs on numba's threads (``fk_frames``). Both give bit for bit
+    the serial kernels' numbers. The result's arrays are new: nothing later overwrites them."""
     check_argument(skel, Skeleton, "forward_kinematics(skeleton, pose)", "skeleton", "a Skeleton")
     check_argument(pose, Pose, "forward_kinematics(skeleton, pose)", "pose", "a Pose (skeleton.rest_pose())")
-    q = pose_state(skel, pose)
+    if _plain(pose.dofs, skel.n_dofs) and _plain(pose.root_translation, 3):
+        return _fk_one(skel, pose.dofs, pose.root_translation)
+    dofs, root = _pose_arrays(skel, pose)
+    if dofs.ndim == 1:
+        return _fk_one(skel, np.ascontiguousarray(dofs), np.ascontiguousarray(root))
     ints, floats = skel.packed
     nb = skel.n_bones
-    if q.ndim == 1:
-        R = np.empty((nb, 3, 3))
-        SE = np.empty((2, nb, 3))
-        AP = np.empty((2, q.shape[0], 3))
-        K.fk_pose(ints, floats, q, skel.n_dofs, R, SE, AP)
-        return FKResult(R, SE[0], SE[1], AP[0], AP[1])
-    batch = q.shape[:-1]
-    Q = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))
-    n = Q.shape[0]
+    batch = dofs.shape[:-1]
+    D = np.ascontiguousarray(dofs.reshape(-1, skel.n_dofs))
+    T = np.ascontiguousarray(root.reshape(-1, 3))
+    n = D.shape[0]
     R = np.empty((n, nb, 3, 3))
     S = np.empty((n, nb, 3))
     E = np.empty((n, nb, 3))
-    cuts = list(range(0, n, CHUNK)) + [n]
-    jobs = [(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=False)]
-    if n >= 4 * _THREADS and _THREADS > 1:  # the kernel releases the GIL: one slice per core
-        step = -(-n // _THREADS)
-        jobs = [(a, min(n, a + step)) for a in range(0, n, step)]
-        with ThreadPoolExecutor(_THREADS) as pool:
-            list(pool.map(lambda ab: K.fk_many(ints, floats, Q[ab[0]:ab[1]], skel.n_dofs, R[ab[0]:ab[1]],
-                                                S[ab[0]:ab[1]], E[ab[0]:ab[1]]), jobs))
+    if n >= PARALLEL_FRAMES and _THREADS > 1 and _PARALLEL.acquire(blocking=False):
+        try:  # numba's threads, one caller at a time (its workqueue layer takes no concurrent launches)
+            FK.fk_frames(ints, floats, D, T, R, S, E)
+        finally:
+            _PARALLEL.release()
     else:
-        for a, b in jobs:
-            K.fk_many(ints, floats, Q[a:b], skel.n_dofs, R[a:b], S[a:b], E[a:b])
+        for a in range(0, n, CHUNK):
+            Q = np.concatenate([D[a:a + CHUNK], T[a:a + CHUNK]], axis=1)
+            K.fk_many(ints, floats, Q, skel.n_dofs, R[a:a + CHUNK], S[a:a + CHUNK], E[a:a + CHUNK])
     return FKResult(R.reshape(batch + (nb, 3, 3)), S.reshape(batch + (nb, 3)), E.reshape(batch + (nb, 3)))
 
 

@@ -18,7 +18,9 @@ Each line is said at most once per process. Installing is idempotent and costs t
 
 from __future__ import annotations
 
+import hashlib
 import sys
+from pathlib import Path
 
 _SAID: set[str] = set()
 _INSTALLED: list[bool] = []
@@ -78,3 +80,30 @@ def install() -> None:
     save_overload.__wrapped__ = save
     Cache.load_overload = load_overload
     Cache.save_overload = save_overload
+
+
+def drop_stale(cache: Path, stem: str, sources: list[Path]) -> None:
+    """Delete ``cache/<stem>.*`` (numba's entries of the module ``stem``) unless the hash of
+    ``sources`` (the module and the files of its callees) is the one stamped beside them.
+
+    numba checks a cache entry against its own file only; a changed callee in another file
+    would otherwise run stale code. A read-only cache folder is left as it is."""
+    h = hashlib.sha256()
+    try:
+        for p in sources:
+            h.update(p.read_bytes())
+    except OSError:
+        return
+    stamp = cache / f"{stem}.sha256"
+    try:
+        if stamp.read_text() == h.hexdigest():
+            return
+    except OSError:
+        pass
+    try:
+        cache.mkdir(exist_ok=True)
+        for f in list(cache.glob(f"{stem}.*.nbi")) + list(cache.glob(f"{stem}.*.nbc")):
+            f.unlink(missing_ok=True)
+        stamp.write_text(h.hexdigest())
+    except OSError:
+        pass

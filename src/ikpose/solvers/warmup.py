@@ -67,7 +67,7 @@ def _tiny_skeleton():
 def warm_up() -> float:
     """Run every kernel a solve, a batch or FK uses once, on a tiny problem; returns the
     seconds it took. (The evaluation entry points for tests and tools compile on first use.)"""
-    from ikpose.core.fk import forward_kinematics
+    from ikpose.core.fk import PARALLEL_FRAMES, forward_kinematics
     from ikpose.core.skeleton import Pose
     from ikpose.solvers import Aim, Goal, IKProblem, IKSettings, Orientation, Pole, Posture, solve_batch
     from ikpose.solvers.methods import method_solver, methods
@@ -77,7 +77,8 @@ def warm_up() -> float:
         skel = _tiny_skeleton()
         pose = skel.rest_pose()
         forward_kinematics(skel, pose)
-        forward_kinematics(skel, Pose(np.zeros((2, 3)), np.zeros((2, skel.n_dofs))))
+        for frames in (2, PARALLEL_FRAMES):  # the serial kernel and the threads' (fk_kernels.fk_frames)
+            forward_kinematics(skel, Pose(np.zeros((frames, 3)), np.zeros((frames, skel.n_dofs))))
         goals = [Goal("b", (0.5, 1.5, 0.2)), Orientation("b", tuple(map(tuple, np.eye(3)))),
                  Aim("a", (0.0, 3.0, 1.0)), Pole("b", (0.0, 1.0, 2.0)), Posture()]
         prob = IKProblem.build(skel, goals, IKSettings(max_iterations=3))
