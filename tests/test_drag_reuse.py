@@ -6,11 +6,13 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from ikpose.core.fk import forward_kinematics
 from ikpose.formats.loading import load_skeleton
 from ikpose.formats.resources import default_skeleton_path
-from ikpose.posing import Handle, Task, pin_handle, solve_task
+from ikpose.errors import IKInputError
+from ikpose.posing import Handle, Task, drag_solve, pin_handle, solve_task
 from ikpose.posing import build as posing_build
 
 
@@ -51,3 +53,63 @@ def test_another_structure_compiles_its_own_problem():
     assert b.problem.model.ib is not a.problem.model.ib
     assert c.problem.model.ib is not a.problem.model.ib
     assert len(c.problem.terms) != len(a.problem.terms)
+
+
+def _drag_tasks(skel, rest, n: int, chain="root"):
+    """A hand dragged round a circle with both feet pinned (no pole given: the automatic ones)."""
+    hand = forward_kinematics(skel, rest).ends[skel.index("lhand")]
+    pins = (pin_handle(skel, rest, "lfoot"), pin_handle(skel, rest, "rfoot"))
+    r = 0.3 * skel.height
+    for k in range(n):
+        a = 2 * np.pi * k / n
+        t = hand + r * np.array([np.cos(a) - 1.0, np.sin(a), 0.4 * np.sin(a)])
+        yield Task((Handle("lhand", tuple(t)),) + pins, chain=chain)
+
+
+def _same_built(a, b):
+    assert a.seeded == b.seeded and a.poles.keys() == b.poles.keys() and a.notes == b.notes
+    np.testing.assert_array_equal(a.start.dofs, b.start.dofs)
+    np.testing.assert_array_equal(a.problem.model.t_f, b.problem.model.t_f)
+    np.testing.assert_array_equal(a.problem.model.ib, b.problem.model.ib)
+    np.testing.assert_array_equal(a.problem.model.fb, b.problem.model.fb)
+    np.testing.assert_array_equal(a.problem.targets, b.problem.targets)
+    assert [g.target_point() for g in a.problem.terms] == [g.target_point() for g in b.problem.terms]
+
+
+def test_a_drag_plan_gives_the_builds_and_poses_of_fresh_builds():
+    skel = load_skeleton(default_skeleton_path())
+    rest = skel.rest_pose()
+    for chain in ("root", "limb"):
+        posing_build.drag_plan.clear()
+        planned, previous = [], None
+        for task in _drag_tasks(skel, rest, 24, chain):
+            res, built = drag_solve(skel, rest, previous, task, "dls")
+            planned.append((res, built))
+            previous = res.pose
+        assert posing_build.drag_plan._PLANS, "the drag made a plan"
+        previous = None
+        for task, (res, built) in zip(_drag_tasks(skel, rest, 24, chain), planned, strict=True):
+            posing_build.drag_plan.clear()  # a fresh build every frame
+            posing_build._PROBLEMS.clear()
+            fresh, fresh_built = drag_solve(skel, rest, previous, task, "dls")
+            _same_built(built, fresh_built)
+            np.testing.assert_array_equal(res.pose.dofs, fresh.pose.dofs)
+            np.testing.assert_array_equal(res.pose.root_translation, fresh.pose.root_translation)
+            previous = fresh.pose
+
+
+def test_a_drag_plan_checks_the_moved_target_and_is_not_used_for_the_hips_or_a_twist():
+    skel = load_skeleton(default_skeleton_path())
+    rest = skel.rest_pose()
+    task = next(_drag_tasks(skel, rest, 4))
+    posing_build.drag_plan.clear()
+    solve_task(skel, rest, task, "dls")
+    far = Task((replace(task.handles[0], target=(2e6 * skel.height, 0.0, 0.0)),) + task.handles[1:],
+               chain=task.chain)
+    with pytest.raises(IKInputError, match="handle lhand: target"):
+        solve_task(skel, rest, far, "dls")
+    hips = Task(task.handles + (Handle(skel.names[0], tuple(rest.root_translation)),), chain=task.chain)
+    twisted = Task((replace(task.handles[0], twist=30.0),) + task.handles[1:], chain=task.chain)
+    for t in (hips, twisted):
+        assert posing_build.drag_plan.plan_key(skel, rest, t, "dls", True, None, None, True) is None
+    assert posing_build.drag_plan.plan_key(skel, rest, task, "dls", True, None, None, True) is not None

@@ -36,6 +36,7 @@ from ikpose.core.fk import forward_kinematics
 from ikpose.core.limbs import chain_bones
 from ikpose.core.skeleton import Pose, Skeleton
 from ikpose.errors import IKInputError, IkposeError, check_argument
+from ikpose.posing import drag_plan
 from ikpose.posing.handles import Handle, Task
 from ikpose.posing.poles import auto_pole, swivel_to, twisted_pole
 from ikpose.posing.preferred import bend_for, bend_to, bends, knee_side, preferred_side, seed_bends
@@ -147,7 +148,11 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     """Goal terms, settings and start pose of ``task`` from ``pose`` for method
     ``method_key``; ``reference`` the pose the posture pulls toward (default ``pose``);
     ``nearest``: a whole-body prior solve may start from the real poses nearest the handles
-    (:func:`~ikpose.posing.prior.knn_start`; a drag never does)."""
+    (:func:`~ikpose.posing.prior.knn_start`; a drag never does).
+
+    A drag's frames (the same task from the same pose, only the handles' targets moved) reuse
+    the first frame's build (:mod:`ikpose.posing.drag_plan`): the same problem with the new
+    targets swapped in and the seeding redone, identical to a fresh build."""
     call = "solve_task(skeleton, pose, task)"
     check_argument(skel, Skeleton, call, "skeleton", "a Skeleton")
     check_argument(pose, Pose, call, "pose", "a Pose (skeleton.rest_pose())")
@@ -155,6 +160,27 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     check_argument(method_key, str, call, "method_key", "a method key such as 'dls' (ikpose.method_keys())")
     if not task.handles:
         raise IKInputError("a task needs at least one handle")
+    key = drag_plan.plan_key(skel, pose, task, method_key, aids, reference, base, nearest)
+    plan = drag_plan.find(key, skel)
+    if plan is not None:
+        problem = plan.problem_for(task)  # (the moved targets checked; the rest is what the plan checked)
+        start, seeded = None, ()
+        if plan.built.aids:  # (no plan has the kNN start: plan_key)
+            unmet = _unmet(problem, plan.q)
+            if unmet not in plan.seeds:
+                plan.seeds[unmet] = _fold(skel, pose, problem, plan.built.preferred, plan.pole_bends, unmet)
+            start, seeded = plan.seeds[unmet]
+        return replace(plan.built, problem=problem, start=pose if start is None else start.copy(), seeded=seeded,
+                       placed=pose)
+    built = _build_task(skel, pose, task, method_key, aids=aids, reference=reference, base=base, nearest=nearest)
+    if key is not None:
+        drag_plan.keep(key, skel, built, task, _start_state(built.problem, pose))
+    return built
+
+
+def _build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str, *, aids: bool, reference: Pose | None,
+                base: IKSettings | None, nearest: bool) -> Built:
+    """:func:`build_task` from scratch (the arguments checked)."""
     check_task(skel, task)
     supports = method_solver(method_key).supports
     settings = task_settings(task, method_key, base, skel, aids=aids)
@@ -240,22 +266,8 @@ _PROBLEMS: OrderedDict = OrderedDict()
 _PROBLEMS_KEPT = 8
 
 
-def _value_key(v):
-    if v is None or isinstance(v, (str, int, float, bool)):
-        return v
-    if isinstance(v, Pose):
-        return ("pose", np.asarray(v.dofs, float).tobytes(), np.asarray(v.root_translation, float).tobytes())
-    if isinstance(v, dict):
-        return tuple(sorted((str(k), _value_key(x)) for k, x in v.items()))
-    try:
-        a = np.asarray(v, dtype=float)
-        return ("array", a.shape, a.tobytes())
-    except (TypeError, ValueError):
-        return repr(v)
-
-
 def _goal_key(g) -> tuple:
-    return (type(g).__name__,) + tuple((f.name, _value_key(getattr(g, f.name))) for f in fields(g)
+    return (type(g).__name__,) + tuple((f.name, drag_plan.value_key(getattr(g, f.name))) for f in fields(g)
                                        if f.name not in _DATA_FIELDS or isinstance(g, Posture))
 
 
@@ -316,16 +328,31 @@ def place_poles(skel: Skeleton, pose: Pose, task: Task) -> Task:
     return out
 
 
+def _start_state(problem: IKProblem, pose: Pose) -> np.ndarray:
+    return problem.state(pose)
+
+
+def _unmet(problem: IKProblem, q: np.ndarray) -> tuple:
+    """The position terms not met at state ``q``."""
+    errs = problem.model.errors(q)
+    tol = problem.tolerance
+    return tuple(t for t, g in enumerate(problem.terms) if isinstance(g, Position) and errs[t] > tol)
+
+
 def _seed(skel: Skeleton, pose: Pose, problem: IKProblem, preferred, pole_bends: dict) -> tuple[Pose, tuple]:
     """Seed the bends that may have to fold: a limb whose lower bone moves, when a goal on
     it is not met yet, or when the root moves and any goal is not met (hips dragged down
     with the feet pinned)."""
-    q = problem.state(pose)
-    errs = problem.model.errors(q)
-    tol = problem.tolerance
-    unmet = [t for t, g in enumerate(problem.terms) if isinstance(g, Position) and errs[t] > tol]
+    start, seeded = _fold(skel, pose, problem, preferred, pole_bends, _unmet(problem, _start_state(problem, pose)))
+    return (pose if start is None else start), seeded
+
+
+def _fold(skel: Skeleton, pose: Pose, problem: IKProblem, preferred, pole_bends: dict,
+          unmet: tuple) -> tuple[Pose | None, tuple]:
+    """:func:`_seed` given the ``unmet`` terms: the seeded pose (None: ``pose`` as it is) and
+    the lower bones it bent."""
     if not unmet:
-        return pose, ()
+        return None, ()
     active = set(int(d) for d in problem.active)
     root_moves = problem.n_unknowns > len(problem.active) or any(int(skel.layout.bone[d]) == 0 for d in active)
     unmet_chains = set()
@@ -333,14 +360,14 @@ def _seed(skel: Skeleton, pose: Pose, problem: IKProblem, preferred, pole_bends:
         unmet_chains.update(int(x) for x in skel.chain(int(problem.model.term_bones[t][0])))
     fold = [bd for bd in bends(skel) if set(bd.dofs) & active and (root_moves or bd.lower in unmet_chains)]
     if not fold:
-        return pose, ()
+        return None, ()
     seeded, changed = seed_bends(skel, pose, fold, preferred, _pole_sides(skel, pose, pole_bends))
     return seeded, tuple(skel.names[b] for b in changed)
 
 
-def _pole_sides(skel: Skeleton, pose: Pose, pole_bends: dict) -> dict:
-    """``{lower bone: unit direction of its pole from the limb's line}`` in ``pose``."""
-    fk = forward_kinematics(skel, pose)
+def _pole_sides(skel: Skeleton, pose: Pose, pole_bends: dict, fk=None) -> dict:
+    """``{lower bone: unit direction of its pole from the limb's line}`` in ``pose`` (``fk``: its FK, if known)."""
+    fk = forward_kinematics(skel, pose) if fk is None else fk
     sides = {}
     by_lower = {bd.lower: bd for bd in bends(skel)}
     for lower, point in pole_bends.items():
@@ -366,7 +393,7 @@ def _bent_backward(skel: Skeleton, pose: Pose, built: Built) -> list:
     left bent to the wrong side of their pole (or preferred bend)."""
     fk = forward_kinematics(skel, pose)
     active = set(int(d) for d in built.problem.active)
-    sides = _pole_sides(skel, pose, {skel.index(k_lower): p for k_lower, p in built.pole_points.items()})
+    sides = _pole_sides(skel, pose, {skel.index(k_lower): p for k_lower, p in built.pole_points.items()}, fk)
     out = []
     for bd in bends(skel):
         if bd.one_sided or not set(bd.dofs) & active:

@@ -1,0 +1,140 @@
+"""A drag's build, made once: the frames of a drag pose the same task from the same pose and
+only the handles' targets move, so everything else :func:`ikpose.posing.build.build_task`
+works out (settings, auto poles, stiffness, the posture, the goals' packing) is the same
+every frame.
+
+:func:`plan_key` says what a build depends on besides the targets (None: a task whose build
+does depend on them: the hips placed by a handle, a twisted pole, the whole-body prior's
+nearest poses). :func:`keep` stores a fresh build under that key and :func:`find` gives it
+back; :meth:`Plan.problem_for` is its problem with a task's targets swapped in
+(``IKProblem.with_targets``), and :attr:`Plan.seeds` keeps the seeded start per set of unmet
+goals. ``tests/test_drag_reuse.py`` checks that the frames are those of fresh builds.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.solvers.goals import Position
+from ikpose.solvers.problem import check_point
+
+#: plans kept (the latest drags' tasks)
+KEPT = 4
+_PLANS: OrderedDict = OrderedDict()
+
+
+def value_key(v):
+    """A hashable key of a goal's or a handle's field value (arrays and poses by their bytes)."""
+    if v is None or isinstance(v, (str, int, float, bool)):
+        return v
+    if isinstance(v, Pose):
+        return ("pose", np.asarray(v.dofs, float).tobytes(), np.asarray(v.root_translation, float).tobytes())
+    if isinstance(v, dict):
+        return tuple(sorted((str(k), value_key(x)) for k, x in v.items()))
+    try:
+        a = np.asarray(v, dtype=float)
+        return ("array", a.shape, a.tobytes())
+    except (TypeError, ValueError):
+        return repr(v)
+
+
+def plan_key(skel: Skeleton, pose: Pose, task, method_key: str, aids: bool, reference: Pose | None, base,
+             nearest: bool) -> tuple | None:
+    """What a build depends on besides the handles' targets, or None when it depends on them."""
+    root = skel.names[0]
+    if any(h.twist or (h.bone == root and h.target is not None) for h in task.handles):
+        return None  # a twisted pole turns about the target; a hips handle moves the start pose
+    if task.prior > 0 and nearest:
+        return None  # the whole-body prior may start from the poses nearest the targets
+    try:
+        handles = tuple(tuple((f.name, value_key(getattr(h, f.name))) for f in fields(h) if f.name != "target")
+                        + (("target", h.target is None),) for h in task.handles)
+        key = (id(skel), value_key(pose), value_key(reference), method_key, aids, base, nearest, handles,
+               task.root, value_key(task.chain), value_key(task.stiffness), value_key(task.preferred),
+               task.posture, task.prior)
+        hash(key)
+    except TypeError:  # an unhashable setting: build every time
+        return None
+    return key
+
+
+@dataclass(eq=False)
+class Plan:
+    """The first frame's ``built`` (a :class:`~ikpose.posing.build.Built`), its start state
+    ``q``, where each target point of its problem comes from (``points``: a handle's index,
+    else a fixed point) and the seeded starts found so far (``seeds``: unmet terms -> (start
+    or None, seeded bones))."""
+
+    skel: Skeleton
+    built: object
+    q: np.ndarray
+    points: tuple
+    pole_bends: dict
+    seeds: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        terms = [t for t, g in enumerate(self.built.problem.terms) if g.target_point() is not None]  # type: ignore
+        #: (term row, handle index) of the targets a drag moves
+        self.moving = tuple((t, p) for t, p in zip(terms, self.points, strict=True) if isinstance(p, int))
+
+    def problem_for(self, task):
+        """The plan's problem with ``task``'s targets (the same compilation): only the terms
+        whose target moved are made anew (each target checked as a fresh build does)."""
+        problem = self.built.problem  # type: ignore[attr-defined]
+        terms, t_f = None, None
+        for t, p in self.moving:
+            h = task.handles[p]
+            if h.target == problem.terms[t].target:
+                continue
+            check_point(h.target, self.skel.height, f"handle {h.bone}: target")
+            if terms is None:
+                terms, t_f = list(problem.terms), problem.model.t_f.copy()
+            terms[t] = terms[t].with_target_point(h.target)
+            t_f[t, 0:3] = terms[t].target_point()
+        if terms is None:
+            return problem
+        swap = getattr(problem, "_with_terms", None)
+        if swap is None:  # another IKProblem: its public swap of every target point
+            return problem.with_targets([task.handles[p].target if isinstance(p, int) else p for p in self.points])
+        return swap(tuple(terms), t_f)
+
+
+def keep(key: tuple, skel: Skeleton, built, task, q: np.ndarray) -> None:
+    """Store ``built`` (made fresh from ``task``) as the plan of ``key``."""
+    by_bone = {h.bone: i for i, h in enumerate(task.handles) if h.target is not None}
+    points = []
+    for g in built.problem.terms:
+        p = g.target_point()
+        if p is None:
+            continue
+        name = skel.names[g.bone] if isinstance(g.bone, int) else g.bone
+        i = by_bone.get(name) if isinstance(g, Position) else None
+        if i is not None and np.array_equal(np.asarray(p, float), np.asarray(task.handles[i].target, float)):
+            points.append(i)
+        else:
+            points.append(np.array(p, dtype=float))
+    poles = {skel.index(lower): p for lower, p in built.pole_points.items()}
+    _PLANS[key] = Plan(skel, built, q, tuple(points), poles)
+    _PLANS.move_to_end(key)
+    while len(_PLANS) > KEPT:
+        _PLANS.popitem(last=False)
+
+
+def find(key: tuple | None, skel: Skeleton) -> Plan | None:
+    """The plan of ``key`` for this very skeleton, or None."""
+    if key is None:
+        return None
+    plan = _PLANS.get(key)
+    if plan is None or plan.skel is not skel:
+        return None
+    _PLANS.move_to_end(key)
+    return plan
+
+
+def clear() -> None:
+    """Forget every plan (tests: fresh builds)."""
+    _PLANS.clear()
