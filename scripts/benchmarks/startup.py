@@ -3,6 +3,10 @@
 * :func:`fk_timings`: ``ikpose.forward_kinematics`` of one pose (microseconds a call, the
   median of repeated loops) and of a batched Pose of many frames (frames per second), the
   call the README documents for a motion (``forward_kinematics(skel, motion.poses)``).
+* :func:`drag_frames`: the GUI's drag frame without the GUI: ``ikpose.drag_solve`` of the
+  left hand round a circle with both feet pinned, every frame from the drag's start (the
+  app's converge mode). The posing work is the frame's time less the solves' own
+  ``time_ms`` (each DLS solve of the frame, summed by a wrapper on the solver's class).
 * :func:`first_solve`: a fresh ``python -c`` that imports ikpose, loads the skeleton and
   solves one problem with DLS; its wall time from start to exit and, measured inside, from
   the import to the result. ``cold``: with ``NUMBA_CACHE_DIR`` pointed at an empty
@@ -52,6 +56,51 @@ def fk_timings(chain: Chain, *, loops: int, number: int, frames: int, seed: int)
     return {"bones": int(skel.n_bones), "dofs": int(skel.n_dofs), "pose_us": 1e6 * float(np.median(per_call)),
             "motion_frames": int(frames),
             "motion_frames_per_s": frames / float(np.median(per_motion))}
+
+
+def drag_frames(skel, *, frames: int, chain: str = "root") -> dict:
+    """``frames`` frames of a hand drag with both feet pinned: medians and p95 of the frame,
+    of its solves and of the rest (the posing work), in ms."""
+    rest = skel.rest_pose()
+    hand = ikpose.forward_kinematics(skel, rest).ends[skel.index("lhand")]
+    pins = tuple(ikpose.pin_handle(skel, rest, b) for b in ("lfoot", "rfoot"))
+    radius = 0.15 * skel.height
+    cls = type(ikpose.get_solver("dls"))
+    spent = [0.0, 0]
+    plain = cls.solve
+
+    def timed_solve(self, *a, **k):
+        res = plain(self, *a, **k)
+        spent[0] += res.time_ms
+        spent[1] += 1
+        return res
+
+    def task(i: int):
+        a = 2 * np.pi * i / frames
+        t = hand + radius * np.array([np.cos(a) - 1.0, np.sin(a), 0.3 * np.sin(a)])
+        return ikpose.Task((ikpose.Handle("lhand", tuple(float(x) for x in t)),) + pins, chain=chain)
+
+    cls.solve = timed_solve
+    try:
+        previous, walls, solves, count, converged = None, [], [], [], 0
+        for i in range(-3, frames):  # three frames to start the drag (its build), then the frames timed
+            spent[:] = [0.0, 0]
+            t0 = time.perf_counter()
+            res, _ = ikpose.drag_solve(skel, rest, previous, task(max(i, 0)), "dls")
+            wall = (time.perf_counter() - t0) * 1e3
+            previous = res.pose
+            if i >= 0:
+                walls.append(wall)
+                solves.append(spent[0])
+                count.append(spent[1])
+                converged += bool(res.converged)
+    finally:
+        cls.solve = plain
+    posing = np.array(walls) - np.array(solves)
+    return {"frames": frames, "chain": chain, "frame_ms": float(np.median(walls)),
+            "solve_ms": float(np.median(solves)), "posing_ms": float(np.median(posing)),
+            "posing_p95_ms": float(np.percentile(posing, 95)), "solves_per_frame": float(np.mean(count)),
+            "converged_pct": 100.0 * converged / frames}
 
 
 _CODE = """
@@ -118,6 +167,13 @@ def main(argv=None) -> int:
     print("\n## Forward kinematics\n\n" + markdown(["what", "figure"], [
         [f"one pose ({fk['bones']} bones, {fk['dofs']} dofs)", f"{fk['pose_us']:.3g} us a call"],
         [f"motion ({fk['motion_frames']:,} frames)", f"{fk['motion_frames_per_s']:,.0f} frames/s"]]), file=out)
+    drags = [drag_frames(chain.skel, frames=20 if args.quick else 200, chain=c) for c in ("root", "limb")]
+    print("\n## A drag frame (posing work besides the solve)\n\n" + markdown(
+        ["drag", "frames", "frame ms", "solves ms", "posing ms (median)", "posing ms (p95)", "solves a frame",
+         "converged %"],
+        [[f"lhand round a circle, both feet pinned, chain {d['chain']}", d["frames"], f"{d['frame_ms']:.3g}",
+          f"{d['solve_ms']:.3g}", f"{d['posing_ms']:.3g}", f"{d['posing_p95_ms']:.3g}",
+          f"{d['solves_per_frame']:.3g}", f"{d['converged_pct']:.0f}"] for d in drags]), file=out)
     starts = {"warm": first_solve(chain, runs=1 if args.quick else 3, cold=False)}
     if args.cold:
         starts["cold"] = first_solve(chain, runs=1, cold=True)
@@ -127,7 +183,7 @@ def main(argv=None) -> int:
     print("\n## First solve of a new process\n\n" + markdown(
         ["numba cache", "runs", "wall s (median)", "import to result s", "converged"], rows), file=out)
     print(f"\nload average at the end: {list(os.getloadavg())}", file=out)
-    report = {"fk": fk, "first_solve": starts}
+    report = {"fk": fk, "drag": drags, "first_solve": starts}
     if args.json == "-":
         print(json.dumps(report))
     elif args.json:

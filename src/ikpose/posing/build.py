@@ -391,12 +391,15 @@ REFOLD = np.radians(45.0)
 def _bent_backward(skel: Skeleton, pose: Pose, built: Built) -> list:
     """The limbs without a one-sided range (no limits to keep them from it) that the solve
     left bent to the wrong side of their pole (or preferred bend)."""
+    free = [bd for bd in bends(skel) if not bd.one_sided]
+    if not free:  # (every knee and elbow kept on its side by its limits: nothing to check)
+        return []
     fk = forward_kinematics(skel, pose)
     active = set(int(d) for d in built.problem.active)
     sides = _pole_sides(skel, pose, {skel.index(k_lower): p for k_lower, p in built.pole_points.items()}, fk)
     out = []
-    for bd in bends(skel):
-        if bd.one_sided or not set(bd.dofs) & active:
+    for bd in free:
+        if not set(bd.dofs) & active:
             continue
         want = sides.get(bd.lower)
         if want is None:
