@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from ikpose.core.fk import forward_kinematics
+from ikpose.errors import IKInputError
 from ikpose.formats.loading import load_skeleton
 from ikpose.formats.resources import default_skeleton_path
-from ikpose.errors import IKInputError
 from ikpose.posing import Handle, Task, drag_solve, pin_handle, solve_task
 from ikpose.posing import build as posing_build
 

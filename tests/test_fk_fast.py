@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ASF_FILES, mocap_params
 
 import ikpose.core.fk as fk_module
+from conftest import ASF_FILES, mocap_params
 from ikpose.core import kernels as K
 from ikpose.core.fk import forward_kinematics, pose_state
 from ikpose.core.skeleton import Pose

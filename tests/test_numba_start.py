@@ -33,7 +33,8 @@ NO_SCIPY = importlib.util.find_spec("scipy") is None
 @pytest.mark.skipif(NO_SCIPY, reason="no scipy: numba has nothing to probe")
 @pytest.mark.parametrize("keep", [False, True])
 def test_the_first_solve_skips_numbas_blas_probe(keep):
-    env = dict(os.environ, PYTHONPATH=str(SRC))
+    # the JIT's start (the ahead-of-time kernels load none of numba's array maths)
+    env = dict(os.environ, PYTHONPATH=str(SRC), IKPOSE_AOT="0")
     env.pop("IKPOSE_NUMBA_BLAS", None)
     if keep:
         env["IKPOSE_NUMBA_BLAS"] = "1"

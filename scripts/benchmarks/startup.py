@@ -116,12 +116,86 @@ print(json.dumps({"seconds": time.perf_counter() - t0, "converged": bool(r.conve
 """
 
 
-def first_solve(chain: Chain, *, runs: int, cold: bool, timeout: float = 1200.0) -> dict:
-    """The first solve of ``runs`` fresh processes (warm cache; ``cold``: one process with an
-    empty numba cache). Median seconds, wall and in-process, and whether each converged."""
+_PHASES = """
+import json, sys, time
+a = json.loads(sys.argv[1])
+t = [time.perf_counter()]
+import numpy
+t.append(time.perf_counter())
+import numba
+t.append(time.perf_counter())
+import ikpose
+t.append(time.perf_counter())
+from numba.core.registry import cpu_target
+cpu_target.typing_context.refresh()
+cpu_target.target_context.refresh()
+t.append(time.perf_counter())
+skel = ikpose.load_skeleton(a["skeleton"])
+problem = ikpose.IKProblem.build(skel, [ikpose.Goal(a["effector"], a["target"])],
+                                 ikpose.IKSettings(tolerance=a["tolerance"], root_rotation=True))
+t.append(time.perf_counter())
+solver = ikpose.get_solver("dls")
+r = solver.solve(problem, skel.rest_pose())
+t.append(time.perf_counter())
+r = solver.solve(problem, skel.rest_pose())
+t.append(time.perf_counter())
+print(json.dumps([b - a for a, b in zip(t[:-1], t[1:])]))
+"""
+#: the steps of :data:`_PHASES`, in order
+PHASES = ("import numpy", "import numba", "import ikpose", "numba's typing and target registries",
+          "load the skeleton, build the problem (FK's kernel loaded)", "the first solve (run's cached code loaded)",
+          "a second solve (the solve itself)")
+
+
+def startup_phases(chain: Chain, *, runs: int, timeout: float = 600.0) -> dict:
+    """Where a warm-cache JIT process's time goes before its first solve: each step's median
+    seconds over ``runs`` fresh processes (:data:`PHASES`)."""
     arg = json.dumps({"skeleton": str(chain.skel.path), "effector": chain.effector,
                       "target": [float(v) for v in chain.targets[0]], "tolerance": chain.tolerance})
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    env["IKPOSE_AOT"] = "0"  # the JIT's steps (the ahead-of-time kernels skip the registries and the cache load)
+    samples = []
+    for _ in range(runs):
+        proc = subprocess.run([sys.executable, "-c", _PHASES, arg], capture_output=True, text=True, env=env,
+                              timeout=timeout)
+        if proc.returncode != 0:
+            tail = " | ".join(proc.stderr.strip().splitlines()[-3:])
+            return {"error": f"the subprocess failed (exit status {proc.returncode}): {tail}"}
+        samples.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    med = np.median(np.array(samples), axis=0)
+    return {"runs": runs, "steps": {name: float(v) for name, v in zip(PHASES, med, strict=True)}}
+
+
+def aot_build(*, timeout: float = 1200.0) -> dict:
+    """Seconds to build the ahead-of-time kernels (``ikpose.solvers.aot.build``) from
+    scratch in a fresh process, into a temporary folder (the real build is untouched)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    with tempfile.TemporaryDirectory(prefix="ikpose-bench-aot-") as tmp:
+        code = f"from pathlib import Path; from ikpose.solvers.aot import build; print(build(Path({tmp!r})))"
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=timeout)
+        wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        return {"error": " | ".join(proc.stderr.strip().splitlines()[-3:])}
+    return {"build_s": float(proc.stdout.strip().splitlines()[-1]), "wall_s": wall}
+
+
+def aot_built() -> bool:
+    """Whether this checkout's ahead-of-time kernels are built and fresh (a new process uses them)."""
+    from ikpose.core import aot_loader
+
+    return aot_loader.module() is not None
+
+
+def first_solve(chain: Chain, *, runs: int, cold: bool, timeout: float = 1200.0, jit: bool = False) -> dict:
+    """The first solve of ``runs`` fresh processes (warm cache; ``cold``: one process with an
+    empty numba cache). Median seconds, wall and in-process, and whether each converged.
+    The processes use the ahead-of-time kernels when built, unless ``jit`` or ``cold``."""
+    arg = json.dumps({"skeleton": str(chain.skel.path), "effector": chain.effector,
+                      "target": [float(v) for v in chain.targets[0]], "tolerance": chain.tolerance})
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    if jit or cold:
+        env["IKPOSE_AOT"] = "0"
     walls, inside, ok = [], [], []
     with tempfile.TemporaryDirectory(prefix="ikpose-bench-numba-") as cache:
         if cold:
@@ -171,19 +245,34 @@ def main(argv=None) -> int:
     print("\n## A drag frame (posing work besides the solve)\n\n" + markdown(
         ["drag", "frames", "frame ms", "solves ms", "posing ms (median)", "posing ms (p95)", "solves a frame",
          "converged %"],
-        [[f"lhand round a circle, both feet pinned, chain {d['chain']}", d["frames"], f"{d['frame_ms']:.3g}",
+        [[f"lhand round a circle, both feet pinned, chain {d['chain']}", str(d["frames"]), f"{d['frame_ms']:.3g}",
           f"{d['solve_ms']:.3g}", f"{d['posing_ms']:.3g}", f"{d['posing_p95_ms']:.3g}",
           f"{d['solves_per_frame']:.3g}", f"{d['converged_pct']:.0f}"] for d in drags]), file=out)
-    starts = {"warm": first_solve(chain, runs=1 if args.quick else 3, cold=False)}
+    runs = 1 if args.quick else 3
+    starts = {}
+    if aot_built():
+        starts["warm, ahead-of-time kernels"] = first_solve(chain, runs=runs, cold=False)
+    starts["warm, JIT"] = first_solve(chain, runs=runs, cold=False, jit=True)
     if args.cold:
-        starts["cold"] = first_solve(chain, runs=1, cold=True)
+        starts["cold, JIT"] = first_solve(chain, runs=1, cold=True)
+        built = aot_build()
+        print("\n## Building the ahead-of-time kernels from scratch (python -m ikpose.solvers.aot)\n\n" + (
+            built["error"] if "error" in built else markdown(["build s", "process wall s"], [
+                [f"{built['build_s']:.3g}", f"{built['wall_s']:.3g}"]])), file=out)
+        starts["aot build"] = built
+    phases = startup_phases(chain, runs=1 if args.quick else 3)
+    if "error" in phases:
+        print(f"\n## Where a new process's time goes\n\n{phases['error']}", file=out)
+    else:
+        print(f"\n## Where a new process's time goes (JIT, warm cache, median of {phases['runs']})\n\n" + markdown(
+            ["step", "seconds"], [[k, f"{v:.3g}"] for k, v in phases["steps"].items()]), file=out)
     rows = [[k, "-", "-", "-", s["error"]] if "error" in s else
             [k, str(s["runs"]), f"{s['wall_s']:.3g}", f"{s['in_process_s']:.3g}", "yes" if s["converged"] else "no"]
-            for k, s in starts.items()]
+            for k, s in starts.items() if k != "aot build"]
     print("\n## First solve of a new process\n\n" + markdown(
         ["numba cache", "runs", "wall s (median)", "import to result s", "converged"], rows), file=out)
     print(f"\nload average at the end: {list(os.getloadavg())}", file=out)
-    report = {"fk": fk, "drag": drags, "first_solve": starts}
+    report = {"fk": fk, "drag": drags, "first_solve": starts, "phases": phases}
     if args.json == "-":
         print(json.dumps(report))
     elif args.json:

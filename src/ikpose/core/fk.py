@@ -22,13 +22,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ikpose.core import fk_kernels as FK
-from ikpose.core import kernels as K
-from ikpose.core import numba_cache
+from ikpose.core import aot_loader
 from ikpose.core.skeleton import DofKind, Pose, Skeleton
 from ikpose.errors import check_argument
-
-numba_cache.install()  # before the first kernel call: a broken disk cache means compiling, not a traceback
 
 #: frames per call of the serial kernel
 CHUNK = 65536
@@ -58,6 +54,24 @@ class FKResult(NamedTuple):
 
 
 _F64 = np.dtype(np.float64)
+_ONE: list = []
+
+
+def _jit():
+    """The JIT kernels' modules ``(kernels, fk_kernels)`` (importing numba, the cache guarded)."""
+    from ikpose.core import numba_cache
+
+    numba_cache.install()  # before the first kernel call: a broken disk cache means compiling, not a traceback
+    from ikpose.core import fk_kernels, kernels
+
+    return kernels, fk_kernels
+
+
+def _one_kernel():
+    """One pose's FK: compiled ahead of time if built (:mod:`ikpose.core.aot_loader`), else the JIT's."""
+    if not _ONE:
+        _ONE.append(aot_loader.entry("fk_one") or _jit()[1].fk_one)
+    return _ONE[0]
 
 
 def _plain(a, n: int) -> bool:
@@ -70,7 +84,7 @@ def _fk_one(skel: Skeleton, dofs: np.ndarray, root: np.ndarray) -> FKResult:
     ints, floats = skel.packed
     nb, m = skel.n_bones, skel.n_dofs + 3
     out = np.empty((5 * nb + 2 * m, 3))
-    FK.fk_one(ints, floats, dofs, root, out)
+    (_ONE[0] if _ONE else _one_kernel())(ints, floats, dofs, root, out)
     a = 3 * nb
     return FKResult(out[:a].reshape(nb, 3, 3), out[a:a + nb], out[a + nb:a + 2 * nb], out[a + 2 * nb:a + 2 * nb + m],
                     out[a + 2 * nb + m:])
@@ -107,6 +121,7 @@ def forward_kinematics(skel: Skeleton, pose: Pose) -> FKResult:
         return _fk_one(skel, np.ascontiguousarray(dofs), np.ascontiguousarray(root))
     ints, floats = skel.packed
     nb = skel.n_bones
+    K, FK = _jit()
     batch = dofs.shape[:-1]
     D = np.ascontiguousarray(dofs.reshape(-1, skel.n_dofs))
     T = np.ascontiguousarray(root.reshape(-1, 3))

@@ -82,7 +82,9 @@ class Solver:
 
     # -- the call into the kernel ---------------------------------------------------------
     def _run(self, problem: IKProblem, pose: Pose, budget: int, state: SolveState | None) -> SolveResult:
-        from ikpose.solvers.kernels.run import run
+        from ikpose.solvers.aot import entry
+
+        run = entry("run")  # compiled ahead of time if built, else the JIT's
 
         t0 = time.perf_counter()
         self.check(problem)

@@ -186,7 +186,9 @@ class ChainModel:
 
     # -- evaluating (tests, tools) --------------------------------------------------------
     def _eval(self, q, t_f, want_J):
-        from ikpose.solvers.kernels.run import evaluate_entry
+        from ikpose.solvers.aot import entry
+
+        evaluate_entry = entry("evaluate_entry")
 
         q = np.ascontiguousarray(q, dtype=float)
         m = int(self.t_row[-1])
@@ -224,7 +226,9 @@ class ChainModel:
 
     def numeric_jacobian(self, q, delta: float) -> np.ndarray:
         """Forward differences of :meth:`residual` (FK evaluated again per unknown)."""
-        from ikpose.solvers.kernels.run import numeric_entry
+        from ikpose.solvers.aot import entry
+
+        numeric_entry = entry("numeric_entry")
 
         q = np.ascontiguousarray(q, dtype=float)
         r = self.residual(q)

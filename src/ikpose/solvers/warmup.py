@@ -2,11 +2,12 @@
 
 numba compiles a kernel the first time it is called: about half a minute for the solver
 kernels on a cold cache, a fraction of a second once they are cached on disk. ``setup.sh``
-runs ``python -m ikpose.solvers.warmup`` after installing, so the cache is warm before
-first use; the GUI calls :func:`start_in_background` and shows "compiling solvers (first
-run)" until :func:`ready` (it never calls a kernel that is still compiling, so the window
-does not freeze). A cold compile runs in a child process: LLVM compiling in the GUI's
-process, beside the software OpenGL driver's own LLVM, can abort the process.
+runs ``python -m ikpose.solvers.warmup`` after installing: it first builds the ahead-of-time
+kernels (:mod:`ikpose.solvers.aot`), then warms the cache before first use; the GUI calls
+:func:`start_in_background` and shows "compiling solvers (first run)" until :func:`ready`
+(it never calls a kernel that is still compiling, so the window does not freeze). A cold
+compile runs in a child process: LLVM compiling in the GUI's process, beside the software
+OpenGL driver's own LLVM, can abort the process.
 """
 
 from __future__ import annotations
@@ -134,6 +135,14 @@ def start_in_background() -> threading.Thread:
 
 
 def main() -> int:
+    """Build the ahead-of-time kernels (:mod:`ikpose.solvers.aot`: the serial solve and FK,
+    about 15 s), then fill numba's cache (the batch kernels, and the JIT fallback)."""
+    import os
+
+    from ikpose.solvers import aot
+
+    os.environ["IKPOSE_AOT"] = "0"  # this process warms the JIT's cache
+    aot.main()
     print("ikpose: compiling the solver kernels (cached on disk after the first time)...", flush=True)
     print(f"ikpose: kernels ready in {warm_up():.1f} s")
     return 0
