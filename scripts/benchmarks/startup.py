@@ -166,12 +166,16 @@ def startup_phases(chain: Chain, *, runs: int, timeout: float = 600.0) -> dict:
     return {"runs": runs, "steps": {name: float(v) for name, v in zip(PHASES, med, strict=True)}}
 
 
-def aot_build(*, timeout: float = 1200.0) -> dict:
-    """Seconds to build the ahead-of-time kernels (``ikpose.solvers.aot.build``) from
-    scratch in a fresh process, into a temporary folder (the real build is untouched)."""
+def aot_build(*, cold: bool, timeout: float = 1200.0) -> dict:
+    """Seconds to build the ahead-of-time kernels (``ikpose.solvers.aot.build``) in a fresh
+    process, into a temporary folder (the real build is untouched). pycc compiles the kernels
+    the entry points call through numba's JIT: with ``cold`` an empty numba cache (a new
+    install), else the real one (warm: only the module itself is compiled)."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
     with tempfile.TemporaryDirectory(prefix="ikpose-bench-aot-") as tmp:
-        code = f"from pathlib import Path; from ikpose.solvers.aot import build; print(build(Path({tmp!r})))"
+        if cold:
+            env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "numba")
+        code = f"from pathlib import Path; from ikpose.solvers.aot import build; print(build(Path({tmp!r}) / 'aot'))"
         t0 = time.perf_counter()
         proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=timeout)
         wall = time.perf_counter() - t0
@@ -255,11 +259,12 @@ def main(argv=None) -> int:
     starts["warm, JIT"] = first_solve(chain, runs=runs, cold=False, jit=True)
     if args.cold:
         starts["cold, JIT"] = first_solve(chain, runs=1, cold=True)
-        built = aot_build()
-        print("\n## Building the ahead-of-time kernels from scratch (python -m ikpose.solvers.aot)\n\n" + (
-            built["error"] if "error" in built else markdown(["build s", "process wall s"], [
-                [f"{built['build_s']:.3g}", f"{built['wall_s']:.3g}"]])), file=out)
-        starts["aot build"] = built
+        builds = {"warm": aot_build(cold=False), "cold": aot_build(cold=True)}
+        print("\n## Building the ahead-of-time kernels (python -m ikpose.solvers.aot)\n\n" + markdown(
+            ["numba cache", "build s", "process wall s"],
+            [[k, "-", b["error"]] if "error" in b else [k, f"{b['build_s']:.3g}", f"{b['wall_s']:.3g}"]
+             for k, b in builds.items()]), file=out)
+        starts["aot build"] = builds
     phases = startup_phases(chain, runs=1 if args.quick else 3)
     if "error" in phases:
         print(f"\n## Where a new process's time goes\n\n{phases['error']}", file=out)

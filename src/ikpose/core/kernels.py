@@ -63,39 +63,50 @@ def fk_bones(ints, floats, order, q, n_dofs, R, S, E, axes, pivots):
     ``q (n_dofs + 3,)`` = [dofs, root translation]: fills ``R (n_bones, 3, 3)``, starts
     ``S``, ends ``E (n_bones, 3)`` and, unless ``axes`` is empty, for every dof of those
     bones ``axes`` and ``pivots`` ``(n_dofs + 3, 3)``. Bones not in ``order`` are left as they
-    are. (Flags are array shapes, not arguments: numba compiles a version per constant.)"""
+    are. (Flags are array shapes, not arguments: numba compiles a version per constant.)
+
+    The frame ``F`` being built is nine scalars (registers, no scratch arrays); each slot's
+    ``F R(u, q)`` is :func:`rotate_frame`'s arithmetic term for term, so the numbers are
+    the same bit for bit."""
     want_axes = axes.shape[0] > 0
-    F = np.empty((3, 3))
-    G = np.empty((3, 3))
     for ii in range(order.shape[0]):
         b = order[ii]
         p = ints[b, I_PARENT]
         if p < 0:
-            for i in range(3):
-                for j in range(3):
-                    F[i, j] = 1.0 if i == j else 0.0
-                S[b, i] = q[n_dofs + i]
+            f00, f01, f02, f10, f11, f12, f20, f21, f22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+            s0, s1, s2 = q[n_dofs], q[n_dofs + 1], q[n_dofs + 2]
             if want_axes:
                 for k in range(3):
                     d = n_dofs + k
-                    for i in range(3):
-                        axes[d, i] = 1.0 if i == k else 0.0
-                        pivots[d, i] = S[b, i]
+                    axes[d, 0] = 1.0 if k == 0 else 0.0
+                    axes[d, 1] = 1.0 if k == 1 else 0.0
+                    axes[d, 2] = 1.0 if k == 2 else 0.0
+                    pivots[d, 0] = s0
+                    pivots[d, 1] = s1
+                    pivots[d, 2] = s2
         else:
-            for i in range(3):
-                for j in range(3):
-                    F[i, j] = R[p, i, j]
-                S[b, i] = E[p, i]
+            f00, f01, f02 = R[p, 0, 0], R[p, 0, 1], R[p, 0, 2]
+            f10, f11, f12 = R[p, 1, 0], R[p, 1, 1], R[p, 1, 2]
+            f20, f21, f22 = R[p, 2, 0], R[p, 2, 1], R[p, 2, 2]
+            s0, s1, s2 = E[p, 0], E[p, 1], E[p, 2]
             for k in range(3):
                 d = ints[b, I_TRANS + k]
                 if d >= 0:
                     o = F_TRANS_AXES + 3 * k
-                    for i in range(3):
-                        a = F[i, 0] * floats[b, o] + F[i, 1] * floats[b, o + 1] + F[i, 2] * floats[b, o + 2]
-                        if want_axes:
-                            axes[d, i] = a
-                            pivots[d, i] = E[p, i]
-                        S[b, i] += q[d] * a
+                    c0, c1, c2 = floats[b, o], floats[b, o + 1], floats[b, o + 2]
+                    a0 = f00 * c0 + f01 * c1 + f02 * c2
+                    a1 = f10 * c0 + f11 * c1 + f12 * c2
+                    a2 = f20 * c0 + f21 * c1 + f22 * c2
+                    if want_axes:
+                        axes[d, 0] = a0
+                        axes[d, 1] = a1
+                        axes[d, 2] = a2
+                        pivots[d, 0] = E[p, 0]
+                        pivots[d, 1] = E[p, 1]
+                        pivots[d, 2] = E[p, 2]
+                    s0 += q[d] * a0
+                    s1 += q[d] * a1
+                    s2 += q[d] * a2
         for k in range(2, -1, -1):  # last slot outermost: slot 0 is applied first
             d = ints[b, I_SLOT + k]
             if d < 0:
@@ -103,25 +114,53 @@ def fk_bones(ints, floats, order, q, n_dofs, R, S, E, axes, pivots):
             o = F_SLOT_AXES + 3 * k
             ux, uy, uz = floats[b, o], floats[b, o + 1], floats[b, o + 2]
             if want_axes:
-                for i in range(3):
-                    axes[d, i] = F[i, 0] * ux + F[i, 1] * uy + F[i, 2] * uz
-                    pivots[d, i] = S[b, i]
-            rotate_frame(F, ux, uy, uz, q[d], G)
-            for i in range(3):
-                for j in range(3):
-                    F[i, j] = G[i, j]
+                axes[d, 0] = f00 * ux + f01 * uy + f02 * uz
+                axes[d, 1] = f10 * ux + f11 * uy + f12 * uz
+                axes[d, 2] = f20 * ux + f21 * uy + f22 * uz
+                pivots[d, 0] = s0
+                pivots[d, 1] = s1
+                pivots[d, 2] = s2
+            angle = q[d]
+            c = np.cos(angle)
+            s = np.sin(angle)
+            t = 1.0 - c
+            r00 = c + t * ux * ux
+            r01 = t * ux * uy - s * uz
+            r02 = t * ux * uz + s * uy
+            r10 = t * ux * uy + s * uz
+            r11 = c + t * uy * uy
+            r12 = t * uy * uz - s * ux
+            r20 = t * ux * uz - s * uy
+            r21 = t * uy * uz + s * ux
+            r22 = c + t * uz * uz
+            g00 = f00 * r00 + f01 * r10 + f02 * r20
+            g01 = f00 * r01 + f01 * r11 + f02 * r21
+            g02 = f00 * r02 + f01 * r12 + f02 * r22
+            g10 = f10 * r00 + f11 * r10 + f12 * r20
+            g11 = f10 * r01 + f11 * r11 + f12 * r21
+            g12 = f10 * r02 + f11 * r12 + f12 * r22
+            g20 = f20 * r00 + f21 * r10 + f22 * r20
+            g21 = f20 * r01 + f21 * r11 + f22 * r21
+            g22 = f20 * r02 + f21 * r12 + f22 * r22
+            f00, f01, f02, f10, f11, f12, f20, f21, f22 = g00, g01, g02, g10, g11, g12, g20, g21, g22
         length = floats[b, F_LENGTH]
         ld = ints[b, I_LEN]
         if ld >= 0:
             length += q[ld]
-        for i in range(3):
-            for j in range(3):
-                R[b, i, j] = F[i, j]
-            w = F[i, 0] * floats[b, F_DIR] + F[i, 1] * floats[b, F_DIR + 1] + F[i, 2] * floats[b, F_DIR + 2]
-            E[b, i] = S[b, i] + length * w
-            if ld >= 0 and want_axes:
-                axes[ld, i] = w
-                pivots[ld, i] = S[b, i]
+        R[b, 0, 0], R[b, 0, 1], R[b, 0, 2] = f00, f01, f02
+        R[b, 1, 0], R[b, 1, 1], R[b, 1, 2] = f10, f11, f12
+        R[b, 2, 0], R[b, 2, 1], R[b, 2, 2] = f20, f21, f22
+        S[b, 0], S[b, 1], S[b, 2] = s0, s1, s2
+        dx, dy, dz = floats[b, F_DIR], floats[b, F_DIR + 1], floats[b, F_DIR + 2]
+        w0 = f00 * dx + f01 * dy + f02 * dz
+        w1 = f10 * dx + f11 * dy + f12 * dz
+        w2 = f20 * dx + f21 * dy + f22 * dz
+        E[b, 0] = s0 + length * w0
+        E[b, 1] = s1 + length * w1
+        E[b, 2] = s2 + length * w2
+        if ld >= 0 and want_axes:
+            axes[ld, 0], axes[ld, 1], axes[ld, 2] = w0, w1, w2
+            pivots[ld, 0], pivots[ld, 1], pivots[ld, 2] = s0, s1, s2
 
 
 @njit(cache=True)
