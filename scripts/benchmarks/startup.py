@@ -48,14 +48,16 @@ def fk_timings(chain: Chain, *, loops: int, number: int, frames: int, seed: int)
         per_call.append((time.perf_counter() - t0) / number)
     motion = ikpose.Pose(root[:frames], dofs[:frames])
     ikpose.forward_kinematics(skel, motion[:2])
-    per_motion = []
+    per_motion, cpu = [], []
     for _ in range(max(3, loops // 5)):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         ikpose.forward_kinematics(skel, motion)
         per_motion.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)  # every thread's CPU: the rate an idle core would give
     return {"bones": int(skel.n_bones), "dofs": int(skel.n_dofs), "pose_us": 1e6 * float(np.median(per_call)),
             "motion_frames": int(frames),
-            "motion_frames_per_s": frames / float(np.median(per_motion))}
+            "motion_frames_per_s": frames / float(np.median(per_motion)),
+            "motion_frames_per_cpu_s": frames / float(np.median(cpu)), "cores": len(os.sched_getaffinity(0))}
 
 
 def drag_frames(skel, *, frames: int, chain: str = "root") -> dict:
@@ -244,7 +246,11 @@ def main(argv=None) -> int:
                     frames=1000 if args.quick else 100_000, seed=2024)
     print("\n## Forward kinematics\n\n" + markdown(["what", "figure"], [
         [f"one pose ({fk['bones']} bones, {fk['dofs']} dofs)", f"{fk['pose_us']:.3g} us a call"],
-        [f"motion ({fk['motion_frames']:,} frames)", f"{fk['motion_frames_per_s']:,.0f} frames/s"]]), file=out)
+        [f"motion ({fk['motion_frames']:,} frames)", f"{fk['motion_frames_per_s']:,.0f} frames/s"],
+        ["motion: frames per second of CPU (all threads; x cores = idle cores' rate)",
+         f"{fk['motion_frames_per_cpu_s']:,.0f} "
+         f"({fk['cores']} cores: {fk['cores'] * fk['motion_frames_per_cpu_s']:,.0f})"]]),
+        file=out)
     drags = [drag_frames(chain.skel, frames=20 if args.quick else 200, chain=c) for c in ("root", "limb")]
     print("\n## A drag frame (posing work besides the solve)\n\n" + markdown(
         ["drag", "frames", "frame ms", "solves ms", "posing ms (median)", "posing ms (p95)", "solves a frame",

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -70,32 +71,31 @@ class Plan:
     or None, seeded bones))."""
 
     skel: Skeleton
-    built: object
+    built: Any  # a posing.build.Built
     q: np.ndarray
     points: tuple
     pole_bends: dict
     seeds: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        terms = [t for t, g in enumerate(self.built.problem.terms) if g.target_point() is not None]  # type: ignore
+        terms = [t for t, g in enumerate(self.built.problem.terms) if g.target_point() is not None]
         #: (term row, handle index) of the targets a drag moves
         self.moving = tuple((t, p) for t, p in zip(terms, self.points, strict=True) if isinstance(p, int))
 
     def problem_for(self, task):
         """The plan's problem with ``task``'s targets (the same compilation): only the terms
         whose target moved are made anew (each target checked as a fresh build does)."""
-        problem = self.built.problem  # type: ignore[attr-defined]
-        terms, t_f = None, None
+        problem = self.built.problem
+        terms, t_f = list(problem.terms), None
         for t, p in self.moving:
             h = task.handles[p]
             if h.target == problem.terms[t].target:
                 continue
             check_point(h.target, self.skel.height, f"handle {h.bone}: target")
-            if terms is None:
-                terms, t_f = list(problem.terms), problem.model.t_f.copy()
+            t_f = problem.model.t_f.copy() if t_f is None else t_f
             terms[t] = terms[t].with_target_point(h.target)
             t_f[t, 0:3] = terms[t].target_point()
-        if terms is None:
+        if t_f is None:
             return problem
         swap = getattr(problem, "_with_terms", None)
         if swap is None:  # another IKProblem: its public swap of every target point

@@ -58,7 +58,7 @@ def _exports():
 
 def build(folder: Path = aot_loader.FOLDER) -> float:
     """Compile the extension into ``folder`` (its stamp written last); returns the seconds."""
-    from numba.pycc import CC
+    from numba.pycc.cc import CC
 
     t0 = time.perf_counter()
     stamp = aot_loader.stamp()
