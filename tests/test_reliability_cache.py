@@ -16,7 +16,8 @@ from conftest import SRC
 
 
 def fk(cache, default_asf, *, tty: bool = False, extra_env=None):
-    env = dict(os.environ, PYTHONPATH=str(SRC), NUMBA_CACHE_DIR=str(cache), **(extra_env or {}))
+    # the JIT's cache is what these tests break (the ahead-of-time kernels would skip it)
+    env = dict(os.environ, PYTHONPATH=str(SRC), NUMBA_CACHE_DIR=str(cache), IKPOSE_AOT="0", **(extra_env or {}))
     argv = [sys.executable, "-m", "ikpose", "fk", str(default_asf), "--json"]
     if not tty:
         return subprocess.run(argv, capture_output=True, text=True, env=env, timeout=600)

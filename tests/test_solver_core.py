@@ -169,13 +169,14 @@ print(json.dumps(out))
 
 @pytest.mark.slow
 def test_results_are_the_same_with_a_cold_and_a_warm_kernel_cache(tmp_path, default_asf):
-    """A fresh cache directory makes numba compile every kernel (cold, a minute or two);
-    the project's cache is warm. Both give bit-identical poses and histories, and the batched
-    path the serial path's poses, for every method."""
+    """A fresh cache directory makes numba compile every kernel (cold, a minute or two, the
+    JIT only); the project's cache is warm (and the ahead-of-time kernels used if built).
+    Both give bit-identical poses and histories, and the batched path the serial path's
+    poses, for every method."""
     code = _SCRIPT.format(path=str(default_asf))
     warm = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     cold = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
-                          env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")})
+                          env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "IKPOSE_AOT": "0"})
     assert warm.returncode == 0 and cold.returncode == 0, warm.stderr[-1500:] + cold.stderr[-1500:]
     assert list((tmp_path / "numba").rglob("*.nbi")), "the cold run did not compile into its own cache"
     warm_poses, cold_poses = json.loads(warm.stdout), json.loads(cold.stdout)
