@@ -76,13 +76,16 @@ def _one_kernel():
 
 def _plain(a, n: int) -> bool:
     """Whether ``a`` is a C-contiguous float64 vector of length ``n`` (the kernels' own type)."""
-    return type(a) is np.ndarray and a.dtype is _F64 and a.shape == (n,) and a.flags.c_contiguous
+    return type(a) is np.ndarray and a.dtype is _F64 and a.shape == (n,) and a.strides == _STRIDE
+
+
+_STRIDE = (8,)
 
 
 def _fk_one(skel: Skeleton, dofs: np.ndarray, root: np.ndarray) -> FKResult:
     """One pose in one kernel call: a fresh buffer, so the result aliases nothing."""
     ints, floats = skel.packed
-    nb, m = skel.n_bones, skel.n_dofs + 3
+    nb, m = ints.shape[0], dofs.shape[0] + 3
     out = np.empty((5 * nb + 2 * m, 3))
     (_ONE[0] if _ONE else _one_kernel())(ints, floats, dofs, root, out)
     a = 3 * nb
@@ -112,12 +115,14 @@ def forward_kinematics(skel: Skeleton, pose: Pose) -> FKResult:
     One pose is one kernel call (:func:`ikpose.core.fk_kernels.fk_one`); a batch of at least
     ``PARALLEL_FRAMES`` frames runs on numba's threads (``fk_frames``). Both give bit for bit
     the serial kernels' numbers. The result's arrays are new: nothing later overwrites them."""
-    check_argument(skel, Skeleton, "forward_kinematics(skeleton, pose)", "skeleton", "a Skeleton")
-    check_argument(pose, Pose, "forward_kinematics(skeleton, pose)", "pose", "a Pose (skeleton.rest_pose())")
-    if _plain(pose.dofs, skel.n_dofs) and _plain(pose.root_translation, 3):
-        return _fk_one(skel, pose.dofs, pose.root_translation)
+    if type(skel) is not Skeleton or type(pose) is not Pose:  # (the exact types pass at once: a hot path)
+        check_argument(skel, Skeleton, "forward_kinematics(skeleton, pose)", "skeleton", "a Skeleton")
+        check_argument(pose, Pose, "forward_kinematics(skeleton, pose)", "pose", "a Pose (skeleton.rest_pose())")
+    dofs = pose.dofs
+    if _plain(dofs, skel.n_dofs) and _plain(pose.root_translation, 3):
+        return _fk_one(skel, dofs, pose.root_translation)
     dofs, root = _pose_arrays(skel, pose)
-    if dofs.ndim == 1:
+    if dofs.ndim == 1:  # a list, another dtype, a strided view: as a plain copy
         return _fk_one(skel, np.ascontiguousarray(dofs), np.ascontiguousarray(root))
     ints, floats = skel.packed
     nb = skel.n_bones
