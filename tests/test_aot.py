@@ -18,7 +18,8 @@ from ikpose.solvers.methods import method_solver, methods
 def _aot():
     mod = aot_loader.module()
     if mod is None:
-        pytest.skip("the ahead-of-time kernels are not built (python -m ikpose.solvers.aot), or they are stale")
+        pytest.skip("the ahead-of-time kernels are not built (python -m ikpose.solvers.aot), are stale, "
+                    "or are off (IKPOSE_AOT=0)")
     return mod
 
 
