@@ -2,11 +2,12 @@
 
 numba compiles a kernel the first time it is called: about half a minute for the solver
 kernels on a cold cache, a fraction of a second once they are cached on disk. ``setup.sh``
-runs ``python -m ikpose.solvers.warmup`` after installing, so the cache is warm before
-first use; the GUI calls :func:`start_in_background` and shows "compiling solvers (first
-run)" until :func:`ready` (it never calls a kernel that is still compiling, so the window
-does not freeze). A cold compile runs in a child process: LLVM compiling in the GUI's
-process, beside the software OpenGL driver's own LLVM, can abort the process.
+runs ``python -m ikpose.solvers.warmup`` after installing: it first builds the ahead-of-time
+kernels (:mod:`ikpose.solvers.aot`), then warms the cache before first use; the GUI calls
+:func:`start_in_background` and shows "compiling solvers (first run)" until :func:`ready`
+(it never calls a kernel that is still compiling, so the window does not freeze). A cold
+compile runs in a child process: LLVM compiling in the GUI's process, beside the software
+OpenGL driver's own LLVM, can abort the process.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ def _tiny_skeleton():
 def warm_up() -> float:
     """Run every kernel a solve, a batch or FK uses once, on a tiny problem; returns the
     seconds it took. (The evaluation entry points for tests and tools compile on first use.)"""
-    from ikpose.core.fk import forward_kinematics
+    from ikpose.core.fk import PARALLEL_FRAMES, forward_kinematics
     from ikpose.core.skeleton import Pose
     from ikpose.solvers import Aim, Goal, IKProblem, IKSettings, Orientation, Pole, Posture, solve_batch
     from ikpose.solvers.methods import method_solver, methods
@@ -77,7 +78,8 @@ def warm_up() -> float:
         skel = _tiny_skeleton()
         pose = skel.rest_pose()
         forward_kinematics(skel, pose)
-        forward_kinematics(skel, Pose(np.zeros((2, 3)), np.zeros((2, skel.n_dofs))))
+        for frames in (2, PARALLEL_FRAMES):  # the serial kernel and the threads' (fk_kernels.fk_frames)
+            forward_kinematics(skel, Pose(np.zeros((frames, 3)), np.zeros((frames, skel.n_dofs))))
         goals = [Goal("b", (0.5, 1.5, 0.2)), Orientation("b", tuple(map(tuple, np.eye(3)))),
                  Aim("a", (0.0, 3.0, 1.0)), Pole("b", (0.0, 1.0, 2.0)), Posture()]
         prob = IKProblem.build(skel, goals, IKSettings(max_iterations=3))
@@ -133,6 +135,14 @@ def start_in_background() -> threading.Thread:
 
 
 def main() -> int:
+    """Build the ahead-of-time kernels (:mod:`ikpose.solvers.aot`: the serial solve and FK,
+    about 15 s), then fill numba's cache (the batch kernels, and the JIT fallback)."""
+    import os
+
+    from ikpose.solvers import aot
+
+    os.environ["IKPOSE_AOT"] = "0"  # this process warms the JIT's cache
+    aot.main()
     print("ikpose: compiling the solver kernels (cached on disk after the first time)...", flush=True)
     print(f"ikpose: kernels ready in {warm_up():.1f} s")
     return 0
