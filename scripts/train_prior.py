@@ -3,11 +3,14 @@
 A Gaussian mixture (full covariances) over the body's rotation dofs of CMU subjects, fitted with
 scikit-learn (a training-time dependency only: ikpose reads the saved arrays with numpy), plus the
 training frames themselves (de-duplicated, float16) as the table of the k-nearest-neighbour start of
-a whole-body solve (:func:`ikpose.posing.prior.knn_start`). Six subjects train, two are held out for the
-evaluation (``scripts/bench.py prior``). Reproducible: the data files are named with their git blob
-ids (checked), the seed is fixed, and sklearn's fit is deterministic for a given seed.
+a whole-body solve (:func:`ikpose.posing.prior.knn_start`). Two models: ``cmu_prior`` (every
+subject: the one ikpose uses) and ``cmu_prior_eval`` (six subjects, 02 and 127 held out: the
+evaluation's, ``scripts/bench.py prior``, and the held-out tests'). Reproducible: the data files
+are named with their git blob ids (checked), the seed is fixed, and sklearn's fit is
+deterministic for a given seed (a second run writes byte-identical files).
 
     python scripts/train_prior.py [--library ../shared/cmu-library] [--components 24] [--seed 0] [--dedup-deg 1]
+                                  [--held-out 02,127] [--only all|eval] [--out DIR]
 
 Install scikit-learn into the venv first (``python -m pip install scikit-learn``).
 """
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import io
 import json
 import re
 import sys
@@ -37,7 +41,7 @@ HELD_OUT = ("02", "127")
 LEFT_OUT = re.compile(r"^(root|[lr]wrist|[lr]hand|[lr]thumb|[lr]fingers)\.")
 #: every 4th frame of the 120 fps clips (30 fps): neighbouring frames add nothing
 STRIDE = 4
-VERSION = 2
+VERSION = 3
 OUT = ROOT / "src" / "ikpose" / "solvers" / "data"
 
 
@@ -110,18 +114,8 @@ def distinct_frames(x: np.ndarray, degrees: float) -> np.ndarray:
     return np.asarray(keep, dtype=np.int64)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--library", type=Path, default=default_library())
-    ap.add_argument("--components", type=int, default=24)
-    ap.add_argument("--dedup-deg", type=float, default=1.0,
-                    help="the kNN table drops a frame when no dof moved more than this since the last one kept")
-    ap.add_argument("--reg", type=float, default=2e-3, help="added to every covariance's diagonal (rad^2)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--held-out", default=",".join(HELD_OUT))
-    ap.add_argument("--out", type=Path, default=OUT)
-    args = ap.parse_args(argv)
-    held = tuple(s for s in args.held_out.split(",") if s)
+def train(args, held: tuple, name: str) -> None:
+    """Fit the model on every subject but ``held`` and write ``args.out / name`` (.npz, .json)."""
     train = [s for s in SUBJECTS if s not in held]
     blobs = listed_blobs(args.library)
     t0 = time.perf_counter()
@@ -137,24 +131,23 @@ def main(argv=None) -> int:
             raise SystemExit(f"subject {sub}: other dofs than the first subject's")
         xs.append(dofs)
         files += used
-        print(f"subject {sub}: {len(dofs)} frames")
+        print(f"{name}: subject {sub}: {len(dofs)} frames")
+    assert names is not None
     alldofs = np.concatenate(xs)
     x = alldofs[:, cols]
-    print(f"{len(x)} training frames, {len(cols)} prior dofs ({time.perf_counter() - t0:.1f} s to load)")
+    print(f"{name}: {len(x)} training frames, {len(cols)} prior dofs ({time.perf_counter() - t0:.1f} s to load)")
     gm = fit(x, args.components, args.seed, args.reg)
-    print(f"mixture of {args.components}: converged {gm.converged_}, mean log-likelihood {gm.score(x):.2f}")
+    print(f"{name}: mixture of {args.components}: converged {gm.converged_}, mean log-likelihood {gm.score(x):.2f}")
     # the max-mixture NLL's pieces: residual_k = U_k^T (x - mu_k) (U_k the precision's upper Cholesky
     # factor, sklearn's precisions_cholesky_), constant_k = -log pi_k - log det U_k
     U = gm.precisions_cholesky_
     const = -np.log(gm.weights_) - np.log(np.abs(np.einsum("kii->ki", U))).sum(1)
     kept = distinct_frames(alldofs[:, body], args.dedup_deg)
     reps = alldofs[kept][:, body].astype(np.float16)
-    print(f"kNN table: {len(reps)} of the {len(x)} training frames (float16)")
+    print(f"{name}: kNN table: {len(reps)} of the {len(x)} training frames (float16)")
     args.out.mkdir(parents=True, exist_ok=True)
     body_names = [names[i] for i in body]
-    path = args.out / "cmu_prior.npz"
-    import io
-
+    path = args.out / f"{name}.npz"
     buf = io.BytesIO()
     np.savez_compressed(buf, dof_names=np.array(keep), means=gm.means_, factors=np.transpose(U, (0, 2, 1)).copy(),
                         constants=const, weights=gm.weights_, rep_names=np.array(body_names), rep_dofs=reps)
@@ -168,13 +161,34 @@ def main(argv=None) -> int:
                       "dedup_degrees": args.dedup_deg, "what": "the training frames (every non-root dof) for the "
                       "k-nearest-neighbour start of a whole-body solve"},
         "train_subjects": train, "held_out_subjects": list(held),
+        "use": "the evaluation's and the held-out tests' model (IKPOSE_PRIOR_MODEL=eval)" if held else
+               "the model ikpose uses (every subject of the library)",
         "source": "CMU Graphics Lab Motion Capture Database, via ../shared/cmu-library (SOURCES.md: "
                   "maxxgx/motion-graphs at 45372d896ea84ca1b7f14b69f76d74f60106b8e3)",
         "files": [{"file": f, "blob": b} for f, b in files],
         "trainer": "scripts/train_prior.py (scikit-learn " + __import__("sklearn").__version__ + ")",
     }
-    atomic_write_text(args.out / "cmu_prior.json", json.dumps(meta, indent=1) + "\n")
-    print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB) and cmu_prior.json in {time.perf_counter() - t0:.1f} s")
+    atomic_write_text(args.out / f"{name}.json", json.dumps(meta, indent=1) + "\n")
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB) and {name}.json in {time.perf_counter() - t0:.1f} s")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--library", type=Path, default=default_library())
+    ap.add_argument("--components", type=int, default=24)
+    ap.add_argument("--dedup-deg", type=float, default=1.0,
+                    help="the kNN table drops a frame when no dof moved more than this since the last one kept")
+    ap.add_argument("--reg", type=float, default=2e-3, help="added to every covariance's diagonal (rad^2)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--held-out", default=",".join(HELD_OUT), help="the evaluation model's held-out subjects")
+    ap.add_argument("--only", choices=("all", "eval"), default=None, help="write only one of the two models")
+    ap.add_argument("--out", type=Path, default=OUT)
+    args = ap.parse_args(argv)
+    held = tuple(s for s in args.held_out.split(",") if s)
+    if args.only != "eval":
+        train(args, (), "cmu_prior")
+    if args.only != "all":
+        train(args, held, "cmu_prior_eval")
     return 0
 
 

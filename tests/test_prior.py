@@ -19,12 +19,21 @@ import pytest
 from conftest import LIBRARY, ROOT, SRC, need_library, need_mocap
 from ikpose.core.fk import forward_kinematics
 from ikpose.core.skeleton import Pose
+from ikpose.errors import IKInputError
 from ikpose.formats.loading import load_motion, load_skeleton
 from ikpose.formats.resources import default_skeleton_path
 from ikpose.posing import Handle, Task, drag_solve, solve_task
 from ikpose.posing.prior import knn_start, prior_note
 from ikpose.solvers import Goal, IKProblem, IKSettings, Prior
-from ikpose.solvers.prior_model import default_prior_model
+from ikpose.solvers.kernels.knn import knn_mean
+from ikpose.solvers.prior_model import ENV, default_prior_model
+
+
+@pytest.fixture
+def eval_model(monkeypatch):
+    """The six-subject model (its held-out subjects unseen), as the evaluation uses it."""
+    monkeypatch.setenv(ENV, "eval")
+    return default_prior_model()
 
 
 def _eval_module():
@@ -79,8 +88,8 @@ def _auc(pos: np.ndarray, neg: np.ndarray) -> float:
     return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
 
 
-def test_the_prior_scores_held_out_real_frames_above_random_in_limit_poses():
-    m = default_prior_model()
+def test_the_prior_scores_held_out_real_frames_above_random_in_limit_poses(eval_model):
+    m = eval_model
     rng = np.random.default_rng(0)
     for sub in m.meta["held_out_subjects"]:
         skel = load_skeleton(need_library(f"{sub}.asf"))
@@ -94,10 +103,10 @@ def test_the_prior_scores_held_out_real_frames_above_random_in_limit_poses():
         assert auc >= 0.95, (sub, auc)
 
 
-def test_whole_bodies_from_five_points_on_held_out_subjects_beat_the_bare_solve():
+def test_whole_bodies_from_five_points_on_held_out_subjects_beat_the_bare_solve(eval_model):
     need_library()
     ev = _eval_module()
-    for sub in default_prior_model().meta["held_out_subjects"]:
+    for sub in eval_model.meta["held_out_subjects"]:
         skel, items = ev.held_out_frames(LIBRARY, sub, 12)
         bare, prior, knn = [], [], []
         for _, _, true in items:
@@ -189,16 +198,58 @@ def test_the_model_loads_and_solves_without_scikit_learn_or_torch():
     assert got == {"converged": True, "prior": True, "modules": []}
 
 
-def test_the_shipped_model_says_what_it_was_trained_on():
-    m = default_prior_model()
-    meta = m.meta
-    assert meta["version"] >= 1 and isinstance(meta["seed"], int)
-    assert len(meta["train_subjects"]) == 6 and len(meta["held_out_subjects"]) == 2
-    assert not set(meta["train_subjects"]) & set(meta["held_out_subjects"])
-    assert all(len(f["blob"]) == 40 for f in meta["files"])
-    assert {f["file"].split("_")[0].split(".")[0] for f in meta["files"]} == set(meta["train_subjects"])
+def test_the_shipped_models_say_what_they_were_trained_on(monkeypatch):
+    # the one in use: every subject of the library; the evaluation's: six, two held out
+    monkeypatch.delenv(ENV, raising=False)
+    used = default_prior_model()
+    monkeypatch.setenv(ENV, "eval")
+    held = default_prior_model()
+    assert held is not used
+    for m, train, out in ((used, 8, 0), (held, 6, 2)):
+        meta = m.meta
+        assert meta["version"] >= 3 and isinstance(meta["seed"], int)
+        assert len(meta["train_subjects"]) == train and len(meta["held_out_subjects"]) == out
+        assert not set(meta["train_subjects"]) & set(meta["held_out_subjects"])
+        assert all(len(f["blob"]) == 40 for f in meta["files"])
+        assert {f["file"].split("_")[0].split(".")[0] for f in meta["files"]} == set(meta["train_subjects"])
     size = sum(p.stat().st_size for p in (ROOT / "src" / "ikpose" / "solvers" / "data").iterdir())
     assert size < 3e6
+    # a path chooses a model file too; a bad one is a typed error naming it
+    monkeypatch.setenv(ENV, str(ROOT / "src" / "ikpose" / "solvers" / "data" / "cmu_prior_eval.npz"))
+    assert default_prior_model().meta["held_out_subjects"] == held.meta["held_out_subjects"]
+    monkeypatch.setenv(ENV, str(ROOT / "no-such-model.npz"))
+    with pytest.raises(IKInputError, match="no-such-model.npz"):
+        default_prior_model()
+
+
+def test_the_knn_start_follows_the_model_in_use(monkeypatch):
+    # the kNN table is the model's own: switching models switches the table (and the compiled problem)
+    skel = load_skeleton(default_skeleton_path())
+    fk = forward_kinematics(skel, skel.rest_pose())
+    targets = {skel.index(b): fk.ends[skel.index(b)] + [0.0, -0.2 * skel.height, 0.1 * skel.height]
+               for b in ("lhand", "rhand", "head")}
+    got = {}
+    for choice in ("", "eval"):
+        monkeypatch.setenv(ENV, choice)
+        got[choice] = knn_start(skel, skel.rest_pose(), targets)
+        task = Task(tuple(Handle(skel.names[b], tuple(p)) for b, p in targets.items()), chain="root", prior=1.0)
+        _, built = solve_task(skel, skel.rest_pose(), task)
+        prior = next(g for g in built.problem.terms if isinstance(g, Prior))
+        assert prior.model is default_prior_model()
+    assert not np.array_equal(got[""].dofs, got["eval"].dofs)
+
+
+def test_the_compiled_knn_mean_is_the_weighted_mean_of_the_nearest_rows():
+    rng = np.random.default_rng(1)
+    feat, values = rng.normal(size=(500, 6)), rng.normal(size=(500, 9))
+    cols = np.array([0, 3, 8], dtype=np.int64)
+    for k in (1, 16, 500):
+        q = rng.normal(size=6)
+        d = ((feat - q) ** 2).sum(1)
+        idx = np.argsort(d)[:k]
+        w = 1.0 / (d[idx] + 0.1)
+        np.testing.assert_allclose(knn_mean(feat, q, values, cols, k, 0.1), w @ values[idx][:, cols] / w.sum(),
+                                   rtol=1e-12)
 
 
 def test_a_skeleton_without_cmu_dofs_goes_without_the_prior_and_says_why():

@@ -34,7 +34,7 @@ from ikpose.core.fk import forward_kinematics
 from ikpose.core.skeleton import Pose
 from ikpose.posing import Handle, RootMotion, Task, solve_task
 from ikpose.posing.prior import knn_start
-from ikpose.solvers.prior_model import default_prior_model
+from ikpose.solvers.prior_model import ENV, default_prior_model
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -205,6 +205,39 @@ def render(library: Path, subjects, out: Path, frames: int = 40, picks=(9, 30)) 
     Image.fromarray(np.concatenate(rows, axis=0)).save(out)
 
 
+#: the cross-split check's pairs of held-out subjects (every subject held out once)
+SPLITS = ("02_127", "03_49", "09_135", "16_17")
+
+
+def cross_splits(library: Path, out: Path, splits, frames: int) -> int:
+    """Train (unless there) a six-subject model per split of held-out subjects and run the
+    five-point check on both: the prior's MPJPE per subject, and the mean and spread."""
+    rows, got = [], []
+    for split in splits:
+        held = split.split("_")
+        model = out / split / "cmu_prior_eval.npz"
+        if not model.is_file():
+            subprocess.run([sys.executable, str(ROOT / "scripts" / "train_prior.py"), "--only", "eval", "--held-out",
+                            ",".join(held), "--out", str(model.parent), "--library", str(library)], check=True,
+                           env=dict(os.environ, PYTHONPATH=str(ROOT / "src")), stdout=subprocess.DEVNULL)
+        os.environ[ENV] = str(model)  # (each model has its own compiled problems and kNN tables)
+        res = evaluate(library, held, frames, setups=("5",))
+        for sub in held:
+            p, b, n = (res[(sub, "5")][k] for k in ("prior", "bare", "knn"))
+            got.append(p["mpjpe_cm"])
+            rows.append(f"| {split.replace('_', ', ')} | {sub} | {b['mpjpe_cm']:.2f} | {n['mpjpe_cm']:.2f} | "
+                        f"**{p['mpjpe_cm']:.2f}** | {p['mpjpe_cm'] / b['mpjpe_cm']:.2f} | {p['worst_goal_cm']:.3f} | "
+                        f"{p['violations']} | {p['median_wall_ms']:.2f} |")
+        print(rows[-2] + "\n" + rows[-1], flush=True)
+    print(f"{frames} frames per subject, five points")
+    print("| held out | subject | bare cm | kNN start alone cm | prior cm | prior / bare | worst goal cm | "
+          "limit violations | median ms (whole call) |\n|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("\n".join(rows))
+    print(f"mean {np.mean(got):.2f} cm, standard deviation {np.std(got):.2f}, worst {np.max(got):.2f} "
+          f"(subject by subject, {len(got)} subjects)")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--library", type=Path, default=default_library())
@@ -213,10 +246,17 @@ def main(argv=None) -> int:
     ap.add_argument("--cli", type=int, default=0, help="also run the real CLI on this many frames per subject")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--render", type=Path, default=None, help="write the held-out poses picture here (PNG) and stop")
+    ap.add_argument("--cross", type=Path, default=None, metavar="DIR",
+                    help="the cross-split check instead: train a six-subject model per split into DIR (needs "
+                         "scikit-learn) and report five points on each split's two held-out subjects")
+    ap.add_argument("--splits", default=",".join(SPLITS), help="the --cross splits (pairs of held-out subjects)")
     args = ap.parse_args(argv)
     if not (args.library / "SOURCES.md").is_file():
         print(f"the CMU library is not at {args.library} (set IKPOSE_LIBRARY)")
         return 2
+    if args.cross is not None:
+        return cross_splits(args.library, args.cross, args.splits.split(","), 24 if args.quick else args.frames)
+    os.environ[ENV] = "eval"  # the six-subject model: its held-out subjects are unseen (and so for --cli)
     subjects = default_prior_model().meta.get("held_out_subjects", ["02", "127"])
     if args.render is not None:
         render(args.library, subjects, args.render, args.frames)

@@ -44,6 +44,7 @@ from ikpose.posing.stiffness import stiffness_per_dof
 from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture, Prior
 from ikpose.solvers.goals.base import as_point
 from ikpose.solvers.methods import get_method, method_solver
+from ikpose.solvers.prior_model import default_prior_model
 from ikpose.solvers.problem import IKProblem, IKSettings, check_point
 
 
@@ -139,7 +140,7 @@ def _prior_term(skel: Skeleton, task: Task, supports, method_key: str, notes: li
     if Prior not in supports:
         notes.append(f"{method_key} cannot use the learned prior: use dls, sdls or a jacobian method")
         return None
-    return Prior(float(task.prior), whole_body=task.chain == "root")
+    return Prior(float(task.prior), model=default_prior_model(), whole_body=task.chain == "root")
 
 
 def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", *, aids: bool = True,
@@ -207,7 +208,9 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     if not goals:  # only the hips placed: the root holds where it was put (met from the start)
         goals.append(Position(skel.names[0], as_point(pose.root_translation, "the root"), 1.0, True))
         settings = replace(settings, root_translation=True)
-    if aids and task.posture > 0:
+    if whole_body and not settings.root_rotation:
+        pass  # (the posture would hold the hips' turn only, and they do not turn: nothing to hold)
+    elif aids and task.posture > 0:
         if Posture in supports:
             ref = reference if reference is not None else pose
             stiff = stiffness_per_dof(skel, task.stiffness)

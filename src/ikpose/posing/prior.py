@@ -15,14 +15,15 @@ do (a held-out subject's arm and leg rarely come together as in any one training
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ikpose.core.fk import forward_kinematics
-from ikpose.core.limbs import limb_chain
+from ikpose.core.limbs import junctions, limb_chain
 from ikpose.core.memo import per_skeleton
 from ikpose.core.skeleton import Pose, Skeleton
+from ikpose.solvers.kernels.knn import knn_mean
 from ikpose.solvers.prior_model import PriorModel, default_prior_model
 
 #: neighbours averaged per step of :func:`knn_start` (measured in docs/prior.md: 4 to 64)
@@ -31,7 +32,22 @@ KNN = 16
 
 def prior_note(skel: Skeleton, model: PriorModel | None = None) -> str | None:
     """None when the learned prior applies to ``skel``, else one line saying why it is off."""
-    return (model or default_prior_model()).why_not(skel)
+    m = model or default_prior_model()
+    return _per_model(skel, m, "note", lambda: m.why_not(skel))
+
+
+@per_skeleton
+def _memo(skel: Skeleton) -> dict:
+    return {}
+
+
+def _per_model(skel: Skeleton, model: PriorModel, what: str, make):
+    """``make()``, computed once per skeleton, ``model`` and ``what``."""
+    memo = _memo(skel)
+    hit = memo.get((id(model), what))
+    if hit is None or hit[0] is not model:
+        hit = memo[(id(model), what)] = (model, make())
+    return hit[1]
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,6 +61,9 @@ class _Table:
     dofs: np.ndarray
     ends: np.ndarray
     limbs: dict
+    trunk: np.ndarray  # (t,) the trunk's dof columns (the bones above the junctions: the spine)
+    body: np.ndarray  # (b,) every non-root dof column
+    cache: dict = field(default_factory=dict)  # features and fits per goal bones (_features, _trunk_fit)
 
 
 def _subtree(skel: Skeleton, top: int) -> np.ndarray:
@@ -56,9 +75,15 @@ def _subtree(skel: Skeleton, top: int) -> np.ndarray:
     return inside
 
 
-@per_skeleton
-def _table(skel: Skeleton) -> _Table:
+def _table(skel: Skeleton) -> _Table | None:
+    """The default model's table on ``skel`` (None: the prior does not apply or has no table)."""
     m = default_prior_model()
+    if len(m.rep_dofs) == 0 or prior_note(skel, m) is not None:
+        return None
+    return _per_model(skel, m, "table", lambda: _make_table(skel, m))
+
+
+def _make_table(skel: Skeleton, m: PriorModel) -> _Table:
     N = len(m.rep_dofs)
     dofs = np.zeros((N, skel.n_dofs))
     for k, name in enumerate(m.rep_names):
@@ -78,16 +103,61 @@ def _table(skel: Skeleton) -> _Table:
         cols = np.flatnonzero(below[skel.layout.bone]).astype(np.int64)
         feat = np.einsum("nji,nj->ni", fk.R_world[:, parent], fk.ends[:, b] - fk.starts[:, top])
         limbs[b] = (top, parent, cols, np.ascontiguousarray(feat), below)
-    return _Table(dofs, np.ascontiguousarray(fk.ends.transpose(1, 0, 2)), limbs)
+    junc = junctions(skel)
+    above = np.zeros(skel.n_bones, dtype=bool)  # a junction or a bone with one below it
+    for b in range(skel.n_bones - 1, 0, -1):  # children come after parents
+        above[b] |= bool(junc[b])
+        if skel.parents[b] > 0:
+            above[skel.parents[b]] |= above[b]
+    trunk = np.flatnonzero(above[skel.layout.bone]).astype(np.int64)
+    body = np.flatnonzero(skel.layout.bone != 0).astype(np.int64)
+    return _Table(dofs, np.ascontiguousarray(fk.ends.transpose(1, 0, 2)), limbs, trunk, body)
 
 
-def _weighted_mean(cost: np.ndarray, values: np.ndarray, cols, k: int, floor: float) -> np.ndarray:
-    """``(c,)`` the mean of ``values[:, cols] (N, c)`` over the ``k`` rows of lowest ``cost
-    (N,)``, weighted by ``1 / (cost + floor)``."""
-    k = min(k, len(cost))
-    idx = np.argpartition(cost, k - 1)[:k]
-    w = 1.0 / (cost[idx] + floor)
-    return (w @ values[idx][:, cols]) / w.sum()
+#: the ridge of the linear fits, per unit of their features' mean variance
+RIDGE = 1e-3
+#: the share of the linear fit in the start's trunk (the rest: the kNN mean; measured in docs/prior.md)
+TRUNK_LINEAR = 0.5
+
+
+def _linear_fit(skel: Skeleton, tab: _Table, key: tuple, X: np.ndarray, cols: np.ndarray) -> tuple:
+    """``(mean (f,), W (f, c), offset (c,))``: the dofs ``cols`` as a linear function of the
+    table's features ``X (N, f)`` (lengths), ``offset + (x - mean) @ W``: a ridge regression over
+    the table's frames, kept under ``key``."""
+    hit = tab.cache.get(key)
+    if hit is None:
+        Xs = X / skel.height
+        Y = tab.dofs[:, cols]
+        mean, ym = Xs.mean(0), Y.mean(0)
+        Xc = Xs - mean
+        G = Xc.T @ Xc
+        W = np.linalg.solve(G + RIDGE * np.trace(G) / len(G) * np.eye(len(G)), Xc.T @ (Y - ym))
+        hit = tab.cache[key] = (mean * skel.height, W / skel.height, ym)
+    return hit
+
+
+def _features(tab: _Table, kind: str, bones: tuple) -> np.ndarray:
+    """``(N, 3 x bones)`` the table's features: ``"body"`` the bones' ends in the root's frame,
+    ``"limb"`` each bone's limb feature (``_Table.limbs``); kept."""
+    hit = tab.cache.get((kind, bones))
+    if hit is None:
+        parts = [tab.ends[b] if kind == "body" else tab.limbs[b][3] for b in bones]
+        hit = tab.cache[(kind, bones)] = np.ascontiguousarray(np.concatenate(parts, axis=1))
+    return hit
+
+
+def _regress(skel: Skeleton, tab: _Table, kind: str, bones: tuple, query: np.ndarray, cols: np.ndarray,
+             k: int, linear: float) -> np.ndarray:
+    """``(c,)`` the dofs ``cols`` at the features ``query (3 x bones,)``: the kNN mean blended with
+    the linear fit (its share ``linear``)."""
+    feat = _features(tab, kind, bones)
+    out = np.zeros(len(cols))
+    if linear < 1.0:
+        out += (1.0 - linear) * knn_mean(feat, query, tab.dofs, cols, k, 1e-3 * skel.height ** 2)
+    if linear > 0.0:
+        mean, W, offset = _linear_fit(skel, tab, ("fit", kind, bones, cols.tobytes()), feat, cols)
+        out += linear * (offset + (query - mean) @ W)
+    return out
 
 
 def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose | None:
@@ -97,25 +167,25 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
     than ``pose``'s; else None. The root's own target is ignored; any goal bones work (three,
     five, six points)."""
     targets = {int(b): np.asarray(p, float) for b, p in targets.items() if int(b) != 0}
-    if not targets or prior_note(skel) is not None or len(default_prior_model().rep_dofs) == 0:
+    tab = _table(skel) if targets else None
+    if tab is None:
         return None
-    tab = _table(skel)
-    floor = 1e-3 * skel.height ** 2
     fk = forward_kinematics(skel, pose)
     R0, p0 = fk.R_world[0], fk.starts[0]
-    # the whole body from the goals on the trunk's side (a leg's goal says nothing of the trunk)
-    trunk = [b for b in sorted(targets) if b not in tab.limbs or tab.limbs[b][1] != 0] or sorted(targets)
-    cost = np.zeros(len(tab.dofs))
-    for b in trunk:
-        d = tab.ends[b] - R0.T @ (targets[b] - p0)
-        cost += np.einsum("ij,ij->i", d, d)
-    body = skel.layout.bone != 0
+    local = {b: R0.T @ (p - p0) for b, p in targets.items()}  # the targets in the root's frame
     out = pose.copy()
-    out.dofs[body] = _weighted_mean(cost, tab.dofs, body, k, floor)
+    # the whole body from the goals on the trunk's side (a leg's goal says nothing of the trunk)
+    side = tuple(b for b in sorted(targets) if b not in tab.limbs or tab.limbs[b][1] != 0) or tuple(sorted(targets))
+    out.dofs[tab.body] = _regress(skel, tab, "body", side, np.concatenate([local[b] for b in side]), tab.body,
+                                  k, 0.0)
+    # the spine: blended with a linear fit from every goal (a leg's goal says how high the hips sit)
+    every = tuple(sorted(targets))
+    out.dofs[tab.trunk] = (1.0 - TRUNK_LINEAR) * out.dofs[tab.trunk] + TRUNK_LINEAR * _regress(
+        skel, tab, "body", every, np.concatenate([local[b] for b in every]), tab.trunk, 0, 1.0)
     # then each limb with a goal (or goals: a hand and its elbow), in the frame it hangs from
     # (parents first; posed again only when a limb hangs from one set before it: never on CMU's)
     limbs: dict[int, list[int]] = {}
-    for b in targets:
+    for b in sorted(targets):
         if b in tab.limbs:
             limbs.setdefault(tab.limbs[b][0], []).append(b)
     f, moved = forward_kinematics(skel, out), np.zeros(skel.n_bones, dtype=bool)
@@ -124,13 +194,10 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
         if moved[parent]:
             f, moved[:] = forward_kinematics(skel, out), False
         moved |= below
-        cost = np.zeros(len(tab.dofs))
-        for b in ends:
-            d = tab.limbs[b][3] - f.R_world[parent].T @ (targets[b] - f.starts[top])
-            cost += np.einsum("ij,ij->i", d, d)
-        out.dofs[cols] = _weighted_mean(cost, tab.dofs, cols, k, floor)
+        query = np.concatenate([f.R_world[parent].T @ (targets[b] - f.starts[top]) for b in ends])
+        out.dofs[cols] = _regress(skel, tab, "limb", tuple(ends), query, cols, k, 0.0)
     out.dofs[:] = np.clip(out.dofs, skel.limits[:, 0], skel.limits[:, 1])
-    bones = np.asarray(sorted(targets), dtype=np.int64)
+    bones = np.asarray(every, dtype=np.int64)
     goal = np.stack([targets[b] for b in bones])
     if np.sum((forward_kinematics(skel, out).ends[bones] - goal) ** 2) >= np.sum((fk.ends[bones] - goal) ** 2):
         return None

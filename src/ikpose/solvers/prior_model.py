@@ -11,6 +11,7 @@ triangular (``A_k^T A_k`` the precision) and ``c_k = -log pi_k + log det Sigma_k
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -20,7 +21,12 @@ import numpy as np
 from ikpose.errors import IKInputError
 
 DATA = Path(__file__).resolve().parent / "data"
+#: the model ikpose uses: trained on all eight subjects of the CMU library
 DEFAULT = DATA / "cmu_prior.npz"
+#: the evaluation's model: trained on six subjects, two held out (its metadata names them)
+EVAL = DATA / "cmu_prior_eval.npz"
+#: environment variable choosing the model: ``eval`` (:data:`EVAL`), a path to an ``.npz``, or unset (:data:`DEFAULT`)
+ENV = "IKPOSE_PRIOR_MODEL"
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,6 +44,9 @@ class PriorModel:
     rep_names: tuple = ()
     rep_dofs: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     meta: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:  # (short and unique per loaded model: a compiled problem's key)
+        return f"PriorModel({self.meta.get('file', '?')}, K={self.n_components}, d={self.n_dofs}, id={id(self):x})"
 
     @property
     def n_components(self) -> int:
@@ -94,6 +103,7 @@ def load_prior_model(path: str | Path) -> PriorModel:
         raise IKInputError(f"{p}: cannot read the prior model ({exc})") from None
     meta_path = p.with_suffix(".json")
     meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+    meta["file"] = p.name
     factors = np.ascontiguousarray(arrays["factors"], dtype=float)
     K, d = arrays["means"].shape
     if factors.shape != (K, d, d) or len(arrays["dof_names"]) != d:
@@ -104,7 +114,20 @@ def load_prior_model(path: str | Path) -> PriorModel:
                       np.asarray(arrays.get("rep_dofs", np.zeros((0, 0))), float), meta)
 
 
-@lru_cache(maxsize=1)
+def default_prior_path() -> Path:
+    """The model file in use: ``$IKPOSE_PRIOR_MODEL`` (``eval``: the six-subject model the
+    evaluation and the held-out tests use) or the shipped eight-subject model."""
+    choice = os.environ.get(ENV, "").strip()
+    if not choice:
+        return DEFAULT
+    return EVAL if choice == "eval" else Path(choice)
+
+
 def default_prior_model() -> PriorModel:
-    """The model shipped with ikpose (trained on six CMU subjects; see its metadata)."""
-    return load_prior_model(DEFAULT)
+    """The model in use (:func:`default_prior_path`; loaded once per file)."""
+    return _cached_model(default_prior_path())
+
+
+@lru_cache(maxsize=4)
+def _cached_model(path: Path) -> PriorModel:
+    return load_prior_model(path)
