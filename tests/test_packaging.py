@@ -20,8 +20,8 @@ def test_wheel_contains_the_default_skeleton_and_entry_point(tmp_path):
         entry = next(n for n in names if n.endswith("entry_points.txt"))
         assert "ikpose = ikpose.cli.main:main" in z.read(entry).decode()
         asset = z.read("ikpose/assets/asf/ikpose_humanoid.asf")
-        # the learned pose prior's model and its metadata (ikpose.solvers.prior_model)
+        # the learned pose prior's models and their metadata (ikpose.solvers.prior_model)
         data = ROOT / "src" / "ikpose" / "solvers" / "data"
-        for name in ("cmu_prior.npz", "cmu_prior.json"):
+        for name in ("cmu_prior.npz", "cmu_prior.json", "cmu_prior_eval.npz", "cmu_prior_eval.json"):
             assert z.read(f"ikpose/solvers/data/{name}") == (data / name).read_bytes()
     assert asset == (ROOT / "assets" / "asf" / "ikpose_humanoid.asf").read_bytes()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import weakref
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -44,6 +45,7 @@ class PriorModel:
     rep_names: tuple = ()
     rep_dofs: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     meta: dict = field(default_factory=dict)
+    _indices: dict = field(default_factory=dict, repr=False)  # {id(skeleton): (weakref, dof indices)}
 
     def __repr__(self) -> str:  # (short and unique per loaded model: a compiled problem's key)
         return f"PriorModel({self.meta.get('file', '?')}, K={self.n_components}, d={self.n_dofs}, id={id(self):x})"
@@ -73,11 +75,20 @@ class PriorModel:
                 f"it was trained on (e.g. {', '.join(missing[:3])})")
 
     def dof_indices(self, skel) -> np.ndarray:
-        """``(d,)`` the skeleton's dof index of each model dof; IKInputError if one is missing."""
+        """``(d,)`` the skeleton's dof index of each model dof (read-only; kept per skeleton while
+        it lives); IKInputError if one is missing."""
+        hit = self._indices.get(id(skel))
+        if hit is not None and hit[0]() is skel:
+            return hit[1]
         why = self.why_not(skel)
         if why is not None:
             raise IKInputError(why)
-        return np.asarray([skel.dof_index(n) for n in self.dof_names], dtype=np.int64)
+        out = np.asarray([skel.dof_index(n) for n in self.dof_names], dtype=np.int64)
+        out.setflags(write=False)
+        if len(self._indices) >= 32:
+            self._indices.clear()
+        self._indices[id(skel)] = (weakref.ref(skel), out)
+        return out
 
     def nll(self, x: np.ndarray) -> np.ndarray:
         """Max-mixture negative log-likelihood (without the ``d/2 log 2 pi``) of ``x (..., d)``."""
