@@ -142,6 +142,7 @@ def train(args, held: tuple, name: str) -> None:
     # factor, sklearn's precisions_cholesky_), constant_k = -log pi_k - log det U_k
     U = gm.precisions_cholesky_
     const = -np.log(gm.weights_) - np.log(np.abs(np.einsum("kii->ki", U))).sum(1)
+    net = fit_trunk_net(args.library, train, blobs, args.seed, args.hidden)
     kept = distinct_frames(alldofs[:, body], args.dedup_deg)
     reps = alldofs[kept][:, body].astype(np.float16)
     print(f"{name}: kNN table: {len(reps)} of the {len(x)} training frames (float16)")
@@ -150,7 +151,7 @@ def train(args, held: tuple, name: str) -> None:
     path = args.out / f"{name}.npz"
     buf = io.BytesIO()
     np.savez_compressed(buf, dof_names=np.array(keep), means=gm.means_, factors=np.transpose(U, (0, 2, 1)).copy(),
-                        constants=const, weights=gm.weights_, rep_names=np.array(body_names), rep_dofs=reps)
+                        constants=const, weights=gm.weights_, rep_names=np.array(body_names), rep_dofs=reps, **net)
     atomic_write_bytes(path, buf.getvalue())
     meta = {
         "model": "Gaussian mixture (full covariances) over the body's rotation dofs (radians, ASF Euler values "
@@ -160,6 +161,10 @@ def train(args, held: tuple, name: str) -> None:
         "knn_table": {"frames": int(len(reps)), "dofs": len(body_names), "dtype": "float16",
                       "dedup_degrees": args.dedup_deg, "what": "the training frames (every non-root dof) for the "
                       "k-nearest-neighbour start of a whole-body solve"},
+        "trunk_network": {"inputs": list(NET_BONES) + ["up"], "outputs": [str(n) for n in net["net_out"]],
+                          "hidden": [args.hidden, args.hidden], "stride": NET_STRIDE,
+                          "what": "an MLP (ReLU) from the five points in the root's frame (over the height) and "
+                                  "the world's up there to the spine's dofs: the whole-body start's trunk"},
         "train_subjects": train, "held_out_subjects": list(held),
         "use": "the evaluation's and the held-out tests' model (IKPOSE_PRIOR_MODEL=eval)" if held else
                "the model ikpose uses (every subject of the library)",
@@ -172,6 +177,65 @@ def train(args, held: tuple, name: str) -> None:
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB) and {name}.json in {time.perf_counter() - t0:.1f} s")
 
 
+#: the trunk network's inputs (the goal bones of the five-point whole-body solve) and outputs (the spine)
+NET_BONES = ("lhand", "rhand", "lfoot", "rfoot", "head")
+NET_TRUNK = ("lowerback", "upperback", "thorax")
+#: its training frames: every 2nd (60 fps)
+NET_STRIDE = 2
+
+
+def net_samples(skel, dofs: np.ndarray, out_cols: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """The trunk network's ``(inputs (N, 3 x bones + 3), outputs (N, t))`` of the frames ``dofs``
+    posed on ``skel``: the bones' ends in the root's frame over the height, then the world's up
+    (+y) in the root's frame; the spine's dofs."""
+    from ikpose.core.fk import forward_kinematics
+    from ikpose.core.skeleton import Pose
+
+    d = np.clip(dofs, skel.limits[:, 0], skel.limits[:, 1])
+    up = forward_kinematics(skel, Pose(np.zeros((len(d), 3)), d)).R_world[:, 0, 1, :]
+    d0 = np.where(skel.layout.bone == 0, 0.0, d)
+    ends = forward_kinematics(skel, Pose(np.zeros((len(d), 3)), d0)).ends
+    x = np.concatenate([ends[:, skel.index(b)] for b in NET_BONES], axis=1) / skel.height
+    return np.concatenate([x, up], axis=1), d[:, out_cols]
+
+
+def fit_trunk_net(library: Path, train: list[str], blobs: dict, seed: int, hidden: int) -> dict:
+    """The trunk network (arrays ``net_*``): an MLP (two ReLU layers of ``hidden``) from the five
+    points and the up direction to the spine's dofs, fitted with scikit-learn on every 2nd frame of
+    the ``train`` subjects, each posed on its own skeleton and on the next subject's (other
+    proportions), inputs and outputs standardised."""
+    from sklearn.neural_network import MLPRegressor
+    from threadpoolctl import threadpool_limits
+
+    loaded = {s: load_subject(library, s, blobs, NET_STRIDE)[:2] for s in train}
+    names = loaded[train[0]][0].dof_names()
+    out_names = [n for n in names if n.split(".")[0] in NET_TRUNK]
+    out_cols = [names.index(n) for n in out_names]
+    xs, ys = [], []
+    for i, s in enumerate(train):
+        for other in (s, train[(i + 1) % len(train)]):
+            x, y = net_samples(loaded[other][0], loaded[s][1], out_cols)
+            xs.append(x)
+            ys.append(y)
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    mu, sd, ym, ys_ = x.mean(0), x.std(0) + 1e-6, y.mean(0), y.std(0) + 1e-3
+    net = MLPRegressor(hidden_layer_sizes=(hidden, hidden), alpha=1e-4, max_iter=60, random_state=seed,
+                       early_stopping=True, batch_size=256, learning_rate_init=1e-3)
+    import warnings
+
+    from sklearn.exceptions import ConvergenceWarning
+
+    with threadpool_limits(1), warnings.catch_warnings():  # one thread: the same sums, the same bytes
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        net.fit((x - mu) / sd, (y - ym) / ys_)
+    print(f"trunk network: {len(x)} samples, {net.n_iter_} epochs, validation R^2 {net.best_validation_score_:.3f}")
+    out = {"net_in": np.array(NET_BONES), "net_out": np.array(out_names), "net_mu": mu, "net_sd": sd,
+           "net_ym": ym, "net_ys": ys_}
+    for i, (W, b) in enumerate(zip(net.coefs_, net.intercepts_, strict=True)):
+        out[f"net_W{i}"], out[f"net_b{i}"] = W.astype(np.float32), b.astype(np.float32)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--library", type=Path, default=default_library())
@@ -180,6 +244,7 @@ def main(argv=None) -> int:
                     help="the kNN table drops a frame when no dof moved more than this since the last one kept")
     ap.add_argument("--reg", type=float, default=2e-3, help="added to every covariance's diagonal (rad^2)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--hidden", type=int, default=128, help="the trunk network's two hidden layers' width")
     ap.add_argument("--held-out", default=",".join(HELD_OUT), help="the evaluation model's held-out subjects")
     ap.add_argument("--only", choices=("all", "eval"), default=None, help="write only one of the two models")
     ap.add_argument("--out", type=Path, default=OUT)

@@ -120,6 +120,22 @@ RIDGE = 1e-3
 TRUNK_LINEAR = 0.5
 
 
+#: the world's up direction (ASF's +y), the trunk network's last input (in the root's frame)
+UP = np.array([0.0, 1.0, 0.0])
+
+
+def _net_indices(skel: Skeleton, m: PriorModel) -> tuple | None:
+    """``(input bone indices, output dof indices (t,))`` of the model's trunk network on ``skel``
+    (None: no network, or a bone or dof it needs is missing)."""
+    if not m.net_bones:
+        return None
+    bones = tuple(skel.names.index(b) for b in m.net_bones if b in skel.names)
+    dofs = [skel.dof_index(n) for n in m.net_dofs]
+    if len(bones) != len(m.net_bones) or any(d is None for d in dofs):
+        return None
+    return bones, np.asarray(dofs, dtype=np.int64)
+
+
 def _linear_fit(skel: Skeleton, tab: _Table, key: tuple, X: np.ndarray, cols: np.ndarray) -> tuple:
     """``(mean (f,), W (f, c), offset (c,))``: the dofs ``cols`` as a linear function of the
     table's features ``X (N, f)`` (lengths), ``offset + (x - mean) @ W``: a ridge regression over
@@ -170,6 +186,7 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
     tab = _table(skel) if targets else None
     if tab is None:
         return None
+    m = default_prior_model()
     fk = forward_kinematics(skel, pose)
     R0, p0 = fk.R_world[0], fk.starts[0]
     local = {b: R0.T @ (p - p0) for b, p in targets.items()}  # the targets in the root's frame
@@ -178,10 +195,15 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
     side = tuple(b for b in sorted(targets) if b not in tab.limbs or tab.limbs[b][1] != 0) or tuple(sorted(targets))
     out.dofs[tab.body] = _regress(skel, tab, "body", side, np.concatenate([local[b] for b in side]), tab.body,
                                   k, 0.0)
-    # the spine: blended with a linear fit from every goal (a leg's goal says how high the hips sit)
     every = tuple(sorted(targets))
-    out.dofs[tab.trunk] = (1.0 - TRUNK_LINEAR) * out.dofs[tab.trunk] + TRUNK_LINEAR * _regress(
-        skel, tab, "body", every, np.concatenate([local[b] for b in every]), tab.trunk, 0, 1.0)
+    net = _per_model(skel, m, "net", lambda: _net_indices(skel, m))
+    if net is not None and all(b in targets for b in net[0]):
+        # the spine from the trunk network (the five points and which way is up, in the root's frame)
+        x = np.concatenate([local[b] for b in net[0]] + [skel.height * (R0.T @ UP)]) / skel.height
+        out.dofs[net[1]] = m.trunk(x)
+    else:  # the spine blended with a linear fit from every goal (a leg's goal says how high the hips sit)
+        out.dofs[tab.trunk] = (1.0 - TRUNK_LINEAR) * out.dofs[tab.trunk] + TRUNK_LINEAR * _regress(
+            skel, tab, "body", every, np.concatenate([local[b] for b in every]), tab.trunk, 0, 1.0)
     # then each limb with a goal (or goals: a hand and its elbow), in the frame it hangs from
     # (parents first; posed again only when a limb hangs from one set before it: never on CMU's)
     limbs: dict[int, list[int]] = {}

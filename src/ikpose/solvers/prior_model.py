@@ -35,7 +35,7 @@ class PriorModel:
     """``dof_names (d,)`` the dofs it scores (``"bone.rx"``), ``means (K, d)``, ``factors (K, d, d)``
     (lower triangular ``A_k``), ``constants (K,)``, ``weights (K,)``; ``rep_names (r,)`` and
     ``rep_dofs (N, r)``: the training frames for the kNN start (every non-root dof, radians;
-    stored as float16); ``meta``."""
+    stored as float16); ``meta``; ``net``: the trunk network's arrays (:meth:`trunk`)."""
 
     dof_names: tuple
     means: np.ndarray
@@ -45,6 +45,7 @@ class PriorModel:
     rep_names: tuple = ()
     rep_dofs: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     meta: dict = field(default_factory=dict)
+    net: dict = field(default_factory=dict, repr=False)  # the trunk network's arrays (net_*; empty: none)
     _indices: dict = field(default_factory=dict, repr=False)  # {id(skeleton): (weakref, dof indices)}
 
     def __repr__(self) -> str:  # (short and unique per loaded model: a compiled problem's key)
@@ -90,6 +91,29 @@ class PriorModel:
         self._indices[id(skel)] = (weakref.ref(skel), out)
         return out
 
+    @property
+    def net_bones(self) -> tuple:
+        """The trunk network's input bones (empty: the model has none)."""
+        return tuple(str(b) for b in self.net.get("net_in", ()))
+
+    @property
+    def net_dofs(self) -> tuple:
+        """The dofs the trunk network gives (the spine's)."""
+        return tuple(str(n) for n in self.net.get("net_out", ()))
+
+    def trunk(self, x: np.ndarray) -> np.ndarray:
+        """``(t,)`` the trunk network's :attr:`net_dofs` at ``x (3 x bones + 3,)``: the
+        :attr:`net_bones`' ends in the root's frame over the skeleton's height, then the world's up
+        direction in the root's frame (an MLP: ReLU layers, standardised inputs and outputs)."""
+        n = self.net
+        h = (np.asarray(x, float) - n["net_mu"]) / n["net_sd"]
+        layers = sum(1 for k in n if k.startswith("net_W"))
+        for i in range(layers):
+            h = h @ n[f"net_W{i}"] + n[f"net_b{i}"]
+            if i < layers - 1:
+                h = np.maximum(h, 0.0)
+        return n["net_ym"] + n["net_ys"] * h
+
     def nll(self, x: np.ndarray) -> np.ndarray:
         """Max-mixture negative log-likelihood (without the ``d/2 log 2 pi``) of ``x (..., d)``."""
         x = np.asarray(x, dtype=float)
@@ -122,7 +146,9 @@ def load_prior_model(path: str | Path) -> PriorModel:
     return PriorModel(tuple(str(n) for n in arrays["dof_names"]), np.ascontiguousarray(arrays["means"], float),
                       factors, np.asarray(arrays["constants"], float), np.asarray(arrays["weights"], float),
                       tuple(str(n) for n in arrays.get("rep_names", ())),
-                      np.asarray(arrays.get("rep_dofs", np.zeros((0, 0))), float), meta)
+                      np.asarray(arrays.get("rep_dofs", np.zeros((0, 0))), float), meta,
+                      {k: (v if v.dtype.kind in "US" else np.asarray(v, float)) for k, v in arrays.items()
+                       if k.startswith("net_")})
 
 
 def default_prior_path() -> Path:
