@@ -3,7 +3,8 @@
 A Gaussian mixture (full covariances) over the body's rotation dofs of CMU subjects, fitted with
 scikit-learn (a training-time dependency only: ikpose reads the saved arrays with numpy), plus the
 training frames themselves (de-duplicated, float16) as the table of the k-nearest-neighbour start of
-a whole-body solve (:func:`ikpose.posing.prior.knn_start`). Two models: ``cmu_prior`` (every
+a whole-body solve (:func:`ikpose.posing.prior.knn_start`), and a small network (an MLP) from
+five points to the body's dofs for that start. Two models: ``cmu_prior`` (every
 subject: the one ikpose uses) and ``cmu_prior_eval`` (six subjects, 02 and 127 held out: the
 evaluation's, ``scripts/bench.py prior``, and the held-out tests'). Reproducible: the data files
 are named with their git blob ids (checked), the seed is fixed, and sklearn's fit is
@@ -142,7 +143,7 @@ def train(args, held: tuple, name: str) -> None:
     # factor, sklearn's precisions_cholesky_), constant_k = -log pi_k - log det U_k
     U = gm.precisions_cholesky_
     const = -np.log(gm.weights_) - np.log(np.abs(np.einsum("kii->ki", U))).sum(1)
-    net = fit_trunk_net(args.library, train, blobs, args.seed, args.hidden)
+    net = fit_body_net(args.library, train, blobs, args.seed, args.hidden)
     kept = distinct_frames(alldofs[:, body], args.dedup_deg)
     reps = alldofs[kept][:, body].astype(np.float16)
     print(f"{name}: kNN table: {len(reps)} of the {len(x)} training frames (float16)")
@@ -161,10 +162,11 @@ def train(args, held: tuple, name: str) -> None:
         "knn_table": {"frames": int(len(reps)), "dofs": len(body_names), "dtype": "float16",
                       "dedup_degrees": args.dedup_deg, "what": "the training frames (every non-root dof) for the "
                       "k-nearest-neighbour start of a whole-body solve"},
-        "trunk_network": {"inputs": list(NET_BONES) + ["up"], "outputs": [str(n) for n in net["net_out"]],
-                          "hidden": [args.hidden, args.hidden], "stride": NET_STRIDE,
-                          "what": "an MLP (ReLU) from the five points in the root's frame (over the height) and "
-                                  "the world's up there to the spine's dofs: the whole-body start's trunk"},
+        "body_network": {"inputs": list(NET_BONES) + ["up"], "outputs": len(net["net_out"]),
+                         "hidden": [args.hidden, args.hidden], "stride": NET_STRIDE, "epochs": 40, "dtype": "float32",
+                         "what": "an MLP (ReLU) from the five points in the root's frame (over the height) and the "
+                                 "world's up there to every non-root dof: the five-point whole-body start's spine, "
+                                 "and a share of its limbs"},
         "train_subjects": train, "held_out_subjects": list(held),
         "use": "the evaluation's and the held-out tests' model (IKPOSE_PRIOR_MODEL=eval)" if held else
                "the model ikpose uses (every subject of the library)",
@@ -177,17 +179,16 @@ def train(args, held: tuple, name: str) -> None:
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB) and {name}.json in {time.perf_counter() - t0:.1f} s")
 
 
-#: the trunk network's inputs (the goal bones of the five-point whole-body solve) and outputs (the spine)
+#: the body network's inputs: the goal bones of the five-point whole-body solve
 NET_BONES = ("lhand", "rhand", "lfoot", "rfoot", "head")
-NET_TRUNK = ("lowerback", "upperback", "thorax")
 #: its training frames: every 2nd (60 fps)
 NET_STRIDE = 2
 
 
 def net_samples(skel, dofs: np.ndarray, out_cols: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """The trunk network's ``(inputs (N, 3 x bones + 3), outputs (N, t))`` of the frames ``dofs``
+    """The body network's ``(inputs (N, 3 x bones + 3), outputs (N, b))`` of the frames ``dofs``
     posed on ``skel``: the bones' ends in the root's frame over the height, then the world's up
-    (+y) in the root's frame; the spine's dofs."""
+    (+y) in the root's frame; the body's dofs ``out_cols``."""
     from ikpose.core.fk import forward_kinematics
     from ikpose.core.skeleton import Pose
 
@@ -199,17 +200,21 @@ def net_samples(skel, dofs: np.ndarray, out_cols: list[int]) -> tuple[np.ndarray
     return np.concatenate([x, up], axis=1), d[:, out_cols]
 
 
-def fit_trunk_net(library: Path, train: list[str], blobs: dict, seed: int, hidden: int) -> dict:
-    """The trunk network (arrays ``net_*``): an MLP (two ReLU layers of ``hidden``) from the five
-    points and the up direction to the spine's dofs, fitted with scikit-learn on every 2nd frame of
-    the ``train`` subjects, each posed on its own skeleton and on the next subject's (other
-    proportions), inputs and outputs standardised."""
+def fit_body_net(library: Path, train: list[str], blobs: dict, seed: int, hidden: int) -> dict:
+    """The body network (arrays ``net_*``): an MLP (two ReLU layers of ``hidden``) from the five
+    points and the up direction to every non-root dof, fitted with scikit-learn (40 epochs of
+    Adam) on every 2nd frame of the ``train`` subjects, each posed on its own skeleton and on the
+    next subject's (other proportions); inputs and outputs standardised (an output's spread
+    floored at 0.05 rad: CMU's nearly still dofs)."""
+    import warnings
+
+    from sklearn.exceptions import ConvergenceWarning
     from sklearn.neural_network import MLPRegressor
     from threadpoolctl import threadpool_limits
 
     loaded = {s: load_subject(library, s, blobs, NET_STRIDE)[:2] for s in train}
     names = loaded[train[0]][0].dof_names()
-    out_names = [n for n in names if n.split(".")[0] in NET_TRUNK]
+    out_names = [n for n in names if not n.startswith("root.")]
     out_cols = [names.index(n) for n in out_names]
     xs, ys = [], []
     for i, s in enumerate(train):
@@ -218,17 +223,13 @@ def fit_trunk_net(library: Path, train: list[str], blobs: dict, seed: int, hidde
             xs.append(x)
             ys.append(y)
     x, y = np.concatenate(xs), np.concatenate(ys)
-    mu, sd, ym, ys_ = x.mean(0), x.std(0) + 1e-6, y.mean(0), y.std(0) + 1e-3
-    net = MLPRegressor(hidden_layer_sizes=(hidden, hidden), alpha=1e-4, max_iter=60, random_state=seed,
-                       early_stopping=True, batch_size=256, learning_rate_init=1e-3)
-    import warnings
-
-    from sklearn.exceptions import ConvergenceWarning
-
+    mu, sd, ym, ys_ = x.mean(0), x.std(0) + 1e-6, y.mean(0), y.std(0) + 0.05
+    net = MLPRegressor(hidden_layer_sizes=(hidden, hidden), alpha=1e-4, max_iter=40, random_state=seed,
+                       batch_size=256, learning_rate_init=1e-3)
     with threadpool_limits(1), warnings.catch_warnings():  # one thread: the same sums, the same bytes
         warnings.simplefilter("ignore", ConvergenceWarning)
         net.fit((x - mu) / sd, (y - ym) / ys_)
-    print(f"trunk network: {len(x)} samples, {net.n_iter_} epochs, validation R^2 {net.best_validation_score_:.3f}")
+    print(f"body network: {len(x)} samples, {net.n_iter_} epochs, loss {net.loss_:.4f}")
     out = {"net_in": np.array(NET_BONES), "net_out": np.array(out_names), "net_mu": mu, "net_sd": sd,
            "net_ym": ym, "net_ys": ys_}
     for i, (W, b) in enumerate(zip(net.coefs_, net.intercepts_, strict=True)):
@@ -244,7 +245,7 @@ def main(argv=None) -> int:
                     help="the kNN table drops a frame when no dof moved more than this since the last one kept")
     ap.add_argument("--reg", type=float, default=2e-3, help="added to every covariance's diagonal (rad^2)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--hidden", type=int, default=128, help="the trunk network's two hidden layers' width")
+    ap.add_argument("--hidden", type=int, default=256, help="the body network's two hidden layers' width")
     ap.add_argument("--held-out", default=",".join(HELD_OUT), help="the evaluation model's held-out subjects")
     ap.add_argument("--only", choices=("all", "eval"), default=None, help="write only one of the two models")
     ap.add_argument("--out", type=Path, default=OUT)

@@ -147,8 +147,11 @@ def test_the_knn_start_regresses_a_shipped_frame_from_its_points(bones):
         assert np.all((got.dofs >= skel.limits[:, 0]) & (got.dofs <= skel.limits[:, 1]))
         ends = forward_kinematics(skel, got).ends
         errs += [np.linalg.norm(ends[b] - p) / skel.height for b, p in targets.items() if b != 0]
-    # the points of a frame the table holds: its neighbours' mean lands near them (the zero start: 0.28 on average)
-    assert np.mean(errs) < 0.012 and np.max(errs) < 0.03, (np.mean(errs), np.max(errs))  # measured 0.006, 0.014
+    # the points of a frame the table holds: its neighbours' mean lands near them (the zero start: 0.28 on
+    # average); with all five points a share of the limbs is the body network's smoother guess
+    five = len(set(bones) - {"root"}) == 5 and "lradius" not in bones
+    lim = (0.025, 0.06) if five else (0.012, 0.03)  # measured 0.018, 0.042 (five); 0.006, 0.014 (the others)
+    assert np.mean(errs) < lim[0] and np.max(errs) < lim[1], (np.mean(errs), np.max(errs))
 
 
 def test_a_whole_body_solve_starts_from_the_knn_start_and_a_drag_never_does():
@@ -237,6 +240,22 @@ def test_the_knn_start_follows_the_model_in_use(monkeypatch):
         prior = next(g for g in built.problem.terms if isinstance(g, Prior))
         assert prior.model is default_prior_model()
     assert not np.array_equal(got[""].dofs, got["eval"].dofs)
+
+
+def test_the_body_network_guesses_held_out_frames_better_than_the_mean_pose(eval_model):
+    # its inputs as the trainer makes them (the five points in the root's frame, the up direction)
+    spec = importlib.util.spec_from_file_location("train_prior", ROOT / "scripts" / "train_prior.py")
+    trainer = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(trainer)
+    m = eval_model
+    assert m.net_bones == ("lhand", "rhand", "lfoot", "rfoot", "head")
+    for sub in m.meta["held_out_subjects"]:
+        skel = load_skeleton(need_library(f"{sub}.asf"))
+        dofs = np.concatenate([load_motion(f, skel).poses.dofs[::40] for f in sorted(LIBRARY.glob(f"{sub}_*.amc"))])
+        x, y = trainer.net_samples(skel, dofs, [skel.dof_index(n) for n in m.net_dofs])
+        guess = np.stack([m.body(row) for row in x])
+        rms, mean_rms = np.sqrt(np.mean((guess - y) ** 2)), np.sqrt(np.mean((m.net["net_ym"] - y) ** 2))
+        assert rms < 0.9 * mean_rms, (sub, np.degrees(rms), np.degrees(mean_rms))  # measured 0.83, 0.74
 
 
 def test_the_compiled_knn_mean_is_the_weighted_mean_of_the_nearest_rows():

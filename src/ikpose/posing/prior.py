@@ -116,24 +116,26 @@ def _make_table(skel: Skeleton, m: PriorModel) -> _Table:
 
 #: the ridge of the linear fits, per unit of their features' mean variance
 RIDGE = 1e-3
-#: the share of the linear fit in the start's trunk (the rest: the kNN mean; measured in docs/prior.md)
+#: without the body network: the share of the linear fit in the start's spine (the rest: the kNN
+#: mean); with it: its share in the limbs (the spine is its own); measured in docs/prior.md
 TRUNK_LINEAR = 0.5
+NET_SHARE = 0.3
 
 
-#: the world's up direction (ASF's +y), the trunk network's last input (in the root's frame)
+#: the world's up direction (ASF's +y), the body network's last input (in the root's frame)
 UP = np.array([0.0, 1.0, 0.0])
 
 
-def _net_indices(skel: Skeleton, m: PriorModel) -> tuple | None:
-    """``(input bone indices, output dof indices (t,))`` of the model's trunk network on ``skel``
-    (None: no network, or a bone or dof it needs is missing)."""
-    if not m.net_bones:
+def _net_indices(skel: Skeleton, m: PriorModel, tab: _Table) -> tuple | None:
+    """``(input bone indices, output dof indices (b,), which outputs are the spine's (b,) bool)``
+    of the model's body network on ``skel`` (None: no network, or a bone or dof it needs is missing)."""
+    if not m.net_bones or any(b not in skel.names for b in m.net_bones):
         return None
-    bones = tuple(skel.names.index(b) for b in m.net_bones if b in skel.names)
     dofs = [skel.dof_index(n) for n in m.net_dofs]
-    if len(bones) != len(m.net_bones) or any(d is None for d in dofs):
+    if any(d is None for d in dofs):
         return None
-    return bones, np.asarray(dofs, dtype=np.int64)
+    idx = np.asarray(dofs, dtype=np.int64)
+    return tuple(skel.names.index(b) for b in m.net_bones), idx, np.isin(idx, tab.trunk)
 
 
 def _linear_fit(skel: Skeleton, tab: _Table, key: tuple, X: np.ndarray, cols: np.ndarray) -> tuple:
@@ -196,11 +198,13 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
     out.dofs[tab.body] = _regress(skel, tab, "body", side, np.concatenate([local[b] for b in side]), tab.body,
                                   k, 0.0)
     every = tuple(sorted(targets))
-    net = _per_model(skel, m, "net", lambda: _net_indices(skel, m))
+    net = _per_model(skel, m, "net", lambda: _net_indices(skel, m, tab))
+    guess = None
     if net is not None and all(b in targets for b in net[0]):
-        # the spine from the trunk network (the five points and which way is up, in the root's frame)
-        x = np.concatenate([local[b] for b in net[0]] + [skel.height * (R0.T @ UP)]) / skel.height
-        out.dofs[net[1]] = m.trunk(x)
+        # the body network's guess from the five points and which way is up (in the root's frame):
+        # the spine from it
+        guess = m.body(np.concatenate([local[b] for b in net[0]] + [skel.height * (R0.T @ UP)]) / skel.height)
+        out.dofs[net[1][net[2]]] = guess[net[2]]
     else:  # the spine blended with a linear fit from every goal (a leg's goal says how high the hips sit)
         out.dofs[tab.trunk] = (1.0 - TRUNK_LINEAR) * out.dofs[tab.trunk] + TRUNK_LINEAR * _regress(
             skel, tab, "body", every, np.concatenate([local[b] for b in every]), tab.trunk, 0, 1.0)
@@ -218,6 +222,9 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
         moved |= below
         query = np.concatenate([f.R_world[parent].T @ (targets[b] - f.starts[top]) for b in ends])
         out.dofs[cols] = _regress(skel, tab, "limb", tuple(ends), query, cols, k, 0.0)
+    if guess is not None:  # and a share of the limbs
+        rest = net[1][~net[2]]
+        out.dofs[rest] = (1.0 - NET_SHARE) * out.dofs[rest] + NET_SHARE * guess[~net[2]]
     out.dofs[:] = np.clip(out.dofs, skel.limits[:, 0], skel.limits[:, 1])
     bones = np.asarray(every, dtype=np.int64)
     goal = np.stack([targets[b] for b in bones])

@@ -35,7 +35,7 @@ class PriorModel:
     """``dof_names (d,)`` the dofs it scores (``"bone.rx"``), ``means (K, d)``, ``factors (K, d, d)``
     (lower triangular ``A_k``), ``constants (K,)``, ``weights (K,)``; ``rep_names (r,)`` and
     ``rep_dofs (N, r)``: the training frames for the kNN start (every non-root dof, radians;
-    stored as float16); ``meta``; ``net``: the trunk network's arrays (:meth:`trunk`)."""
+    stored as float16); ``meta``; ``net``: the body network's arrays (:meth:`body`)."""
 
     dof_names: tuple
     means: np.ndarray
@@ -45,7 +45,7 @@ class PriorModel:
     rep_names: tuple = ()
     rep_dofs: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     meta: dict = field(default_factory=dict)
-    net: dict = field(default_factory=dict, repr=False)  # the trunk network's arrays (net_*; empty: none)
+    net: dict = field(default_factory=dict, repr=False)  # the body network's arrays (net_*; empty: none)
     _indices: dict = field(default_factory=dict, repr=False)  # {id(skeleton): (weakref, dof indices)}
 
     def __repr__(self) -> str:  # (short and unique per loaded model: a compiled problem's key)
@@ -93,16 +93,16 @@ class PriorModel:
 
     @property
     def net_bones(self) -> tuple:
-        """The trunk network's input bones (empty: the model has none)."""
+        """The body network's input bones (empty: the model has none)."""
         return tuple(str(b) for b in self.net.get("net_in", ()))
 
     @property
     def net_dofs(self) -> tuple:
-        """The dofs the trunk network gives (the spine's)."""
+        """The dofs the body network gives."""
         return tuple(str(n) for n in self.net.get("net_out", ()))
 
-    def trunk(self, x: np.ndarray) -> np.ndarray:
-        """``(t,)`` the trunk network's :attr:`net_dofs` at ``x (3 x bones + 3,)``: the
+    def body(self, x: np.ndarray) -> np.ndarray:
+        """``(b,)`` the body network's :attr:`net_dofs` at ``x (3 x bones + 3,)``: the
         :attr:`net_bones`' ends in the root's frame over the skeleton's height, then the world's up
         direction in the root's frame (an MLP: ReLU layers, standardised inputs and outputs)."""
         n = self.net
