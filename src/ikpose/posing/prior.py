@@ -193,19 +193,20 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
     R0, p0 = fk.R_world[0], fk.starts[0]
     local = {b: R0.T @ (p - p0) for b, p in targets.items()}  # the targets in the root's frame
     out = pose.copy()
-    # the whole body from the goals on the trunk's side (a leg's goal says nothing of the trunk)
-    side = tuple(b for b in sorted(targets) if b not in tab.limbs or tab.limbs[b][1] != 0) or tuple(sorted(targets))
-    out.dofs[tab.body] = _regress(skel, tab, "body", side, np.concatenate([local[b] for b in side]), tab.body,
-                                  k, 0.0)
     every = tuple(sorted(targets))
     net = _per_model(skel, m, "net", lambda: _net_indices(skel, m, tab))
     guess = None
     if net is not None and all(b in targets for b in net[0]):
         # the body network's guess from the five points and which way is up (in the root's frame):
-        # the spine from it
+        # the spine from it (and the rest, until the limbs below replace it)
         guess = m.body(np.concatenate([local[b] for b in net[0]] + [skel.height * (R0.T @ UP)]) / skel.height)
-        out.dofs[net[1][net[2]]] = guess[net[2]]
-    else:  # the spine blended with a linear fit from every goal (a leg's goal says how high the hips sit)
+        out.dofs[net[1]] = guess
+    else:
+        # the whole body from the goals on the trunk's side (a leg's goal says nothing of the trunk),
+        # the spine blended with a linear fit from every goal (a leg's goal says how high the hips sit)
+        side = tuple(b for b in every if b not in tab.limbs or tab.limbs[b][1] != 0) or every
+        out.dofs[tab.body] = _regress(skel, tab, "body", side, np.concatenate([local[b] for b in side]), tab.body,
+                                      k, 0.0)
         out.dofs[tab.trunk] = (1.0 - TRUNK_LINEAR) * out.dofs[tab.trunk] + TRUNK_LINEAR * _regress(
             skel, tab, "body", every, np.concatenate([local[b] for b in every]), tab.trunk, 0, 1.0)
     # then each limb with a goal (or goals: a hand and its elbow), in the frame it hangs from
