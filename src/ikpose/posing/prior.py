@@ -223,7 +223,7 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
         moved |= below
         query = np.concatenate([f.R_world[parent].T @ (targets[b] - f.starts[top]) for b in ends])
         out.dofs[cols] = _regress(skel, tab, "limb", tuple(ends), query, cols, k, 0.0)
-    if guess is not None:  # and a share of the limbs
+    if guess is not None and net is not None:  # and a share of the limbs
         rest = net[1][~net[2]]
         out.dofs[rest] = (1.0 - NET_SHARE) * out.dofs[rest] + NET_SHARE * guess[~net[2]]
     out.dofs[:] = np.clip(out.dofs, skel.limits[:, 0], skel.limits[:, 1])
