@@ -1,16 +1,18 @@
 """The learned prior's use in posing: whether a skeleton can have it (CMU's bone names and
-dofs), and a data-driven start for a whole-body solve: a k-nearest-neighbour regression over
-the training frames shipped with the model.
+dofs), and a data-driven start for a whole-body solve: a regression over the training frames
+and the small body network shipped with the model.
 
 The model's table of real CMU frames is posed on the user's skeleton once (FK with the root
 at the origin, unturned: so the features are in that skeleton's own size). A whole-body solve
-starts from :func:`knn_start`: first the whole body, as the distance-weighted mean of the
-``k`` frames whose goal bones on the trunk's side (hands, head) lie nearest their targets in
-the root's frame; then each limb with a goal (a leg from the root, an arm or the neck from
-the chest), as the weighted mean of the ``k`` frames whose limb's goal bones (its end, and an
-elbow or a knee with a goal too) lie nearest their targets in the frame of the bone the limb
-hangs from, in the pose so far. Per limb the table covers far more poses than whole frames
-do (a held-out subject's arm and leg rarely come together as in any one training frame).
+starts from :func:`knn_start`, in the start pose's root frame. With the five points the body
+network gives a first guess of every dof and the spine; otherwise the whole body is the
+distance-weighted mean of the ``k`` frames whose goal bones on the trunk's side (hands, head)
+lie nearest their targets, the spine blended with a ridge fit of every goal. Then each limb
+with a goal (a leg from the root, an arm or the neck from the chest) is the weighted mean of
+the ``k`` frames whose limb's goal bones (its end, and an elbow or a knee with a goal too) lie
+nearest their targets in the frame of the bone the limb hangs from, in the pose so far (with
+the network: 30% its guess). Per limb the table covers far more poses than whole frames do (a
+held-out subject's arm and leg rarely come together as in any one training frame).
 """
 
 from __future__ import annotations
