@@ -199,8 +199,11 @@ def test_sigterm_during_a_gif_render_finishes_a_valid_file(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
-    with Image.open(out) as im:
-        assert 1 < im.n_frames < 535
+    with Image.open(out) as im:  # the frames written before the signal (one, on a loaded machine), each whole
+        assert 1 <= im.n_frames < 535
+        for k in range(im.n_frames):
+            im.seek(k)
+            im.load()
     assert out.read_bytes().endswith(b";")
     assert [p.name for p in tmp_path.iterdir()] == ["v.gif"]
 
