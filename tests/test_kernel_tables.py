@@ -10,6 +10,7 @@ from conftest import MOCAP, mocap_params
 from ikpose import Goal, IKProblem, IKSettings, load_skeleton
 from ikpose.core.fk import forward_kinematics
 from ikpose.posing import Handle, Task, solve_task
+from ikpose.solvers.bundle_pack import pack, table_slice
 from ikpose.solvers.kernels import bundle
 from ikpose.solvers.kernels.layout import HEADER, SIZES, TABLE_NAMES, TABLES
 from ikpose.solvers.methods import method_solver
@@ -32,7 +33,7 @@ def _random_tables(seed: int) -> tuple[dict, dict]:
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_unpack_gives_every_table_by_name(seed):
     sizes, tables = _random_tables(seed)
-    ib, fb = bundle.pack(sizes, tables)
+    ib, fb = pack(sizes, tables)
     P = bundle.unpack(ib, fb)
     assert P._fields == ("n_dofs",) + TABLE_NAMES
     assert P.n_dofs == sizes["n_dofs"]
@@ -41,16 +42,16 @@ def test_unpack_gives_every_table_by_name(seed):
         assert got.ndim == len(shape), name
         np.testing.assert_array_equal(got.reshape(np.shape(tables[name])), tables[name], err_msg=name)
     # the Python side finds a table where the kernels do
-    np.testing.assert_array_equal(fb[bundle.table_slice(ib, "p_w")], tables["p_w"])
-    np.testing.assert_array_equal(ib[bundle.table_slice(ib, "t_row")], tables["t_row"])
-    assert bundle.table_slice(ib, "sk_i").start == HEADER
+    np.testing.assert_array_equal(fb[table_slice(ib, "p_w")], tables["p_w"])
+    np.testing.assert_array_equal(ib[table_slice(ib, "t_row")], tables["t_row"])
+    assert table_slice(ib, "sk_i").start == HEADER
 
 
 def test_pack_refuses_a_table_of_the_wrong_shape():
     sizes, tables = _random_tables(3)
     tables["lo"] = np.zeros(sizes["n"] + 1)
     with pytest.raises(ValueError, match="table lo"):
-        bundle.pack(sizes, tables)
+        pack(sizes, tables)
 
 
 CMU = sorted(MOCAP.glob("cmu/*.asf")) if MOCAP.is_dir() else []

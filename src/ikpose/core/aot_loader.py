@@ -16,7 +16,6 @@ import importlib.util
 import os
 import platform
 import sys
-from importlib import metadata
 from pathlib import Path
 
 _CORE = Path(__file__).resolve().parent
@@ -30,7 +29,8 @@ _LOADED: list = []
 
 def sources() -> list[Path]:
     """The files whose code the extension holds."""
-    return sorted((_PACKAGE / "solvers" / "kernels").glob("*.py")) + [_CORE / "kernels.py", _CORE / "fk_kernels.py"]
+    core = [_CORE / n for n in ("kernels.py", "fk_kernels.py", "packed_columns.py")]
+    return sorted((_PACKAGE / "solvers" / "kernels").glob("*.py")) + core
 
 
 def _cpu() -> str:
@@ -42,14 +42,34 @@ def _cpu() -> str:
         return platform.processor() or platform.machine()
 
 
+def _numba_version() -> str | None:
+    """numba's installed version, from its ``numba-<version>.dist-info`` folder beside the
+    package (``importlib.metadata`` costs 40 ms of imports; numba itself is not imported)."""
+    spec = importlib.util.find_spec("numba")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    site = Path(next(iter(spec.submodule_search_locations))).parent
+    found = sorted(site.glob("numba-*.dist-info"))
+    if len(found) == 1:
+        return found[0].name[len("numba-"):-len(".dist-info")]
+    from importlib import metadata  # an unusual layout: ask the slower way
+
+    try:
+        return metadata.version("numba")
+    except metadata.PackageNotFoundError:
+        return None
+
+
 def stamp() -> str | None:
     """The stamp a build for these sources, this numba, this Python and this CPU carries."""
     h = hashlib.sha256()
     try:
         for p in sources():
             h.update(p.read_bytes())
-        numba_version = metadata.version("numba")
-    except (OSError, metadata.PackageNotFoundError):
+    except OSError:
+        return None
+    numba_version = _numba_version()
+    if numba_version is None:
         return None
     return f"{h.hexdigest()} numba {numba_version} python {sys.version.split()[0]} cpu {_cpu()}"
 

@@ -26,7 +26,8 @@ from ikpose.core import numba_cache
 from ikpose.core.kernels import fk_bones
 
 _HERE = Path(__file__).resolve()
-numba_cache.drop_stale(_HERE.parent / "__pycache__", "fk_kernels", [_HERE, _HERE.parent / "kernels.py"])
+numba_cache.drop_stale(_HERE.parent / "__pycache__", "fk_kernels",
+                        [_HERE, _HERE.parent / "kernels.py", _HERE.parent / "packed_columns.py"])
 
 
 def buffer_rows(n_bones: int, n_dofs: int) -> int:

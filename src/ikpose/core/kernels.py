@@ -26,13 +26,20 @@ import numpy as np
 from numba import njit
 
 from ikpose.core.numba_start import skip_blas_probe
+from ikpose.core.packed_columns import (  # noqa: F401 - the column layout of the packed arrays
+    F_DIR,
+    F_LENGTH,
+    F_SLOT_AXES,
+    F_TRANS_AXES,
+    I_LEN,
+    I_PARENT,
+    I_SLOT,
+    I_TRANS,
+    N_FLOATS,
+    N_INTS,
+)
 
 skip_blas_probe()
-
-#: column layout of the packed arrays
-I_PARENT, I_SLOT, I_TRANS, I_LEN = 0, 1, 4, 7
-F_LENGTH, F_DIR, F_SLOT_AXES, F_TRANS_AXES = 0, 1, 4, 13
-N_INTS, N_FLOATS = 8, 22
 
 
 @njit(cache=True)

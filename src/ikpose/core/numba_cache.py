@@ -12,8 +12,10 @@ and ``save_overload`` (the kernel files are not touched):
 - a miss (an empty cache: about a minute of compiling before the first solve): one line,
   "compiling ...", when stderr is a terminal (a log or a test's captured stderr stays clean).
 
-Each line is said at most once per process. Installing is idempotent and costs the import of
-``numba.core.caching`` (numba itself is imported by the kernels anyway).
+Each line is said at most once per process. Installing is idempotent and imports numba: the
+callers that load JIT kernels call it first (:func:`ikpose.core.fk`'s JIT path,
+:func:`ikpose.solvers.aot.entry` without the ahead-of-time module, the batch kernels), so a
+process on the ahead-of-time kernels never imports numba.
 """
 
 from __future__ import annotations

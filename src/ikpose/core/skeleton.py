@@ -223,8 +223,8 @@ class Skeleton:
     @cached_property
     def packed(self) -> tuple[np.ndarray, np.ndarray]:
         """``(ints (n_bones, 8), floats (n_bones, 22))``: the skeleton as the compiled
-        kernels read it (layout in :mod:`ikpose.core.kernels`)."""
-        from ikpose.core import kernels as K
+        kernels read it (columns in :mod:`ikpose.core.packed_columns`, no numba)."""
+        from ikpose.core import packed_columns as K
 
         lay = self.layout
         ints = -np.ones((self.n_bones, K.N_INTS), dtype=np.int64)

@@ -20,7 +20,6 @@ catalogue (:mod:`ikpose.solvers.methods`) names the choices users see.
 
 from __future__ import annotations
 
-from ikpose.core import numba_cache
 from ikpose.errors import IKInputError
 from ikpose.solvers.base import Solver
 from ikpose.solvers.batch import BatchResult, solve_batch
@@ -45,8 +44,6 @@ from ikpose.solvers.problem import IKProblem, IKSettings, JacobianKind, make_pro
 from ikpose.solvers.registry import SOLVERS, get_solver, register, solver_names
 from ikpose.solvers.result import SolveResult, SolveState, StopReason
 from ikpose.solvers.two_bone import TwoBoneSolver
-
-numba_cache.install()  # before the first kernel call: a broken disk cache means compiling, not a traceback
 
 for _cls in (CCDSolver, JacobianSolver, DLSSolver, SDLSSolver, FABRIKSolver, TwoBoneSolver):
     register(_cls)

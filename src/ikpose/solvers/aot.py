@@ -31,6 +31,9 @@ def entry(name: str):
     if f is None:
         f = aot_loader.entry(name)
         if f is None:
+            from ikpose.core import numba_cache
+
+            numba_cache.install()  # before the first JIT kernel loads: a broken disk cache means compiling
             from ikpose.solvers.kernels import run as jit
 
             f = getattr(jit, name)

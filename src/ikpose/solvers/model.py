@@ -16,7 +16,7 @@ import numpy as np
 
 from ikpose.core.skeleton import DofKind, Skeleton
 from ikpose.errors import IKInputError
-from ikpose.solvers.kernels import bundle
+from ikpose.solvers.bundle_pack import pack, table_slice
 from ikpose.solvers.kernels.layout import N_TF, N_TI, ORIENTATION, POSITION, U_LEN, U_ROOT, U_ROT, U_TRANS
 
 #: the most bones a solve takes: the kernels' ancestry table is (bones, bones), 8 bytes an entry
@@ -40,8 +40,8 @@ def _unknown_kinds(skel: Skeleton, unknowns: np.ndarray) -> tuple[np.ndarray, np
 
 class ChainModel:
     """The compiled arrays of one problem (see the module docstring): the blobs ``ib``,
-    ``fb`` the kernels unpack (:mod:`.kernels.bundle`), and, kept apart so a drag or a batch
-    can swap them, the term floats ``t_f (T, 16)`` (targets) and the posture's reference
+    ``fb`` (written by :mod:`.bundle_pack`, unpacked by :mod:`.kernels.bundle`), and, kept
+    apart so a drag or a batch can swap them, the term floats ``t_f (T, 16)`` (targets) and the posture's reference
     ``p_ref (n,)``."""
 
     def __init__(self, skel: Skeleton, term_rows: list, term_bones: list[tuple[int, ...]], unknowns: np.ndarray,
@@ -84,7 +84,7 @@ class ChainModel:
         nbone = len(nodes[0])
         pr_i, pr_f = prior if prior is not None else (np.zeros(0, np.int64), np.zeros(0))
         self.p_ref = np.asarray(posture_ref, float).copy()  # scaled units; travels like the targets
-        self.ib, self.fb = bundle.pack(
+        self.ib, self.fb = pack(
             {"nb": nb, "n_dofs": skel.n_dofs, "k": len(self.order), "n": len(self.unknowns), "T": len(term_rows),
              "npairs": len(pairs), "nccd": len(self.ccd_order), "nnodes": nbone,
              "npri": len(pr_i), "nprf": len(pr_f)},
@@ -220,8 +220,8 @@ class ChainModel:
         position tolerance ``tol`` (angles scaled by ``tol / angle tolerance``), as the
         kernels' ``error_measure``."""
         errs = self.errors(q)
-        hard = self.ib[bundle.table_slice(self.ib, "t_hard")] != 0
-        t_tol = self.fb[bundle.table_slice(self.ib, "t_tol")]
+        hard = self.ib[table_slice(self.ib, "t_hard")] != 0
+        t_tol = self.fb[table_slice(self.ib, "t_tol")]
         return float(np.max(errs[hard] * (tol / t_tol[hard]), initial=0.0))
 
     def numeric_jacobian(self, q, delta: float) -> np.ndarray:

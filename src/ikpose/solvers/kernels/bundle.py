@@ -3,19 +3,19 @@ float64 (one argument each: numba checks a tuple of two dozen arrays far more sl
 two arrays), and :func:`unpack` turns them back into a :class:`Problem`, a named tuple of
 views, inside compiled code.
 
-Every offset and shape comes from :data:`~.layout.TABLES` (name, dtype, shape): :func:`pack`
-writes the sizes and each table's ``(offset, rows, columns)`` into the int blob's header, and
-:func:`unpack` and :func:`table_slice` read them from there.
+Every offset and shape comes from :data:`~.layout.TABLES` (name, dtype, shape):
+:func:`ikpose.solvers.bundle_pack.pack` (numba-free, so a process on the ahead-of-time
+kernels imports no numba) writes the sizes and each table's ``(offset, rows, columns)`` into
+the int blob's header, and :func:`unpack` reads them from there.
 """
 
 from __future__ import annotations
 
 from collections import namedtuple
 
-import numpy as np
 from numba import njit
 
-from ikpose.solvers.kernels.layout import HEADER, SIZES, TABLE_NAMES, TABLES
+from ikpose.solvers.kernels.layout import TABLE_NAMES, TABLES
 
 #: the problem as the kernels read it: ``n_dofs`` and every table of ``TABLES`` by name
 Problem = namedtuple("Problem", ("n_dofs",) + TABLE_NAMES)
@@ -25,41 +25,6 @@ FK = namedtuple("FK", ("R", "S", "E", "AX", "PV"))
 #: what changes between solves of one problem (a drag, a batch item): the term floats
 #: ``t_f (T, 16)`` (targets) and the posture's reference ``p_ref (n,)`` (scaled units)
 Targets = namedtuple("Targets", ("t_f", "p_ref"))
-
-_INDEX = {name: k for k, name in enumerate(TABLE_NAMES)}
-_FLOAT = tuple(np.dtype(t[1]) == np.float64 for t in TABLES)
-
-
-def _shape(shape: tuple, sizes: dict) -> tuple[int, int]:
-    dims = [int(sizes[d]) if isinstance(d, str) else int(d) for d in shape]
-    return (dims[0], dims[1] if len(dims) > 1 else 1)
-
-
-def pack(sizes: dict, tables: dict) -> tuple[np.ndarray, np.ndarray]:
-    """The two blobs from the sizes (``SIZES``) and the named tables (``TABLES``; each is
-    checked against its shape)."""
-    head = np.zeros(HEADER, dtype=np.int64)
-    sizes = {"npri": 0, "nprf": 0, **sizes, "T1": sizes["T"] + 1}
-    head[:len(SIZES)] = [sizes[k] for k in SIZES]
-    parts: tuple[list, list] = ([head], [])
-    ends = [HEADER, 0]
-    for k, (name, dtype, shape) in enumerate(TABLES):
-        rows, cols = _shape(shape, sizes)
-        a = np.asarray(tables[name], dtype=dtype).reshape(-1)
-        if a.size != rows * cols:
-            raise ValueError(f"table {name}: {a.size} values for the shape {shape} = {rows} x {cols}")
-        blob = 1 if _FLOAT[k] else 0
-        head[16 + 3 * k:19 + 3 * k] = (ends[blob], rows, cols)
-        parts[blob].append(a)
-        ends[blob] += a.size
-    return np.concatenate(parts[0]), np.concatenate(parts[1]) if parts[1] else np.zeros(0)
-
-
-def table_slice(ib: np.ndarray, name: str) -> slice:
-    """Where table ``name`` lies in its blob (int or float: see ``TABLES``)."""
-    k = _INDEX[name]
-    o, rows, cols = (int(x) for x in ib[16 + 3 * k:19 + 3 * k])
-    return slice(o, o + rows * cols)
 
 
 @njit(cache=True)
