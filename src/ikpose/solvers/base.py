@@ -12,6 +12,7 @@ import numpy as np
 
 from ikpose.core.skeleton import Pose
 from ikpose.errors import IKInputError
+from ikpose.solvers.aot import entry
 from ikpose.solvers.goals import Aim, Orientation, Pole, Position, Posture, Prior
 from ikpose.solvers.kernels import layout as L
 from ikpose.solvers.problem import IKProblem, JacobianKind
@@ -28,7 +29,18 @@ def _start_state(problem: IKProblem, pose: Pose) -> np.ndarray:
     nd = problem.skeleton.n_dofs
     if getattr(dofs, "shape", None) != (nd,) or getattr(root, "shape", None) != (3,):
         return problem.state(pose)  # converts, or names the bad shapes
-    return np.concatenate((dofs, root)).astype(float, copy=False)
+    q = np.empty(nd + 3)  # (np.concatenate and a cast: twice the time)
+    q[:nd] = dofs
+    q[nd:] = root
+    return q
+
+
+def _result(**fields) -> SolveResult:
+    """A :class:`SolveResult` of every field, without the frozen dataclass's ``__init__``
+    (ten ``object.__setattr__`` calls: 3.3 us of a 40 us solve); the same object."""
+    res = object.__new__(SolveResult)
+    res.__dict__.update(fields)
+    return res
 
 
 class Solver:
@@ -80,46 +92,51 @@ class Solver:
             cfg[L.C_NUMERIC] = 1.0 if self.jacobian is JacobianKind.NUMERIC else 0.0
         return cfg
 
+    def prepared(self, problem: IKProblem) -> np.ndarray:
+        """:meth:`check` and :meth:`config` once per compiled problem (shared by its
+        ``with_targets`` copies: the goal kinds and settings are the same); the settings vector."""
+        done = problem.memo("solvers", dict)
+        key = (type(self), self.method, self.jacobian)
+        cfg = done.get(key)
+        if cfg is None:
+            self.check(problem)
+            cfg = done[key] = self.config(problem)
+        return cfg
+
     # -- the call into the kernel ---------------------------------------------------------
     def _run(self, problem: IKProblem, pose: Pose, budget: int, state: SolveState | None) -> SolveResult:
-        from ikpose.solvers.aot import entry
-
-        run = entry("run")  # compiled ahead of time if built, else the JIT's
-
         t0 = time.perf_counter()
-        self.check(problem)
+        run = entry("run")  # compiled ahead of time if built, else the JIT's
+        cfg = self.prepared(problem)
         q = _start_state(problem, pose)
-        # the state to go on from: ``state`` when it is this solver's on this problem
-        prev = state if state is not None and state.problem is problem and state.solver == self.name else None
         model = problem.model
-        if prev is not None:
-            st = prev.kernel.copy()
-            best = prev.best.copy()
-            history = list(prev.history)
-            p_ref = prev.p_ref if prev.p_ref is not None else model.p_ref
-        else:
-            st = np.zeros(L.N_ST)
-            best = q.copy()
-            history = []
-            p_ref = model.posture_ref(q) if problem.posture_follows_start else model.p_ref
-        hist = np.empty(budget + 1)
         errs = np.empty(model.n_terms)
-        cfg = self.config(problem)
-        done = run(model.ib, model.fb, model.t_f, p_ref, cfg, st, q, best, budget, hist, errs)
-        if done < 0:
-            raise IKInputError("the start pose has NaN or infinite values")
-        if prev is not None:
+        hist = np.empty(budget + 1)
+        # the state to go on from: ``state`` when it is this solver's on this problem
+        if state is not None and state.problem is problem and state.solver == self.name:
+            st = state.kernel.copy()
+            best = state.best.copy()
+            p_ref = state.p_ref if state.p_ref is not None else model.p_ref
+            done = run(model.ib, model.fb, model.t_f, p_ref, cfg, st, q, best, budget, hist, errs)
+            if done < 0:
+                raise IKInputError("the start pose has NaN or infinite values")
+            history = list(state.history)
             history.extend(hist[1:done + 1].tolist())
             if done and st[L.S_REASON] != L.R_RUNNING:
                 history[-1] = float(hist[done])
         else:
+            st = np.zeros(L.N_ST)
+            best = q.copy()
+            p_ref = model.posture_ref(q) if problem.posture_follows_start else model.p_ref
+            done = run(model.ib, model.fb, model.t_f, p_ref, cfg, st, q, best, budget, hist, errs)
+            if done < 0:
+                raise IKInputError("the start pose has NaN or infinite values")
             history = hist[:done + 1].tolist()
         error = float(hist[done])
         reason = _REASONS[int(st[L.S_REASON])]
-        new_state = SolveState(problem, self.name, q, history, int(st[L.S_TOTAL]), st, best,
-                               p_ref if p_ref is not model.p_ref else None)
-        return SolveResult(
-            pose=problem.pose(q),
+        nd = problem.skeleton.n_dofs
+        return _result(
+            pose=Pose(q[nd:].copy(), q[:nd].copy()),
             converged=reason is StopReason.CONVERGED or error <= problem.tolerance,
             iterations=done,
             errors=errs,
@@ -128,5 +145,6 @@ class Solver:
             reason=reason,
             time_ms=(time.perf_counter() - t0) * 1e3,
             solver=self.name,
-            state=new_state,
+            state=SolveState(problem, self.name, q, history, int(st[L.S_TOTAL]), st, best,
+                             p_ref if p_ref is not model.p_ref else None),
         )

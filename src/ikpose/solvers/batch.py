@@ -5,6 +5,7 @@ batch gives exactly the poses the serial solver gives item by item."""
 from __future__ import annotations
 
 import functools
+import math
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -14,6 +15,8 @@ import numpy as np
 
 from ikpose.core.skeleton import Pose
 from ikpose.errors import IKInputError
+from ikpose.solvers.aot import entry
+from ikpose.solvers.base import _REASONS, _start_state
 from ikpose.solvers.kernels import layout as L
 from ikpose.solvers.problem import IKProblem
 
@@ -67,47 +70,115 @@ class BatchResult(NamedTuple):
     reasons: tuple = ()
 
 
+#: batches up to this size run item by item through the serial entry point (``run``: ahead of
+#: time when built), which costs less than one call of the JIT's ``run_many`` (its dispatch
+#: checks ten arguments); both give the same numbers (the same kernel)
+ITEMWISE = 4
+
+
+def _run_many():
+    """The batch kernel (JIT: it releases the GIL for the threads), numba's cache guarded."""
+    if not _RUN_MANY:
+        from ikpose.core import numba_cache
+
+        numba_cache.install()
+        from ikpose.solvers.kernels.run import run_many
+
+        _RUN_MANY.append(run_many)
+    return _RUN_MANY[0]
+
+
+_RUN_MANY: list = []
+
+
 def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, method: str = "dls") -> BatchResult:
     """Solve ``targets (B, g, 3)`` (or ``(B, 3)`` for one goal: the position goals' targets,
     in order) from ``start`` (one pose or a batch of B; default the skeleton's rest pose)
     with ``method`` (a method key: ``dls``, ``sdls``, ``jacobian-analytic``, ``ccd``...)."""
-    from ikpose.solvers.base import _REASONS, _start_state
-    from ikpose.solvers.kernels.run import run_many
-
     t0 = time.perf_counter()
     try:
-        solver = _solver(str(method))
+        solver = _solver(method if isinstance(method, str) else str(method))
     except ValueError as exc:
         raise IKInputError(f"solve_batch: {exc}") from None
-    solver.check(problem)
-    g = problem.n_goals
+    cfg = solver.prepared(problem)  # (checks the goal kinds once per compiled problem)
+    g = len(problem.bones)
     T = np.asarray(targets, dtype=float)
     if T.ndim == 2 and g == 1:
         T = T[:, None, :]
     if T.ndim != 3 or T.shape[1:] != (g, 3):
         raise IKInputError(f"solve_batch: targets must be (B, {g}, 3), got {T.shape}")
-    if not np.all(np.isfinite(T)):
+    if not (all(map(math.isfinite, T.ravel().tolist())) if T.size <= 96 else np.isfinite(T).all()):
         raise IKInputError("solve_batch: targets contain NaN or inf")
     B = T.shape[0]
     start = problem.skeleton.rest_pose() if start is None else start
     if getattr(solver, "closed_form", False):  # no kernel loop to run in parallel: item by item
         return _serial(problem, solver, T, start, t0)
     q0 = _start_state(problem, start)  # one pose as it is (the kernel checks and clamps it), or a batch
-    Q = np.repeat(q0[None, :], B, axis=0) if q0.ndim == 1 else np.array(np.broadcast_to(q0, (B, q0.shape[-1])))
     model = problem.model
-    p_ref = model.p_ref[None]
+    p_ref = model.p_ref
     if problem.posture_follows_start:
         if q0.ndim > 1 and not np.all(q0 == q0[:1]):
             raise IKInputError("solve_batch: a posture term without a reference pulls toward the start pose; "
                                "with a batch of different start poses give it a reference (Posture(reference=...))")
-        p_ref = model.posture_ref(q0.reshape(-1, q0.shape[-1])[0])[None]
-    t_f = np.repeat(model.t_f[None], B, axis=0)
-    t_f[:, problem.position_terms, 0:3] = T
-    errs = np.zeros((B, model.n_terms))
-    iters = np.zeros(B, dtype=np.int64)
-    reasons = np.zeros(B, dtype=np.int64)
-    cfg = solver.config(problem)
+        p_ref = model.posture_ref(q0.reshape(-1, q0.shape[-1])[0])
+    pos = problem.position_terms
     budget = int(problem.settings.max_iterations)
+    nd = problem.skeleton.n_dofs
+    errs = np.zeros((B, model.n_terms))
+    if B <= ITEMWISE:
+        return _itemwise(problem, T, p_ref, cfg, q0, budget, errs, t0)
+    t_f = np.repeat(model.t_f[None], B, axis=0)
+    t_f[:, pos, 0:3] = T
+    Q = np.repeat(q0[None, :], B, axis=0) if q0.ndim == 1 else np.array(np.broadcast_to(q0, (B, q0.shape[-1])))
+    iters = np.empty(B, dtype=np.int64)
+    reasons = np.empty(B, dtype=np.int64)
+    _threaded(model, t_f, p_ref[None], cfg, Q, budget, errs, iters, reasons)
+    if iters.min(initial=0) < 0:
+        raise IKInputError("solve_batch: the start pose has NaN or infinite values")
+    d = errs[:, pos]
+    err = d.max(axis=1) if g else np.zeros(B)
+    conv = (reasons == L.R_CONVERGED) | (err <= problem.tolerance)
+    return BatchResult(Pose(Q[:, nd:].copy(), Q[:, :nd].copy()), conv, iters, d, err,
+                       (time.perf_counter() - t0) * 1e3, tuple(map(_REASONS.__getitem__, reasons.tolist())))
+
+
+def _itemwise(problem: IKProblem, T, p_ref, cfg, q0, budget: int, errs, t0: float) -> BatchResult:
+    """A small batch through the serial entry point, item by item, its bookkeeping in Python
+    scalars (numpy's fancy indexing and reductions over a few values cost more than the loop)."""
+    run = entry("run")
+    model = problem.model
+    B, g = T.shape[0], T.shape[1]
+    Q = np.empty((B, q0.shape[-1]))
+    Q[:] = q0
+    pos = problem.position_terms.tolist()
+    tol = problem.tolerance
+    iters, reasons, conv, worst = [], [], [], []
+    for k in range(B):
+        t_f = model.t_f.copy()
+        for j in range(g):
+            t_f[pos[j], 0:3] = T[k, j]
+        st = np.zeros(L.N_ST)
+        q = Q[k]
+        done = run(model.ib, model.fb, t_f, p_ref, cfg, st, q, q.copy(), budget, np.empty(budget + 1), errs[k])
+        if done < 0:
+            raise IKInputError("solve_batch: the start pose has NaN or infinite values")
+        e = errs[k].tolist()
+        w = max([e[t] for t in pos]) if g else 0.0
+        r = int(st[L.S_REASON])
+        iters.append(done)
+        reasons.append(_REASONS[r])
+        conv.append(r == L.R_CONVERGED or w <= tol)
+        worst.append(w)
+    nd = problem.skeleton.n_dofs
+    return BatchResult(Pose(Q[:, nd:].copy(), Q[:, :nd].copy()), np.array(conv, dtype=bool),
+                       np.array(iters, dtype=np.int64), errs[:, problem.position_terms], np.array(worst, dtype=float),
+                       (time.perf_counter() - t0) * 1e3, tuple(reasons))
+
+
+def _threaded(model, t_f, p_ref, cfg, Q, budget, errs, iters, reasons) -> None:
+    """``run_many`` over slices of the batch, one thread per core (it releases the GIL)."""
+    run_many = _run_many()
+    B = Q.shape[0]
     n_threads = min(threads(), max(1, B // 8))
 
     def part(a: int, b: int) -> None:
@@ -118,14 +189,6 @@ def solve_batch(problem: IKProblem, targets, start: Pose | None = None, *, metho
     else:  # the kernel releases the GIL: one slice per core
         cuts = np.linspace(0, B, n_threads + 1).astype(int)
         list(_pool().map(lambda ab: part(*ab), zip(cuts[:-1], cuts[1:], strict=True)))
-    if iters.min(initial=0) < 0:
-        raise IKInputError("solve_batch: the start pose has NaN or infinite values")
-    d = errs[:, problem.position_terms]
-    err = d.max(axis=1) if g else np.zeros(B)
-    nd = problem.skeleton.n_dofs
-    conv = (reasons == L.R_CONVERGED) | (err <= problem.tolerance)
-    return BatchResult(Pose(Q[:, nd:].copy(), Q[:, :nd].copy()), conv, iters, d, err,
-                       (time.perf_counter() - t0) * 1e3, tuple(_REASONS[int(r)] for r in reasons))
 
 
 def _serial(problem: IKProblem, solver, T: np.ndarray, start: Pose, t0: float) -> BatchResult:
