@@ -113,3 +113,39 @@ def test_a_drag_plan_checks_the_moved_target_and_is_not_used_for_the_hips_or_a_t
     for t in (hips, twisted):
         assert posing_build.drag_plan.plan_key(skel, rest, t, "dls", True, None, None, True) is None
     assert posing_build.drag_plan.plan_key(skel, rest, task, "dls", True, None, None, True) is not None
+
+
+def test_a_plan_moved_to_another_start_pose_is_a_fresh_build_from_it(monkeypatch):
+    """A drag's re-solve from its last frame's pose moves the plan there (the automatic poles
+    placed from that pose): the build is the fresh one from that pose, poles included."""
+    skel = load_skeleton(default_skeleton_path())
+    rest = skel.rest_pose()
+    tasks = list(_drag_tasks(skel, rest, 12, "limb"))
+    posing_build.drag_plan.clear()
+    posing_build.build_task(skel, rest, tasks[0], "dls", reference=rest, nearest=False)
+    moves = []
+    plain = posing_build.drag_plan.Plan.moved
+
+    def spy(self, *a):
+        out = plain(self, *a)
+        moves.append(out is not None)
+        return out
+
+    monkeypatch.setattr(posing_build.drag_plan.Plan, "moved", spy)
+    previous = rest
+    for task in tasks[1:]:
+        res, _ = solve_task(skel, previous, task, "dls", reference=rest, nearest=False)
+        start = res.pose  # a new start pose each frame: no plan of its own
+        built = posing_build.build_task(skel, start, task, "dls", reference=rest, nearest=False)
+        fresh = posing_build._build_task(skel, start, task, "dls", aids=True, reference=rest, base=None,
+                                         nearest=False)
+        _same_built(built, fresh)
+        assert built.pole_points.keys() == fresh.pole_points.keys()
+        for k, p in fresh.poles.items():
+            np.testing.assert_array_equal(built.poles[k], p)
+        np.testing.assert_array_equal(built.start.root_translation, fresh.start.root_translation)
+        previous = start
+    assert moves and all(moves), "every new start pose moved the plan"
+    # without a posture reference the posture pulls toward the start pose itself: no move
+    key = posing_build.drag_plan.plan_key(skel, previous, tasks[1], "dls", True, None, None, False)
+    assert posing_build.drag_plan.movable(key, skel) is None

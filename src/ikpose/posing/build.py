@@ -162,6 +162,9 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
         raise IKInputError("a task needs at least one handle")
     key = drag_plan.plan_key(skel, pose, task, method_key, aids, reference, base, nearest)
     plan = drag_plan.find(key, skel)
+    if plan is None:  # another start pose (a drag's re-solve from its last frame): move the plan there
+        other = drag_plan.movable(key, skel)
+        plan = None if other is None else other.moved(pose, task, _start_state)
     if plan is not None:
         problem = plan.problem_for(task)  # (the moved targets checked; the rest is what the plan checked)
         start, seeded = None, ()
@@ -172,15 +175,18 @@ def build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
             start, seeded = plan.seeds[unmet]
         return replace(plan.built, problem=problem, start=pose if start is None else start.copy(), seeded=seeded,
                        placed=pose)
-    built = _build_task(skel, pose, task, method_key, aids=aids, reference=reference, base=base, nearest=nearest)
+    autos: list = []
+    built = _build_task(skel, pose, task, method_key, aids=aids, reference=reference, base=base, nearest=nearest,
+                        autos=autos)
     if key is not None:
-        drag_plan.keep(key, skel, built, task, _start_state(built.problem, pose))
+        drag_plan.keep(key, skel, built, task, _start_state(built.problem, pose), tuple(autos))
     return built
 
 
 def _build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str, *, aids: bool, reference: Pose | None,
-                base: IKSettings | None, nearest: bool) -> Built:
-    """:func:`build_task` from scratch (the arguments checked)."""
+                base: IKSettings | None, nearest: bool, autos: list | None = None) -> Built:
+    """:func:`build_task` from scratch (the arguments checked); ``autos`` gets each
+    automatic pole's ``(handle index, bone, lower bone, whether it gave a pole)``."""
     check_task(skel, task)
     supports = method_solver(method_key).supports
     settings = task_settings(task, method_key, base, skel, aids=aids)
@@ -197,7 +203,7 @@ def _build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str, *, aids
         pose = pose.copy()
         pose.root_translation[:] = hips.target
         settings = replace(settings, root_translation=False)
-    for h in task.handles:
+    for i, h in enumerate(task.handles):
         b = _bone(skel, h.bone)
         chain = h.chain if h.chain is not None else task.chain
         if h is hips:
@@ -221,6 +227,8 @@ def _build_task(skel: Skeleton, pose: Pose, task: Task, method_key: str, *, aids
         point = h.pole
         if point is None and aids_poles:
             point = auto_pole(skel, pose, b, preferred)
+            if autos is not None:
+                autos.append((i, b, bend.lower, point is not None))
         if point is None:
             continue
         if Pole not in supports:

@@ -8,24 +8,30 @@ does depend on them: the hips placed by a handle, a twisted pole, the whole-body
 nearest poses). :func:`keep` stores a fresh build under that key and :func:`find` gives it
 back; :meth:`Plan.problem_for` is its problem with a task's targets swapped in
 (``IKProblem.with_targets``), and :attr:`Plan.seeds` keeps the seeded start per set of unmet
-goals. ``tests/test_drag_reuse.py`` checks that the frames are those of fresh builds.
+goals. A plan also moves to another start pose (:meth:`Plan.moved`: a drag's re-solve from
+its last frame): the automatic poles placed again from that pose, the rest as it was (the
+posture's reference is the drag's start, not the pose). ``tests/test_drag_reuse.py`` checks
+that the frames and the moved builds are those of fresh builds.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 
 from ikpose.core.skeleton import Pose, Skeleton
-from ikpose.solvers.goals import Position
+from ikpose.posing.poles import auto_pole
+from ikpose.solvers.goals import Pole, Position
 from ikpose.solvers.problem import check_point
 
 #: plans kept (the latest drags' tasks)
 KEPT = 4
 _PLANS: OrderedDict = OrderedDict()
+#: the latest plan's key per key without the start pose (the plan a re-solve can move)
+_MOVABLE: dict = {}
 
 
 def value_key(v):
@@ -76,6 +82,9 @@ class Plan:
     points: tuple
     pole_bends: dict
     seeds: dict = field(default_factory=dict)
+    #: the build's automatic poles: (handle index, bone, lower bone of its bend, whether it
+    #: gave a pole) per ``auto_pole`` call, in the build's order
+    autos: tuple = ()
 
     def __post_init__(self):
         terms = [t for t, g in enumerate(self.built.problem.terms) if g.target_point() is not None]
@@ -103,8 +112,52 @@ class Plan:
         return swap(tuple(terms), t_f)
 
 
-def keep(key: tuple, skel: Skeleton, built, task, q: np.ndarray) -> None:
-    """Store ``built`` (made fresh from ``task``) as the plan of ``key``."""
+    def moved(self, pose: Pose, task, state) -> Plan | None:
+        """This plan from the start ``pose`` (its key's other parts the same): each automatic
+        pole placed from ``pose`` as a fresh build places it, the seeds to be found again;
+        ``state(problem, pose)`` gives the start state. None when ``pose`` changes which
+        handles get a pole (a fresh build then)."""
+        built, skel = self.built, self.skel
+        problem = built.problem
+        terms, t_f = list(problem.terms), problem.model.t_f.copy()
+        rows = {g.bone: t for t, g in enumerate(terms) if isinstance(g, Pole)}
+        points = list(self.points)
+        spots = [t for t, g in enumerate(terms) if g.target_point() is not None]
+        poles, pole_points, pole_bends = dict(built.poles), dict(built.pole_points), dict(self.pole_bends)
+        for i, b, lower, had in self.autos:
+            p = auto_pole(skel, pose, b, built.preferred)
+            if (p is not None) != had:
+                return None
+            if p is None:
+                continue
+            p = np.asarray(p, dtype=float)  # (twisted_pole without a twist: plan_key)
+            name = skel.names[lower]
+            t = rows[name]
+            terms[t] = terms[t].with_target_point(p)
+            t_f[t, 0:3] = terms[t].target_point()
+            points[spots.index(t)] = p
+            poles[task.handles[i].bone] = p
+            pole_points[name] = p
+            pole_bends[lower] = p
+        swap = getattr(problem, "_with_terms", None)
+        if swap is None:
+            return None
+        moved = replace(built, problem=swap(tuple(terms), t_f), poles=poles, pole_points=pole_points, start=pose,
+                        seeded=(), placed=pose)
+        return Plan(skel, moved, state(moved.problem, pose), tuple(points), pole_bends, autos=self.autos)
+
+
+def movable(key: tuple | None, skel: Skeleton) -> Plan | None:
+    """The latest plan whose key is ``key`` but for the start pose (None: none kept, or the
+    posture pulls toward the start pose itself: no reference given)."""
+    if key is None or key[2] is None:
+        return None
+    return find(_MOVABLE.get(key[:1] + key[2:]), skel)
+
+
+def keep(key: tuple, skel: Skeleton, built, task, q: np.ndarray, autos: tuple = ()) -> None:
+    """Store ``built`` (made fresh from ``task``; ``autos``: its ``auto_pole`` calls, see
+    :attr:`Plan.autos`) as the plan of ``key``."""
     by_bone = {h.bone: i for i, h in enumerate(task.handles) if h.target is not None}
     points = []
     for g in built.problem.terms:
@@ -118,10 +171,13 @@ def keep(key: tuple, skel: Skeleton, built, task, q: np.ndarray) -> None:
         else:
             points.append(np.array(p, dtype=float))
     poles = {skel.index(lower): p for lower, p in built.pole_points.items()}
-    _PLANS[key] = Plan(skel, built, q, tuple(points), poles)
+    _PLANS[key] = Plan(skel, built, q, tuple(points), poles, autos=tuple(autos))
     _PLANS.move_to_end(key)
+    _MOVABLE[key[:1] + key[2:]] = key
     while len(_PLANS) > KEPT:
-        _PLANS.popitem(last=False)
+        gone, _ = _PLANS.popitem(last=False)
+        if _MOVABLE.get(gone[:1] + gone[2:]) == gone:
+            del _MOVABLE[gone[:1] + gone[2:]]
 
 
 def find(key: tuple | None, skel: Skeleton) -> Plan | None:
@@ -138,3 +194,4 @@ def find(key: tuple | None, skel: Skeleton) -> Plan | None:
 def clear() -> None:
     """Forget every plan (tests: fresh builds)."""
     _PLANS.clear()
+    _MOVABLE.clear()
