@@ -114,7 +114,18 @@ skel = ikpose.load_skeleton(a["skeleton"])
 problem = ikpose.IKProblem.build(skel, [ikpose.Goal(a["effector"], a["target"])],
                                  ikpose.IKSettings(tolerance=a["tolerance"], root_rotation=True))
 r = ikpose.get_solver("dls").solve(problem, skel.rest_pose())
-print(json.dumps({"seconds": time.perf_counter() - t0, "converged": bool(r.converged)}))
+print(json.dumps({"seconds": time.perf_counter() - t0, "converged": bool(r.converged),
+                  "numba": "numba" in sys.modules}))
+"""
+
+_CLI = """
+import json, sys, time
+t0 = time.perf_counter()
+from ikpose.cli.main import main
+a = json.loads(sys.argv[1])
+rc = main(["solve", a["skeleton"], "--goal", a["effector"], *map(str, a["target"]), "--root", "rotate",
+           "--tolerance", str(a["tolerance"])])
+print(json.dumps({"seconds": time.perf_counter() - t0, "converged": rc == 0, "numba": "numba" in sys.modules}))
 """
 
 
@@ -193,23 +204,25 @@ def aot_built() -> bool:
     return aot_loader.module() is not None
 
 
-def first_solve(chain: Chain, *, runs: int, cold: bool, timeout: float = 1200.0, jit: bool = False) -> dict:
+def first_solve(chain: Chain, *, runs: int, cold: bool, timeout: float = 1200.0, jit: bool = False,
+                cli: bool = False) -> dict:
     """The first solve of ``runs`` fresh processes (warm cache; ``cold``: one process with an
-    empty numba cache). Median seconds, wall and in-process, and whether each converged.
-    The processes use the ahead-of-time kernels when built, unless ``jit`` or ``cold``."""
+    empty numba cache). Median seconds, wall and in-process, whether each converged and
+    whether any imported numba. The processes use the ahead-of-time kernels when built,
+    unless ``jit`` or ``cold``; ``cli``: ``ikpose solve SKEL --goal ...`` (its ``main``)."""
     arg = json.dumps({"skeleton": str(chain.skel.path), "effector": chain.effector,
                       "target": [float(v) for v in chain.targets[0]], "tolerance": chain.tolerance})
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
     if jit or cold:
         env["IKPOSE_AOT"] = "0"
-    walls, inside, ok = [], [], []
+    walls, inside, ok, numba = [], [], [], []
     with tempfile.TemporaryDirectory(prefix="ikpose-bench-numba-") as cache:
         if cold:
             env["NUMBA_CACHE_DIR"] = cache
         for _ in range(1 if cold else runs):
             t0 = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-c", _CODE, arg], capture_output=True, text=True, env=env,
-                                  timeout=timeout)
+            proc = subprocess.run([sys.executable, "-c", _CLI if cli else _CODE, arg], capture_output=True, text=True,
+                                  env=env, timeout=timeout)
             walls.append(time.perf_counter() - t0)
             if proc.returncode != 0:
                 tail = " | ".join(proc.stderr.strip().splitlines()[-3:])
@@ -217,8 +230,9 @@ def first_solve(chain: Chain, *, runs: int, cold: bool, timeout: float = 1200.0,
             r = json.loads(proc.stdout.strip().splitlines()[-1])
             inside.append(r["seconds"])
             ok.append(r["converged"])
+            numba.append(r["numba"])
     return {"runs": len(walls), "wall_s": float(np.median(walls)), "in_process_s": float(np.median(inside)),
-            "converged": all(ok), "cold": cold}
+            "converged": all(ok), "cold": cold, "numba": any(numba)}
 
 
 def main(argv=None) -> int:
@@ -262,7 +276,9 @@ def main(argv=None) -> int:
     starts = {}
     if aot_built():
         starts["warm, ahead-of-time kernels"] = first_solve(chain, runs=runs, cold=False)
+        starts["warm, ahead-of-time kernels, `ikpose solve`"] = first_solve(chain, runs=runs, cold=False, cli=True)
     starts["warm, JIT"] = first_solve(chain, runs=runs, cold=False, jit=True)
+    starts["warm, JIT, `ikpose solve`"] = first_solve(chain, runs=runs, cold=False, jit=True, cli=True)
     if args.cold:
         starts["cold, JIT"] = first_solve(chain, runs=1, cold=True)
         builds = {"warm": aot_build(cold=False), "cold": aot_build(cold=True)}
@@ -277,11 +293,13 @@ def main(argv=None) -> int:
     else:
         print(f"\n## Where a new process's time goes (JIT, warm cache, median of {phases['runs']})\n\n" + markdown(
             ["step", "seconds"], [[k, f"{v:.3g}"] for k, v in phases["steps"].items()]), file=out)
-    rows = [[k, "-", "-", "-", s["error"]] if "error" in s else
-            [k, str(s["runs"]), f"{s['wall_s']:.3g}", f"{s['in_process_s']:.3g}", "yes" if s["converged"] else "no"]
+    rows = [[k, "-", "-", "-", s["error"], "-"] if "error" in s else
+            [k, str(s["runs"]), f"{s['wall_s']:.3g}", f"{s['in_process_s']:.3g}", "yes" if s["converged"] else "no",
+             "yes" if s["numba"] else "no"]
             for k, s in starts.items() if k != "aot build"]
     print("\n## First solve of a new process\n\n" + markdown(
-        ["numba cache", "runs", "wall s (median)", "import to result s", "converged"], rows), file=out)
+        ["numba cache", "runs", "wall s (median)", "import to result s", "converged", "numba imported"], rows),
+        file=out)
     print(f"\nload average at the end: {list(os.getloadavg())}", file=out)
     report = {"fk": fk, "drag": drags, "first_solve": starts, "phases": phases}
     if args.json == "-":

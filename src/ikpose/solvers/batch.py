@@ -184,11 +184,19 @@ def _threaded(model, t_f, p_ref, cfg, Q, budget, errs, iters, reasons) -> None:
     def part(a: int, b: int) -> None:
         run_many(model.ib, model.fb, t_f[a:b], p_ref, cfg, Q[a:b], budget, errs[a:b], iters[a:b], reasons[a:b])
 
+    def own(a: int, b: int) -> None:
+        """``part`` on this thread's own copies: every array numba sees holds a reference
+        count (an atomic add and subtract per view the kernel takes), and one shared between
+        threads bounces its cache line between the cores (a third more CPU per solve)."""
+        q, e, it, r = Q[a:b].copy(), errs[a:b].copy(), iters[a:b].copy(), reasons[a:b].copy()
+        run_many(model.ib.copy(), model.fb.copy(), t_f[a:b].copy(), p_ref.copy(), cfg.copy(), q, budget, e, it, r)
+        Q[a:b], errs[a:b], iters[a:b], reasons[a:b] = q, e, it, r
+
     if n_threads <= 1:
         part(0, B)
     else:  # the kernel releases the GIL: one slice per core
         cuts = np.linspace(0, B, n_threads + 1).astype(int)
-        list(_pool().map(lambda ab: part(*ab), zip(cuts[:-1], cuts[1:], strict=True)))
+        list(_pool().map(lambda ab: own(*ab), zip(cuts[:-1], cuts[1:], strict=True)))
 
 
 def _serial(problem: IKProblem, solver, T: np.ndarray, start: Pose, t0: float) -> BatchResult:
