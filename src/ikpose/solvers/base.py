@@ -113,24 +113,24 @@ class Solver:
         errs = np.empty(model.n_terms)
         hist = np.empty(budget + 1)
         # the state to go on from: ``state`` when it is this solver's on this problem
-        if state is not None and state.problem is problem and state.solver == self.name:
-            st = state.kernel.copy()
-            best = state.best.copy()
-            p_ref = state.p_ref if state.p_ref is not None else model.p_ref
-            done = run(model.ib, model.fb, model.t_f, p_ref, cfg, st, q, best, budget, hist, errs)
-            if done < 0:
-                raise IKInputError("the start pose has NaN or infinite values")
-            history = list(state.history)
-            history.extend(hist[1:done + 1].tolist())
-            if done and st[L.S_REASON] != L.R_RUNNING:
-                history[-1] = float(hist[done])
+        prev = state if state is not None and state.problem is problem and state.solver == self.name else None
+        if prev is not None:
+            st = prev.kernel.copy()
+            best = prev.best.copy()
+            p_ref = prev.p_ref if prev.p_ref is not None else model.p_ref
         else:
             st = np.zeros(L.N_ST)
             best = q.copy()
             p_ref = model.posture_ref(q) if problem.posture_follows_start else model.p_ref
-            done = run(model.ib, model.fb, model.t_f, p_ref, cfg, st, q, best, budget, hist, errs)
-            if done < 0:
-                raise IKInputError("the start pose has NaN or infinite values")
+        done = run(model.ib, model.fb, model.t_f, p_ref, cfg, st, q, best, budget, hist, errs)
+        if done < 0:
+            raise IKInputError("the start pose has NaN or infinite values")
+        if prev is not None:
+            history = list(prev.history)
+            history.extend(hist[1:done + 1].tolist())
+            if done and st[L.S_REASON] != L.R_RUNNING:
+                history[-1] = float(hist[done])
+        else:
             history = hist[:done + 1].tolist()
         error = float(hist[done])
         reason = _REASONS[int(st[L.S_REASON])]
