@@ -73,7 +73,7 @@ class BatchResult(NamedTuple):
 #: batches up to this size run item by item through the serial entry point (``run``: ahead of
 #: time when built), which costs less than one call of the JIT's ``run_many`` (its dispatch
 #: checks ten arguments); both give the same numbers (the same kernel)
-ITEMWISE = 4
+ITEMWISE = 3
 
 
 def _run_many():
