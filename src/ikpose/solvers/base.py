@@ -97,11 +97,11 @@ class Solver:
         ``with_targets`` copies: the goal kinds and settings are the same); the settings vector."""
         done = problem.memo("solvers", dict)
         key = (type(self), self.method, self.jacobian)
-        cfg = done.get(key)
-        if cfg is None:
+        hit = done.get(key)
+        if hit is None or hit[0] is not problem.cfg:  # (a problem copied with other settings: anew)
             self.check(problem)
-            cfg = done[key] = self.config(problem)
-        return cfg
+            hit = done[key] = (problem.cfg, self.config(problem))
+        return hit[1]
 
     # -- the call into the kernel ---------------------------------------------------------
     def _run(self, problem: IKProblem, pose: Pose, budget: int, state: SolveState | None) -> SolveResult:
