@@ -1,6 +1,8 @@
 """Solve many independent targets at once: the same compiled kernel as :meth:`Solver.solve`,
 run over slices of the batch on one thread per core (the kernel releases the GIL), so a
-batch gives exactly the poses the serial solver gives item by item."""
+batch gives exactly the poses the serial solver gives item by item. A batch of a few items
+runs item by item through the serial entry point (``ITEMWISE``: cheaper than one call of the
+batch kernel)."""
 
 from __future__ import annotations
 
