@@ -66,22 +66,25 @@ def build_parser(available: dict[str, object]) -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"ikpose {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, module in available.items():
-        p = sub.add_parser(name, help=COMMANDS[name][1], description=COMMANDS[name][1])
+    for name, (_, help_line) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_line, description=help_line)
         p._negative_number_matcher = NEGATIVE_NUMBER  # argparse's own takes -10 and -.5 but not -1e1
-        module.add_arguments(p)
+        module = available.get(name)
+        if module is not None:
+            module.add_arguments(p)
     return parser
 
 
-def _available() -> dict[str, object]:
-    return {name: _load(name) for name in COMMANDS}
+def _available(names=None) -> dict[str, object]:
+    """The modules of the sub-commands ``names`` (default every one): a command loads only its own."""
+    return {name: _load(name) for name in (COMMANDS if names is None else names)}
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    available = _available()
     if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--version")):
         argv = ["gui"] + argv
+    available = _available([argv[0]] if argv[0] in COMMANDS else [])  # the listing needs no module
     parser = build_parser(available)
     args = parser.parse_args(argv)
     if args.command is None:

@@ -25,7 +25,6 @@ from ikpose.core.fk import forward_kinematics
 from ikpose.core.limbs import junctions, limb_chain
 from ikpose.core.memo import per_skeleton
 from ikpose.core.skeleton import Pose, Skeleton
-from ikpose.solvers.kernels.knn import knn_mean
 from ikpose.solvers.prior_model import PriorModel, default_prior_model
 
 #: neighbours averaged per step of :func:`knn_start` (measured in docs/prior.md: 4 to 64)
@@ -173,7 +172,7 @@ def _regress(skel: Skeleton, tab: _Table, kind: str, bones: tuple, query: np.nda
     feat = _features(tab, kind, bones)
     out = np.zeros(len(cols))
     if linear < 1.0:
-        out += (1.0 - linear) * knn_mean(feat, query, tab.dofs, cols, k, 1e-3 * skel.height ** 2)
+        out += (1.0 - linear) * _knn_mean()(feat, query, tab.dofs, cols, k, 1e-3 * skel.height ** 2)
     if linear > 0.0:
         mean, W, offset = _linear_fit(skel, tab, ("fit", kind, bones, cols.tobytes()), feat, cols)
         out += linear * (offset + (query - mean) @ W)
@@ -234,3 +233,13 @@ def knn_start(skel: Skeleton, pose: Pose, targets: dict, k: int = KNN) -> Pose |
     if np.sum((forward_kinematics(skel, out).ends[bones] - goal) ** 2) >= np.sum((fk.ends[bones] - goal) ** 2):
         return None
     return out
+
+
+def _knn_mean():
+    """The compiled kNN pass, loaded on first use (a solve without the prior imports no numba)."""
+    from ikpose.core import numba_cache
+
+    numba_cache.install()  # before the kernel's cache loads: a broken cache means compiling, not a traceback
+    from ikpose.solvers.kernels.knn import knn_mean
+
+    return knn_mean
