@@ -29,7 +29,8 @@ def posing_panel(ui: UiState, st: AppState) -> None:
     if imgui.is_item_hovered():
         imgui.set_tooltip("whole-body mode: every handle moves the body down to the hips, and the spine,\n"
                           "legs and free arm respond as a person would (a pose prior learned from CMU mocap;\n"
-                          "CMU-named skeletons only); pins, limits and the handles stay exact")
+                          "CMU-named skeletons only); pins, limits and the handles stay exact;\n"
+                          "with the feet pinned, set root to 'hips move and turn' so the knees can bend")
     if ch:
         C.set_prior(st, v)
     flow(imgui.get_frame_height() + label_room("symmetric"))
