@@ -361,3 +361,30 @@ def test_two_handles_on_one_leg_share_its_pole():
                  pin_handle(skel, rest, "ltoes")))
     res, built = solve_task(skel, rest, task, "dls")
     assert len(built.pole_points) == 1 and res.reason.value in ("converged", "unreachable")
+
+
+@pytest.mark.parametrize("root", [RootMotion.TRANSLATE, RootMotion.ROTATE, RootMotion.BOTH])
+@pytest.mark.parametrize("path", ["bundled", "cmu/16.asf"])
+def test_free_hips_move_only_as_far_as_the_hands_need(path, root):
+    """A hand nudged off its straight rest: the elbow bends toward its side (seeded) and the hips,
+    though free, stay put, as with "hips stay" (the body used to slide off by two thirds of its
+    height); a target beyond the arm's reach still carries the hips along."""
+    from ikpose.formats.resources import default_skeleton_path
+
+    skel = load_skeleton(default_skeleton_path() if path == "bundled" else need_mocap(path))
+    pose = skel.rest_pose()
+    fk = forward_kinematics(skel, pose)
+    hand = fk.ends[skel.index("rhand")]
+    nudged = hand + np.array([0.005, -0.004, -0.001]) * skel.height
+    held, _ = solve_task(skel, pose, Task((Handle("rhand", tuple(nudged)),), RootMotion.NONE), "dls")
+    free, _ = solve_task(skel, pose, Task((Handle("rhand", tuple(nudged)),), root), "dls")
+    assert held.converged and free.converged
+    moved = np.linalg.norm(forward_kinematics(skel, free.pose).ends - fk.ends, axis=1)
+    moved_held = np.linalg.norm(forward_kinematics(skel, held.pose).ends - fk.ends, axis=1)
+    assert moved.max() <= moved_held.max() + 0.01 * skel.height, (moved.max(), moved_held.max())
+    assert np.linalg.norm(free.pose.root_translation - pose.root_translation) <= 0.01 * skel.height
+    if root is RootMotion.ROTATE:
+        return
+    far = hand + np.array([0.0, 0.0, 0.4]) * skel.height  # well in front: the arm alone cannot reach
+    res, _ = solve_task(skel, pose, Task((Handle("rhand", tuple(far)),), root), "dls")
+    assert res.converged and np.linalg.norm(res.pose.root_translation - pose.root_translation) > 0.05 * skel.height

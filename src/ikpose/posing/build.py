@@ -447,7 +447,7 @@ def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
     if swivel:
         built = _swivelled(skel, built)
     solver = method_solver(method_key)
-    res = solver.solve(built.problem, built.start)
+    res = solver.solve(built.problem, _limbs_first(skel, built, solver))
     given = built.placed if built.placed is not None else pose
     if not res.converged and built.start is not given:
         # never worse than the pose it was asked to start from (the hips placed where a handle
@@ -477,6 +477,21 @@ def solve_task(skel: Skeleton, pose: Pose, task: Task, method_key: str = "dls", 
             return again, replace(built, start=start, seeded=tuple(dict.fromkeys(built.seeded + tuple(
                 skel.names[bd.lower] for bd, _ in wrong))))
     return res, built
+
+
+def _limbs_first(skel: Skeleton, built: Built, solver) -> Pose:
+    """The start of a solve whose hips move: from a seeded start (a knee or elbow bent toward
+    its side), the limbs reach first with the hips held, as with "hips stay"; the solve with
+    the hips free goes on from there. Straight from the seeded start, the hips would make up
+    the reach the bend took away and carry the whole body off on a nudge of one hand."""
+    problem = built.problem
+    s = problem.settings
+    bent = [b for b in built.seeded if b in skel.names]
+    if (not bent or not (s.root_translation or s.root_rotation) or any(int(b) == 0 for b in problem.bones)
+            or any(isinstance(g, Prior) for g in problem.goals)):  # (the whole body: the prior places it)
+        return built.start
+    held = compiled_problem(skel, list(problem.goals), replace(s, root_translation=False, root_rotation=False))
+    return solver.solve(held, built.start).pose
 
 
 def _swung_round(skel: Skeleton, pose: Pose, wrong) -> Pose | None:
