@@ -5,9 +5,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# Mesa EGL/GL for offscreen rendering; Xvfb, xdotool and ImageMagick for the GUI tests;
+# gcc for the ahead-of-time kernels (numba.pycc); Mesa EGL/GL for offscreen rendering;
+# Xvfb, xdotool and ImageMagick for the GUI tests;
 # Debian's blender: the real client of the BVH, rig (.blend) and DCC-comparison tests (run headless).
-APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libglx-mesa0 xvfb xauth xdotool imagemagick x11-apps blender)
+APT_PACKAGES=(gcc libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libglx-mesa0 xvfb xauth xdotool imagemagick x11-apps blender)
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
