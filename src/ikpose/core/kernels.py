@@ -43,20 +43,21 @@ skip_blas_probe()
 
 
 @njit(cache=True)
-def rotate_frame(F, ux, uy, uz, angle, out):
-    """``out = F @ R(u, angle)`` (Rodrigues) for 3x3 ``F``; ``out`` may not alias ``F``."""
+def rodrigues_entries(ux, uy, uz, angle):
+    """The nine entries ``r00, r01, ..., r22`` of the rotation by ``angle`` about the unit axis
+    ``u`` (Rodrigues), row by row."""
     c = np.cos(angle)
     s = np.sin(angle)
     t = 1.0 - c
-    r00 = c + t * ux * ux
-    r01 = t * ux * uy - s * uz
-    r02 = t * ux * uz + s * uy
-    r10 = t * ux * uy + s * uz
-    r11 = c + t * uy * uy
-    r12 = t * uy * uz - s * ux
-    r20 = t * ux * uz - s * uy
-    r21 = t * uy * uz + s * ux
-    r22 = c + t * uz * uz
+    return (c + t * ux * ux, t * ux * uy - s * uz, t * ux * uz + s * uy,
+            t * ux * uy + s * uz, c + t * uy * uy, t * uy * uz - s * ux,
+            t * ux * uz - s * uy, t * uy * uz + s * ux, c + t * uz * uz)
+
+
+@njit(cache=True)
+def rotate_frame(F, ux, uy, uz, angle, out):
+    """``out = F @ R(u, angle)`` (Rodrigues) for 3x3 ``F``; ``out`` may not alias ``F``."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rodrigues_entries(ux, uy, uz, angle)
     for i in range(3):
         a, b, d = F[i, 0], F[i, 1], F[i, 2]
         out[i, 0] = a * r00 + b * r10 + d * r20
@@ -127,19 +128,7 @@ def fk_bones(ints, floats, order, q, n_dofs, R, S, E, axes, pivots):
                 pivots[d, 0] = s0
                 pivots[d, 1] = s1
                 pivots[d, 2] = s2
-            angle = q[d]
-            c = np.cos(angle)
-            s = np.sin(angle)
-            t = 1.0 - c
-            r00 = c + t * ux * ux
-            r01 = t * ux * uy - s * uz
-            r02 = t * ux * uz + s * uy
-            r10 = t * ux * uy + s * uz
-            r11 = c + t * uy * uy
-            r12 = t * uy * uz - s * ux
-            r20 = t * ux * uz - s * uy
-            r21 = t * uy * uz + s * ux
-            r22 = c + t * uz * uz
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = rodrigues_entries(ux, uy, uz, q[d])
             g00 = f00 * r00 + f01 * r10 + f02 * r20
             g01 = f00 * r01 + f01 * r11 + f02 * r21
             g02 = f00 * r02 + f01 * r12 + f02 * r22
