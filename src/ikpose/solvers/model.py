@@ -17,11 +17,13 @@ import numpy as np
 from ikpose.core.skeleton import DofKind, Skeleton
 from ikpose.errors import IKInputError
 from ikpose.solvers.kernels import bundle
-from ikpose.solvers.kernels.layout import N_TF, N_TI, ORIENTATION, POSITION, U_LEN, U_ROOT, U_ROT, U_TRANS
+from ikpose.solvers.kernels.layout import N_TF, N_TI, ORIENTATION, POSITION, TABLES, U_LEN, U_ROOT, U_ROT, U_TRANS
 
 #: the most bones a solve takes: the kernels' ancestry table is (bones, bones), 8 bytes an entry
 #: in the packed blob (8192 bones: 0.5 GB); a skeleton beyond it is refused in one line
 MAX_SOLVER_BONES = 8192
+#: table name -> whether it lives in the float blob
+_FLOAT_TABLES = {name: np.dtype(dtype) == np.float64 for name, dtype, _shape in TABLES}
 
 
 def _unknown_kinds(skel: Skeleton, unknowns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -220,9 +222,14 @@ class ChainModel:
         position tolerance ``tol`` (angles scaled by ``tol / angle tolerance``), as the
         kernels' ``error_measure``."""
         errs = self.errors(q)
-        hard = self.ib[bundle.table_slice(self.ib, "t_hard")] != 0
-        t_tol = self.fb[bundle.table_slice(self.ib, "t_tol")]
+        hard = self.table("t_hard") != 0
+        t_tol = self.table("t_tol")
         return float(np.max(errs[hard] * (tol / t_tol[hard]), initial=0.0))
+
+    def table(self, name: str) -> np.ndarray:
+        """Table ``name`` of :data:`~.kernels.layout.TABLES`, flat (a view of its blob)."""
+        blob = self.fb if _FLOAT_TABLES[name] else self.ib
+        return blob[bundle.table_slice(self.ib, name)]
 
     def numeric_jacobian(self, q, delta: float) -> np.ndarray:
         """Forward differences of :meth:`residual` (FK evaluated again per unknown)."""

@@ -365,7 +365,8 @@ class IKProblem:
             ref = posture.reference
             model.p_ref = model.posture_ref(np.concatenate([np.asarray(ref.dofs, float).reshape(nd),
                                                             np.asarray(ref.root_translation, float).reshape(3)]))
-        cfg = _cfg(settings, tol, height, rt, soft=posture is not None or any(not g.hard for g in terms))
+        cfg = _cfg(settings, tol, height, rt, soft=posture is not None or any(not g.hard for g in terms),
+                   lean=lean_eligible(model, settings))
         for a in (lim,):
             a.setflags(write=False)
         pos = np.asarray(pos_idx, dtype=np.int64)
@@ -481,7 +482,19 @@ class IKProblem:
         return fk.starts[tb]
 
 
-def _cfg(s: IKSettings, tol: float, height: float, root_translation: bool, *, soft: bool) -> np.ndarray:
+def lean_eligible(model: ChainModel, s: IKSettings) -> bool:
+    """Whether a problem takes the lean DLS path (:mod:`ikpose.solvers.kernels.lean_dls`),
+    from its tables: hard position terms only, no posture weight, no learned prior, no pins
+    first, and rows no more than unknowns."""
+    ti = model.table("t_i").reshape(-1, L.N_TI)
+    n = model.table("unk").size
+    return bool(ti.shape[0] > 0 and np.all(ti[:, L.TI_KIND] == L.POSITION) and np.all(model.table("t_hard") != 0)
+                and not np.any(model.table("p_w") > 0) and model.table("pr_i").size == 0 and not s.priority
+                and 3 * ti.shape[0] <= n)
+
+
+def _cfg(s: IKSettings, tol: float, height: float, root_translation: bool, *, soft: bool,
+         lean: bool = False) -> np.ndarray:
     c = np.zeros(L.N_CFG)
     c[L.C_MAX_ITER] = s.max_iterations
     c[L.C_TOL] = tol
@@ -502,6 +515,7 @@ def _cfg(s: IKSettings, tol: float, height: float, root_translation: bool, *, so
     c[L.C_NUDGE] = 3
     c[L.C_SETTLE] = 1.0 if soft else 0.0
     c[L.C_PRIORITY] = 1.0 if s.priority else 0.0
+    c[L.C_LEAN] = 1.0 if lean else 0.0
     c[L.C_NUMERIC] = 1.0 if JacobianKind(s.jacobian) is JacobianKind.NUMERIC else 0.0
     c.setflags(write=False)
     return c

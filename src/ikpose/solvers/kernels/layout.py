@@ -99,6 +99,7 @@ C_ROOT_TRANS = 17  # 1: the root translation is among the unknowns
 C_NUDGE = 18  # most singular-pose nudges per solve
 C_SETTLE = 19  # 1: soft terms present: keep going after convergence while the objective drops
 C_PRIORITY = 20  # 1: pins first, the other goals in their null space
+C_LEAN = 21  # 1: hard position goals only, no posture, prior or priority (kernels.lean_dls)
 N_CFG = 24
 
 # -- st: the carried state -------------------------------------------------------------------

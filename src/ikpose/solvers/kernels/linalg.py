@@ -101,6 +101,13 @@ def weighted_gram(Js, m, n, w):
     independent sums run about twice as fast as one (a sum waits on its last addition), and
     give the same bits."""
     G = np.empty((m, m))
+    gram_into(Js, m, n, w, G)
+    return G
+
+
+@njit(cache=True)
+def gram_into(Js, m, n, w, G):
+    """:func:`weighted_gram` into ``G (>= m, >= m)`` (no allocation)."""
     for i in range(m):
         k = i
         while k + 3 < m:
@@ -127,7 +134,6 @@ def weighted_gram(Js, m, n, w):
                     s += Js[i, j] * w[j] * Js[k, j]
             G[i, k] = G[k, i] = s
             k += 1
-    return G
 
 
 @njit(cache=True)

@@ -35,6 +35,7 @@ from ikpose.solvers.kernels.evaluate import (
 )
 from ikpose.solvers.kernels.fabrik_step import fabrik_iterate
 from ikpose.solvers.kernels.jacobian_step import jacobian_iterate
+from ikpose.solvers.kernels.lean_dls import lean, lean_iterate, new_work
 from ikpose.solvers.kernels.layout import (
     C_DAMPING,
     C_HEIGHT,
@@ -270,6 +271,8 @@ def _run(P, tg, cfg, st, q, best_q, budget, hist, errs):
     J = np.zeros((m, n))
     errs_t = np.empty(errs.shape[0])
     dummy = np.empty((0, 0))
+    fast = lean(cfg)  # the lean DLS path (kernels.lean_dls): its scratch once per solve
+    work = new_work(m if fast else 0, n if fast else 0, q.shape[0])
     root_free = cfg[C_ROOT_TRANS] > 0
     window = int(cfg[C_STALL_WINDOW])
     rtol = cfg[C_STALL_RTOL]
@@ -300,8 +303,11 @@ def _run(P, tg, cfg, st, q, best_q, budget, hist, errs):
             f = evaluate(P, tg, q, cur, r, dummy, errs, cfg[C_MAX_DELTA])
             j_valid = False
         else:
-            f, accepted = jacobian_iterate(P, tg, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f,
-                                           j_valid, scratch)
+            if fast:
+                f, accepted = lean_iterate(P, work, tg, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f, j_valid)
+            else:
+                f, accepted = jacobian_iterate(P, tg, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f,
+                                               j_valid, scratch)
             if accepted:  # the trial's FK, residual and errors become the current ones
                 cur, trial = trial, cur
                 r, r_t = r_t, r
