@@ -19,6 +19,8 @@ a stall when the pose is a stationary point of the objective.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
@@ -240,7 +242,25 @@ def run(ib, fb, t_f, p_ref, cfg, st, q, best_q, budget, hist, errs):
     P = unpack(ib, fb)
     if not _clamp_start(P, q):
         return -1
-    return _run(P, Targets(t_f, p_ref), cfg, st, q, best_q, budget, hist, errs)
+    return _run(P, Targets(t_f, p_ref), cfg, st, q, best_q, budget, hist, errs, new_scratch(P, cfg, q.shape[0]))
+
+
+#: one solve's buffers: the current and trial FK and a spare one (:class:`~.bundle.FK`), the
+#: current and trial residuals ``r``, ``r_t (m,)``, the Jacobian ``J (m, n)``, the trial's
+#: term errors ``errs_t (T,)`` and the lean path's :class:`~.lean_dls.Work` (empty when it
+#: is not taken); :func:`run_many` reuses them from item to item (every one is written before
+#: it is read)
+Scratch = namedtuple("Scratch", ("cur", "trial", "scratch", "r", "r_t", "J", "errs_t", "work"))
+
+
+@njit(cache=True)
+def new_scratch(P, cfg, nq):
+    """A :class:`Scratch` for problem ``P`` with settings ``cfg`` and a state of ``nq`` values."""
+    n = P.unk.shape[0]
+    m = n_rows(P)
+    fast = lean(cfg)
+    return Scratch(new_buf(P), new_buf(P), new_buf(P), np.empty(m), np.empty(m), np.zeros((m, n)),
+                   np.empty(P.t_i.shape[0]), new_work(m if fast else 0, n if fast else 0, nq))
 
 
 @njit(cache=True)
@@ -257,22 +277,14 @@ def _clamp_start(P, q):
 
 
 @njit(cache=True)
-def _run(P, tg, cfg, st, q, best_q, budget, hist, errs):
+def _run(P, tg, cfg, st, q, best_q, budget, hist, errs, sc):
+    """The solve loop (see :func:`run`) with the scratch ``sc`` (:func:`new_scratch`)."""
     errs_out = errs
     method = int(cfg[C_METHOD])
     tol = cfg[C_TOL]
-    n = P.unk.shape[0]
-    m = n_rows(P)
-    cur = new_buf(P)
-    trial = new_buf(P)
-    scratch = new_buf(P)
-    r = np.empty(m)
-    r_t = np.empty(m)
-    J = np.zeros((m, n))
-    errs_t = np.empty(errs.shape[0])
+    cur, trial, scratch, r, r_t, J, errs_t, work = sc
     dummy = np.empty((0, 0))
-    fast = lean(cfg)  # the lean DLS path (kernels.lean_dls): its scratch once per solve
-    work = new_work(m if fast else 0, n if fast else 0, q.shape[0])
+    fast = lean(cfg)  # the lean DLS path (kernels.lean_dls)
     root_free = cfg[C_ROOT_TRANS] > 0
     window = int(cfg[C_STALL_WINDOW])
     rtol = cfg[C_STALL_RTOL]
@@ -392,15 +404,18 @@ def run_many(ib, fb, t_f_all, p_ref_all, cfg, Q, budget, errs_all, iters, reason
     parallel (:func:`ikpose.solvers.batch.solve_batch`)."""
     P = unpack(ib, fb)
     shared = p_ref_all.shape[0] == 1
+    sc = new_scratch(P, cfg, Q.shape[1])  # the buffers once per call, not per item
+    st = np.zeros(N_ST)
+    best = np.empty(Q.shape[1])
+    hist = np.empty(budget + 1)
     for k in range(Q.shape[0]):
         if not _clamp_start(P, Q[k]):
             iters[k] = -1
             continue
-        st = np.zeros(N_ST)
-        best = Q[k].copy()
-        hist = np.empty(budget + 1)
+        st[:] = 0.0
+        best[:] = Q[k]
         tg = Targets(t_f_all[k], p_ref_all[0] if shared else p_ref_all[k])
-        iters[k] = _run(P, tg, cfg, st, Q[k], best, budget, hist, errs_all[k])
+        iters[k] = _run(P, tg, cfg, st, Q[k], best, budget, hist, errs_all[k], sc)
         reasons[k] = int(st[S_REASON])
 
 
