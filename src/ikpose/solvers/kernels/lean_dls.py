@@ -67,7 +67,7 @@ def new_work(m, n, nq):
                 np.empty(nq), np.empty(3))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def lean_evaluate(P, t_f, q, buf, r, errs, huber):
     """:func:`~.evaluate.evaluate` for a lean problem (position terms only, no posture, no
     prior): FK of ``q`` into ``buf``, residuals ``r``, errors ``errs``; returns the objective."""
@@ -92,7 +92,7 @@ def lean_evaluate(P, t_f, q, buf, r, errs, huber):
     return f
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def lean_jacobian(P, buf, J, col):
     """The position rows of ``J (m, n)`` at the FK in ``buf``: ``w a_j x (e - p_j)`` for a
     rotation, ``w a_j`` for a translation, zero for an unknown that does not move the end."""
@@ -110,7 +110,7 @@ def lean_jacobian(P, buf, J, col):
                     J[row + i, j] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _clamped_rows(P, cfg, r, rs):
     """``rs``: each term's residual clamped to ``max_delta`` (its unweighted error)."""
     t_row, t_w = P.t_row, P.t_w
@@ -126,7 +126,7 @@ def _clamped_rows(P, cfg, r, rs):
             rs[i] = r[i] * f
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _damped_solve(W, J, rhs, m, n, lam):
     """``dx = -J^T (G + lam^2 I)^-1 rhs`` over the free columns (``G = W.G``, left as it is)."""
     A, b, y, dx, frozen = W.A, W.b, W.y, W.dx, W.frozen
@@ -137,7 +137,8 @@ def _damped_solve(W, J, rhs, m, n, lam):
         b[i] = -rhs[i]
         y[i] = 0.0
     if not solve_spd(A, b, m, y):
-        y[:m] = 0.0
+        for i in range(m):
+            y[i] = 0.0
     for j in range(n):
         s = 0.0
         if not frozen[j]:
@@ -146,7 +147,7 @@ def _damped_solve(W, J, rhs, m, n, lam):
         dx[j] = s
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _limited_step(P, cfg, W, J, m, n, lam):
     """The DLS step within the limits into ``W.dx``: unknowns the step carries past a bound
     are fixed there and the others solved again for the error left, up to 3 rounds."""
@@ -186,7 +187,7 @@ def _limited_step(P, cfg, W, J, m, n, lam):
                 dx[j] = fixed[j]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _scale_step(P, cfg, dx, n, scale):
     """The step times ``step * scale``, then shortened so that no rotation turns more than ``max_dtheta``."""
     f = cfg[C_STEP] * scale
@@ -204,7 +205,7 @@ def _scale_step(P, cfg, dx, n, scale):
                 dx[j] *= g
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def lean_iterate(P, W, tg, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_cur, j_valid):
     """One DLS iteration of a lean problem from ``q``, as
     :func:`~.jacobian_step.jacobian_iterate` (the same arguments and result, scratch ``W``)."""
@@ -218,7 +219,8 @@ def lean_iterate(P, W, tg, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_cu
     x, dx, qn = W.x, W.dx, W.qn
     for j in range(n):
         x[j] = q[unk[j]] / uscale[j]
-    qn[:] = q
+    for i in range(q.shape[0]):
+        qn[i] = q[i]
     adaptive = cfg[C_DAMPING] <= 0
     lam = st[S_LAMBDA]
     scale = 1.0
@@ -243,7 +245,8 @@ def lean_iterate(P, W, tg, cfg, st, q, cur, trial, r, J, errs, r_t, errs_t, f_cu
                 if d > mv:
                     mv = d
             st[S_MOVE] = mv
-            q[:] = qn
+            for i in range(q.shape[0]):
+                q[i] = qn[i]
             return f_new, True
         if adaptive:
             lam = min(lam * 4.0, 1e3 * cfg[C_HEIGHT])

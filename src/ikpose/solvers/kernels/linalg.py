@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def solve_spd(A, b, n, x):
     """``x[:n] = A[:n, :n]^-1 b[:n]`` for SPD ``A``, overwriting ``A`` with its Cholesky
     factor. Returns False (x untouched) if ``A`` is not numerically positive definite."""
@@ -105,7 +105,7 @@ def weighted_gram(Js, m, n, w):
     return G
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def gram_into(Js, m, n, w, G):
     """:func:`weighted_gram` into ``G (>= m, >= m)`` (no allocation)."""
     for i in range(m):
@@ -145,7 +145,7 @@ def row_gram(Js, m, n, frozen):
     return weighted_gram(Js, m, n, w)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def gram_downdate(G, Js, m, j):
     """Take column ``j`` of ``Js[:m]`` out of the Gram matrix ``G = J J^T (m, m)`` in place."""
     for i in range(m):

@@ -37,7 +37,6 @@ from ikpose.solvers.kernels.evaluate import (
 )
 from ikpose.solvers.kernels.fabrik_step import fabrik_iterate
 from ikpose.solvers.kernels.jacobian_step import jacobian_iterate
-from ikpose.solvers.kernels.lean_dls import lean, lean_iterate, new_work
 from ikpose.solvers.kernels.layout import (
     C_DAMPING,
     C_HEIGHT,
@@ -76,6 +75,7 @@ from ikpose.solvers.kernels.layout import (
     U_ROOT,
     U_ROT,
 )
+from ikpose.solvers.kernels.lean_dls import lean, lean_iterate, new_work
 from ikpose.solvers.kernels.terms import moves_end
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
