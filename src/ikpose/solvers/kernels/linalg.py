@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def solve_spd(A, b, n, x):
     """``x[:n] = A[:n, :n]^-1 b[:n]`` for SPD ``A``, overwriting ``A`` with its Cholesky
     factor. Returns False (x untouched) if ``A`` is not numerically positive definite."""
@@ -101,6 +101,13 @@ def weighted_gram(Js, m, n, w):
     independent sums run about twice as fast as one (a sum waits on its last addition), and
     give the same bits."""
     G = np.empty((m, m))
+    gram_into(Js, m, n, w, G)
+    return G
+
+
+@njit(cache=True, _nrt=False)
+def gram_into(Js, m, n, w, G):
+    """:func:`weighted_gram` into ``G (>= m, >= m)`` (no allocation)."""
     for i in range(m):
         k = i
         while k + 3 < m:
@@ -127,7 +134,6 @@ def weighted_gram(Js, m, n, w):
                     s += Js[i, j] * w[j] * Js[k, j]
             G[i, k] = G[k, i] = s
             k += 1
-    return G
 
 
 @njit(cache=True)
@@ -139,7 +145,7 @@ def row_gram(Js, m, n, frozen):
     return weighted_gram(Js, m, n, w)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def gram_downdate(G, Js, m, j):
     """Take column ``j`` of ``Js[:m]`` out of the Gram matrix ``G = J J^T (m, m)`` in place."""
     for i in range(m):
