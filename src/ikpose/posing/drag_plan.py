@@ -130,9 +130,11 @@ class Plan:
                 return None
             if p is None:
                 continue
-            p = np.asarray(p, dtype=float)  # (twisted_pole without a twist: plan_key)
             name = skel.names[lower]
-            t = rows[name]
+            t = rows.get(name)
+            if t is None:
+                continue  # placed, but the method takes no poles (CCD, FABRIK): the problem has none
+            p = np.asarray(p, dtype=float)  # (twisted_pole without a twist: plan_key)
             terms[t] = terms[t].with_target_point(p)
             t_f[t, 0:3] = terms[t].target_point()
             points[spots.index(t)] = p
