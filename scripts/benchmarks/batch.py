@@ -22,7 +22,6 @@ same targets in the same run.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -31,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 import ikpose
+from benchmarks import common
 from benchmarks.cases import Chain, IkposeSolve, make_chain
 
 
@@ -132,10 +132,7 @@ def main(argv=None) -> int:
     print(f"\n## Against plain numpy\n\n{bench_numpy.tables(ref, fmt, markdown)}", file=out)
     print(f"\nload average at the end: {list(os.getloadavg())}", file=out)
     report = {"batched": batched, "numpy_references": ref}
-    if args.json == "-":
-        print(json.dumps(report))
-    elif args.json:
-        Path(args.json).write_text(json.dumps(report))
+    common.emit_json(args.json, report)
     return 0
 
 

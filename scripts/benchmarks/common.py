@@ -124,6 +124,17 @@ def write_json(path, data) -> None:
     atomic_write_text(path, json_dumps(data) + "\n")
 
 
+def emit_json(where, data) -> None:
+    """``--json WHERE``: ``-`` prints the numbers on stdout (the tables went to stderr), a path
+    writes them there (:func:`write_json`), nothing does nothing."""
+    if where == "-":
+        from ikpose.formats.textio import json_dumps
+
+        print(json_dumps(data))
+    elif where:
+        write_json(where, data)
+
+
 def skeleton_files() -> list[Path]:
     """Every ASF and BVH of the shared mocap folder (none when it is absent)."""
     m = mocap()

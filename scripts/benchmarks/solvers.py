@@ -29,7 +29,6 @@ bl_bench_ik (Blender), bench_batch, bench_fk_startup.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -276,10 +275,7 @@ def main(argv=None) -> int:
     if doc and doc != "-":
         write_doc(Path(doc), report, argv)
         log(f"tables written to {doc}")
-    if args.json == "-":
-        print(json.dumps(report))
-    elif args.json:
-        Path(args.json).write_text(json.dumps(report))
+    common.emit_json(args.json, report)
     return 0
 
 

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import ikpose
+from benchmarks import common
 from benchmarks.cases import Chain, random_dofs
 
 SRC = Path(__file__).resolve().parents[2] / "src"
@@ -302,10 +303,7 @@ def main(argv=None) -> int:
         file=out)
     print(f"\nload average at the end: {list(os.getloadavg())}", file=out)
     report = {"fk": fk, "drag": drags, "first_solve": starts, "phases": phases}
-    if args.json == "-":
-        print(json.dumps(report))
-    elif args.json:
-        Path(args.json).write_text(json.dumps(report))
+    common.emit_json(args.json, report)
     return 0
 
 
